@@ -1,0 +1,1 @@
+"""The ``chute`` command line: the only module that formats output and exits."""

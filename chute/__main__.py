@@ -1,0 +1,5 @@
+"""``python -m chute``."""
+
+from chute.cli import main
+
+raise SystemExit(main())

@@ -1,0 +1,363 @@
+"""``chute``: command-line interface.
+
+Exit codes: 0 ok, 1 a check or run failed, 2 bad usage or bad config (every
+problem named, nothing written).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Any
+
+from sim.config import ConfigError
+
+EXIT_OK = 0
+EXIT_FAILED = 1
+EXIT_USAGE = 2
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that reports usage errors with exit code 2 and the valid choices."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.print_usage(sys.stderr)
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {message}\n")
+
+
+def _finite(name: str, unit: str = ""):
+    def parse(text: str) -> float:
+        try:
+            x = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} = {text!r} is not a number") from None
+        if not math.isfinite(x):
+            raise argparse.ArgumentTypeError(f"{name} = {text!r} is not finite")
+        return x
+
+    return parse
+
+
+def _float_list(name: str):
+    single = _finite(name)
+
+    def parse(text: str) -> list[float]:
+        return [single(t) for t in text.split(",") if t.strip()]
+
+    return parse
+
+
+def _print_json(obj: Any) -> None:
+    print(json.dumps(obj, indent=2, allow_nan=False))
+
+
+def _check_out_dir(path: Path) -> None:
+    if path.exists() and not path.is_dir():
+        raise ConfigError(f"--out {path}: exists and is not a directory")
+
+
+# ------------------------------------------------------------------ paper
+
+
+def _cmd_paper_table2(args: argparse.Namespace) -> int:
+    from sim.paper import table2
+
+    rows = table2()
+    if args.json:
+        _print_json(rows)
+        return EXIT_OK
+    print("Table 2, Kaplan atmospheres: two-layer model (REFERENCE.md §2) vs printed")
+    print(f"{'atm':>3} | {'beta 1e-5/ft':>26} | {'surface rho 1e-5 slug/ft3':>26} | "
+          f"{'artificial rho 1e-5 slug/ft3':>28}")
+    print(f"{'':>3} | {'model  printed  err':>26} | {'model  printed  err':>26} | "
+          f"{'model  printed  err':>28}")
+    for r in rows:
+        cells = []
+        for key, width in (("beta_per_ft", 26), ("surface_density_slug_ft3", 26),
+                           ("artificial_surface_density_slug_ft3", 28)):
+            cells.append(f"{r[key] * 1e5:7.4f} {r[key + '_printed'] * 1e5:7.3f} "
+                         f"{r[key + '_rel_error'] * 100:+6.2f}%".rjust(width))
+        print(f"{r['atmosphere']:>3} | " + " | ".join(cells))
+    print("J's printed artificial surface density (27.55) is a misprint: see docs/validation.md")
+    return EXIT_OK
+
+
+def _cmd_paper_table1(args: argparse.Namespace) -> int:
+    from sim.paper import table1
+
+    rows = [r.as_dict() for r in table1()]
+    if args.json:
+        _print_json(rows)
+        return EXIT_OK
+    print("Table 1: velocity and altitude at 12% of peak D/m, after the peak "
+          "(REFERENCE.md §4 conditions)")
+    print(f"{'atm':>3} {'angle':>6} | {'V fps':>8} {'h ft':>8} | {'V fps':>8} {'h ft':>8} "
+          f"| {'peak g':>7} {'Mach':>6} {'q psf':>6} {'heat n3':>7} | {'trop ft':>7} where")
+    print(f"{'':>3} {'deg':>6} | {'continuous':>17} | {'100 Hz sample':>17} |")
+    for r in rows:
+        where = "troposphere" if r["deploy_in_troposphere"] else "stratosphere"
+        print(f"{r['atmosphere']:>3} {r['entry_angle_deg']:6.0f} | {r['velocity_fps']:8.1f} "
+              f"{r['altitude_ft']:8.0f} | {r['velocity_fps_sampled']:8.1f} "
+              f"{r['altitude_ft_sampled']:8.0f} | {r['peak_decel_g']:7.2f} {r['mach']:6.3f} "
+              f"{r['dynamic_pressure_psf']:6.2f} {r['heating_ratio_n3']:7.3f} | "
+              f"{r['tropopause_altitude_ft']:7.0f} {where}")
+    return EXIT_OK
+
+
+def _cmd_paper_eq7(args: argparse.Namespace) -> int:
+    from sim.paper import eq7
+
+    r = args.ratio
+    if not (0.0 < r <= 1.0):
+        hint = " (a percentage? give 0.12 for 12%)" if 1.0 < r <= 100.0 else ""
+        raise ConfigError(f"--ratio = {r:g} (dimensionless) is out of range; allowed (0, 1]{hint}")
+    v = args.entry_velocity_fps
+    if v is not None and not (v > 0.0):
+        raise ConfigError(f"--entry-velocity-fps = {v:g} fps is out of range; allowed (0, inf)")
+    out = eq7(r, v)
+    if args.json:
+        _print_json(out)
+        return EXIT_OK
+    print(f"Eq 7 roots for a/a_max = {r:g}:")
+    print(f"  post_peak V/V_E = {out['post_peak']:.6f}   (after the peak: the trigger's root)")
+    print(f"  pre_peak  V/V_E = {out['pre_peak']:.6f}   (before the peak)")
+    if v is not None:
+        print(f"  with V_E = {v:g} ft/s: {out['post_peak_velocity_fps']:.1f} ft/s after, "
+              f"{out['pre_peak_velocity_fps']:.1f} ft/s before the peak")
+    return EXIT_OK
+
+
+def _cmd_paper_fig(args: argparse.Namespace) -> int:
+    from sim.paper import write_fig1, write_fig2
+
+    out = Path(args.out)
+    _check_out_dir(out)
+    path = (write_fig1 if args.paper_cmd == "fig1" else write_fig2)(out)
+    print(str(path))
+    return EXIT_OK
+
+
+# ------------------------------------------------------------- atmosphere
+
+
+def _cmd_atmosphere(args: argparse.Namespace) -> int:
+    from sim.atmosphere import available_atmospheres, load_atmosphere
+    from sim.units import FT_M
+
+    if args.list:
+        for name in available_atmospheres():
+            print(name)
+        return EXIT_OK
+    if args.name is None:
+        raise ConfigError("give an atmosphere name (or --list); valid: "
+                          + ", ".join(available_atmospheres()))
+    atm = load_atmosphere(args.name)
+    if args.altitude_m is None and args.altitude_ft is None:
+        raise ConfigError("give --altitude-m or --altitude-ft")
+    if args.altitude_m is not None and args.altitude_ft is not None:
+        raise ConfigError("give --altitude-m or --altitude-ft, not both")
+    alts = args.altitude_m if args.altitude_m is not None else [h * FT_M for h in args.altitude_ft]
+    problems = []
+    for h in alts:
+        try:
+            atm.check_altitude(h)
+        except ConfigError as exc:
+            problems.extend(exc.problems)
+    if problems:
+        raise ConfigError(problems)
+    rows = []
+    for h in alts:
+        rho, p, t, a = atm.state(h)
+        rows.append({"altitude_m": h, "density_kg_m3": rho, "pressure_pa": p,
+                     "temperature_k": t, "speed_of_sound_mps": a})
+    if args.json:
+        _print_json({"atmosphere": atm.name, "levels": rows})
+        return EXIT_OK
+    print(f"atmosphere {atm.name}: {atm.description}")
+    print(f"{'h m':>10} {'rho kg/m3':>12} {'p Pa':>12} {'T K':>9} {'a m/s':>9}")
+    for r in rows:
+        print(f"{r['altitude_m']:10.1f} {r['density_kg_m3']:12.5e} {r['pressure_pa']:12.5e} "
+              f"{r['temperature_k']:9.3f} {r['speed_of_sound_mps']:9.3f}")
+    return EXIT_OK
+
+
+# ------------------------------------------------------------- trajectory
+
+
+def _cmd_trajectory(args: argparse.Namespace) -> int:
+    from sim.atmosphere import load_atmosphere
+    from sim.entry import EntryCase
+    from sim.heating import hyperflo_reference
+    from sim.trajectory import find_events, integrate_fixed
+    from sim.units import FT_M, G0_MPS2, SLUG_FT2_KG_M2
+    from sim.vehicle import constant_cd_vehicle, load_vehicle
+
+    problems: list[str] = []
+
+    def get(name: str, m_value, ft_value, unit_pair=("m", "ft"), factor=FT_M):
+        if m_value is not None and ft_value is not None:
+            problems.append(f"give --{name}-{unit_pair[0]} or --{name}-{unit_pair[1]}, not both")
+            return None
+        if m_value is not None:
+            return m_value
+        if ft_value is not None:
+            return ft_value * factor
+        return None
+
+    v = get("entry-velocity", args.entry_velocity_mps, args.entry_velocity_fps, ("mps", "fps"))
+    h = get("entry-altitude", args.entry_altitude_m, args.entry_altitude_ft)
+    if args.m_over_cda_slug_ft2 is not None and args.vehicle is not None:
+        problems.append("give --vehicle or --m-over-cda-slug-ft2, not both")
+    if not (0.0 < args.ratio < 1.0):
+        problems.append(f"--ratio = {args.ratio:g} (dimensionless) is out of range; allowed (0, 1)"
+                        + (" (a percentage? give 0.12 for 12%)" if args.ratio > 1 else ""))
+    if not (0.0 < args.dt_s <= 1.0):
+        problems.append(f"--dt-s = {args.dt_s:g} s is out of range; allowed (0, 1] s")
+    if not (0.0 < args.sample_rate_hz <= 1e5):
+        problems.append(f"--sample-rate-hz = {args.sample_rate_hz:g} Hz is out of range; "
+                        "allowed (0, 100000] Hz")
+    elif args.dt_s > 0 and abs(round(1 / (args.sample_rate_hz * args.dt_s))
+                               - 1 / (args.sample_rate_hz * args.dt_s)) > 1e-9:
+        problems.append(f"--sample-rate-hz {args.sample_rate_hz:g} is not a whole number of "
+                        f"--dt-s {args.dt_s:g} steps")
+    if problems:
+        raise ConfigError(problems)
+    atm = load_atmosphere(args.atmosphere)
+    if args.m_over_cda_slug_ft2 is not None:
+        vehicle = constant_cd_vehicle(args.m_over_cda_slug_ft2 * SLUG_FT2_KG_M2)
+    else:
+        vehicle = load_vehicle(args.vehicle or "paper_capsule")
+    case = EntryCase(
+        atmosphere=atm,
+        vehicle=vehicle,
+        entry_velocity_mps=v if v is not None else 25_000.0 * FT_M,
+        entry_flight_path_angle_rad=math.radians(args.entry_angle_deg),
+        entry_altitude_m=h if h is not None else 1.089e6 * FT_M,
+        gravity_model=args.gravity,
+        flat_planet=args.flat_planet,
+    )
+    params = case.params()
+    traj = integrate_fixed(params, case.initial_state(), args.dt_s, args.max_time_s)
+    heating = hyperflo_reference()
+    ev = find_events(traj, params, args.ratio, args.sample_rate_hz, heating)
+
+    def point(p):
+        if p is None:
+            return None
+        return {
+            "time_s": p.time_s, "tick": p.tick, "velocity_mps": p.velocity_mps,
+            "velocity_fps": p.velocity_mps / FT_M, "altitude_m": p.altitude_m,
+            "altitude_ft": p.altitude_m / FT_M,
+            "flight_path_angle_deg": math.degrees(p.flight_path_angle_rad),
+            "sensed_decel_mps2": p.sensed_decel_mps2,
+            "sensed_decel_g": p.sensed_decel_mps2 / G0_MPS2,
+            "mach": p.mach, "dynamic_pressure_pa": p.dynamic_pressure_pa,
+            "density_kg_m3": p.density_kg_m3, "heating_ratio_n3": p.heating_ratio_n3,
+            "heating_ratio_n3_5": p.heating_ratio_n3_5,
+        }
+
+    out = {
+        "atmosphere": atm.name, "entry_angle_deg": args.entry_angle_deg,
+        "entry_velocity_mps": case.entry_velocity_mps, "entry_altitude_m": case.entry_altitude_m,
+        "mass_over_area_kg_m2": vehicle.mass_over_area_kg_m2, "gravity": args.gravity,
+        "flat_planet": args.flat_planet, "ratio": args.ratio, "dt_s": args.dt_s,
+        "sample_rate_hz": args.sample_rate_hz, "end_reason": traj.end_reason,
+        "end_time_s": float(traj.time_s[-1]),
+        "peak": point(ev.peak), "peak_sampled": point(ev.peak_sampled),
+        "crossing": point(ev.crossing), "crossing_sampled": point(ev.crossing_sampled),
+    }
+    if args.json:
+        _print_json(out)
+    else:
+        print(f"entry into {atm.name} at {args.entry_angle_deg:g} deg, "
+              f"V_E = {case.entry_velocity_mps:.1f} m/s, h_E = {case.entry_altitude_m:.0f} m; "
+              f"ended: {traj.end_reason} at {traj.time_s[-1]:.2f} s")
+        for label, key in (("peak", "peak"), ("peak (sampled)", "peak_sampled"),
+                           (f"{args.ratio:g} x peak", "crossing"),
+                           (f"{args.ratio:g} x peak (sampled)", "crossing_sampled")):
+            p = out[key]
+            if p is None:
+                print(f"  {label:>22}: not reached")
+                continue
+            print(f"  {label:>22}: t = {p['time_s']:9.3f} s  V = {p['velocity_mps']:9.2f} m/s  "
+                  f"h = {p['altitude_m']:9.1f} m  D/m = {p['sensed_decel_g']:7.3f} g  "
+                  f"M = {p['mach']:6.3f}  q = {p['dynamic_pressure_pa']:8.1f} Pa  "
+                  f"heat(n=3) = {p['heating_ratio_n3']:.3f}")
+    return EXIT_OK if ev.crossing is not None else EXIT_FAILED
+
+
+# ------------------------------------------------------------------ main
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser (exposed for the docs and tests)."""
+    p = _Parser(prog="chute", description="Parachute deployment trigger: simulator and tools.")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    paper = sub.add_parser("paper", help="reproduce the 1965 note's tables and figures")
+    psub = paper.add_subparsers(dest="paper_cmd", required=True, parser_class=_Parser)
+    t2 = psub.add_parser("table2", help="Kaplan atmospheres: model vs printed Table 2")
+    t2.add_argument("--json", action="store_true")
+    t2.set_defaults(func=_cmd_paper_table2)
+    t1 = psub.add_parser("table1", help="velocity and altitude at 12%% of peak deceleration")
+    t1.add_argument("--json", action="store_true")
+    t1.set_defaults(func=_cmd_paper_table1)
+    e7 = psub.add_parser("eq7", help="both roots of Eq 7")
+    e7.add_argument("--ratio", type=_finite("--ratio"), required=True,
+                    help="a_dep/a_max in (0, 1], e.g. 0.12")
+    e7.add_argument("--entry-velocity-fps", type=_finite("--entry-velocity-fps"))
+    e7.add_argument("--json", action="store_true")
+    e7.set_defaults(func=_cmd_paper_eq7)
+    for name, text in (("fig1", "density-velocity paths with equal-heating lines"),
+                       ("fig2", "maximum deployment velocity against beta")):
+        f = psub.add_parser(name, help=text)
+        f.add_argument("--out", required=True, help="output directory for the PNG")
+        f.set_defaults(func=_cmd_paper_fig)
+
+    atm = sub.add_parser("atmosphere", help="query an atmosphere model")
+    atm.add_argument("name", nargs="?", help="atmosphere name (see --list)")
+    atm.add_argument("--list", action="store_true", help="list the atmosphere names")
+    atm.add_argument("--altitude-m", type=_float_list("--altitude-m"),
+                     help="geometric altitude(s), m, comma-separated")
+    atm.add_argument("--altitude-ft", type=_float_list("--altitude-ft"),
+                     help="geometric altitude(s), ft, comma-separated")
+    atm.add_argument("--json", action="store_true")
+    atm.set_defaults(func=_cmd_atmosphere)
+
+    tr = sub.add_parser("trajectory", help="integrate a ballistic entry and report its events")
+    tr.add_argument("--atmosphere", default="J")
+    tr.add_argument("--vehicle", help="vehicle name in configs/vehicles (default paper_capsule)")
+    tr.add_argument("--m-over-cda-slug-ft2", type=_finite("--m-over-cda-slug-ft2"))
+    tr.add_argument("--entry-angle-deg", type=_finite("--entry-angle-deg"), default=-60.0)
+    tr.add_argument("--entry-velocity-mps", type=_finite("--entry-velocity-mps"))
+    tr.add_argument("--entry-velocity-fps", type=_finite("--entry-velocity-fps"))
+    tr.add_argument("--entry-altitude-m", type=_finite("--entry-altitude-m"))
+    tr.add_argument("--entry-altitude-ft", type=_finite("--entry-altitude-ft"))
+    tr.add_argument("--gravity", choices=("inverse_square", "constant", "none"),
+                    default="inverse_square")
+    tr.add_argument("--flat-planet", action="store_true")
+    tr.add_argument("--ratio", type=_finite("--ratio"), default=0.12)
+    tr.add_argument("--dt-s", type=_finite("--dt-s"), default=0.01)
+    tr.add_argument("--sample-rate-hz", type=_finite("--sample-rate-hz"), default=100.0)
+    tr.add_argument("--max-time-s", type=_finite("--max-time-s"), default=3600.0)
+    tr.add_argument("--json", action="store_true")
+    tr.set_defaults(func=_cmd_trajectory)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the CLI; returns the exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args))
+    except ConfigError as exc:
+        print(f"chute: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())

@@ -1,0 +1,719 @@
+"""Planetary atmospheres behind one small interface.
+
+Every model is an :class:`AtmosphereModel` (a NamedTuple of scalars and 1-D
+float arrays, so the same value is an argument of interpreted and
+``numba.njit``-compiled code) evaluated by the scalar function
+:func:`atmosphere_state` at a *geometric* altitude. Four kinds:
+
+``exponential``
+    rho = rho0 exp(-beta h) (second note, Eq 2), isothermal at T = g/(R beta).
+``two_layer``
+    Kaplan's models G-J (Table 2, REFERENCE.md section 2): a troposphere with a
+    linear temperature fall to the tropopause, rho = rho_s (T/T_s)^(k-1),
+    k = g/(R L), under an isothermal stratosphere rho = rho_art exp(-beta h),
+    beta = g/(R T_strat).
+``layered``
+    A standard atmosphere defined by linear segments of temperature in
+    geopotential altitude (US Standard Atmosphere 1962), hydrostatic in each.
+``tabulated``
+    A CSV profile (GRAM-style): log-linear in density and pressure, linear in
+    temperature between rows.
+
+Definitions live in ``configs/atmospheres/*.toml``; adding one needs no code.
+Each two-layer model ``X`` also provides ``X-exp``: its stratosphere's
+"artificial" exponential extended to the surface.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+from dataclasses import dataclass, field
+from enum import IntEnum
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+
+from sim.config import ConfigError, Field, load_toml, parse_table
+from sim.planet import Planet, load_planet
+from sim.units import UNIT_FAMILIES, UNIVERSAL_GAS_CONSTANT_J_KMOLK
+
+
+class AtmosphereKind(IntEnum):
+    """Kinds of atmosphere model (values are part of the compiled interface)."""
+
+    EXPONENTIAL = 0
+    TWO_LAYER = 1
+    LAYERED = 2
+    TABULATED = 3
+
+
+class AtmosphereModel(NamedTuple):
+    """Numbers of one atmosphere model, SI. Unused fields hold placeholders.
+
+    All array fields are 1-D float64 arrays so that every kind has the same
+    compiled type.
+    """
+
+    kind: int
+    gas_constant_j_kgk: float
+    gamma: float
+    gravity_mps2: float
+    #: exponential rho0, or the two-layer model's artificial surface density
+    reference_density_kg_m3: float
+    beta_per_m: float
+    #: exponential / stratosphere temperature
+    isothermal_temperature_k: float
+    surface_temperature_k: float
+    surface_pressure_pa: float
+    surface_density_kg_m3: float
+    lapse_rate_k_per_m: float
+    #: k = g / (R L), the troposphere's polytropic exponent
+    polytropic_exponent: float
+    tropopause_altitude_m: float
+    geopotential_radius_m: float
+    layer_base_geopotential_m: np.ndarray
+    layer_base_temperature_k: np.ndarray
+    layer_lapse_k_per_m: np.ndarray
+    layer_base_pressure_pa: np.ndarray
+    table_altitude_m: np.ndarray
+    table_log_density: np.ndarray
+    table_log_pressure: np.ndarray
+    table_temperature_k: np.ndarray
+
+
+_PLACEHOLDER = np.zeros(1)
+
+
+def atmosphere_state(
+    model: AtmosphereModel, altitude_m: float
+) -> tuple[float, float, float, float]:
+    """Density, pressure, temperature and speed of sound at a geometric altitude.
+
+    Scalar and numba-compatible. It does not validate the altitude: outside a
+    model's range the formulas are extended (layered: last layer; tabulated: the
+    end segments' log-linear trend). Callers that take user input check the
+    range first with :meth:`Atmosphere.check_altitude`.
+
+    Parameters
+    ----------
+    model : AtmosphereModel
+        The model.
+    altitude_m : float
+        Geometric altitude above the reference surface, m.
+
+    Returns
+    -------
+    tuple of float
+        (density kg/m^3, pressure Pa, temperature K, speed of sound m/s).
+    """
+    kind = model.kind
+    r_gas = model.gas_constant_j_kgk
+    if kind == 1:
+        if altitude_m < model.tropopause_altitude_m:
+            temperature = model.surface_temperature_k - model.lapse_rate_k_per_m * altitude_m
+            theta = temperature / model.surface_temperature_k
+            k = model.polytropic_exponent
+            density = model.surface_density_kg_m3 * theta ** (k - 1.0)
+            pressure = model.surface_pressure_pa * theta**k
+        else:
+            temperature = model.isothermal_temperature_k
+            density = model.reference_density_kg_m3 * math.exp(-model.beta_per_m * altitude_m)
+            pressure = density * r_gas * temperature
+    elif kind == 0:
+        temperature = model.isothermal_temperature_k
+        density = model.reference_density_kg_m3 * math.exp(-model.beta_per_m * altitude_m)
+        pressure = density * r_gas * temperature
+    elif kind == 2:
+        r0 = model.geopotential_radius_m
+        geopotential = r0 * altitude_m / (r0 + altitude_m)
+        bases = model.layer_base_geopotential_m
+        i = 0
+        for j in range(1, bases.shape[0]):
+            if geopotential >= bases[j]:
+                i = j
+        base_t = float(model.layer_base_temperature_k[i])
+        lapse = float(model.layer_lapse_k_per_m[i])
+        dh = geopotential - float(bases[i])
+        temperature = base_t + lapse * dh
+        if lapse == 0.0:
+            pressure = float(model.layer_base_pressure_pa[i]) * math.exp(
+                -model.gravity_mps2 * dh / (r_gas * base_t)
+            )
+        else:
+            pressure = float(model.layer_base_pressure_pa[i]) * (base_t / temperature) ** (
+                model.gravity_mps2 / (r_gas * lapse)
+            )
+        density = pressure / (r_gas * temperature)
+    else:
+        alt = model.table_altitude_m
+        n = alt.shape[0]
+        lo = 0
+        hi = n - 1
+        # bisection: the segment [lo, lo+1] that holds the altitude (end
+        # segments extended outside the table)
+        while hi - lo > 1:
+            mid = (lo + hi) // 2
+            if altitude_m >= alt[mid]:
+                lo = mid
+            else:
+                hi = mid
+        h0 = float(alt[lo])
+        w = (altitude_m - h0) / (float(alt[hi]) - h0)
+        density = math.exp(
+            float(model.table_log_density[lo])
+            + w * (float(model.table_log_density[hi]) - float(model.table_log_density[lo]))
+        )
+        pressure = math.exp(
+            float(model.table_log_pressure[lo])
+            + w * (float(model.table_log_pressure[hi]) - float(model.table_log_pressure[lo]))
+        )
+        temperature = float(model.table_temperature_k[lo]) + w * (
+            float(model.table_temperature_k[hi]) - float(model.table_temperature_k[lo])
+        )
+    sound_speed = math.sqrt(model.gamma * r_gas * temperature)
+    return density, pressure, temperature, sound_speed
+
+
+def atmosphere_density(model: AtmosphereModel, altitude_m: float) -> float:
+    """Density at a geometric altitude, kg/m^3 (scalar, numba-compatible)."""
+    return atmosphere_state(model, altitude_m)[0]
+
+
+@dataclass(frozen=True)
+class Atmosphere:
+    """A named atmosphere: its model, its valid range and where it came from.
+
+    Attributes
+    ----------
+    name : str
+        Registry name (``"G"``, ``"G-exp"``, ``"us1962"``).
+    model : AtmosphereModel
+        The numbers, SI.
+    planet : Planet
+        The planet it belongs to.
+    min_altitude_m, max_altitude_m : float
+        Range in which the model is defined (m, geometric).
+    description, source : str
+        Provenance.
+    printed : dict
+        Values printed in the source for comparison (config keys, paper units).
+    """
+
+    name: str
+    model: AtmosphereModel
+    planet: Planet
+    min_altitude_m: float
+    max_altitude_m: float
+    description: str = ""
+    source: str = ""
+    printed: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def kind(self) -> AtmosphereKind:
+        """The model kind."""
+        return AtmosphereKind(self.model.kind)
+
+    def check_altitude(self, altitude_m: float, what: str = "altitude") -> None:
+        """Raise :class:`ConfigError` if an altitude is outside the model's range.
+
+        Parameters
+        ----------
+        altitude_m : float
+            Geometric altitude, m.
+        what : str
+            Name of the quantity for the message.
+        """
+        if not math.isfinite(altitude_m):
+            raise ConfigError(f"{what} = {altitude_m!r} m is not finite")
+        if not (self.min_altitude_m <= altitude_m <= self.max_altitude_m):
+            raise ConfigError(
+                f"{what} = {altitude_m:.6g} m is outside atmosphere '{self.name}' "
+                f"(allowed [{self.min_altitude_m:.6g}, {self.max_altitude_m:.6g}] m"
+                + ("; below the surface" if altitude_m < self.min_altitude_m else "")
+                + ")"
+            )
+
+    def state(self, altitude_m: float) -> tuple[float, float, float, float]:
+        """Checked (density kg/m^3, pressure Pa, temperature K, sound speed m/s)."""
+        self.check_altitude(altitude_m)
+        return atmosphere_state(self.model, float(altitude_m))
+
+    def density(self, altitude_m: float) -> float:
+        """Density, kg/m^3, at a geometric altitude in m."""
+        return self.state(altitude_m)[0]
+
+    def pressure(self, altitude_m: float) -> float:
+        """Pressure, Pa, at a geometric altitude in m."""
+        return self.state(altitude_m)[1]
+
+    def temperature(self, altitude_m: float) -> float:
+        """Temperature, K, at a geometric altitude in m."""
+        return self.state(altitude_m)[2]
+
+    def speed_of_sound(self, altitude_m: float) -> float:
+        """Speed of sound, m/s, at a geometric altitude in m."""
+        return self.state(altitude_m)[3]
+
+
+# ---------------------------------------------------------------- registry
+
+
+def configs_dir() -> Path:
+    """The configs directory (``$CHUTE_CONFIGS`` or the repository's ``configs/``)."""
+    env = os.environ.get("CHUTE_CONFIGS")
+    if env:
+        return Path(env)
+    return Path(__file__).resolve().parents[1] / "configs"
+
+
+def atmosphere_files() -> dict[str, Path]:
+    """Registry name -> TOML file for every ``configs/atmospheres/*.toml``."""
+    folder = configs_dir() / "atmospheres"
+    return {p.stem: p for p in sorted(folder.glob("*.toml"))}
+
+
+def available_atmospheres() -> list[str]:
+    """All names :func:`load_atmosphere` accepts, including derived ``X-exp``."""
+    names = []
+    for name, path in atmosphere_files().items():
+        names.append(name)
+        try:
+            kind = load_toml(path).get("kind")
+        except ConfigError:
+            continue
+        if kind == "two_layer":
+            names.append(f"{name}-exp")
+    return names
+
+
+def load_atmosphere(name_or_path: str | Path) -> Atmosphere:
+    """Load an atmosphere by registry name or by TOML path.
+
+    Parameters
+    ----------
+    name_or_path : str or Path
+        A registry name (``"J"``, ``"J-exp"``, ``"us1962"``) or a path to a TOML.
+
+    Returns
+    -------
+    Atmosphere
+
+    Raises
+    ------
+    ConfigError
+        Unknown name (the valid ones are listed) or a bad definition (every
+        problem listed).
+    """
+    text = str(name_or_path)
+    if text.endswith(".toml") or os.sep in text:
+        return _atmosphere_from_file(Path(text), Path(text).stem)
+    files = atmosphere_files()
+    if text in files:
+        return _atmosphere_from_file(files[text], text)
+    if text.endswith("-exp") and text[:-4] in files:
+        base = _atmosphere_from_file(files[text[:-4]], text[:-4])
+        if base.kind != AtmosphereKind.TWO_LAYER:
+            raise ConfigError(f"atmosphere '{text}': '{text[:-4]}' is not a two-layer model")
+        return artificial_exponential(base)
+    raise ConfigError(
+        f"unknown atmosphere '{text}'; valid: {', '.join(available_atmospheres())}"
+    )
+
+
+_COMMON = [
+    Field("description", "text", required=False, default=""),
+    Field("source", "text", required=False, default=""),
+    Field("planet", "text", description="planet name in configs/planets"),
+]
+_GAS = [
+    Field("molecular_weight", "molar_mass", 1.0, 400.0, description="mean molecular weight"),
+    Field("universal_gas_constant", "molar_gas_constant", 8000.0, 8500.0, required=False,
+          default=UNIVERSAL_GAS_CONSTANT_J_KMOLK, description="R*, J/(kmol K)"),
+]
+_SCHEMAS: dict[str, list[Field]] = {
+    "exponential": [
+        Field("surface_density", "density", 0.0, 1e3, open_minimum=True,
+              description="rho0 of Eq 2"),
+        Field("beta", "inverse_length", 0.0, 1.0, open_minimum=True,
+              description="inverse scale height of Eq 2"),
+        *_GAS,
+        Field("gamma", "dimensionless", 1.0, 5.0 / 3.0, open_minimum=True,
+              description="ratio of specific heats"),
+        Field("max_altitude", "length", 0.0, 1e7, required=False, default=5e6),
+    ],
+    "two_layer": [
+        Field("surface_pressure", "pressure", 0.0, 1e7, open_minimum=True),
+        Field("surface_temperature", "temperature", 0.0, 2000.0, open_minimum=True),
+        Field("stratosphere_temperature", "temperature", 0.0, 2000.0, open_minimum=True),
+        Field("tropopause_altitude", "length", 0.0, 1e6, open_minimum=True),
+        *_GAS,
+        Field("gamma", "dimensionless", 1.0, 5.0 / 3.0, required=False, default=None,
+              open_minimum=True,
+              description="ratio of specific heats; default k/(k-1), the dry adiabat"),
+        Field("max_altitude", "length", 0.0, 1e7, required=False, default=5e6),
+    ],
+    "layered": [
+        Field("surface_pressure", "pressure", 0.0, 1e7, open_minimum=True),
+        Field("surface_temperature", "temperature", 0.0, 2000.0, open_minimum=True),
+        *_GAS,
+        Field("gamma", "dimensionless", 1.0, 5.0 / 3.0, open_minimum=True),
+        Field("geopotential_radius", "length", 1e5, 1e8),
+        Field("layers_geopotential_km_lapse_k_per_km", "table", -50.0, 50.0,
+              description="rows [base geopotential altitude km, lapse rate dT/dH K/km]"),
+        Field("top_geopotential_altitude", "length", 0.0, 1e6, open_minimum=True),
+    ],
+    "tabulated": [
+        Field("profile_csv", "text", description="CSV file, relative to the TOML"),
+        *_GAS,
+        Field("gamma", "dimensionless", 1.0, 5.0 / 3.0, open_minimum=True),
+    ],
+}
+
+
+def _atmosphere_from_file(path: Path, name: str) -> Atmosphere:
+    raw = load_toml(path)
+    context = f"atmosphere '{name}' ({path})"
+    problems: list[str] = []
+    kind = raw.get("kind")
+    if kind not in _SCHEMAS:
+        raise ConfigError(
+            f"{context}: 'kind' = {kind!r} is not one of "
+            + ", ".join(repr(k) for k in _SCHEMAS)
+        )
+    printed = raw.get("printed", {})
+    if not isinstance(printed, dict):
+        problems.append(f"{context}: [printed] must be a table")
+        printed = {}
+    values = parse_table(raw, _COMMON + _SCHEMAS[kind], context, problems,
+                         ignore=("kind", "printed"))
+    planet = None
+    if "planet" in values and values["planet"] is not None:
+        try:
+            planet = load_planet(values["planet"])
+        except ConfigError as exc:
+            problems.extend(exc.problems)
+    if problems:
+        raise ConfigError(problems)
+    assert_planet = planet
+    if assert_planet is None:  # pragma: no cover - parse_table reported it
+        raise ConfigError(f"{context}: missing planet")
+    builder = {
+        "exponential": _build_exponential,
+        "two_layer": _build_two_layer,
+        "layered": _build_layered,
+        "tabulated": _build_tabulated,
+    }[kind]
+    model, lo, hi = builder(values, assert_planet, path, context)
+    return Atmosphere(
+        name=name,
+        model=model,
+        planet=assert_planet,
+        min_altitude_m=lo,
+        max_altitude_m=hi,
+        description=values["description"],
+        source=values["source"],
+        printed={str(k): float(v) for k, v in printed.items()},
+    )
+
+
+def _gas_constant(values: dict) -> float:
+    return values["universal_gas_constant"] / values["molecular_weight"]
+
+
+def _blank(kind: int, r_gas: float, gamma: float, g: float) -> dict:
+    return dict(
+        kind=kind, gas_constant_j_kgk=r_gas, gamma=gamma, gravity_mps2=g,
+        reference_density_kg_m3=0.0, beta_per_m=0.0, isothermal_temperature_k=0.0,
+        surface_temperature_k=0.0, surface_pressure_pa=0.0, surface_density_kg_m3=0.0,
+        lapse_rate_k_per_m=0.0, polytropic_exponent=0.0, tropopause_altitude_m=0.0,
+        geopotential_radius_m=0.0,
+        layer_base_geopotential_m=_PLACEHOLDER, layer_base_temperature_k=_PLACEHOLDER,
+        layer_lapse_k_per_m=_PLACEHOLDER, layer_base_pressure_pa=_PLACEHOLDER,
+        table_altitude_m=_PLACEHOLDER, table_log_density=_PLACEHOLDER,
+        table_log_pressure=_PLACEHOLDER, table_temperature_k=_PLACEHOLDER,
+    )
+
+
+def exponential_model(
+    surface_density_kg_m3: float,
+    beta_per_m: float,
+    gas_constant_j_kgk: float,
+    gamma: float,
+    gravity_mps2: float,
+) -> AtmosphereModel:
+    """An exponential atmosphere, Eq 2, isothermal at T = g/(R beta).
+
+    Parameters
+    ----------
+    surface_density_kg_m3 : float
+        rho0, kg/m^3.
+    beta_per_m : float
+        Inverse scale height beta, 1/m.
+    gas_constant_j_kgk : float
+        Specific gas constant R, J/(kg K).
+    gamma : float
+        Ratio of specific heats.
+    gravity_mps2 : float
+        Gravity that makes the profile hydrostatic, m/s^2.
+    """
+    d = _blank(0, gas_constant_j_kgk, gamma, gravity_mps2)
+    d.update(
+        reference_density_kg_m3=surface_density_kg_m3,
+        beta_per_m=beta_per_m,
+        isothermal_temperature_k=gravity_mps2 / (gas_constant_j_kgk * beta_per_m),
+    )
+    return AtmosphereModel(**d)
+
+
+def _build_exponential(values, planet, path, context):
+    model = exponential_model(
+        values["surface_density"], values["beta"], _gas_constant(values), values["gamma"],
+        planet.surface_gravity_mps2,
+    )
+    return model, 0.0, values["max_altitude"]
+
+
+def two_layer_model(
+    surface_pressure_pa: float,
+    surface_temperature_k: float,
+    stratosphere_temperature_k: float,
+    tropopause_altitude_m: float,
+    gas_constant_j_kgk: float,
+    gravity_mps2: float,
+    gamma: float | None = None,
+) -> AtmosphereModel:
+    """Kaplan's two-layer model from Table 2's inputs (REFERENCE.md section 2).
+
+    Parameters
+    ----------
+    surface_pressure_pa, surface_temperature_k : float
+        p_s (Pa) and T_s (K).
+    stratosphere_temperature_k : float
+        Isothermal stratosphere temperature T_strat, K.
+    tropopause_altitude_m : float
+        h_trop, m.
+    gas_constant_j_kgk : float
+        R = R*/M, J/(kg K).
+    gravity_mps2 : float
+        g, m/s^2 (constant with altitude, as in the paper).
+    gamma : float, optional
+        Ratio of specific heats; default k/(k-1), the dry adiabat the lapse
+        rate implies.
+
+    Notes
+    -----
+    L = (T_s - T_strat)/h_trop, k = g/(R L), rho_s = p_s/(R T_s),
+    beta = g/(R T_strat), rho_art = rho_s (T_strat/T_s)^(k-1) exp(beta h_trop).
+    """
+    if stratosphere_temperature_k >= surface_temperature_k:
+        raise ConfigError(
+            f"stratosphere temperature {stratosphere_temperature_k:.6g} K must be below the "
+            f"surface temperature {surface_temperature_k:.6g} K (the troposphere cools upward)"
+        )
+    lapse = (surface_temperature_k - stratosphere_temperature_k) / tropopause_altitude_m
+    k = gravity_mps2 / (gas_constant_j_kgk * lapse)
+    if k <= 1.0:
+        raise ConfigError(
+            f"lapse rate {lapse:.6g} K/m exceeds g/R = {gravity_mps2 / gas_constant_j_kgk:.6g} K/m:"
+            " density would increase with altitude"
+        )
+    surface_density = surface_pressure_pa / (gas_constant_j_kgk * surface_temperature_k)
+    beta = gravity_mps2 / (gas_constant_j_kgk * stratosphere_temperature_k)
+    rho_trop = surface_density * (stratosphere_temperature_k / surface_temperature_k) ** (k - 1.0)
+    d = _blank(1, gas_constant_j_kgk, k / (k - 1.0) if gamma is None else gamma, gravity_mps2)
+    d.update(
+        reference_density_kg_m3=rho_trop * math.exp(beta * tropopause_altitude_m),
+        beta_per_m=beta,
+        isothermal_temperature_k=stratosphere_temperature_k,
+        surface_temperature_k=surface_temperature_k,
+        surface_pressure_pa=surface_pressure_pa,
+        surface_density_kg_m3=surface_density,
+        lapse_rate_k_per_m=lapse,
+        polytropic_exponent=k,
+        tropopause_altitude_m=tropopause_altitude_m,
+    )
+    return AtmosphereModel(**d)
+
+
+def _build_two_layer(values, planet, path, context):
+    try:
+        model = two_layer_model(
+            values["surface_pressure"], values["surface_temperature"],
+            values["stratosphere_temperature"], values["tropopause_altitude"],
+            _gas_constant(values), planet.surface_gravity_mps2, values["gamma"],
+        )
+    except ConfigError as exc:
+        raise ConfigError([f"{context}: {p}" for p in exc.problems]) from None
+    return model, 0.0, values["max_altitude"]
+
+
+def artificial_exponential(atmosphere: Atmosphere) -> Atmosphere:
+    """The exponential that extends a two-layer model's stratosphere to h = 0.
+
+    Parameters
+    ----------
+    atmosphere : Atmosphere
+        A two-layer (Kaplan) atmosphere.
+
+    Returns
+    -------
+    Atmosphere
+        ``rho_art exp(-beta h)`` at the stratosphere temperature, named ``X-exp``.
+    """
+    m = atmosphere.model
+    model = exponential_model(
+        m.reference_density_kg_m3, m.beta_per_m, m.gas_constant_j_kgk, m.gamma, m.gravity_mps2
+    )
+    return Atmosphere(
+        name=f"{atmosphere.name}-exp",
+        model=model,
+        planet=atmosphere.planet,
+        min_altitude_m=atmosphere.min_altitude_m,
+        max_altitude_m=atmosphere.max_altitude_m,
+        description=f"artificial exponential of {atmosphere.name}: its stratosphere extended "
+        "to the surface",
+        source=atmosphere.source,
+    )
+
+
+def _build_layered(values, planet, path, context):
+    rows_km, lapses_k_per_km = values["layers_geopotential_km_lapse_k_per_km"]
+    if rows_km[0] != 0.0:
+        raise ConfigError(f"{context}: the first layer must start at 0 km geopotential")
+    top_m = values["top_geopotential_altitude"]
+    if top_m <= rows_km[-1] * 1000.0:
+        raise ConfigError(
+            f"{context}: top_geopotential_altitude must lie above the last layer base"
+        )
+    r_gas = _gas_constant(values)
+    g = planet.surface_gravity_mps2
+    bases = np.array(rows_km) * 1000.0
+    lapses = np.array(lapses_k_per_km) / 1000.0
+    temps = np.empty_like(bases)
+    press = np.empty_like(bases)
+    temps[0] = values["surface_temperature"]
+    press[0] = values["surface_pressure"]
+    # base values follow from the surface by integrating each layer to the next
+    for i in range(1, bases.size):
+        dh = bases[i] - bases[i - 1]
+        temps[i] = temps[i - 1] + lapses[i - 1] * dh
+        if temps[i] <= 0.0:
+            raise ConfigError(f"{context}: temperature falls to {temps[i]:.6g} K at layer {i}")
+        if lapses[i - 1] == 0.0:
+            press[i] = press[i - 1] * math.exp(-g * dh / (r_gas * temps[i - 1]))
+        else:
+            press[i] = press[i - 1] * (temps[i - 1] / temps[i]) ** (g / (r_gas * lapses[i - 1]))
+    r0 = values["geopotential_radius"]
+    d = _blank(2, r_gas, values["gamma"], g)
+    d.update(
+        geopotential_radius_m=r0,
+        layer_base_geopotential_m=bases,
+        layer_base_temperature_k=temps,
+        layer_lapse_k_per_m=lapses,
+        layer_base_pressure_pa=press,
+        surface_temperature_k=float(temps[0]),
+        surface_pressure_pa=float(press[0]),
+    )
+    top_geometric = r0 * top_m / (r0 - top_m)
+    return AtmosphereModel(**d), 0.0, top_geometric
+
+
+_CSV_COLUMNS = {
+    "altitude": "length",
+    "density": "density",
+    "pressure": "pressure",
+    "temperature": "temperature",
+}
+
+
+def read_profile_csv(path: Path) -> dict[str, np.ndarray]:
+    """Read a tabulated atmosphere profile.
+
+    The header names each column with its unit suffix, e.g.
+    ``altitude_km,density_kg_m3,pressure_pa,temperature_k``; rows are in
+    strictly increasing altitude. Lines starting with ``#`` are comments.
+
+    Parameters
+    ----------
+    path : Path
+        CSV file.
+
+    Returns
+    -------
+    dict
+        ``altitude_m``, ``density_kg_m3``, ``pressure_pa``, ``temperature_k`` arrays (SI).
+    """
+    if not path.is_file():
+        raise ConfigError(f"profile CSV not found: {path}")
+    with path.open(newline="") as fh:
+        rows = [r for r in csv.reader(fh) if r and not r[0].lstrip().startswith("#")]
+    if len(rows) < 3:
+        raise ConfigError(f"{path}: need a header and at least two rows")
+    header = [h.strip() for h in rows[0]]
+    factors: dict[str, tuple[int, float]] = {}
+    problems: list[str] = []
+    for col, name in enumerate(header):
+        for base, family in _CSV_COLUMNS.items():
+            if name.startswith(base + "_"):
+                suffix = name[len(base) + 1:]
+                if suffix in UNIT_FAMILIES[family]:
+                    factors[base] = (col, UNIT_FAMILIES[family][suffix])
+                    break
+                problems.append(
+                    f"{path}: column '{name}' has unknown unit '{suffix}'; allowed: "
+                    + ", ".join(UNIT_FAMILIES[family])
+                )
+                break
+        else:
+            problems.append(f"{path}: unknown column '{name}'; need altitude, density, "
+                            "pressure, temperature with unit suffixes")
+    for base in _CSV_COLUMNS:
+        if base not in factors and not any(f"column '{base}_" in p for p in problems):
+            problems.append(f"{path}: missing column '{base}_<unit>'")
+    if problems:
+        raise ConfigError(problems)
+    out: dict[str, list[float]] = {b: [] for b in _CSV_COLUMNS}
+    for line_no, row in enumerate(rows[1:], start=2):
+        if len(row) != len(header):
+            problems.append(f"{path}: row {line_no} has {len(row)} fields, header has "
+                            f"{len(header)}")
+            continue
+        for base, (col, factor) in factors.items():
+            try:
+                v = float(row[col]) * factor
+            except ValueError:
+                problems.append(f"{path}: row {line_no} column {header[col]}: "
+                                f"{row[col]!r} is not a number")
+                continue
+            if not math.isfinite(v) or (base != "altitude" and v <= 0.0):
+                problems.append(f"{path}: row {line_no} column {header[col]} = {row[col]} must "
+                                "be finite" + ("" if base == "altitude" else " and positive"))
+            out[base].append(v)
+    if problems:
+        raise ConfigError(problems)
+    alt = np.array(out["altitude"])
+    if np.any(np.diff(alt) <= 0.0):
+        raise ConfigError(f"{path}: altitudes must be strictly increasing")
+    return {
+        "altitude_m": alt,
+        "density_kg_m3": np.array(out["density"]),
+        "pressure_pa": np.array(out["pressure"]),
+        "temperature_k": np.array(out["temperature"]),
+    }
+
+
+def _build_tabulated(values, planet, path, context):
+    csv_path = (path.parent / values["profile_csv"]).resolve()
+    prof = read_profile_csv(csv_path)
+    d = _blank(3, _gas_constant(values), values["gamma"], planet.surface_gravity_mps2)
+    d.update(
+        table_altitude_m=prof["altitude_m"],
+        table_log_density=np.log(prof["density_kg_m3"]),
+        table_log_pressure=np.log(prof["pressure_pa"]),
+        table_temperature_k=prof["temperature_k"],
+    )
+    return (AtmosphereModel(**d), float(prof["altitude_m"][0]),
+            float(prof["altitude_m"][-1]))

@@ -1,0 +1,295 @@
+"""Validated loading of TOML config tables with unit-suffixed keys.
+
+Every physical key in a config file carries its unit in its name
+(``surface_pressure_mb``, ``tropopause_altitude_ft``). A loader declares a
+schema of :class:`Field` entries; :func:`parse_table` converts each value to SI
+and collects *every* problem (unknown or misspelled key, missing unit, missing
+required key, wrong type, non-finite or out-of-range value) before raising one
+:class:`ConfigError` that names them all, so a user fixes a file in one pass.
+"""
+
+from __future__ import annotations
+
+import difflib
+import itertools
+import math
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from sim.units import SI_SUFFIX, UNIT_FAMILIES
+
+
+class ConfigError(ValueError):
+    """Bad configuration or bad command-line input.
+
+    Parameters
+    ----------
+    problems : list of str
+        One human-readable message per problem; each names the key, the value,
+        its unit and the allowed range where those apply.
+    source : str, optional
+        The file or command the problems were found in.
+    """
+
+    def __init__(self, problems: list[str] | str, source: str = "") -> None:
+        if isinstance(problems, str):
+            problems = [problems]
+        self.problems = list(problems)
+        self.source = source
+        head = f"{source}: " if source else ""
+        if len(self.problems) == 1:
+            text = head + self.problems[0]
+        else:
+            text = head + f"{len(self.problems)} problems:\n" + "\n".join(
+                f"  - {p}" for p in self.problems
+            )
+        super().__init__(text)
+
+
+@dataclass(frozen=True)
+class Field:
+    """One key of a config table.
+
+    Parameters
+    ----------
+    name : str
+        The key without its unit suffix (``surface_pressure``).
+    family : str
+        Unit family from :data:`sim.units.UNIT_FAMILIES`; ``"dimensionless"``
+        keys have no suffix, ``"text"`` keys hold strings, ``"table"`` keys hold
+        a list of ``[x, y]`` rows, ``"bool"`` keys hold booleans.
+    minimum, maximum : float
+        Allowed range in SI units (inclusive unless ``open_minimum`` /
+        ``open_maximum``).
+    required : bool
+        Whether the key must be present.
+    default : Any
+        Value (SI) used when the key is absent and not required.
+    description : str
+        One line shown in messages and docs.
+    choices : tuple of str
+        Allowed values of a ``"text"`` field (empty: any string).
+    """
+
+    name: str
+    family: str
+    minimum: float = -math.inf
+    maximum: float = math.inf
+    required: bool = True
+    default: Any = None
+    description: str = ""
+    open_minimum: bool = False
+    open_maximum: bool = False
+    choices: tuple[str, ...] = ()
+
+    def keys(self) -> list[str]:
+        """All spellings of this field that carry a valid unit."""
+        if self.family not in UNIT_FAMILIES:
+            return [self.name]
+        return [
+            self.name + ("_" + suffix if suffix else "")
+            for suffix in UNIT_FAMILIES[self.family]
+        ]
+
+    def range_text(self, factor: float = 1.0, suffix: str = "") -> str:
+        """The allowed range expressed in the unit the user wrote."""
+        lo = "(" if self.open_minimum else "["
+        hi = ")" if self.open_maximum else "]"
+        unit = f" {suffix}" if suffix else ""
+        return (
+            f"{lo}{_fmt(self.minimum / factor)}, {_fmt(self.maximum / factor)}{hi}{unit}"
+        )
+
+
+def _fmt(x: float) -> str:
+    if math.isinf(x):
+        return "inf" if x > 0 else "-inf"
+    return f"{x:.6g}"
+
+
+def load_toml(path: str | Path) -> dict[str, Any]:
+    """Read a TOML file, turning syntax errors into :class:`ConfigError`.
+
+    Parameters
+    ----------
+    path : str or Path
+        File to read.
+
+    Returns
+    -------
+    dict
+        The parsed document.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError(f"config file not found: {p}")
+    try:
+        with p.open("rb") as fh:
+            return tomllib.load(fh)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"not valid TOML: {exc}", str(p)) from exc
+
+
+def parse_table(
+    table: dict[str, Any],
+    fields: list[Field],
+    context: str,
+    problems: list[str],
+    ignore: tuple[str, ...] = (),
+) -> dict[str, Any]:
+    """Convert a config table to SI values by a schema, collecting problems.
+
+    Parameters
+    ----------
+    table : dict
+        The raw TOML table.
+    fields : list of Field
+        The schema.
+    context : str
+        Prefix for messages (``"atmosphere G"``).
+    problems : list of str
+        Problems found are appended here; the caller raises once at the end.
+    ignore : tuple of str
+        Keys handled by the caller (e.g. ``kind``).
+
+    Returns
+    -------
+    dict
+        ``{field.name: SI value}`` for every field present or defaulted.
+    """
+    out: dict[str, Any] = {}
+    spelled: dict[str, Field] = {}
+    for f in fields:
+        for k in f.keys():
+            spelled[k] = f
+    seen: dict[str, str] = {}
+    for key, value in table.items():
+        if key in ignore:
+            continue
+        field = spelled.get(key)
+        if field is None:
+            bare = {f.name: f for f in fields if f.family in UNIT_FAMILIES
+                    and f.family != "dimensionless"}
+            if key in bare:
+                f = bare[key]
+                problems.append(
+                    f"{context}: key '{key}' has no unit; write it as one of "
+                    + ", ".join(f"'{k}'" for k in f.keys())
+                )
+                continue
+            close = difflib.get_close_matches(key, list(spelled), n=3, cutoff=0.6)
+            hint = f" (did you mean {', '.join(repr(c) for c in close)}?)" if close else ""
+            problems.append(
+                f"{context}: unknown key '{key}'{hint}; valid keys: "
+                + ", ".join(sorted({f.keys()[0] if len(f.keys()) == 1 else f.name + '_<unit>'
+                                    for f in fields}))
+            )
+            continue
+        if field.name in seen:
+            problems.append(
+                f"{context}: '{key}' and '{seen[field.name]}' both set {field.name}; give one"
+            )
+            continue
+        seen[field.name] = key
+        converted = _convert(key, value, field, context, problems)
+        if converted is not None:
+            out[field.name] = converted
+    for f in fields:
+        if f.name in out or f.name in seen:
+            continue
+        if f.required:
+            problems.append(
+                f"{context}: missing required key "
+                + (" or ".join(f"'{k}'" for k in f.keys()))
+                + (f" ({f.description})" if f.description else "")
+            )
+        else:
+            out[f.name] = f.default
+    return out
+
+
+def _convert(
+    key: str, value: Any, field: Field, context: str, problems: list[str]
+) -> Any:
+    fam = field.family
+    if fam == "text":
+        if not isinstance(value, str):
+            problems.append(f"{context}: '{key}' must be a string, got {value!r}")
+            return None
+        if field.choices and value not in field.choices:
+            problems.append(
+                f"{context}: '{key}' = {value!r} is not one of "
+                + ", ".join(repr(c) for c in field.choices)
+            )
+            return None
+        return value
+    if fam == "bool":
+        if not isinstance(value, bool):
+            problems.append(f"{context}: '{key}' must be true or false, got {value!r}")
+            return None
+        return value
+    if fam == "table":
+        return _convert_table(key, value, field, context, problems)
+    suffix = key[len(field.name) + 1:] if len(key) > len(field.name) else ""
+    factor = UNIT_FAMILIES[fam][suffix]
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        problems.append(
+            f"{context}: '{key}' must be a number, got {value!r}"
+        )
+        return None
+    x = float(value)
+    if not math.isfinite(x):
+        problems.append(f"{context}: '{key}' = {value!r} is not finite")
+        return None
+    si = x * factor
+    lo_bad = si < field.minimum or (field.open_minimum and si == field.minimum)
+    hi_bad = si > field.maximum or (field.open_maximum and si == field.maximum)
+    if lo_bad or hi_bad:
+        unit_txt = suffix if suffix else "(dimensionless)"
+        problems.append(
+            f"{context}: '{key}' = {value!r} {unit_txt} is out of range; allowed "
+            + field.range_text(factor, suffix)
+            + (f" ({field.description})" if field.description else "")
+        )
+        return None
+    return si
+
+
+def _convert_table(
+    key: str, value: Any, field: Field, context: str, problems: list[str]
+) -> tuple[tuple[float, ...], tuple[float, ...]] | None:
+    if not isinstance(value, list) or len(value) < 1:
+        problems.append(f"{context}: '{key}' must be a non-empty list of [x, y] rows")
+        return None
+    xs: list[float] = []
+    ys: list[float] = []
+    for i, row in enumerate(value):
+        if (
+            not isinstance(row, list)
+            or len(row) != 2
+            or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in row)
+        ):
+            problems.append(f"{context}: '{key}' row {i} must be [x, y] numbers, got {row!r}")
+            return None
+        x, y = float(row[0]), float(row[1])
+        if not (math.isfinite(x) and math.isfinite(y)):
+            problems.append(f"{context}: '{key}' row {i} = {row!r} is not finite")
+            return None
+        xs.append(x)
+        ys.append(y)
+    if any(b <= a for a, b in itertools.pairwise(xs)):
+        problems.append(f"{context}: '{key}' x values must be strictly increasing")
+        return None
+    if any(not (field.minimum <= y <= field.maximum) for y in ys):
+        problems.append(
+            f"{context}: '{key}' y values must lie in {field.range_text()}"
+        )
+        return None
+    return tuple(xs), tuple(ys)
+
+
+def si_suffix(family: str) -> str:
+    """The SI suffix used for a family in messages."""
+    return SI_SUFFIX.get(family, "")

@@ -1,0 +1,232 @@
+"""Planar 3-DOF point-mass entry dynamics (SI, scalar, numba-compatible).
+
+State: speed V (m/s), flight-path angle gamma (rad, negative below the local
+horizontal, -pi/2 = vertical descent), geometric altitude h (m) and surface
+downrange x (m). Over a spherical non-rotating planet of radius R, with
+r = R + h (Vinh, *Hypersonic and Planetary Entry Flight Mechanics*, 1980,
+Eqs 2.6 without rotation)::
+
+    dV/dt     = -D/m - g sin(gamma)
+    dgamma/dt = L/(m V) - (g/V - V/r) cos(gamma)
+    dh/dt     = V sin(gamma)
+    dx/dt     = V cos(gamma) R / r
+
+The flat-planet option drops the curvature terms (V/r and R/r -> 1). Gravity
+is inverse-square g0 (R/r)^2, constant g0, or zero. Drag per unit mass is
+D/m = rho V^2 C_D(M) / (2 m/A); lift is (L/D) D.
+
+:func:`rhs` and :func:`rk4_step` use only scalar arithmetic, ``math`` and
+NamedTuples, so ``numba.njit`` compiles the same source (checked bit for bit
+in the tests).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from sim.atmosphere import AtmosphereModel, atmosphere_state
+
+#: Gravity models (values are part of the compiled interface).
+GRAVITY_NONE = 0
+GRAVITY_CONSTANT = 1
+GRAVITY_INVERSE_SQUARE = 2
+GRAVITY_MODELS = {"none": GRAVITY_NONE, "constant": GRAVITY_CONSTANT,
+                  "inverse_square": GRAVITY_INVERSE_SQUARE}
+
+
+class TrajectoryState(NamedTuple):
+    """Point-mass state (or its time derivative, per second)."""
+
+    velocity_mps: float
+    flight_path_angle_rad: float
+    altitude_m: float
+    downrange_m: float
+
+
+class DynamicsParams(NamedTuple):
+    """Everything the right-hand side needs, SI.
+
+    Attributes
+    ----------
+    planet_radius_m : float
+        R, m.
+    surface_gravity_mps2 : float
+        g0, m/s^2.
+    gravity_model : int
+        ``GRAVITY_NONE``, ``GRAVITY_CONSTANT`` or ``GRAVITY_INVERSE_SQUARE``.
+    flat_planet : bool
+        Drop curvature terms.
+    mass_over_area_kg_m2 : float
+        m/A, or m/(C_D A) when the C_D table is the single value 1.
+    cd_mach, cd_values : numpy.ndarray
+        C_D(Mach) table, linear between points, end values held outside it
+        (runs are range-checked before they start).
+    lift_to_drag : float
+        L/D.
+    atmosphere : AtmosphereModel
+        The atmosphere.
+    """
+
+    planet_radius_m: float
+    surface_gravity_mps2: float
+    gravity_model: int
+    flat_planet: bool
+    mass_over_area_kg_m2: float
+    cd_mach: np.ndarray
+    cd_values: np.ndarray
+    lift_to_drag: float
+    atmosphere: AtmosphereModel
+
+
+def drag_coefficient(params: DynamicsParams, mach: float) -> float:
+    """C_D at a Mach number by linear interpolation in the vehicle's table."""
+    xs = params.cd_mach
+    ys = params.cd_values
+    n = xs.shape[0]
+    if n == 1 or mach <= xs[0]:
+        return float(ys[0])
+    if mach >= xs[n - 1]:
+        return float(ys[n - 1])
+    i = 0
+    while mach >= xs[i + 1]:
+        i += 1
+    w = (mach - float(xs[i])) / (float(xs[i + 1]) - float(xs[i]))
+    return float(ys[i]) + w * (float(ys[i + 1]) - float(ys[i]))
+
+
+def gravity(params: DynamicsParams, altitude_m: float) -> float:
+    """Gravitational acceleration at an altitude, m/s^2."""
+    if params.gravity_model == GRAVITY_INVERSE_SQUARE:
+        ratio = params.planet_radius_m / (params.planet_radius_m + altitude_m)
+        return params.surface_gravity_mps2 * ratio * ratio
+    if params.gravity_model == GRAVITY_CONSTANT:
+        return params.surface_gravity_mps2
+    return 0.0
+
+
+class AeroConditions(NamedTuple):
+    """Aerodynamic conditions at a state."""
+
+    drag_per_mass_mps2: float
+    lift_per_mass_mps2: float
+    mach: float
+    dynamic_pressure_pa: float
+    density_kg_m3: float
+    sound_speed_mps: float
+
+
+def aero_conditions(state: TrajectoryState, params: DynamicsParams) -> AeroConditions:
+    """Drag and lift per unit mass, Mach, dynamic pressure, density and sound speed.
+
+    The drag per unit mass D/m is what an axial accelerometer on a non-lifting
+    body senses (specific force), not -dV/dt, which also holds gravity.
+
+    Parameters
+    ----------
+    state : TrajectoryState
+        Current state, SI.
+    params : DynamicsParams
+        Vehicle, planet and atmosphere.
+    """
+    density, _, _, sound_speed = atmosphere_state(params.atmosphere, state.altitude_m)
+    v = state.velocity_mps
+    q = 0.5 * density * v * v
+    mach = v / sound_speed
+    drag = q * drag_coefficient(params, mach) / params.mass_over_area_kg_m2
+    return AeroConditions(drag, params.lift_to_drag * drag, mach, q, density, sound_speed)
+
+
+def sensed_deceleration(state: TrajectoryState, params: DynamicsParams) -> float:
+    """Axial specific force D/m, m/s^2 (positive while decelerating)."""
+    return aero_conditions(state, params).drag_per_mass_mps2
+
+
+def rhs(state: TrajectoryState, params: DynamicsParams) -> TrajectoryState:
+    """Time derivative of the state (equations in the module docstring).
+
+    Parameters
+    ----------
+    state : TrajectoryState
+        V (m/s), gamma (rad), h (m), x (m).
+    params : DynamicsParams
+        Model.
+
+    Returns
+    -------
+    TrajectoryState
+        (dV/dt m/s^2, dgamma/dt rad/s, dh/dt m/s, dx/dt m/s).
+    """
+    aero = aero_conditions(state, params)
+    v = state.velocity_mps
+    sin_g = math.sin(state.flight_path_angle_rad)
+    cos_g = math.cos(state.flight_path_angle_rad)
+    g = gravity(params, state.altitude_m)
+    if params.flat_planet:
+        centrifugal = 0.0
+        ground_factor = 1.0
+    else:
+        r = params.planet_radius_m + state.altitude_m
+        centrifugal = v / r
+        ground_factor = params.planet_radius_m / r
+    dv = -aero.drag_per_mass_mps2 - g * sin_g
+    dgamma = aero.lift_per_mass_mps2 / v - (g / v - centrifugal) * cos_g
+    dh = v * sin_g
+    dx = v * cos_g * ground_factor
+    return TrajectoryState(dv, dgamma, dh, dx)
+
+
+def rk4_step(state: TrajectoryState, dt_s: float, params: DynamicsParams) -> TrajectoryState:
+    """One classical fourth-order Runge-Kutta step.
+
+    Parameters
+    ----------
+    state : TrajectoryState
+        State at t.
+    dt_s : float
+        Step, s.
+    params : DynamicsParams
+        Model.
+
+    Returns
+    -------
+    TrajectoryState
+        State at t + dt.
+    """
+    h2 = 0.5 * dt_s
+    k1 = rhs(state, params)
+    s2 = TrajectoryState(
+        state.velocity_mps + h2 * k1.velocity_mps,
+        state.flight_path_angle_rad + h2 * k1.flight_path_angle_rad,
+        state.altitude_m + h2 * k1.altitude_m,
+        state.downrange_m + h2 * k1.downrange_m,
+    )
+    k2 = rhs(s2, params)
+    s3 = TrajectoryState(
+        state.velocity_mps + h2 * k2.velocity_mps,
+        state.flight_path_angle_rad + h2 * k2.flight_path_angle_rad,
+        state.altitude_m + h2 * k2.altitude_m,
+        state.downrange_m + h2 * k2.downrange_m,
+    )
+    k3 = rhs(s3, params)
+    s4 = TrajectoryState(
+        state.velocity_mps + dt_s * k3.velocity_mps,
+        state.flight_path_angle_rad + dt_s * k3.flight_path_angle_rad,
+        state.altitude_m + dt_s * k3.altitude_m,
+        state.downrange_m + dt_s * k3.downrange_m,
+    )
+    k4 = rhs(s4, params)
+    w = dt_s / 6.0
+    return TrajectoryState(
+        state.velocity_mps
+        + w * (k1.velocity_mps + 2.0 * k2.velocity_mps + 2.0 * k3.velocity_mps + k4.velocity_mps),
+        state.flight_path_angle_rad
+        + w * (k1.flight_path_angle_rad + 2.0 * k2.flight_path_angle_rad
+               + 2.0 * k3.flight_path_angle_rad + k4.flight_path_angle_rad),
+        state.altitude_m
+        + w * (k1.altitude_m + 2.0 * k2.altitude_m + 2.0 * k3.altitude_m + k4.altitude_m),
+        state.downrange_m
+        + w * (k1.downrange_m + 2.0 * k2.downrange_m + 2.0 * k3.downrange_m + k4.downrange_m),
+    )

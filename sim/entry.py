@@ -1,0 +1,101 @@
+"""An entry case: atmosphere, vehicle, planet options and entry state, validated.
+
+This is the small, checked front door to :mod:`sim.dynamics`: it turns names
+and paper-unit values into :class:`~sim.dynamics.DynamicsParams` and an
+initial :class:`~sim.dynamics.TrajectoryState`, rejecting bad values with a
+:class:`~sim.config.ConfigError` that names key, value, unit and range.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from sim.atmosphere import Atmosphere, atmosphere_state
+from sim.config import ConfigError
+from sim.dynamics import GRAVITY_MODELS, DynamicsParams, TrajectoryState
+from sim.vehicle import Vehicle
+
+
+@dataclass(frozen=True)
+class EntryCase:
+    """A ballistic (or lifting) entry to integrate.
+
+    Attributes
+    ----------
+    atmosphere : Atmosphere
+        Atmosphere (and through it, the planet).
+    vehicle : Vehicle
+        Drag and lift.
+    entry_velocity_mps : float
+        V_E, m/s (> 0).
+    entry_flight_path_angle_rad : float
+        theta_E, rad, negative downward, in [-pi/2, pi/2].
+    entry_altitude_m : float
+        h_E, m, inside the atmosphere's range and above the surface.
+    gravity_model : str
+        ``"inverse_square"``, ``"constant"`` or ``"none"``.
+    flat_planet : bool
+        Drop the curvature terms.
+    """
+
+    atmosphere: Atmosphere
+    vehicle: Vehicle
+    entry_velocity_mps: float
+    entry_flight_path_angle_rad: float
+    entry_altitude_m: float
+    gravity_model: str = "inverse_square"
+    flat_planet: bool = False
+
+    def __post_init__(self) -> None:
+        problems: list[str] = []
+        v = self.entry_velocity_mps
+        if not (math.isfinite(v) and 0.0 < v <= 2.0e4):
+            problems.append(f"entry_velocity = {v!r} m/s is out of range; allowed (0, 20000] m/s")
+        g = self.entry_flight_path_angle_rad
+        if not (math.isfinite(g) and abs(g) <= math.pi / 2):
+            problems.append(
+                f"entry_flight_path_angle = {math.degrees(g) if math.isfinite(g) else g!r} deg "
+                "is out of range; allowed [-90, 90] deg"
+            )
+        h = self.entry_altitude_m
+        a = self.atmosphere
+        if not (math.isfinite(h) and max(0.0, a.min_altitude_m) < h <= a.max_altitude_m):
+            problems.append(
+                f"entry_altitude = {h!r} m is out of range for atmosphere '{a.name}'; allowed "
+                f"({max(0.0, a.min_altitude_m):.6g}, {a.max_altitude_m:.6g}] m"
+                + (" (below the surface)" if math.isfinite(h) and h <= 0.0 else "")
+            )
+        if self.gravity_model not in GRAVITY_MODELS:
+            problems.append(
+                f"gravity_model = {self.gravity_model!r} is not one of "
+                + ", ".join(repr(k) for k in GRAVITY_MODELS)
+            )
+        if problems:
+            raise ConfigError(problems)
+        _, _, _, sound = atmosphere_state(a.model, h)
+        # margin: gravity can speed a shallow entry up a little before drag builds
+        self.vehicle.check_mach_range(1.1 * v / sound)
+
+    def params(self) -> DynamicsParams:
+        """The dynamics parameters of this case."""
+        return DynamicsParams(
+            planet_radius_m=self.atmosphere.planet.radius_m,
+            surface_gravity_mps2=self.atmosphere.planet.surface_gravity_mps2,
+            gravity_model=GRAVITY_MODELS[self.gravity_model],
+            flat_planet=self.flat_planet,
+            mass_over_area_kg_m2=self.vehicle.mass_over_area_kg_m2,
+            cd_mach=self.vehicle.cd_mach,
+            cd_values=self.vehicle.cd_values,
+            lift_to_drag=self.vehicle.lift_to_drag,
+            atmosphere=self.atmosphere.model,
+        )
+
+    def initial_state(self) -> TrajectoryState:
+        """The entry state."""
+        return TrajectoryState(
+            float(self.entry_velocity_mps),
+            float(self.entry_flight_path_angle_rad),
+            float(self.entry_altitude_m),
+            0.0,
+        )

@@ -1,0 +1,150 @@
+"""Entry vehicle: mass per area, drag coefficient against Mach, lift-to-drag.
+
+Read from ``configs/vehicles/*.toml``. Two drag forms:
+
+* constant C_D: ``m_over_cda_slug_ft2`` (or ``_kg_m2``), the ballistic
+  parameter m/(C_D A) of the second note;
+* C_D(Mach): ``mass_over_area_kg_m2`` (m/A) and ``cd_mach_table`` rows
+  ``[Mach, C_D]`` starting at Mach 0, linear between rows. A run whose Mach
+  leaves the table is rejected before it starts (see :func:`check_mach_range`).
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from sim.config import ConfigError, Field, load_toml, parse_table
+
+
+@dataclass(frozen=True)
+class Vehicle:
+    """Aerodynamic description of a point-mass entry vehicle.
+
+    Attributes
+    ----------
+    name : str
+        Registry name.
+    mass_over_area_kg_m2 : float
+        m/A, kg/m^2; with constant C_D this is m/(C_D A) and the C_D table is [1].
+    cd_mach : numpy.ndarray
+        Mach breakpoints of the C_D table.
+    cd_values : numpy.ndarray
+        C_D at the breakpoints.
+    lift_to_drag : float
+        L/D (lift in the trajectory plane, positive up).
+    """
+
+    name: str
+    mass_over_area_kg_m2: float
+    cd_mach: np.ndarray
+    cd_values: np.ndarray
+    lift_to_drag: float = 0.0
+    description: str = ""
+
+    @property
+    def constant_cd(self) -> bool:
+        """True when drag is m/(C_D A) with constant C_D."""
+        return self.cd_mach.size == 1
+
+    def check_mach_range(self, max_mach: float) -> None:
+        """Reject a run whose Mach exceeds the C_D table.
+
+        Parameters
+        ----------
+        max_mach : float
+            Largest Mach number the run can reach (entry Mach with margin).
+        """
+        if not self.constant_cd and max_mach > float(self.cd_mach[-1]):
+            raise ConfigError(
+                f"vehicle '{self.name}': cd_mach_table ends at Mach {self.cd_mach[-1]:.6g} "
+                f"but the run reaches Mach {max_mach:.6g}; extend the table"
+            )
+
+
+def constant_cd_vehicle(
+    m_over_cda_kg_m2: float, lift_to_drag: float = 0.0, name: str = "custom"
+) -> Vehicle:
+    """A vehicle with constant C_D given by its ballistic parameter m/(C_D A), kg/m^2."""
+    if not (m_over_cda_kg_m2 > 0.0 and np.isfinite(m_over_cda_kg_m2)):
+        raise ConfigError(
+            f"m_over_cda = {m_over_cda_kg_m2!r} kg/m^2 must be finite and > 0"
+        )
+    return Vehicle(name, float(m_over_cda_kg_m2), np.zeros(1), np.ones(1), float(lift_to_drag))
+
+
+_FIELDS = [
+    Field("m_over_cda", "mass_per_area", 0.0, 1e5, required=False, open_minimum=True,
+          description="ballistic parameter m/(C_D A), constant C_D"),
+    Field("mass_over_area", "mass_per_area", 0.0, 1e6, required=False, open_minimum=True,
+          description="m/A, with cd_mach_table"),
+    Field("cd_mach_table", "table", 0.0, 10.0, required=False,
+          description="rows [Mach, C_D], Mach from 0, C_D in (0, 10]"),
+    Field("lift_to_drag", "dimensionless", -2.0, 2.0, required=False, default=0.0,
+          description="L/D"),
+    Field("description", "text", required=False, default=""),
+]
+
+
+def vehicles_dir() -> Path:
+    """The ``configs/vehicles`` folder."""
+    env = os.environ.get("CHUTE_CONFIGS")
+    root = Path(env) if env else Path(__file__).resolve().parents[1] / "configs"
+    return root / "vehicles"
+
+
+def available_vehicles() -> list[str]:
+    """Names of the vehicles in ``configs/vehicles``."""
+    return sorted(p.stem for p in vehicles_dir().glob("*.toml"))
+
+
+def load_vehicle(name_or_path: str | Path) -> Vehicle:
+    """Load a vehicle by registry name or TOML path.
+
+    Raises
+    ------
+    ConfigError
+        Unknown vehicle, unknown keys, missing units, out-of-range values, or
+        both / neither drag forms given.
+    """
+    text = str(name_or_path)
+    if text.endswith(".toml") or os.sep in text:
+        path = Path(text)
+    else:
+        path = vehicles_dir() / f"{text}.toml"
+        if not path.is_file():
+            raise ConfigError(
+                f"unknown vehicle '{text}'; valid: {', '.join(available_vehicles())}"
+            )
+    context = f"vehicle '{path.stem}' ({path})"
+    problems: list[str] = []
+    v = parse_table(load_toml(path), _FIELDS, context, problems)
+    const = v.get("m_over_cda") is not None
+    table = v.get("cd_mach_table") is not None or v.get("mass_over_area") is not None
+    if not problems:
+        if const and table:
+            problems.append(f"{context}: give either m_over_cda_* or mass_over_area_* with "
+                            "cd_mach_table, not both")
+        elif not const and not table:
+            problems.append(f"{context}: missing drag: give m_over_cda_<unit> or "
+                            "mass_over_area_<unit> with cd_mach_table")
+        elif table and (v.get("cd_mach_table") is None or v.get("mass_over_area") is None):
+            problems.append(f"{context}: cd_mach_table and mass_over_area_<unit> go together")
+        elif table:
+            mach, cd = v["cd_mach_table"]
+            if mach[0] != 0.0:
+                problems.append(f"{context}: cd_mach_table must start at Mach 0")
+            if min(cd) <= 0.0:
+                problems.append(f"{context}: cd_mach_table C_D values must be > 0")
+    if problems:
+        raise ConfigError(problems)
+    if const:
+        veh = constant_cd_vehicle(v["m_over_cda"], v["lift_to_drag"], path.stem)
+        return Vehicle(veh.name, veh.mass_over_area_kg_m2, veh.cd_mach, veh.cd_values,
+                       veh.lift_to_drag, v["description"])
+    mach, cd = v["cd_mach_table"]
+    return Vehicle(path.stem, v["mass_over_area"], np.array(mach), np.array(cd),
+                   v["lift_to_drag"], v["description"])
