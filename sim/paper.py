@@ -112,7 +112,7 @@ class Table1Row:
     entry_angle_deg: float
     events: TrajectoryEvents
     tropopause_altitude_m: float
-    velocity_no_gravity_mps: float
+    velocity_flat_no_gravity_mps: float
     velocity_flat_mps: float
     velocity_allen_eggers_mps: float
 
@@ -142,7 +142,7 @@ class Table1Row:
             "dynamic_pressure_psf": c.dynamic_pressure_pa / LBF_FT2_PA,
             "heating_ratio_n3": c.heating_ratio_n3,
             "heating_ratio_n3_5": c.heating_ratio_n3_5,
-            "velocity_fps_no_gravity": self.velocity_no_gravity_mps / FT_M,
+            "velocity_fps_flat_no_gravity": self.velocity_flat_no_gravity_mps / FT_M,
             "velocity_fps_flat_planet": self.velocity_flat_mps / FT_M,
             "velocity_fps_allen_eggers": self.velocity_allen_eggers_mps / FT_M,
         }
@@ -151,9 +151,11 @@ class Table1Row:
 def table1(cases: tuple[tuple[str, float], ...] = TABLE1_CASES) -> list[Table1Row]:
     """Compute Table 1: the 12%-after-peak point of each case.
 
-    Each row also carries the same case with gravity off and on a flat planet
-    (to show what gravity and curvature change) and the Allen-Eggers value
-    0.097340 V_E that an exponential atmosphere without gravity would give.
+    Each row also carries the same case on a flat planet with gravity and on a
+    flat planet without gravity (the closed forms' assumptions, in the real
+    two-layer atmosphere), so that curvature (full - flat) and gravity (flat -
+    flat without gravity) can be told apart, and the Allen-Eggers value
+    0.097340 V_E that an exponential atmosphere would give.
     """
     heating = hyperflo_reference()
     post_root = allen_eggers.velocity_ratios(PAPER_RATIO).post_peak
@@ -161,14 +163,14 @@ def table1(cases: tuple[tuple[str, float], ...] = TABLE1_CASES) -> list[Table1Ro
     for name, angle in cases:
         atm = load_atmosphere(name)
         main = run_case(paper_case(atm, angle), heating)
-        no_g = run_case(paper_case(atm, angle, gravity_model="none"))
+        no_g = run_case(paper_case(atm, angle, gravity_model="none", flat_planet=True))
         flat = run_case(paper_case(atm, angle, flat_planet=True))
         rows.append(Table1Row(
             atmosphere=name,
             entry_angle_deg=angle,
             events=main,
             tropopause_altitude_m=atm.model.tropopause_altitude_m,
-            velocity_no_gravity_mps=_crossing_velocity(no_g),
+            velocity_flat_no_gravity_mps=_crossing_velocity(no_g),
             velocity_flat_mps=_crossing_velocity(flat),
             velocity_allen_eggers_mps=post_root * PAPER_ENTRY_VELOCITY_MPS,
         ))

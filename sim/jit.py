@@ -1,0 +1,53 @@
+"""Compile the project's scalar functions with numba, call tree and all.
+
+The physics core (and the flight software's ``step``) are plain Python
+functions that call each other through module globals. ``numba.njit`` cannot
+call a plain Python function, so :func:`compile_function` clones each function
+with a globals dict in which every project function it calls is replaced by
+its own compiled clone, recursively, then compiles the clone. The source stays
+plain Python (``flightsw`` keeps importing only the standard library) and the
+interpreted and compiled runs execute the same code.
+"""
+
+from __future__ import annotations
+
+import types
+from typing import Any
+
+_PROJECT_PREFIXES = ("sim.", "flightsw.")
+_cache: dict[Any, Any] = {}
+
+
+def _is_project_function(obj: object) -> bool:
+    return isinstance(obj, types.FunctionType) and (obj.__module__ or "").startswith(
+        _PROJECT_PREFIXES
+    )
+
+
+def compile_function(fn: types.FunctionType) -> Any:
+    """Return ``numba.njit`` of ``fn`` with its project callees compiled too.
+
+    Parameters
+    ----------
+    fn : function
+        A numba-compatible project function (e.g. :func:`sim.dynamics.rk4_step`).
+
+    Returns
+    -------
+    numba dispatcher
+        Compiled lazily on first call; cached per function.
+    """
+    import numba  # deferred: only compiled runs pay for the import
+
+    if fn in _cache:
+        return _cache[fn]
+    env = dict(fn.__globals__)
+    for name in fn.__code__.co_names:
+        obj = env.get(name)
+        if _is_project_function(obj) and obj is not fn:
+            env[name] = compile_function(obj)
+    clone = types.FunctionType(fn.__code__, env, fn.__name__, fn.__defaults__, fn.__closure__)
+    clone.__doc__ = fn.__doc__
+    compiled = numba.njit(clone)
+    _cache[fn] = compiled
+    return compiled

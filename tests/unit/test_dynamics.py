@@ -1,0 +1,108 @@
+"""3-DOF dynamics: conservation laws, RK4 order, RK4 against DOP853, input checks."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from sim.atmosphere import exponential_model, load_atmosphere
+from sim.config import ConfigError
+from sim.dynamics import (
+    GRAVITY_INVERSE_SQUARE,
+    DynamicsParams,
+    TrajectoryState,
+    rk4_step,
+)
+from sim.entry import EntryCase
+from sim.trajectory import integrate_fixed, integrate_reference
+from sim.units import FT_M
+from sim.vehicle import constant_cd_vehicle
+
+MARS_R = 11.1e6 * FT_M
+MARS_G = 12.30 * FT_M
+
+
+def vacuum_params(flat: bool = False) -> DynamicsParams:
+    # zero density: the drag-free two-body problem
+    atm = exponential_model(0.0, 1e-4, 191.0, 1.3, MARS_G)
+    return DynamicsParams(MARS_R, MARS_G, GRAVITY_INVERSE_SQUARE, flat, 30.0,
+                          np.zeros(1), np.ones(1), 0.0, atm)
+
+
+def test_drag_free_sphere_conserves_energy_and_angular_momentum() -> None:
+    p = vacuum_params()
+    mu = MARS_G * MARS_R**2
+    s = TrajectoryState(3600.0, math.radians(12.0), 200e3, 0.0)
+
+    def invariants(st: TrajectoryState) -> tuple[float, float]:
+        r = MARS_R + st.altitude_m
+        return (0.5 * st.velocity_mps**2 - mu / r,
+                r * st.velocity_mps * math.cos(st.flight_path_angle_rad))
+
+    e0, h0 = invariants(s)
+    for _ in range(3000):  # 3000 s of a sub-orbital arc with a 1 s step
+        s = rk4_step(s, 1.0, p)
+    e1, h1 = invariants(s)
+    assert s.altitude_m > 200e3  # it went up and over: a real test of the arc
+    assert e1 == pytest.approx(e0, rel=1e-9)
+    assert h1 == pytest.approx(h0, rel=1e-9)
+
+
+def test_rk4_converges_at_fourth_order() -> None:
+    atm = load_atmosphere("J-exp")
+    case = EntryCase(atm, constant_cd_vehicle(31.4), 7620.0, math.radians(-30), 120e3)
+    params, s0 = case.params(), case.initial_state()
+    t_end = 60.0
+    ref = integrate_reference(params, s0, t_end + 1, rtol=1e-13).state(t_end)
+    errors = []
+    for dt in (0.4, 0.2, 0.1):
+        tr = integrate_fixed(params, s0, dt, t_end)
+        errors.append(abs(tr.velocity_mps[-1] - ref.velocity_mps))
+    assert errors[0] / errors[1] == pytest.approx(16.0, rel=0.1)
+    assert errors[1] / errors[2] == pytest.approx(16.0, rel=0.1)
+
+
+def test_rk4_agrees_with_dop853_through_the_pulse() -> None:
+    case = EntryCase(load_atmosphere("J"), constant_cd_vehicle(31.4), 7620.0,
+                     math.radians(-60), 1.089e6 * FT_M)
+    params, s0 = case.params(), case.initial_state()
+    tr = integrate_fixed(params, s0, 0.01, 80.0)
+    ref = integrate_reference(params, s0, 81.0)
+    for k in range(0, tr.time_s.size, 500):
+        r = ref.state(float(tr.time_s[k]))
+        assert tr.velocity_mps[k] == pytest.approx(r.velocity_mps, rel=1e-9)
+        assert tr.altitude_m[k] == pytest.approx(r.altitude_m, rel=1e-9, abs=1e-4)
+
+
+def test_time_is_an_integer_step_count() -> None:
+    case = EntryCase(load_atmosphere("J"), constant_cd_vehicle(31.4), 7620.0,
+                     math.radians(-60), 1.089e6 * FT_M)
+    tr = integrate_fixed(case.params(), case.initial_state(), 0.01, 10.0)
+    assert tr.time_s[-1] == 1000 * 0.01  # k * dt, not a sum of 1000 floats
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "needle"),
+    [
+        ({"entry_flight_path_angle_rad": math.radians(-95)}, "allowed [-90, 90] deg"),
+        ({"entry_velocity_mps": -1.0}, "entry_velocity = -1.0 m/s is out of range"),
+        ({"entry_altitude_m": -10.0}, "below the surface"),
+        ({"entry_altitude_m": math.nan}, "entry_altitude = nan"),
+        ({"gravity_model": "flat"}, "gravity_model = 'flat'"),
+    ],
+)
+def test_entry_case_rejects_bad_values(kwargs: dict, needle: str) -> None:
+    base = dict(atmosphere=load_atmosphere("J"), vehicle=constant_cd_vehicle(31.4),
+                entry_velocity_mps=7620.0, entry_flight_path_angle_rad=-1.0,
+                entry_altitude_m=3e5)
+    base.update(kwargs)
+    with pytest.raises(ConfigError) as err:
+        EntryCase(**base)
+    assert needle in str(err.value)
+
+
+def test_negative_ballistic_parameter_rejected() -> None:
+    with pytest.raises(ConfigError, match="m_over_cda"):
+        constant_cd_vehicle(-0.2)

@@ -1,0 +1,80 @@
+"""The physics core's scalar functions compile with numba.njit and give the
+interpreted results bit for bit (the campaign kernel relies on it)."""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+import pytest
+
+from sim.atmosphere import atmosphere_state, load_atmosphere
+from sim.dynamics import TrajectoryState, rhs, rk4_step
+from sim.entry import EntryCase
+from sim.jit import compile_function
+from sim.units import FT_M
+from sim.vehicle import Vehicle, constant_cd_vehicle
+
+atmosphere_state_c = compile_function(atmosphere_state)
+rhs_c = compile_function(rhs)
+rk4_step_c = compile_function(rk4_step)
+
+
+def integrate_py(state, dt, params, n):
+    for _ in range(n):
+        state = rk4_step(state, dt, params)
+    return state
+
+
+_step = rk4_step_c
+
+
+@numba.njit
+def integrate_c(state, dt, params, n):
+    for _ in range(n):
+        state = _step(state, dt, params)
+    return state
+
+
+NAMES = ["G", "H", "I", "J", "J-exp", "us1962", "us_standard_tabulated"]
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_atmosphere_bit_identical(name: str) -> None:
+    atm = load_atmosphere(name)
+    rng = np.random.default_rng(1)
+    for h in rng.uniform(0.0, min(atm.max_altitude_m, 4e5), 300):
+        assert atmosphere_state_c(atm.model, float(h)) == atmosphere_state(atm.model, float(h))
+
+
+def table_vehicle() -> Vehicle:
+    return Vehicle("t", 400.0, np.array([0.0, 1.0, 2.0, 5.0, 60.0]),
+                   np.array([0.9, 1.1, 1.5, 1.6, 1.55]), 0.1)
+
+
+@pytest.mark.parametrize("name", NAMES)
+@pytest.mark.parametrize("vehicle", ["constant", "table"])
+def test_rhs_and_rk4_bit_identical(name: str, vehicle: str) -> None:
+    atm = load_atmosphere(name)
+    veh = constant_cd_vehicle(31.4) if vehicle == "constant" else table_vehicle()
+    top = min(atm.max_altitude_m, 3.3e5)
+    case = EntryCase(atm, veh, 7000.0, math.radians(-45), top * 0.99)
+    params = case.params()
+    rng = np.random.default_rng(2)
+    for _ in range(200):
+        s = TrajectoryState(float(rng.uniform(100, 7600)), float(rng.uniform(-1.5, 0.3)),
+                            float(rng.uniform(100, top * 0.99)), float(rng.uniform(0, 1e6)))
+        assert rhs_c(s, params) == rhs(s, params)
+        assert rk4_step_c(s, 0.01, params) == rk4_step(s, 0.01, params)
+
+
+def test_trajectory_bit_identical() -> None:
+    case = EntryCase(load_atmosphere("G"), constant_cd_vehicle(31.4), 7620.0,
+                     math.radians(-40), 1.089e6 * FT_M)
+    p, s0 = case.params(), case.initial_state()
+    n = 9000  # through the peak and into the troposphere
+    a = integrate_c(s0, 0.01, p, n)
+    b = integrate_py(s0, 0.01, p, n)
+    assert a.altitude_m < case.atmosphere.model.tropopause_altitude_m
+    assert tuple(a) == tuple(b)
