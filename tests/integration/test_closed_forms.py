@@ -28,8 +28,8 @@ RHO0 = 0.05  # kg/m3: puts the 12% point of a vertical entry ~10 km up
 
 def exponential_atmosphere() -> Atmosphere:
     mars = load_atmosphere("J").planet
-    return Atmosphere("test-exp", exponential_model(RHO0, BETA, 265.6, 1.4, mars.surface_gravity_mps2),
-                      mars, 0.0, 5e6)
+    model = exponential_model(RHO0, BETA, 265.6, 1.4, mars.surface_gravity_mps2)
+    return Atmosphere("test-exp", model, mars, 0.0, 5e6)
 
 
 @pytest.fixture(scope="module", params=[-90.0, -40.0])
