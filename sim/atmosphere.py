@@ -36,7 +36,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from sim.config import ConfigError, Field, load_toml, parse_table
+from sim.config import ConfigError, Field, configs_dir, load_toml, parse_table
 from sim.planet import Planet, load_planet
 from sim.units import UNIT_FAMILIES, UNIVERSAL_GAS_CONSTANT_J_KMOLK
 
@@ -261,17 +261,9 @@ class Atmosphere:
 # ---------------------------------------------------------------- registry
 
 
-def configs_dir() -> Path:
-    """The configs directory (``$CHUTE_CONFIGS`` or the repository's ``configs/``)."""
-    env = os.environ.get("CHUTE_CONFIGS")
-    if env:
-        return Path(env)
-    return Path(__file__).resolve().parents[1] / "configs"
-
-
 def atmosphere_files() -> dict[str, Path]:
     """Registry name -> TOML file for every ``configs/atmospheres/*.toml``."""
-    folder = configs_dir() / "atmospheres"
+    folder = configs_dir("atmospheres")
     return {p.stem: p for p in sorted(folder.glob("*.toml"))}
 
 

@@ -13,12 +13,13 @@ from __future__ import annotations
 import difflib
 import itertools
 import math
+import os
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from sim.units import SI_SUFFIX, UNIT_FAMILIES
+from sim.units import UNIT_FAMILIES
 
 
 class ConfigError(ValueError):
@@ -290,6 +291,14 @@ def _convert_table(
     return tuple(xs), tuple(ys)
 
 
-def si_suffix(family: str) -> str:
-    """The SI suffix used for a family in messages."""
-    return SI_SUFFIX.get(family, "")
+def configs_dir(kind: str = "") -> Path:
+    """The configs folder (``$CHUTE_CONFIGS`` or the repository's ``configs/``).
+
+    Parameters
+    ----------
+    kind : str
+        Sub-folder (``"atmospheres"``, ``"planets"``, ``"vehicles"``), or empty.
+    """
+    env = os.environ.get("CHUTE_CONFIGS")
+    root = Path(env) if env else Path(__file__).resolve().parents[1] / "configs"
+    return root / kind if kind else root

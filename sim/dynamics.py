@@ -178,6 +178,16 @@ def rhs(state: TrajectoryState, params: DynamicsParams) -> TrajectoryState:
     return TrajectoryState(dv, dgamma, dh, dx)
 
 
+def advance(state: TrajectoryState, rate: TrajectoryState, dt_s: float) -> TrajectoryState:
+    """state + dt * rate, component-wise (an Euler stage of the RK4 step)."""
+    return TrajectoryState(
+        state.velocity_mps + dt_s * rate.velocity_mps,
+        state.flight_path_angle_rad + dt_s * rate.flight_path_angle_rad,
+        state.altitude_m + dt_s * rate.altitude_m,
+        state.downrange_m + dt_s * rate.downrange_m,
+    )
+
+
 def rk4_step(state: TrajectoryState, dt_s: float, params: DynamicsParams) -> TrajectoryState:
     """One classical fourth-order Runge-Kutta step.
 
@@ -197,36 +207,15 @@ def rk4_step(state: TrajectoryState, dt_s: float, params: DynamicsParams) -> Tra
     """
     h2 = 0.5 * dt_s
     k1 = rhs(state, params)
-    s2 = TrajectoryState(
-        state.velocity_mps + h2 * k1.velocity_mps,
-        state.flight_path_angle_rad + h2 * k1.flight_path_angle_rad,
-        state.altitude_m + h2 * k1.altitude_m,
-        state.downrange_m + h2 * k1.downrange_m,
+    k2 = rhs(advance(state, k1, h2), params)
+    k3 = rhs(advance(state, k2, h2), params)
+    k4 = rhs(advance(state, k3, dt_s), params)
+    # Simpson weights (k1 + 2 k2 + 2 k3 + k4) / 6, summed per component
+    slope = TrajectoryState(
+        k1.velocity_mps + 2.0 * k2.velocity_mps + 2.0 * k3.velocity_mps + k4.velocity_mps,
+        k1.flight_path_angle_rad + 2.0 * k2.flight_path_angle_rad
+        + 2.0 * k3.flight_path_angle_rad + k4.flight_path_angle_rad,
+        k1.altitude_m + 2.0 * k2.altitude_m + 2.0 * k3.altitude_m + k4.altitude_m,
+        k1.downrange_m + 2.0 * k2.downrange_m + 2.0 * k3.downrange_m + k4.downrange_m,
     )
-    k2 = rhs(s2, params)
-    s3 = TrajectoryState(
-        state.velocity_mps + h2 * k2.velocity_mps,
-        state.flight_path_angle_rad + h2 * k2.flight_path_angle_rad,
-        state.altitude_m + h2 * k2.altitude_m,
-        state.downrange_m + h2 * k2.downrange_m,
-    )
-    k3 = rhs(s3, params)
-    s4 = TrajectoryState(
-        state.velocity_mps + dt_s * k3.velocity_mps,
-        state.flight_path_angle_rad + dt_s * k3.flight_path_angle_rad,
-        state.altitude_m + dt_s * k3.altitude_m,
-        state.downrange_m + dt_s * k3.downrange_m,
-    )
-    k4 = rhs(s4, params)
-    w = dt_s / 6.0
-    return TrajectoryState(
-        state.velocity_mps
-        + w * (k1.velocity_mps + 2.0 * k2.velocity_mps + 2.0 * k3.velocity_mps + k4.velocity_mps),
-        state.flight_path_angle_rad
-        + w * (k1.flight_path_angle_rad + 2.0 * k2.flight_path_angle_rad
-               + 2.0 * k3.flight_path_angle_rad + k4.flight_path_angle_rad),
-        state.altitude_m
-        + w * (k1.altitude_m + 2.0 * k2.altitude_m + 2.0 * k3.altitude_m + k4.altitude_m),
-        state.downrange_m
-        + w * (k1.downrange_m + 2.0 * k2.downrange_m + 2.0 * k3.downrange_m + k4.downrange_m),
-    )
+    return advance(state, slope, dt_s / 6.0)

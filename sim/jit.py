@@ -24,7 +24,7 @@ def _is_project_function(obj: object) -> bool:
     )
 
 
-def compile_function(fn: types.FunctionType) -> Any:
+def compile_function(fn: types.FunctionType, _inline: bool = False) -> Any:
     """Return ``numba.njit`` of ``fn`` with its project callees compiled too.
 
     Parameters
@@ -39,15 +39,19 @@ def compile_function(fn: types.FunctionType) -> Any:
     """
     import numba  # deferred: only compiled runs pay for the import
 
-    if fn in _cache:
-        return _cache[fn]
+    key = (fn, _inline)
+    if key in _cache:
+        return _cache[key]
     env = dict(fn.__globals__)
     for name in fn.__code__.co_names:
         obj = env.get(name)
         if _is_project_function(obj) and obj is not fn:
-            env[name] = compile_function(obj)
+            env[name] = compile_function(obj, _inline=True)
     clone = types.FunctionType(fn.__code__, env, fn.__name__, fn.__defaults__, fn.__closure__)
     clone.__doc__ = fn.__doc__
-    compiled = numba.njit(clone)
-    _cache[fn] = compiled
+    # callees are inlined at numba-IR level: a call boundary would incref and
+    # decref every array in the params NamedTuple, which measured as ~90% of a
+    # compiled RK4 step (benchmarks/rk4_throughput.py)
+    compiled = numba.njit(clone, inline="always") if _inline else numba.njit(clone)
+    _cache[key] = compiled
     return compiled

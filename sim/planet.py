@@ -2,11 +2,9 @@
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass
-from pathlib import Path
 
-from sim.config import ConfigError, Field, load_toml, parse_table
+from sim.config import ConfigError, Field, configs_dir, load_toml, parse_table
 
 
 @dataclass(frozen=True)
@@ -39,15 +37,9 @@ _FIELDS = [
 ]
 
 
-def _planets_dir() -> Path:
-    env = os.environ.get("CHUTE_CONFIGS")
-    root = Path(env) if env else Path(__file__).resolve().parents[1] / "configs"
-    return root / "planets"
-
-
 def available_planets() -> list[str]:
     """Names of the planets in ``configs/planets``."""
-    return sorted(p.stem for p in _planets_dir().glob("*.toml"))
+    return sorted(p.stem for p in configs_dir("planets").glob("*.toml"))
 
 
 def load_planet(name: str) -> Planet:
@@ -63,7 +55,7 @@ def load_planet(name: str) -> Planet:
     ConfigError
         Unknown planet (valid names listed) or bad keys.
     """
-    path = _planets_dir() / f"{name}.toml"
+    path = configs_dir("planets") / f"{name}.toml"
     if not path.is_file():
         raise ConfigError(f"unknown planet '{name}'; valid: {', '.join(available_planets())}")
     problems: list[str] = []

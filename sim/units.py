@@ -95,22 +95,3 @@ UNIT_FAMILIES: dict[str, dict[str, float]] = {
     "frequency": {"hz": 1.0},
     "dimensionless": {"": 1.0},
 }
-
-#: The SI suffix of each family, used in messages.
-SI_SUFFIX: dict[str, str] = {
-    "length": "m",
-    "velocity": "mps",
-    "acceleration": "mps2",
-    "pressure": "pa",
-    "temperature": "k",
-    "density": "kg_m3",
-    "mass_per_area": "kg_m2",
-    "inverse_length": "per_m",
-    "angle": "rad",
-    "molar_mass": "kg_kmol",
-    "specific_gas_constant": "j_kgk",
-    "molar_gas_constant": "j_kmolk",
-    "time": "s",
-    "frequency": "hz",
-    "dimensionless": "",
-}

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sim.config import ConfigError, Field, load_toml, parse_table
+from sim.config import ConfigError, Field, configs_dir, load_toml, parse_table
 
 
 @dataclass(frozen=True)
@@ -89,16 +89,9 @@ _FIELDS = [
 ]
 
 
-def vehicles_dir() -> Path:
-    """The ``configs/vehicles`` folder."""
-    env = os.environ.get("CHUTE_CONFIGS")
-    root = Path(env) if env else Path(__file__).resolve().parents[1] / "configs"
-    return root / "vehicles"
-
-
 def available_vehicles() -> list[str]:
     """Names of the vehicles in ``configs/vehicles``."""
-    return sorted(p.stem for p in vehicles_dir().glob("*.toml"))
+    return sorted(p.stem for p in configs_dir("vehicles").glob("*.toml"))
 
 
 def load_vehicle(name_or_path: str | Path) -> Vehicle:
@@ -114,7 +107,7 @@ def load_vehicle(name_or_path: str | Path) -> Vehicle:
     if text.endswith(".toml") or os.sep in text:
         path = Path(text)
     else:
-        path = vehicles_dir() / f"{text}.toml"
+        path = configs_dir("vehicles") / f"{text}.toml"
         if not path.is_file():
             raise ConfigError(
                 f"unknown vehicle '{text}'; valid: {', '.join(available_vehicles())}"
