@@ -135,9 +135,35 @@ def _cmd_paper_fig(args: argparse.Namespace) -> int:
 
     out = Path(args.out)
     _check_out_dir(out)
-    path = (write_fig1 if args.paper_cmd == "fig1" else write_fig2)(out)
+    try:
+        path = (write_fig1 if args.paper_cmd == "fig1" else write_fig2)(out)
+    except OSError as exc:
+        raise ConfigError(f"--out {out}: cannot write the figure: {exc.strerror or exc}") from None
+    if args.paper_cmd == "fig2" and args.json:
+        _print_json({"figure": str(path), "max_deployment_velocity": _fig2_rows()})
+        return EXIT_OK
     print(str(path))
+    if args.paper_cmd == "fig2":
+        for row in _fig2_rows():
+            print(f"  {row['atmosphere']}: beta = {row['beta_per_ft'] * 1e5:.4f}e-5 /ft, "
+                  f"max deployment velocity {row['max_deployment_velocity_fps_n3']:.1f} ft/s "
+                  f"(n = 3.0), {row['max_deployment_velocity_fps_n3_5']:.1f} ft/s (n = 3.5)")
     return EXIT_OK
+
+
+def _fig2_rows() -> list[dict[str, object]]:
+    import numpy as np
+
+    from sim.atmosphere import load_atmosphere
+    from sim.paper import KAPLAN_ATMOSPHERES, fig2_data
+    from sim.units import FT_M
+
+    betas = np.array([load_atmosphere(a).model.beta_per_m * FT_M for a in KAPLAN_ATMOSPHERES])
+    d = fig2_data(betas)
+    return [{"atmosphere": a, "beta_per_ft": float(betas[i]),
+             "max_deployment_velocity_fps_n3": float(d["n3"][i]),
+             "max_deployment_velocity_fps_n3_5": float(d["n3.5"][i])}
+            for i, a in enumerate(KAPLAN_ATMOSPHERES)]
 
 
 # ------------------------------------------------------------- atmosphere
@@ -214,6 +240,9 @@ def _cmd_trajectory(args: argparse.Namespace) -> int:
     if not (0.0 < args.ratio < 1.0):
         problems.append(f"--ratio = {args.ratio:g} (dimensionless) is out of range; allowed (0, 1)"
                         + (" (a percentage? give 0.12 for 12%)" if args.ratio > 1 else ""))
+    if not (0.0 < args.max_time_s <= 1e5):
+        problems.append(f"--max-time-s = {args.max_time_s:g} s is out of range; "
+                        "allowed (0, 100000] s")
     if not (0.0 < args.dt_s <= 1.0):
         problems.append(f"--dt-s = {args.dt_s:g} s is out of range; allowed (0, 1] s")
     if not (0.0 < args.sample_rate_hz <= 1e5):
@@ -240,7 +269,8 @@ def _cmd_trajectory(args: argparse.Namespace) -> int:
         flat_planet=args.flat_planet,
     )
     params = case.params()
-    traj = integrate_fixed(params, case.initial_state(), args.dt_s, args.max_time_s)
+    traj = integrate_fixed(params, case.initial_state(), args.dt_s, args.max_time_s,
+                           stop_altitude_m=case.floor_altitude_m)
     heating = hyperflo_reference()
     ev = find_events(traj, params, args.ratio, args.sample_rate_hz, heating)
 
@@ -315,6 +345,9 @@ def build_parser() -> argparse.ArgumentParser:
                        ("fig2", "maximum deployment velocity against beta")):
         f = psub.add_parser(name, help=text)
         f.add_argument("--out", required=True, help="output directory for the PNG")
+        if name == "fig2":
+            f.add_argument("--json", action="store_true",
+                           help="also print each Kaplan atmosphere's maximum deployment velocity")
         f.set_defaults(func=_cmd_paper_fig)
 
     atm = sub.add_parser("atmosphere", help="query an atmosphere model")

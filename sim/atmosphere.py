@@ -32,7 +32,7 @@ import os
 from dataclasses import dataclass, field
 from enum import IntEnum
 from pathlib import Path
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -411,11 +411,11 @@ def _atmosphere_from_file(path: Path, name: str) -> Atmosphere:
     )
 
 
-def _gas_constant(values: dict) -> float:
+def _gas_constant(values: dict[str, Any]) -> float:
     return values["universal_gas_constant"] / values["molecular_weight"]
 
 
-def _blank(kind: int, r_gas: float, gamma: float, g: float) -> dict:
+def _blank(kind: int, r_gas: float, gamma: float, g: float) -> dict[str, Any]:
     return dict(
         kind=kind, gas_constant_j_kgk=r_gas, gamma=gamma, gravity_mps2=g,
         reference_density_kg_m3=0.0, beta_per_m=0.0, isothermal_temperature_k=0.0,
@@ -460,7 +460,9 @@ def exponential_model(
     return AtmosphereModel(**d)
 
 
-def _build_exponential(values, planet, path, context):
+def _build_exponential(
+    values: dict[str, Any], planet: Planet, path: Path, context: str
+) -> tuple[AtmosphereModel, float, float]:
     model = exponential_model(
         values["surface_density"], values["beta"], _gas_constant(values), values["gamma"],
         planet.surface_gravity_mps2,
@@ -530,7 +532,9 @@ def two_layer_model(
     return AtmosphereModel(**d)
 
 
-def _build_two_layer(values, planet, path, context):
+def _build_two_layer(
+    values: dict[str, Any], planet: Planet, path: Path, context: str
+) -> tuple[AtmosphereModel, float, float]:
     try:
         model = two_layer_model(
             values["surface_pressure"], values["surface_temperature"],
@@ -571,7 +575,9 @@ def artificial_exponential(atmosphere: Atmosphere) -> Atmosphere:
     )
 
 
-def _build_layered(values, planet, path, context):
+def _build_layered(
+    values: dict[str, Any], planet: Planet, path: Path, context: str
+) -> tuple[AtmosphereModel, float, float]:
     rows_km, lapses_k_per_km = values["layers_geopotential_km_lapse_k_per_km"]
     if rows_km[0] != 0.0:
         raise ConfigError(f"{context}: the first layer must start at 0 km geopotential")
@@ -697,7 +703,9 @@ def read_profile_csv(path: Path) -> dict[str, np.ndarray]:
     }
 
 
-def _build_tabulated(values, planet, path, context):
+def _build_tabulated(
+    values: dict[str, Any], planet: Planet, path: Path, context: str
+) -> tuple[AtmosphereModel, float, float]:
     csv_path = (path.parent / values["profile_csv"]).resolve()
     prof = read_profile_csv(csv_path)
     d = _blank(3, _gas_constant(values), values["gamma"], planet.surface_gravity_mps2)

@@ -77,6 +77,12 @@ class EntryCase:
         # margin: gravity can speed a shallow entry up a little before drag builds
         self.vehicle.check_mach_range(1.1 * v / sound)
 
+    @property
+    def floor_altitude_m(self) -> float:
+        """Lowest altitude a run may reach: the surface, or the bottom of a
+        tabulated atmosphere that starts above it (never extrapolated), m."""
+        return max(0.0, self.atmosphere.min_altitude_m)
+
     def params(self) -> DynamicsParams:
         """The dynamics parameters of this case."""
         return DynamicsParams(

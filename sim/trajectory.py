@@ -51,7 +51,8 @@ class Trajectory:
     sensed_decel_mps2 : ndarray
         D/m at each step, m/s^2.
     end_reason : str
-        ``"ground"``, ``"time_limit"`` or ``"stop_ratio"``.
+        ``"ground"`` (reached the stop altitude: the surface, or the bottom of a
+        tabulated atmosphere), ``"time_limit"`` or ``"stop_ratio"``.
     """
 
     dt_s: float

@@ -81,7 +81,7 @@ def test_eq7_bad_ratio_exit_2(capsys, ratio: str) -> None:
 def test_figures_written(capsys, tmp_path: Path, fig: str) -> None:
     code, out, _ = run(capsys, "paper", fig, "--out", str(tmp_path / "figs"))
     assert code == 0
-    png = Path(out.strip())
+    png = Path(out.splitlines()[0])
     assert png.parent == tmp_path / "figs"
     data = png.read_bytes()
     assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 20_000
@@ -153,3 +153,18 @@ def test_console_script_runs() -> None:
     res = subprocess.run([*cmd, "paper", "eq7", "--ratio", "0.12"], capture_output=True,
                          text=True, cwd=REPO, check=False)
     assert res.returncode == 0 and "0.097340" in res.stdout
+
+
+def test_fig2_json_lists_each_atmosphere(capsys, tmp_path: Path) -> None:
+    code, out, _ = run(capsys, "paper", "fig2", "--out", str(tmp_path), "--json")
+    assert code == 0
+    rows = {r["atmosphere"]: r for r in json.loads(out)["max_deployment_velocity"]}
+    assert set(rows) == {"G", "H", "I", "J"}
+    # the steepest density gradient (G) allows the lowest deployment velocity
+    assert min(rows, key=lambda a: rows[a]["max_deployment_velocity_fps_n3"]) == "G"
+    assert rows["G"]["max_deployment_velocity_fps_n3"] == pytest.approx(3446.0, abs=1.0)
+
+
+def test_unwritable_out_exit_2(capsys) -> None:
+    code, out, err = run(capsys, "paper", "fig1", "--out", "/proc/no/such/dir")
+    assert code == 2 and out == "" and "cannot write the figure" in err

@@ -106,3 +106,41 @@ def test_entry_case_rejects_bad_values(kwargs: dict, needle: str) -> None:
 def test_negative_ballistic_parameter_rejected() -> None:
     with pytest.raises(ConfigError, match="m_over_cda"):
         constant_cd_vehicle(-0.2)
+
+
+def test_lift_turns_the_path_by_l_over_d_times_drag() -> None:
+    """dgamma/dt gains exactly (L/D)(D/m)/V; nothing else changes."""
+    from sim.dynamics import rhs, sensed_deceleration
+    from sim.vehicle import Vehicle
+
+    atm = load_atmosphere("J")
+    ballistic = EntryCase(atm, constant_cd_vehicle(31.4), 7000.0, -0.6, 3e5).params()
+    v = constant_cd_vehicle(31.4)
+    lifting = EntryCase(atm, Vehicle("l", v.mass_over_area_kg_m2, v.cd_mach, v.cd_values, 0.25),
+                        7000.0, -0.6, 3e5).params()
+    s = TrajectoryState(5000.0, -0.4, 40e3, 0.0)
+    a, b = rhs(s, ballistic), rhs(s, lifting)
+    drag = sensed_deceleration(s, ballistic)
+    assert b.flight_path_angle_rad - a.flight_path_angle_rad == pytest.approx(
+        0.25 * drag / 5000.0, rel=1e-12)
+    assert (b.velocity_mps, b.altitude_m, b.downrange_m) == (
+        a.velocity_mps, a.altitude_m, a.downrange_m)
+
+
+def test_flat_planet_and_constant_gravity_terms() -> None:
+    from sim.dynamics import GRAVITY_CONSTANT, GRAVITY_NONE, gravity, rhs
+
+    p = vacuum_params()
+    assert gravity(p, 1e6) == pytest.approx(MARS_G * (MARS_R / (MARS_R + 1e6)) ** 2)
+    assert gravity(p._replace(gravity_model=GRAVITY_CONSTANT), 1e6) == MARS_G
+    assert gravity(p._replace(gravity_model=GRAVITY_NONE), 1e6) == 0.0
+    s = TrajectoryState(4000.0, -0.3, 1e5, 0.0)
+    flat = rhs(s, vacuum_params(flat=True))
+    sphere = rhs(s, p)
+    r = MARS_R + 1e5
+    g = MARS_G * (MARS_R / r) ** 2
+    assert flat.flight_path_angle_rad == pytest.approx(-g / 4000.0 * math.cos(-0.3), rel=1e-14)
+    assert sphere.flight_path_angle_rad == pytest.approx(
+        -(g / 4000.0 - 4000.0 / r) * math.cos(-0.3), rel=1e-14)
+    assert sphere.downrange_m == pytest.approx(4000.0 * math.cos(-0.3) * MARS_R / r, rel=1e-14)
+    assert flat.downrange_m == pytest.approx(4000.0 * math.cos(-0.3), rel=1e-14)
