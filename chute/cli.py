@@ -270,7 +270,8 @@ def _cmd_trajectory(args: argparse.Namespace) -> int:
     )
     params = case.params()
     traj = integrate_fixed(params, case.initial_state(), args.dt_s, args.max_time_s,
-                           stop_altitude_m=case.floor_altitude_m)
+                           stop_altitude_m=case.floor_altitude_m,
+                           ceiling_altitude_m=case.atmosphere.max_altitude_m)
     heating = hyperflo_reference()
     ev = find_events(traj, params, args.ratio, args.sample_rate_hz, heating)
 

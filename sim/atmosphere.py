@@ -379,30 +379,30 @@ def _atmosphere_from_file(path: Path, name: str) -> Atmosphere:
     if not isinstance(printed, dict):
         problems.append(f"{context}: [printed] must be a table")
         printed = {}
+    for key, value in printed.items():
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            problems.append(f"{context}: printed '{key}' must be a number, got {value!r}")
     values = parse_table(raw, _COMMON + _SCHEMAS[kind], context, problems,
                          ignore=("kind", "printed"))
-    planet = None
-    if "planet" in values and values["planet"] is not None:
+    planet: Planet | None = None
+    if values.get("planet") is not None:
         try:
             planet = load_planet(values["planet"])
         except ConfigError as exc:
-            problems.extend(exc.problems)
-    if problems:
-        raise ConfigError(problems)
-    assert_planet = planet
-    if assert_planet is None:  # pragma: no cover - parse_table reported it
-        raise ConfigError(f"{context}: missing planet")
+            problems.extend(f"{context}: {p}" for p in exc.problems)
+    if problems or planet is None:
+        raise ConfigError(problems or [f"{context}: missing planet"])
     builder = {
         "exponential": _build_exponential,
         "two_layer": _build_two_layer,
         "layered": _build_layered,
         "tabulated": _build_tabulated,
     }[kind]
-    model, lo, hi = builder(values, assert_planet, path, context)
+    model, lo, hi = builder(values, planet, path, context)
     return Atmosphere(
         name=name,
         model=model,
-        planet=assert_planet,
+        planet=planet,
         min_altitude_m=lo,
         max_altitude_m=hi,
         description=values["description"],

@@ -100,7 +100,8 @@ def run_case(case: EntryCase, heating: HeatingReference | None = None,
     """Integrate a case to the post-peak crossing and return its events."""
     params = case.params()
     traj = integrate_fixed(params, case.initial_state(), dt_s, max_time_s=3600.0,
-                           stop_altitude_m=case.floor_altitude_m, stop_after_ratio=0.5 * ratio)
+                           stop_altitude_m=case.floor_altitude_m, stop_after_ratio=0.5 * ratio,
+                           ceiling_altitude_m=case.atmosphere.max_altitude_m)
     return find_events(traj, params, ratio, PAPER_SAMPLE_RATE_HZ, heating)
 
 

@@ -52,7 +52,8 @@ class Trajectory:
         D/m at each step, m/s^2.
     end_reason : str
         ``"ground"`` (reached the stop altitude: the surface, or the bottom of a
-        tabulated atmosphere), ``"time_limit"`` or ``"stop_ratio"``.
+        tabulated atmosphere), ``"above_atmosphere"`` (climbed above the
+        model's top), ``"time_limit"`` or ``"stop_ratio"``.
     """
 
     dt_s: float
@@ -81,6 +82,7 @@ def integrate_fixed(
     max_time_s: float,
     stop_altitude_m: float = 0.0,
     stop_after_ratio: float | None = None,
+    ceiling_altitude_m: float = math.inf,
 ) -> Trajectory:
     """Integrate with fixed-step RK4 until the ground, a time limit or a ratio.
 
@@ -99,6 +101,9 @@ def integrate_fixed(
     stop_after_ratio : float, optional
         Stop once, after the peak, D/m falls below this fraction of its
         running maximum (saves integrating to the ground).
+    ceiling_altitude_m : float
+        Stop if the vehicle climbs above this altitude (the top of the
+        atmosphere model: a skip-out is never run on extrapolated air), m.
 
     Returns
     -------
@@ -121,6 +126,9 @@ def integrate_fixed(
             running_max = a
         if state.altitude_m <= stop_altitude_m:
             reason = "ground"
+            break
+        if state.altitude_m > ceiling_altitude_m:
+            reason = "above_atmosphere"
             break
         if stop_after_ratio is not None and a < stop_after_ratio * running_max:
             reason = "stop_ratio"

@@ -144,3 +144,25 @@ def test_flat_planet_and_constant_gravity_terms() -> None:
         -(g / 4000.0 - 4000.0 / r) * math.cos(-0.3), rel=1e-14)
     assert sphere.downrange_m == pytest.approx(4000.0 * math.cos(-0.3) * MARS_R / r, rel=1e-14)
     assert flat.downrange_m == pytest.approx(4000.0 * math.cos(-0.3), rel=1e-14)
+
+
+def test_integration_stops_at_the_atmosphere_floor_and_ceiling(config_copy) -> None:
+    """A tabulated atmosphere is never run outside its rows."""
+    prof = config_copy / "atmospheres" / "profiles" / "high.csv"
+    prof.write_text("altitude_km,density_kg_m3,pressure_pa,temperature_k\n"
+                    "10,0.4,26000,223\n60,3e-4,20,247\n")
+    (config_copy / "atmospheres" / "high.toml").write_text(
+        'kind = "tabulated"\nplanet = "earth"\nprofile_csv = "profiles/high.csv"\n'
+        "molecular_weight_kg_kmol = 28.96\ngamma = 1.4\n")
+    atm = load_atmosphere("high")
+    down = EntryCase(atm, constant_cd_vehicle(300.0), 3000.0, math.radians(-60), 59e3)
+    assert down.floor_altitude_m == 10e3
+    tr = integrate_fixed(down.params(), down.initial_state(), 0.01, 600.0,
+                         stop_altitude_m=down.floor_altitude_m,
+                         ceiling_altitude_m=atm.max_altitude_m)
+    assert tr.end_reason == "ground" and 9e3 < tr.altitude_m[-1] <= 10e3
+    up = EntryCase(atm, constant_cd_vehicle(300.0), 3000.0, math.radians(30), 59e3)
+    tr = integrate_fixed(up.params(), up.initial_state(), 0.01, 600.0,
+                         ceiling_altitude_m=atm.max_altitude_m)
+    assert tr.end_reason == "above_atmosphere" and tr.altitude_m[-1] > 60e3
+    assert np.all(tr.altitude_m[:-1] <= 60e3)
