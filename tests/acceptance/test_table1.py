@@ -74,3 +74,24 @@ def test_vertical_entries_feel_no_curvature(rows) -> None:
         if k[1] == -90.0:
             assert r.events.crossing.velocity_mps == pytest.approx(r.velocity_flat_mps, rel=1e-9)
             assert math.degrees(r.events.crossing.flight_path_angle_rad) == pytest.approx(-90.0)
+
+
+def test_docs_table1_matches_the_computation(rows) -> None:
+    """docs/validation.md's computed Table 1 is what the code computes now."""
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[2] / "docs" / "validation.md").read_text()
+    section = text.split("## Table 1", 1)[1].split("### ", 1)[0]
+    found = 0
+    for line in section.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) < 6 or cells[0] not in "GHIJ" or not cells[0]:
+            continue
+        key = (cells[0], float(cells[1].replace("−", "-")))
+        d = rows[key].as_dict()
+        assert float(cells[2]) == pytest.approx(d["velocity_fps"], abs=0.051), key
+        assert float(cells[3]) == pytest.approx(d["altitude_ft"], abs=0.51), key
+        assert float(cells[4]) == pytest.approx(d["velocity_fps_sampled"], abs=0.051), key
+        assert float(cells[5]) == pytest.approx(d["altitude_ft_sampled"], abs=0.51), key
+        found += 1
+    assert found == len(TABLE1_CASES)
