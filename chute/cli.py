@@ -28,7 +28,7 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_USAGE, f"{self.prog}: error: {message}\n")
 
 
-def _finite(name: str, unit: str = ""):
+def _finite(name: str):
     def parse(text: str) -> float:
         try:
             x = float(text)

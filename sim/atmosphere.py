@@ -177,11 +177,6 @@ def atmosphere_state(
     return density, pressure, temperature, sound_speed
 
 
-def atmosphere_density(model: AtmosphereModel, altitude_m: float) -> float:
-    """Density at a geometric altitude, kg/m^3 (scalar, numba-compatible)."""
-    return atmosphere_state(model, altitude_m)[0]
-
-
 @dataclass(frozen=True)
 class Atmosphere:
     """A named atmosphere: its model, its valid range and where it came from.
