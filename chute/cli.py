@@ -252,22 +252,35 @@ def _cmd_trajectory(args: argparse.Namespace) -> int:
                                - 1 / (args.sample_rate_hz * args.dt_s)) > 1e-9:
         problems.append(f"--sample-rate-hz {args.sample_rate_hz:g} is not a whole number of "
                         f"--dt-s {args.dt_s:g} steps")
-    if problems:
+    # option errors and config/case errors are reported together, in one pass
+    atm = vehicle = None
+    try:
+        atm = load_atmosphere(args.atmosphere)
+    except ConfigError as exc:
+        problems.extend(exc.problems)
+    try:
+        if args.m_over_cda_slug_ft2 is not None:
+            vehicle = constant_cd_vehicle(args.m_over_cda_slug_ft2 * SLUG_FT2_KG_M2)
+        else:
+            vehicle = load_vehicle(args.vehicle or "paper_capsule")
+    except ConfigError as exc:
+        problems.extend(exc.problems)
+    case = None
+    if atm is not None and vehicle is not None:
+        try:
+            case = EntryCase(
+                atmosphere=atm,
+                vehicle=vehicle,
+                entry_velocity_mps=v if v is not None else 25_000.0 * FT_M,
+                entry_flight_path_angle_rad=math.radians(args.entry_angle_deg),
+                entry_altitude_m=h if h is not None else 1.089e6 * FT_M,
+                gravity_model=args.gravity,
+                flat_planet=args.flat_planet,
+            )
+        except ConfigError as exc:
+            problems.extend(exc.problems)
+    if problems or case is None or atm is None or vehicle is None:
         raise ConfigError(problems)
-    atm = load_atmosphere(args.atmosphere)
-    if args.m_over_cda_slug_ft2 is not None:
-        vehicle = constant_cd_vehicle(args.m_over_cda_slug_ft2 * SLUG_FT2_KG_M2)
-    else:
-        vehicle = load_vehicle(args.vehicle or "paper_capsule")
-    case = EntryCase(
-        atmosphere=atm,
-        vehicle=vehicle,
-        entry_velocity_mps=v if v is not None else 25_000.0 * FT_M,
-        entry_flight_path_angle_rad=math.radians(args.entry_angle_deg),
-        entry_altitude_m=h if h is not None else 1.089e6 * FT_M,
-        gravity_model=args.gravity,
-        flat_planet=args.flat_planet,
-    )
     params = case.params()
     traj = integrate_fixed(params, case.initial_state(), args.dt_s, args.max_time_s,
                            stop_altitude_m=case.floor_altitude_m,

@@ -124,12 +124,9 @@ def test_trajectory_reports_every_bad_value(capsys) -> None:
     code, out, err = run(capsys, "trajectory", "--entry-angle-deg", "-95", "--ratio", "12",
                          "--entry-altitude-m", "-3")
     assert code == 2 and out == ""
-    # the case checks run after the option checks: the ratio is reported first
     assert "--ratio = 12" in err
-    code, _, err = run(capsys, "trajectory", "--entry-angle-deg", "-95", "--entry-altitude-m",
-                       "-3")
-    assert code == 2
     assert "allowed [-90, 90] deg" in err and "below the surface" in err
+    assert "3 problems" in err
 
 
 def test_bad_config_names_every_key(capsys, config_copy: Path) -> None:

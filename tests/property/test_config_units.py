@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from sim.config import ConfigError, Field, parse_table
+from sim.config import Field, parse_table
 from sim.units import UNIT_FAMILIES
 
 ALT = Field("tropopause_altitude", "length", 0.0, 1e6, open_minimum=True)
@@ -36,5 +36,3 @@ def test_percentage_names_key_value_and_range() -> None:
     problems: list[str] = []
     parse_table({"deploy_ratio": 12}, [RATIO], "fsw", problems)
     assert problems == ["fsw: 'deploy_ratio' = 12 (dimensionless) is out of range; allowed (0, 1)"]
-    with pytest.raises(ConfigError):
-        raise ConfigError(problems)
