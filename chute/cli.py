@@ -333,6 +333,162 @@ def _cmd_trajectory(args: argparse.Namespace) -> int:
     return EXIT_OK if ev.crossing is not None else EXIT_FAILED
 
 
+# -------------------------------------------------------------------- run
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from sim.closed_loop import run, write_run_plot
+    from sim.scenario import load_scenario, read_scenario_table
+
+    problems: list[str] = []
+    plot = Path(args.plot) if args.plot else None
+    if plot is not None:
+        if plot.suffix.lower() != ".png":
+            problems.append(f"--plot {plot}: the file name must end in .png")
+        elif plot.exists() and plot.is_dir():
+            problems.append(f"--plot {plot}: is a directory")
+        elif not plot.parent.exists():
+            problems.append(f"--plot {plot}: directory {plot.parent} does not exist")
+    if args.seed is not None and not (0 <= args.seed < 2**63):
+        problems.append(f"--seed = {args.seed} is out of range; allowed [0, 2^63)")
+    extra = None
+    if args.fault:
+        try:
+            extra = read_scenario_table(args.fault).get("faults", [])
+            if not extra:
+                problems.append(f"--fault {args.fault}: that scenario injects no faults "
+                                "(see `chute scenario list`)")
+        except ConfigError as exc:
+            problems.extend(exc.problems)
+    scenario = None
+    try:
+        scenario = load_scenario(args.scenario or "nominal", extra_faults=extra)
+        if args.atmosphere or args.entry_angle_deg is not None or (
+                args.entry_velocity_mps is not None):
+            scenario = scenario.with_entry(args.atmosphere, args.entry_angle_deg,
+                                           args.entry_velocity_mps)
+        if args.seed is not None:
+            scenario = scenario.with_overrides(seed=args.seed)
+    except ConfigError as exc:
+        problems.extend(exc.problems)
+    if problems or scenario is None:
+        raise ConfigError(problems)
+    result = run(scenario, history=plot is not None)
+    if plot is not None:
+        try:
+            write_run_plot(result, plot)
+        except OSError as exc:
+            raise ConfigError(f"--plot {plot}: cannot write: {exc.strerror or exc}") from None
+    if args.json:
+        _print_json(result.as_dict())
+    else:
+        _print_run(result)
+    return EXIT_OK if result.deployed and result.passed else EXIT_FAILED
+
+
+def _print_run(r: Any) -> None:
+    from sim.units import G0_MPS2
+
+    print(f"scenario {r.scenario} (seed {r.seed}, run {r.run}): ended {r.end_reason} at "
+          f"{r.end_time_s:.2f} s; true peak {r.true_peak_decel_mps2:.1f} m/s^2 at "
+          f"{r.true_peak_time_s:.2f} s")
+    if r.deployed:
+        heat = ", ".join(f"{k} {v:.3f}" for k, v in r.deploy_heating_ratio.items())
+        print(f"  DEPLOY ({r.deploy_reason}) at tick {r.deploy_tick} = {r.deploy_time_s:.2f} s: "
+              f"V = {r.deploy_velocity_mps:.2f} m/s, h = {r.deploy_altitude_m:.0f} m, "
+              f"Mach {r.deploy_mach:.3f}, q = {r.deploy_dynamic_pressure_pa:.0f} Pa, "
+              f"heating ratio {heat}; held peak {r.peak_decel_mps2:.1f} m/s^2 "
+              f"({r.peak_decel_mps2 / G0_MPS2:.1f} g)")
+    else:
+        print("  NO DEPLOY")
+    for v in r.verdicts:
+        mark = "pass" if v["passed"] else "FAIL"
+        if v["name"] == "deployed":
+            print(f"  [{mark}] deployed")
+        else:
+            print(f"  [{mark}] {v['name']} = {v['value']:.6g} {v['op']} {v['limit']:g}")
+    if r.faults:
+        print(f"  faults: {', '.join(r.faults)}")
+    print(f"  events ({len(r.events)}):")
+    for e in r.events[:40]:
+        print(f"    {e['tick']:>7} {e['time_s']:8.2f} s {e['severity']:<7} {e['name']}: "
+              f"{e['message']}")
+    if len(r.events) > 40:
+        print(f"    ... {len(r.events) - 40} more (see --json)")
+
+
+# --------------------------------------------------------------- scenario
+
+
+def _cmd_scenario(args: argparse.Namespace) -> int:
+    from sim.faults import FAULT_CASES, run_fault_case
+
+    target = args.id
+    if target == "list":
+        if args.json:
+            _print_json([{"id": c.id, "title": c.title} for c in FAULT_CASES.values()])
+        else:
+            for c in FAULT_CASES.values():
+                print(f"{c.id:>4}  {c.title}")
+            print("F11's real-time part, F14 and F15 need the MAVLink links (not built yet).")
+        return EXIT_OK
+    if target == "all":
+        ids = list(FAULT_CASES)
+    elif target.upper() in FAULT_CASES:
+        ids = [target.upper()]
+    else:
+        raise ConfigError(f"unknown fault scenario '{target}'; valid: list, all, "
+                          + ", ".join(FAULT_CASES))
+    results = [run_fault_case(i, cli_main=main) for i in ids]
+    if args.json:
+        _print_json(results)
+    else:
+        for r in results:
+            print(f"{r['id']}: {'PASS' if r['passed'] else 'FAIL'}  {r['title']}")
+            for c in r["checks"]:
+                print(f"   [{'pass' if c['passed'] else 'FAIL'}] {c['name']}\n"
+                      f"          expected {c['expected']}; got {c['got']}")
+    return EXIT_OK if all(r["passed"] for r in results) else EXIT_FAILED
+
+
+# -------------------------------------------------------------------- fsw
+
+
+def _cmd_fsw_params(args: argparse.Namespace) -> int:
+    from flightsw.parameters import PARAMETERS
+    from sim.fsw_config import parameters_markdown
+
+    if args.markdown:
+        print(parameters_markdown(), end="")
+    elif args.json:
+        _print_json([p._asdict() for p in PARAMETERS])
+    else:
+        for p in PARAMETERS:
+            print(f"{p.number:>3} {p.param_id:<16} {p.name:<34} {p.range_text():<28} "
+                  f"default {p.default}")
+    return EXIT_OK
+
+
+def _cmd_fsw_design(args: argparse.Namespace) -> int:
+    from flightsw.design import design_deploy_ratio
+
+    try:
+        d = design_deploy_ratio(args.max_deploy_velocity_mps, args.entry_velocity_mps,
+                                args.entry_velocity_uncertainty, args.aoa_bias)
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
+    if args.json:
+        _print_json(d._asdict())
+        return EXIT_OK
+    print(f"deploy_ratio = {d.deploy_ratio:.6f}   aoa_bias = {d.aoa_bias:g}   "
+          f"threshold = {d.threshold_factor:.6f} x peak")
+    print(f"  design V/V_E = {d.velocity_ratio_design:.6f} (Eq 7 post-peak root)")
+    print(f"  deploy velocity: <= {d.deploy_velocity_max_mps:.1f} m/s (highest V_E, reading "
+          f"{d.aoa_bias:.0%} low at deploy), {d.deploy_velocity_nominal_mps:.1f} m/s nominal, "
+          f">= {d.deploy_velocity_min_mps:.1f} m/s (lowest V_E)")
+    return EXIT_OK
+
+
 # ------------------------------------------------------------------ main
 
 
@@ -392,6 +548,40 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--max-time-s", type=_finite("--max-time-s"), default=3600.0)
     tr.add_argument("--json", action="store_true")
     tr.set_defaults(func=_cmd_trajectory)
+
+    rn = sub.add_parser("run", help="one closed-loop run: plant, IMU and flight software")
+    rn.add_argument("--scenario", help="scenario TOML (default configs/scenarios/nominal.toml)")
+    rn.add_argument("--atmosphere", help="override the atmosphere (G, H, I, J, ...)")
+    rn.add_argument("--entry-angle-deg", type=_finite("--entry-angle-deg"))
+    rn.add_argument("--entry-velocity-mps", type=_finite("--entry-velocity-mps"))
+    rn.add_argument("--fault", help="add the faults of a scenario id (e.g. F2; see "
+                    "`chute scenario list`)")
+    rn.add_argument("--seed", type=int)
+    rn.add_argument("--json", action="store_true")
+    rn.add_argument("--plot", help="PNG: deceleration, held peak, threshold and mode")
+    rn.set_defaults(func=_cmd_run)
+
+    sc = sub.add_parser("scenario", help="the fault scenarios of FAULTS.md with their oracles")
+    sc.add_argument("id", help="list, all, or an id (F1..F13)")
+    sc.add_argument("--json", action="store_true")
+    sc.set_defaults(func=_cmd_scenario)
+
+    fsw = sub.add_parser("fsw", help="flight-software parameters and deploy-ratio design")
+    fsub = fsw.add_subparsers(dest="fsw_cmd", required=True, parser_class=_Parser)
+    fp = fsub.add_parser("params", help="the parameter table")
+    fp.add_argument("--markdown", action="store_true", help="docs/parameters.md")
+    fp.add_argument("--json", action="store_true")
+    fp.set_defaults(func=_cmd_fsw_params)
+    fd = fsub.add_parser("design", help="deploy_ratio from a largest deploy velocity (Eq 7)")
+    fd.add_argument("--max-deploy-velocity-mps", type=_finite("--max-deploy-velocity-mps"),
+                    required=True)
+    fd.add_argument("--entry-velocity-mps", type=_finite("--entry-velocity-mps"),
+                    default=7620.0)
+    fd.add_argument("--entry-velocity-uncertainty",
+                    type=_finite("--entry-velocity-uncertainty"), default=0.0)
+    fd.add_argument("--aoa-bias", type=_finite("--aoa-bias"), default=0.02)
+    fd.add_argument("--json", action="store_true")
+    fd.set_defaults(func=_cmd_fsw_design)
     return p
 
 

@@ -1,5 +1,57 @@
-"""Flight software: the peak-hold deployment trigger (pure, stdlib only, no I/O).
+"""Flight software: the peak-hold parachute deployment trigger.
 
-The trigger itself arrives with issue 3; this package exists now so the import
-rule (``flightsw`` imports only the standard library) is enforced from the start.
+Pure and standard-library only (no I/O, no clock, no randomness)::
+
+    params       = build_params({...})              # validated parameter table
+    state        = initial_state(params)
+    state, resp  = handle_command(state, Command(tick, CommandId.ARM), params)
+    state, out   = step(state, Inputs(tick, accel, valid, saturated), params)
+
+See :mod:`flightsw.trigger` and :mod:`flightsw.parameters`.
 """
+
+from flightsw.design import DeployRatioDesign, design_deploy_ratio
+from flightsw.parameters import (
+    PARAMETERS,
+    FilterKind,
+    Parameter,
+    ParameterError,
+    Params,
+    build_params,
+    default_values,
+    set_parameter,
+)
+from flightsw.trigger import (
+    EVENTS,
+    TRANSITIONS,
+    ChannelHealth,
+    Command,
+    CommandId,
+    CommandResponse,
+    CommandResult,
+    DeployReason,
+    EventId,
+    Fault,
+    Inputs,
+    Mode,
+    Outputs,
+    Severity,
+    State,
+    Telemetry,
+    event_ids,
+    fault_names,
+    format_event,
+    handle_command,
+    initial_state,
+    step,
+    telemetry,
+)
+
+__all__ = [
+    "EVENTS", "PARAMETERS", "TRANSITIONS", "ChannelHealth", "Command", "CommandId",
+    "CommandResponse", "CommandResult", "DeployRatioDesign", "DeployReason", "EventId", "Fault",
+    "FilterKind", "Inputs", "Mode", "Outputs", "Parameter", "ParameterError", "Params",
+    "Severity", "State", "Telemetry", "build_params", "default_values", "design_deploy_ratio",
+    "event_ids", "fault_names", "format_event", "handle_command", "initial_state",
+    "set_parameter", "step", "telemetry",
+]

@@ -13,7 +13,8 @@ Eqs 2.6 without rotation)::
 
 The flat-planet option drops the curvature terms (V/r and R/r -> 1). Gravity
 is inverse-square g0 (R/r)^2, constant g0, or zero. Drag per unit mass is
-D/m = rho V^2 C_D(M) / (2 m/A); lift is (L/D) D.
+D/m = rho V^2 C_D(M) / (2 m/A) (+ q (C_D A)_c / m with the parachute open);
+lift is (L/D) times the body's drag.
 
 :func:`rhs` and :func:`rk4_step` use only scalar arithmetic, ``math`` and
 NamedTuples, so ``numba.njit`` compiles the same source (checked bit for bit
@@ -68,6 +69,12 @@ class DynamicsParams(NamedTuple):
         L/D.
     atmosphere : AtmosphereModel
         The atmosphere.
+    density_scale : float
+        Multiplies the atmosphere's density (dispersions off the design set);
+        temperature and sound speed are unchanged.
+    parachute_cda_over_mass_m2_kg : float
+        Canopy drag area over vehicle mass, (C_D A)_c / m, m^2/kg, added to the
+        body's drag once the parachute is open (0 before).
     """
 
     planet_radius_m: float
@@ -79,6 +86,8 @@ class DynamicsParams(NamedTuple):
     cd_values: np.ndarray
     lift_to_drag: float
     atmosphere: AtmosphereModel
+    density_scale: float = 1.0
+    parachute_cda_over_mass_m2_kg: float = 0.0
 
 
 def drag_coefficient(params: DynamicsParams, mach: float) -> float:
@@ -132,11 +141,14 @@ def aero_conditions(state: TrajectoryState, params: DynamicsParams) -> AeroCondi
         Vehicle, planet and atmosphere.
     """
     density, _, _, sound_speed = atmosphere_state(params.atmosphere, state.altitude_m)
+    density = density * params.density_scale
     v = state.velocity_mps
     q = 0.5 * density * v * v
     mach = v / sound_speed
-    drag = q * drag_coefficient(params, mach) / params.mass_over_area_kg_m2
-    return AeroConditions(drag, params.lift_to_drag * drag, mach, q, density, sound_speed)
+    body = q * drag_coefficient(params, mach) / params.mass_over_area_kg_m2
+    # lift is the body's (L/D) D; the canopy adds drag only
+    drag = body + q * params.parachute_cda_over_mass_m2_kg
+    return AeroConditions(drag, params.lift_to_drag * body, mach, q, density, sound_speed)
 
 
 def sensed_deceleration(state: TrajectoryState, params: DynamicsParams) -> float:

@@ -247,7 +247,7 @@ def write_fig1(out_dir: Path) -> Path:
     ax.legend(fontsize=7, loc="lower left")
     out_dir.mkdir(parents=True, exist_ok=True)
     path = out_dir / "fig1_density_velocity.png"
-    _save_atomic(fig, path)
+    save_figure_atomic(fig, path)
     plt.close(fig)
     return path
 
@@ -277,12 +277,13 @@ def write_fig2(out_dir: Path) -> Path:
     ax.legend()
     out_dir.mkdir(parents=True, exist_ok=True)
     path = out_dir / "fig2_max_deployment_velocity.png"
-    _save_atomic(fig, path)
+    save_figure_atomic(fig, path)
     plt.close(fig)
     return path
 
 
-def _save_atomic(fig, path: Path) -> None:
+def save_figure_atomic(fig, path: Path) -> None:
+    """Save a figure as PNG by writing a temporary file beside it and renaming."""
     # write beside the target and rename, so an interrupted run leaves no half PNG
     tmp = path.with_name(path.name + ".tmp")
     try:

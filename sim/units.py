@@ -92,6 +92,9 @@ UNIT_FAMILIES: dict[str, dict[str, float]] = {
     "specific_gas_constant": {"j_kgk": 1.0},
     "molar_gas_constant": {"j_kmolk": 1.0},
     "time": {"s": 1.0},
+    "noise_density": {"mps2_rthz": 1.0, "ug_rthz": G0_MPS2 * 1e-6},
+    "area": {"m2": 1.0, "ft2": FT_M * FT_M},
+    "mass": {"kg": 1.0, "slug": SLUG_KG},
     "frequency": {"hz": 1.0},
     "dimensionless": {"": 1.0},
 }

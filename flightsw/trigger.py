@@ -1,0 +1,975 @@
+"""The peak-hold deployment trigger (second note): a pure state machine.
+
+    state0            = initial_state(params)
+    state, out        = step(state, inputs, params)        # once per sample tick
+    state, response   = handle_command(state, command, params)   # ground commands
+
+Modes (``Mode``) advance safe -> armed -> entry detected -> peak passed ->
+deploy commanded; the deploy is latched. Every transition is a row of
+:data:`TRANSITIONS` and emits exactly one :class:`EventId`. Events of a tick are
+returned as a bit mask (bit ``1 << id``); :data:`EVENTS` gives each id a
+severity and a format string over the fields of :func:`telemetry`.
+
+The deploy condition is the note's: after the peak has passed, deploy when
+the filtered deceleration a satisfies a <= ratio (1 - aoa_bias) a_peak (second
+note Eq 7 gives V/V_E at that ratio), confirmed by an M-of-N vote.
+
+Everything here is the numba-compatible subset: NamedTuples of scalars, bools,
+IntEnums and fixed tuples; integer ticks; only + - * /, comparisons and
+min/max in :func:`step`. Helpers are called by bare name so
+``sim.jit.compile_function(step)`` compiles the whole tree.
+"""
+
+from __future__ import annotations
+
+import math
+from enum import IntEnum
+from typing import NamedTuple
+
+from flightsw.parameters import FilterKind, Params
+
+
+class Mode(IntEnum):
+    """Trigger mode."""
+
+    SAFE = 0
+    ARMED = 1
+    ENTRY_DETECTED = 2
+    PEAK_PASSED = 3
+    DEPLOY_COMMANDED = 4
+
+
+class DeployReason(IntEnum):
+    """Why the deploy was commanded."""
+
+    NONE = 0
+    RATIO = 1
+    BACKUP_TIMER = 2
+    ARM_TIMEOUT = 3
+    FORCED = 4
+
+
+class Severity(IntEnum):
+    """Event severity."""
+
+    INFO = 0
+    WARNING = 1
+    FAULT = 2
+
+
+class EventId(IntEnum):
+    """Event ids: append-only (never renumber or reuse; at most 62)."""
+
+    ARMED = 1
+    DISARMED = 2
+    ENTRY_DETECTED = 3
+    PEAK_PASSED = 4
+    DEPLOY_RATIO = 5
+    DEPLOY_BACKUP_TIMER = 6
+    DEPLOY_ARM_TIMEOUT = 7
+    DEPLOY_FORCED = 8
+    CHANNEL_VOTED_OUT = 9
+    CHANNEL_STALE = 10
+    CHANNEL_RECOVERED = 11
+    CHANNEL_PAIR_DISAGREE = 12
+    DATA_INVALID = 13
+    DATA_RESUMED = 14
+    SATURATION_START = 15
+    SATURATION_END = 16
+    SPIKE_REJECTED = 17
+    SIGN_FAULT = 18
+    PEAK_OUTSIDE_TIME_WINDOW = 19
+    PEAK_OUTSIDE_VELOCITY_WINDOW = 20
+    LATE_ARM_NO_RISE = 21
+    PEAK_IMPLAUSIBLE = 22
+    PEAK_FROM_SATURATION = 23
+    INHIBITED = 24
+    INHIBIT_RELEASED = 25
+    COMMAND_REJECTED = 26
+    FRAME_OUT_OF_ORDER = 27
+
+
+class EventSpec(NamedTuple):
+    """Severity and message of an event id."""
+
+    severity: Severity
+    message: str
+
+
+#: Event table. ``message`` is formatted with the fields of :func:`telemetry`.
+EVENTS: dict[EventId, EventSpec] = {
+    EventId.ARMED: EventSpec(Severity.INFO, "armed at tick {tick}; history and latches cleared"),
+    EventId.DISARMED: EventSpec(Severity.INFO, "disarmed at tick {tick}"),
+    EventId.ENTRY_DETECTED: EventSpec(
+        Severity.INFO, "entry detected at tick {tick}: filtered {filtered_mps2:.2f} m/s^2"),
+    EventId.PEAK_PASSED: EventSpec(
+        Severity.INFO, "peak passed at tick {tick}: held peak {peak_mps2:.2f} m/s^2 at tick "
+        "{peak_tick}"),
+    EventId.DEPLOY_RATIO: EventSpec(
+        Severity.INFO, "DEPLOY at tick {tick}: ratio {ratio:.4f} of peak {peak_mps2:.2f} m/s^2"),
+    EventId.DEPLOY_BACKUP_TIMER: EventSpec(
+        Severity.WARNING, "DEPLOY at tick {tick} by backup timer, {ticks_since_entry} ticks "
+        "after entry detection"),
+    EventId.DEPLOY_ARM_TIMEOUT: EventSpec(
+        Severity.WARNING, "DEPLOY at tick {tick} by arm timeout: entry never detected"),
+    EventId.DEPLOY_FORCED: EventSpec(Severity.WARNING, "DEPLOY at tick {tick} by ground command"),
+    EventId.CHANNEL_VOTED_OUT: EventSpec(
+        Severity.FAULT, "channel voted out at tick {tick} (disagreement); health {channel_health}"),
+    EventId.CHANNEL_STALE: EventSpec(
+        Severity.WARNING, "channel stale (stuck) at tick {tick}; health {channel_health}"),
+    EventId.CHANNEL_RECOVERED: EventSpec(
+        Severity.INFO, "stale channel moving again at tick {tick}; health {channel_health}"),
+    EventId.CHANNEL_PAIR_DISAGREE: EventSpec(
+        Severity.WARNING, "the two channels in use disagree at tick {tick}; using their mean"),
+    EventId.DATA_INVALID: EventSpec(
+        Severity.WARNING, "no valid sample from tick {tick}; health {channel_health}"),
+    EventId.DATA_RESUMED: EventSpec(Severity.INFO, "valid samples again at tick {tick}"),
+    EventId.SATURATION_START: EventSpec(
+        Severity.WARNING, "accelerometer saturated at tick {tick}; no decisions while saturated"),
+    EventId.SATURATION_END: EventSpec(Severity.INFO, "saturation ended at tick {tick}"),
+    EventId.SPIKE_REJECTED: EventSpec(
+        Severity.WARNING, "spike above the held peak rejected at tick {tick} (shorter than the "
+        "persistence window)"),
+    EventId.SIGN_FAULT: EventSpec(
+        Severity.FAULT, "sustained negative deceleration at tick {tick}: sensor sign inverted?"),
+    EventId.PEAK_OUTSIDE_TIME_WINDOW: EventSpec(
+        Severity.FAULT, "peak {peak_ticks_after_entry} ticks after entry detection is outside "
+        "the expected window"),
+    EventId.PEAK_OUTSIDE_VELOCITY_WINDOW: EventSpec(
+        Severity.FAULT, "sensed velocity loss to the peak {peak_velocity_loss_mps:.1f} m/s is "
+        "outside the expected window (common-mode scale error?)"),
+    EventId.LATE_ARM_NO_RISE: EventSpec(
+        Severity.FAULT, "peak passed without a rise after entry detection (armed after the "
+        "peak?); ratio deploy disabled, backup timer only"),
+    EventId.PEAK_IMPLAUSIBLE: EventSpec(
+        Severity.FAULT, "deceleration fell from a peak of {peak_mps2:.2f} m/s^2, below the "
+        "plausible minimum; waiting for the backup timer"),
+    EventId.PEAK_FROM_SATURATION: EventSpec(
+        Severity.WARNING, "held peak raised to the saturation level {peak_mps2:.2f} m/s^2 "
+        "(a lower bound: the deploy can only come later)"),
+    EventId.INHIBITED: EventSpec(Severity.WARNING, "deploy inhibited by ground at tick {tick}"),
+    EventId.INHIBIT_RELEASED: EventSpec(Severity.INFO, "inhibit released at tick {tick}"),
+    EventId.COMMAND_REJECTED: EventSpec(Severity.WARNING, "command rejected at tick {tick}"),
+    EventId.FRAME_OUT_OF_ORDER: EventSpec(
+        Severity.WARNING, "input frame with a tick not after {tick} ignored"),
+}
+
+
+class Fault(IntEnum):
+    """Latched fault flags (bit ``1 << value`` of ``State.faults``), cleared at arming."""
+
+    SIGN = 0
+    TIME_WINDOW = 1
+    VELOCITY_WINDOW = 2
+    NO_RISE = 3
+    PEAK_IMPLAUSIBLE = 4
+    SATURATED_PEAK = 5
+    PAIR_DISAGREE = 6
+    VOTED_OUT = 7
+    STALE = 8
+    INVALID_DATA = 9
+    SATURATION = 10
+    SPIKE = 11
+
+
+class ChannelHealth(IntEnum):
+    """Per-channel health in telemetry."""
+
+    OK = 0
+    INVALID = 1
+    SATURATED = 2
+    STALE = 3
+    VOTED_OUT = 4
+    UNUSED = 5
+
+
+class Transition(NamedTuple):
+    """A row of the mode transition table."""
+
+    source: Mode
+    target: Mode
+    event: EventId
+    guard: str
+
+
+#: The transition table (data). ``step`` and ``handle_command`` check every
+#: transition they make against it; nothing leaves DEPLOY_COMMANDED.
+TRANSITIONS: tuple[Transition, ...] = (
+    Transition(Mode.SAFE, Mode.ARMED, EventId.ARMED, "arm command"),
+    Transition(Mode.ARMED, Mode.SAFE, EventId.DISARMED, "disarm command"),
+    Transition(Mode.ENTRY_DETECTED, Mode.SAFE, EventId.DISARMED, "disarm command"),
+    Transition(Mode.PEAK_PASSED, Mode.SAFE, EventId.DISARMED, "disarm command"),
+    Transition(Mode.ARMED, Mode.ENTRY_DETECTED, EventId.ENTRY_DETECTED,
+               "filtered > onset_threshold for onset_time"),
+    Transition(Mode.ENTRY_DETECTED, Mode.PEAK_PASSED, EventId.PEAK_PASSED,
+               "peak >= min_peak and filtered < peak (1 - hysteresis) for peak_confirm_time"),
+    Transition(Mode.PEAK_PASSED, Mode.DEPLOY_COMMANDED, EventId.DEPLOY_RATIO,
+               "M of N filtered <= ratio (1 - aoa_bias) peak; rise seen; not saturated"),
+    Transition(Mode.ENTRY_DETECTED, Mode.DEPLOY_COMMANDED, EventId.DEPLOY_BACKUP_TIMER,
+               "backup_delay after entry detection; not saturated"),
+    Transition(Mode.PEAK_PASSED, Mode.DEPLOY_COMMANDED, EventId.DEPLOY_BACKUP_TIMER,
+               "backup_delay after entry detection; not saturated"),
+    Transition(Mode.ARMED, Mode.DEPLOY_COMMANDED, EventId.DEPLOY_ARM_TIMEOUT,
+               "arm_timeout after arming without entry; not saturated"),
+    Transition(Mode.ARMED, Mode.DEPLOY_COMMANDED, EventId.DEPLOY_FORCED, "force-deploy command"),
+    Transition(Mode.ENTRY_DETECTED, Mode.DEPLOY_COMMANDED, EventId.DEPLOY_FORCED,
+               "force-deploy command"),
+    Transition(Mode.PEAK_PASSED, Mode.DEPLOY_COMMANDED, EventId.DEPLOY_FORCED,
+               "force-deploy command"),
+)
+_TRANSITION_CODES: tuple[int, ...] = tuple(
+    int(t.source) * 10000 + int(t.target) * 100 + int(t.event) for t in TRANSITIONS
+)
+
+
+class Inputs(NamedTuple):
+    """One sample tick: up to three axial accelerometer channels.
+
+    Attributes
+    ----------
+    tick : int
+        Sample index (time = tick / sample_rate_hz); must increase.
+    accel_mps2 : tuple of 3 float
+        Axial specific force, m/s^2, positive decelerating.
+    valid : tuple of 3 bool
+        The sensor's own validity flag (False: dropout).
+    saturated : tuple of 3 bool
+        The sensor reports full scale.
+    """
+
+    tick: int
+    accel_mps2: tuple[float, float, float]
+    valid: tuple[bool, bool, bool]
+    saturated: tuple[bool, bool, bool]
+
+
+class Outputs(NamedTuple):
+    """What one step commands and reports."""
+
+    deploy: bool
+    deploy_reason: DeployReason
+    mode: Mode
+    events: int
+
+
+class CommandId(IntEnum):
+    """Ground commands."""
+
+    ARM = 1
+    DISARM = 2
+    FORCE_DEPLOY = 3
+    INHIBIT = 4
+    RELEASE_INHIBIT = 5
+
+
+class CommandResult(IntEnum):
+    """Command response codes."""
+
+    ACCEPTED = 0
+    REJECTED_MODE = 1
+    REJECTED_INHIBITED = 2
+    REJECTED_UNKNOWN = 3
+    REJECTED_NO_CHANGE = 4
+
+
+class Command(NamedTuple):
+    """A ground command, applied before the step of ``tick``."""
+
+    tick: int
+    command: int
+
+
+class CommandResponse(NamedTuple):
+    """Accept/reject answer to a command and the events it raised."""
+
+    command: int
+    accepted: bool
+    result: CommandResult
+    events: int
+
+
+class ChannelState(NamedTuple):
+    """Per-channel bookkeeping."""
+
+    last_mps2: tuple[float, float, float]
+    same_ticks: tuple[int, int, int]
+    disagree_ticks: tuple[int, int, int]
+    in_service: tuple[bool, bool, bool]
+    stale: tuple[bool, bool, bool]
+    health: tuple[ChannelHealth, ChannelHealth, ChannelHealth]
+    invalid_count: tuple[int, int, int]
+    pair_disagree_ticks: int
+
+
+class State(NamedTuple):
+    """The whole trigger state (everything ``step`` reads or writes)."""
+
+    mode: Mode
+    tick: int
+    inhibited: bool
+    deploy_reason: DeployReason
+    deploy_tick: int
+    arm_tick: int
+    entry_tick: int
+    channels: ChannelState
+    raw_mps2: float
+    filtered_mps2: float
+    sample_ok: bool
+    saturated: bool
+    last_ok_tick: int
+    filter_buf: tuple[float, ...]
+    filter_pos: int
+    filter_count: int
+    onset_count: int
+    sign_count: int
+    peak_buf: tuple[float, ...]
+    peak_pos: int
+    peak_count: int
+    held_peak_mps2: float
+    peak_tick: int
+    sat_floor_mps2: float
+    sat_run: int
+    sat_run_min_mps2: float
+    entry_level_mps2: float
+    rise_seen: bool
+    fall_count: int
+    vote_bits: int
+    excursion_count: int
+    velocity_loss_mps: float
+    peak_velocity_loss_mps: float
+    faults: int
+    invalid_samples: int
+    saturated_samples: int
+    spikes_rejected: int
+    frames_rejected: int
+
+
+_ZEROS16 = (0.0,) * 16
+
+
+def initial_state(params: Params) -> State:
+    """The power-on state: safe, nothing held."""
+    return State(
+        mode=Mode.SAFE, tick=-1, inhibited=False, deploy_reason=DeployReason.NONE,
+        deploy_tick=-1, arm_tick=-1, entry_tick=-1,
+        channels=ChannelState(
+            last_mps2=(0.0, 0.0, 0.0), same_ticks=(0, 0, 0), disagree_ticks=(0, 0, 0),
+            in_service=(params.n_channels > 0, params.n_channels > 1, params.n_channels > 2),
+            stale=(False, False, False),
+            health=(_unused(0, params), _unused(1, params), _unused(2, params)),
+            invalid_count=(0, 0, 0), pair_disagree_ticks=0,
+        ),
+        raw_mps2=0.0, filtered_mps2=0.0, sample_ok=False, saturated=False, last_ok_tick=-1,
+        filter_buf=_ZEROS16, filter_pos=0, filter_count=0, onset_count=0, sign_count=0,
+        peak_buf=_ZEROS16, peak_pos=0, peak_count=0, held_peak_mps2=0.0, peak_tick=-1,
+        sat_floor_mps2=0.0, sat_run=0, sat_run_min_mps2=0.0, entry_level_mps2=0.0,
+        rise_seen=False, fall_count=0, vote_bits=0, excursion_count=0, velocity_loss_mps=0.0,
+        peak_velocity_loss_mps=0.0, faults=0, invalid_samples=0, saturated_samples=0,
+        spikes_rejected=0, frames_rejected=0,
+    )
+
+
+def _unused(i: int, params: Params) -> ChannelHealth:
+    return ChannelHealth.OK if i < params.n_channels else ChannelHealth.UNUSED
+
+
+def _bit(event: int) -> int:
+    return 1 << event
+
+
+def _check_transition(source: int, target: int, event: int) -> None:
+    code = source * 10000 + target * 100 + event
+    for c in _TRANSITION_CODES:
+        if c == code:
+            return
+    raise RuntimeError("flightsw: transition not in the table")
+
+
+def _put16(buf: tuple[float, ...], i: int, x: float) -> tuple[float, ...]:
+    """``buf`` with element ``i`` replaced (tuples are immutable; numba-compatible)."""
+    return (
+        x if i == 0 else buf[0], x if i == 1 else buf[1], x if i == 2 else buf[2],
+        x if i == 3 else buf[3], x if i == 4 else buf[4], x if i == 5 else buf[5],
+        x if i == 6 else buf[6], x if i == 7 else buf[7], x if i == 8 else buf[8],
+        x if i == 9 else buf[9], x if i == 10 else buf[10], x if i == 11 else buf[11],
+        x if i == 12 else buf[12], x if i == 13 else buf[13], x if i == 14 else buf[14],
+        x if i == 15 else buf[15],
+    )
+
+
+def _recent(buf: tuple[float, ...], pos: int, length: int, back: int) -> float:
+    """The sample ``back`` places before the newest in a ring of ``length``."""
+    return buf[(pos - 1 - back) % length]
+
+
+def _window_mean(buf: tuple[float, ...], pos: int, count: int, length: int) -> float:
+    total = 0.0
+    for j in range(count):
+        total += _recent(buf, pos, length, j)
+    return total / count
+
+
+def _window_min(buf: tuple[float, ...], pos: int, count: int, length: int) -> float:
+    low = _recent(buf, pos, length, 0)
+    for j in range(1, count):
+        low = min(low, _recent(buf, pos, length, j))
+    return low
+
+
+def _window_median(buf: tuple[float, ...], pos: int, count: int, length: int) -> float:
+    """Median of the newest ``count`` samples by rank counting (no sort, no list)."""
+    lo_rank = (count - 1) // 2
+    hi_rank = count // 2
+    lo_val = 0.0
+    hi_val = 0.0
+    for a in range(count):
+        xa = _recent(buf, pos, length, a)
+        less = 0
+        equal = 0
+        for b in range(count):
+            xb = _recent(buf, pos, length, b)
+            if xb < xa:
+                less += 1
+            elif xb == xa:
+                equal += 1
+        if less <= lo_rank < less + equal:
+            lo_val = xa
+        if less <= hi_rank < less + equal:
+            hi_val = xa
+    return 0.5 * (lo_val + hi_val)
+
+
+def _popcount(bits: int) -> int:
+    n = 0
+    while bits:
+        n += bits & 1
+        bits >>= 1
+    return n
+
+
+def _mid_value(a: float, b: float, c: float) -> float:
+    return max(min(a, b), min(max(a, b), c))
+
+
+def _sample_usable(x: float, valid: bool, params: Params) -> bool:
+    """Finite, flagged valid by the sensor, and inside the plausible range."""
+    return valid and math.isfinite(x) and params.valid_min_mps2 <= x <= params.valid_max_mps2
+
+
+def step(state: State, inputs: Inputs, params: Params) -> tuple[State, Outputs]:
+    """Advance the trigger by one sample tick.
+
+    Parameters
+    ----------
+    state : State
+        State after the previous tick.
+    inputs : Inputs
+        This tick's samples (m/s^2, positive decelerating) and sensor flags.
+    params : Params
+        From :func:`flightsw.parameters.build_params`.
+
+    Returns
+    -------
+    (State, Outputs)
+        Bad samples never raise: they become flags, counters and events. A
+        frame whose tick does not increase is ignored (counted, one event).
+    """
+    ev = 0
+    if inputs.tick <= state.tick:
+        new = State(
+            state.mode, state.tick, state.inhibited, state.deploy_reason, state.deploy_tick,
+            state.arm_tick, state.entry_tick, state.channels, state.raw_mps2,
+            state.filtered_mps2, state.sample_ok, state.saturated, state.last_ok_tick,
+            state.filter_buf, state.filter_pos, state.filter_count, state.onset_count,
+            state.sign_count, state.peak_buf, state.peak_pos, state.peak_count,
+            state.held_peak_mps2, state.peak_tick, state.sat_floor_mps2, state.sat_run,
+            state.sat_run_min_mps2, state.entry_level_mps2, state.rise_seen, state.fall_count,
+            state.vote_bits, state.excursion_count, state.velocity_loss_mps,
+            state.peak_velocity_loss_mps, state.faults, state.invalid_samples,
+            state.saturated_samples, state.spikes_rejected, state.frames_rejected + 1,
+        )
+        return new, Outputs(state.mode == Mode.DEPLOY_COMMANDED, state.deploy_reason,
+                            state.mode, _bit(EventId.FRAME_OUT_OF_ORDER))
+    tick = inputs.tick
+    mode = state.mode
+    deployed = mode == Mode.DEPLOY_COMMANDED
+    ch = state.channels
+    faults = state.faults
+
+    # ---- per-channel checks -------------------------------------------------
+    x0, x1, x2 = inputs.accel_mps2
+    ok0 = _sample_usable(x0, inputs.valid[0], params)
+    ok1 = _sample_usable(x1, inputs.valid[1], params)
+    ok2 = _sample_usable(x2, inputs.valid[2], params)
+    sat0 = ok0 and inputs.saturated[0]
+    sat1 = ok1 and inputs.saturated[1]
+    sat2 = ok2 and inputs.saturated[2]
+    # a repeated value counts toward "stuck"; an invalid sample leaves the count alone
+    same0 = (ch.same_ticks[0] + 1 if x0 == ch.last_mps2[0] else 0) if ok0 else ch.same_ticks[0]
+    same1 = (ch.same_ticks[1] + 1 if x1 == ch.last_mps2[1] else 0) if ok1 else ch.same_ticks[1]
+    same2 = (ch.same_ticks[2] + 1 if x2 == ch.last_mps2[2] else 0) if ok2 else ch.same_ticks[2]
+    last0 = x0 if ok0 else ch.last_mps2[0]
+    last1 = x1 if ok1 else ch.last_mps2[1]
+    last2 = x2 if ok2 else ch.last_mps2[2]
+    srv0, srv1, srv2 = ch.in_service
+    k = params.stuck_ticks
+    moving0 = srv0 and ok0 and same0 < k
+    moving1 = srv1 and ok1 and same1 < k
+    moving2 = srv2 and ok2 and same2 < k
+    # stuck: repeating one value while another channel in service moves
+    stale0 = srv0 and ok0 and same0 >= k and (moving1 or moving2)
+    stale1 = srv1 and ok1 and same1 >= k and (moving0 or moving2)
+    stale2 = srv2 and ok2 and same2 >= k and (moving0 or moving1)
+    if (stale0 and not ch.stale[0]) or (stale1 and not ch.stale[1]) or (
+            stale2 and not ch.stale[2]):
+        ev |= _bit(EventId.CHANNEL_STALE)
+        faults |= _bit(Fault.STALE)
+    if (ch.stale[0] and not stale0 and ok0) or (ch.stale[1] and not stale1 and ok1) or (
+            ch.stale[2] and not stale2 and ok2):
+        ev |= _bit(EventId.CHANNEL_RECOVERED)
+    use0 = srv0 and ok0 and not sat0 and not stale0
+    use1 = srv1 and ok1 and not sat1 and not stale1
+    use2 = srv2 and ok2 and not sat2 and not stale2
+    n_use = int(use0) + int(use1) + int(use2)
+    any_sat = (srv0 and sat0) or (srv1 and sat1) or (srv2 and sat2)
+
+    # ---- selection: mid-value of three, mean of two, or the one ------------
+    selected = 0.0
+    if n_use == 3:
+        selected = _mid_value(x0, x1, x2)
+    elif n_use == 2:
+        if use0 and use1:
+            selected = 0.5 * (x0 + x1)
+        elif use0:
+            selected = 0.5 * (x0 + x2)
+        else:
+            selected = 0.5 * (x1 + x2)
+    elif n_use == 1:
+        selected = x0 if use0 else (x1 if use1 else x2)
+    sample_ok = n_use > 0 and not any_sat
+
+    # ---- disagreement vote-out (latched until arming; frozen once deployed) -
+    dis0, dis1, dis2 = ch.disagree_ticks
+    pair = ch.pair_disagree_ticks
+    if not deployed:
+        tol = max(params.disagree_abs_mps2, params.disagree_fraction * abs(selected))
+        if n_use == 3:
+            dis0 = dis0 + 1 if abs(x0 - selected) > tol else 0
+            dis1 = dis1 + 1 if abs(x1 - selected) > tol else 0
+            dis2 = dis2 + 1 if abs(x2 - selected) > tol else 0
+            pair = 0
+        elif n_use == 2:
+            a = x0 if use0 else x1
+            b = x2 if not (use0 and use1) else x1
+            pair = pair + 1 if abs(a - b) > tol else 0
+            if pair == params.disagree_ticks:
+                ev |= _bit(EventId.CHANNEL_PAIR_DISAGREE)
+                faults |= _bit(Fault.PAIR_DISAGREE)
+        out0 = dis0 >= params.disagree_ticks
+        out1 = dis1 >= params.disagree_ticks
+        out2 = dis2 >= params.disagree_ticks
+        if (out0 and srv0) or (out1 and srv1) or (out2 and srv2):
+            ev |= _bit(EventId.CHANNEL_VOTED_OUT)
+            faults |= _bit(Fault.VOTED_OUT)
+        srv0 = srv0 and not out0
+        srv1 = srv1 and not out1
+        srv2 = srv2 and not out2
+
+    health0 = _health(0, params, srv0, ok0, sat0, stale0)
+    health1 = _health(1, params, srv1, ok1, sat1, stale1)
+    health2 = _health(2, params, srv2, ok2, sat2, stale2)
+    channels = ChannelState(
+        (last0, last1, last2), (same0, same1, same2), (dis0, dis1, dis2), (srv0, srv1, srv2),
+        (stale0, stale1, stale2), (health0, health1, health2),
+        (ch.invalid_count[0] + int(not ok0 and 0 < params.n_channels),
+         ch.invalid_count[1] + int(not ok1 and 1 < params.n_channels),
+         ch.invalid_count[2] + int(not ok2 and 2 < params.n_channels)),
+        pair,
+    )
+
+    # ---- data-quality counters and edges ------------------------------------
+    no_data = n_use == 0 and not any_sat
+    had_data = state.sample_ok or state.saturated
+    invalid_samples = state.invalid_samples + int(no_data)
+    saturated_samples = state.saturated_samples + int(any_sat)
+    if no_data and (had_data or state.tick < 0):
+        ev |= _bit(EventId.DATA_INVALID)
+        faults |= _bit(Fault.INVALID_DATA)
+    if not no_data and not had_data and state.tick >= 0:
+        ev |= _bit(EventId.DATA_RESUMED)
+    if any_sat and not state.saturated:
+        ev |= _bit(EventId.SATURATION_START)
+        faults |= _bit(Fault.SATURATION)
+    if state.saturated and not any_sat:
+        ev |= _bit(EventId.SATURATION_END)
+
+    raw = selected if sample_ok else state.raw_mps2
+    # lower bound of the true deceleration while saturated: the smallest full-scale reading
+    sat_value = 0.0
+    if any_sat:
+        sat_value = params.valid_max_mps2
+        if srv0 and sat0:
+            sat_value = min(sat_value, x0)
+        if srv1 and sat1:
+            sat_value = min(sat_value, x1)
+        if srv2 and sat2:
+            sat_value = min(sat_value, x2)
+
+    # ---- filter (armed modes only: pre-arm history never enters it) --------
+    active = mode == Mode.ARMED or mode == Mode.ENTRY_DETECTED or mode == Mode.PEAK_PASSED
+    filtered = state.filtered_mps2
+    fbuf = state.filter_buf
+    fpos = state.filter_pos
+    fcount = state.filter_count
+    last_ok_tick = state.last_ok_tick
+    gap = tick - last_ok_tick
+    if active and sample_ok:
+        flen = params.filter_length
+        if last_ok_tick < 0 or gap > flen:
+            fcount = 0  # after a gap, restart: no decision mixes old and new data
+        fbuf = _put16(fbuf, fpos, selected)
+        fpos = (fpos + 1) % flen
+        fcount = min(fcount + 1, flen)
+        kind = params.filter_kind
+        if kind == FilterKind.BOXCAR:
+            filtered = _window_mean(fbuf, fpos, fcount, flen)
+        elif kind == FilterKind.MEDIAN:
+            filtered = _window_median(fbuf, fpos, fcount, flen)
+        elif kind == FilterKind.FIRST_ORDER:
+            if fcount == 1:
+                filtered = selected
+            else:
+                filtered = filtered + params.filter_alpha * (selected - filtered)
+        else:
+            filtered = selected
+
+    # ---- mode logic ---------------------------------------------------------
+    onset_count = state.onset_count
+    sign_count = state.sign_count
+    pbuf = state.peak_buf
+    ppos = state.peak_pos
+    pcount = state.peak_count
+    held = state.held_peak_mps2
+    peak_tick = state.peak_tick
+    sat_floor = state.sat_floor_mps2
+    sat_run = state.sat_run + 1 if any_sat else 0
+    sat_run_min = (min(state.sat_run_min_mps2, sat_value) if state.sat_run > 0 else sat_value
+                   ) if any_sat else 0.0
+    entry_tick = state.entry_tick
+    entry_level = state.entry_level_mps2
+    rise_seen = state.rise_seen
+    fall_count = state.fall_count
+    vote_bits = state.vote_bits
+    excursion = state.excursion_count
+    dv = state.velocity_loss_mps
+    dv_peak = state.peak_velocity_loss_mps
+    spikes = state.spikes_rejected
+    deploy_tick = state.deploy_tick
+    reason = state.deploy_reason
+    new_mode = mode
+    event = 0
+    automatic_ok = not state.inhibited and not any_sat
+
+    tracking = mode == Mode.ENTRY_DETECTED or mode == Mode.PEAK_PASSED
+    if tracking:
+        # sensed velocity loss since entry detection (a saturated tick adds its lower bound)
+        if sample_ok or any_sat:
+            value = selected if sample_ok else sat_value
+            dv = dv + value * (tick - max(last_ok_tick, entry_tick)) * params.sample_period_s
+        if sample_ok:
+            pbuf = _put16(pbuf, ppos, filtered)
+            ppos = (ppos + 1) % params.peak_persistence_ticks
+            pcount = min(pcount + 1, params.peak_persistence_ticks)
+            if pcount == params.peak_persistence_ticks:
+                sustained = _window_min(pbuf, ppos, pcount, params.peak_persistence_ticks)
+                if sustained > held:
+                    held = sustained
+                    peak_tick = tick
+                    dv_peak = dv
+            # a raw excursion above the held peak that ends before the persistence
+            # window (the filter may hide a short one; the event should not)
+            if mode == Mode.PEAK_PASSED:
+                if selected > held * (1.0 + params.peak_hysteresis_fraction):
+                    excursion += 1
+                else:
+                    if 0 < excursion < params.peak_persistence_ticks:
+                        ev |= _bit(EventId.SPIKE_REJECTED)
+                        faults |= _bit(Fault.SPIKE)
+                        spikes += 1
+                    excursion = 0
+        elif any_sat:
+            pcount = 0  # the persistence window restarts after saturation
+        if any_sat and sat_run >= params.peak_persistence_ticks and sat_run_min > sat_floor:
+            sat_floor = sat_run_min
+            if sat_floor > held and (faults & _bit(Fault.SATURATED_PEAK)) == 0:
+                ev |= _bit(EventId.PEAK_FROM_SATURATION)
+                faults |= _bit(Fault.SATURATED_PEAK)
+    peak = max(held, sat_floor)
+    if tracking and peak > entry_level * (1.0 + params.rise_margin_fraction):
+        rise_seen = True
+
+    if mode == Mode.ARMED:
+        if automatic_ok and tick - state.arm_tick >= params.arm_timeout_ticks:
+            new_mode = Mode.DEPLOY_COMMANDED
+            event = EventId.DEPLOY_ARM_TIMEOUT
+            reason = DeployReason.ARM_TIMEOUT
+        elif sample_ok:
+            onset_count = onset_count + 1 if filtered > params.onset_threshold_mps2 else 0
+            sign_count = sign_count + 1 if filtered < -params.onset_threshold_mps2 else 0
+            if sign_count >= params.onset_ticks and (faults & _bit(Fault.SIGN)) == 0:
+                ev |= _bit(EventId.SIGN_FAULT)
+                faults |= _bit(Fault.SIGN)
+            if onset_count >= params.onset_ticks:
+                new_mode = Mode.ENTRY_DETECTED
+                event = EventId.ENTRY_DETECTED
+                entry_tick = tick
+                entry_level = filtered
+                pcount = 0
+                ppos = 0
+                held = 0.0
+                sat_floor = 0.0
+                dv = 0.0
+                dv_peak = 0.0
+                peak_tick = tick
+                rise_seen = False
+    elif tracking and automatic_ok and tick - entry_tick >= params.backup_delay_ticks:
+        new_mode = Mode.DEPLOY_COMMANDED
+        event = EventId.DEPLOY_BACKUP_TIMER
+        reason = DeployReason.BACKUP_TIMER
+    elif mode == Mode.ENTRY_DETECTED and sample_ok:
+        fall_count = fall_count + 1 if filtered < peak * (1.0 - params.peak_hysteresis_fraction
+                                                          ) else 0
+        if fall_count >= params.peak_confirm_ticks:
+            if peak >= params.min_peak_mps2:
+                new_mode = Mode.PEAK_PASSED
+                event = EventId.PEAK_PASSED
+                fall_count = 0
+                vote_bits = 0
+                after = peak_tick - entry_tick
+                if after < params.peak_window_min_ticks or after > params.peak_window_max_ticks:
+                    ev |= _bit(EventId.PEAK_OUTSIDE_TIME_WINDOW)
+                    faults |= _bit(Fault.TIME_WINDOW)
+                if (dv_peak < params.peak_velocity_loss_min_mps
+                        or dv_peak > params.peak_velocity_loss_max_mps):
+                    ev |= _bit(EventId.PEAK_OUTSIDE_VELOCITY_WINDOW)
+                    faults |= _bit(Fault.VELOCITY_WINDOW)
+                if not rise_seen:
+                    ev |= _bit(EventId.LATE_ARM_NO_RISE)
+                    faults |= _bit(Fault.NO_RISE)
+            elif (faults & _bit(Fault.PEAK_IMPLAUSIBLE)) == 0:
+                ev |= _bit(EventId.PEAK_IMPLAUSIBLE)
+                faults |= _bit(Fault.PEAK_IMPLAUSIBLE)
+    elif mode == Mode.PEAK_PASSED and sample_ok:
+        below = filtered <= params.deploy_threshold_factor * peak
+        mask = (1 << params.deploy_vote_n) - 1
+        vote_bits = ((vote_bits << 1) | int(below)) & mask
+        if (automatic_ok and rise_seen and _popcount(vote_bits) >= params.deploy_vote_m):
+            new_mode = Mode.DEPLOY_COMMANDED
+            event = EventId.DEPLOY_RATIO
+            reason = DeployReason.RATIO
+
+    if event != 0:
+        _check_transition(mode, new_mode, event)
+        ev |= _bit(event)
+        if new_mode == Mode.DEPLOY_COMMANDED:
+            deploy_tick = tick
+
+    if sample_ok:
+        last_ok_tick = tick
+    new = State(
+        new_mode, tick, state.inhibited, reason, deploy_tick, state.arm_tick, entry_tick,
+        channels, raw, filtered, sample_ok, any_sat, last_ok_tick, fbuf, fpos, fcount,
+        onset_count, sign_count, pbuf, ppos, pcount, held, peak_tick, sat_floor, sat_run,
+        sat_run_min, entry_level, rise_seen, fall_count, vote_bits, excursion, dv, dv_peak,
+        faults, invalid_samples, saturated_samples, spikes, state.frames_rejected,
+    )
+    return new, Outputs(new_mode == Mode.DEPLOY_COMMANDED, reason, new_mode, ev)
+
+
+def _health(i: int, params: Params, in_service: bool, ok: bool, sat: bool,
+            stale: bool) -> ChannelHealth:
+    if i >= params.n_channels:
+        return ChannelHealth.UNUSED
+    if not in_service:
+        return ChannelHealth.VOTED_OUT
+    if not ok:
+        return ChannelHealth.INVALID
+    if sat:
+        return ChannelHealth.SATURATED
+    if stale:
+        return ChannelHealth.STALE
+    return ChannelHealth.OK
+
+
+def handle_command(state: State, command: Command,
+                   params: Params) -> tuple[State, CommandResponse]:
+    """Apply a ground command (pure): accept or reject, never raise.
+
+    * ARM (safe only): clears all history and latches (pre-arm data cannot count
+      toward any later decision; channels voted out are restored).
+    * DISARM (armed, entry detected or peak passed): back to safe.
+    * FORCE_DEPLOY (armed modes, not inhibited): deploy now, latched.
+    * INHIBIT / RELEASE_INHIBIT: block or allow every deploy (not once deployed).
+
+    Parameters
+    ----------
+    state : State
+        Current state.
+    command : Command
+        ``tick`` (time of the command) and ``command`` (a :class:`CommandId`).
+    params : Params
+        Parameters.
+    """
+    cmd = command.command
+    mode = state.mode
+    armed_mode = mode == Mode.ARMED or mode == Mode.ENTRY_DETECTED or mode == Mode.PEAK_PASSED
+    result = CommandResult.ACCEPTED
+    new_mode = mode
+    event = 0
+    inhibited = state.inhibited
+    if cmd == CommandId.ARM:
+        if mode != Mode.SAFE:
+            result = CommandResult.REJECTED_MODE
+        else:
+            new_mode = Mode.ARMED
+            event = EventId.ARMED
+    elif cmd == CommandId.DISARM:
+        if not armed_mode:
+            result = CommandResult.REJECTED_MODE
+        else:
+            new_mode = Mode.SAFE
+            event = EventId.DISARMED
+    elif cmd == CommandId.FORCE_DEPLOY:
+        if not armed_mode:
+            result = CommandResult.REJECTED_MODE
+        elif inhibited:
+            result = CommandResult.REJECTED_INHIBITED
+        else:
+            new_mode = Mode.DEPLOY_COMMANDED
+            event = EventId.DEPLOY_FORCED
+    elif cmd == CommandId.INHIBIT:
+        if mode == Mode.DEPLOY_COMMANDED:
+            result = CommandResult.REJECTED_MODE
+        elif inhibited:
+            result = CommandResult.REJECTED_NO_CHANGE
+        else:
+            inhibited = True
+    elif cmd == CommandId.RELEASE_INHIBIT:
+        if not inhibited:
+            result = CommandResult.REJECTED_NO_CHANGE
+        else:
+            inhibited = False
+    else:
+        result = CommandResult.REJECTED_UNKNOWN
+
+    accepted = result == CommandResult.ACCEPTED
+    events = 0
+    if not accepted:
+        events = _bit(EventId.COMMAND_REJECTED)
+        return state, CommandResponse(cmd, False, result, events)
+    if event != 0:
+        _check_transition(mode, new_mode, event)
+        events = _bit(event)
+    elif cmd == CommandId.INHIBIT:
+        events = _bit(EventId.INHIBITED)
+    else:
+        events = _bit(EventId.INHIBIT_RELEASED)
+
+    if new_mode == Mode.ARMED:
+        fresh = initial_state(params)
+        ch = state.channels
+        # sensor facts (last value, repeat counts, invalid counters) survive arming;
+        # decisions and latches (votes, filter, peak, faults) do not; whether the last
+        # tick had data is a sensor fact too
+        channels = ChannelState(ch.last_mps2, ch.same_ticks, (0, 0, 0),
+                                fresh.channels.in_service, (False, False, False),
+                                fresh.channels.health, ch.invalid_count, 0)
+        new = State(
+            Mode.ARMED, state.tick, inhibited, DeployReason.NONE, -1, command.tick, -1,
+            channels, 0.0, 0.0, state.sample_ok, state.saturated, -1, _ZEROS16, 0, 0, 0, 0,
+            _ZEROS16, 0, 0, 0.0, -1, 0.0, 0, 0.0, 0.0, False, 0, 0, 0, 0.0, 0.0, 0,
+            state.invalid_samples,
+            state.saturated_samples, state.spikes_rejected, state.frames_rejected,
+        )
+        return new, CommandResponse(cmd, True, result, events)
+    reason = DeployReason.FORCED if new_mode == Mode.DEPLOY_COMMANDED else state.deploy_reason
+    deploy_tick = command.tick if new_mode == Mode.DEPLOY_COMMANDED else state.deploy_tick
+    new = State(
+        new_mode, state.tick, inhibited, reason, deploy_tick, state.arm_tick, state.entry_tick,
+        state.channels, state.raw_mps2, state.filtered_mps2, state.sample_ok, state.saturated,
+        state.last_ok_tick, state.filter_buf, state.filter_pos, state.filter_count,
+        state.onset_count, state.sign_count, state.peak_buf, state.peak_pos, state.peak_count,
+        state.held_peak_mps2, state.peak_tick, state.sat_floor_mps2, state.sat_run,
+        state.sat_run_min_mps2, state.entry_level_mps2, state.rise_seen, state.fall_count,
+        state.vote_bits, state.excursion_count, state.velocity_loss_mps,
+        state.peak_velocity_loss_mps, state.faults, state.invalid_samples,
+        state.saturated_samples, state.spikes_rejected, state.frames_rejected,
+    )
+    return new, CommandResponse(cmd, True, result, events)
+
+
+class Telemetry(NamedTuple):
+    """The telemetry frame (derived from the state; also the event format fields)."""
+
+    tick: int
+    mode: int
+    deploy: bool
+    deploy_reason: int
+    inhibited: bool
+    raw_mps2: float
+    filtered_mps2: float
+    peak_mps2: float
+    peak_tick: int
+    ratio: float
+    threshold_mps2: float
+    vote_count: int
+    fall_count: int
+    onset_count: int
+    channel_health: tuple[int, int, int]
+    channels_in_service: int
+    invalid_samples: int
+    saturated_samples: int
+    spikes_rejected: int
+    frames_rejected: int
+    ticks_since_entry: int
+    peak_ticks_after_entry: int
+    peak_velocity_loss_mps: float
+    faults: int
+
+
+def telemetry(state: State, params: Params) -> Telemetry:
+    """The telemetry frame of a state."""
+    peak = max(state.held_peak_mps2, state.sat_floor_mps2)
+    entered = state.entry_tick >= 0
+    return Telemetry(
+        tick=state.tick, mode=int(state.mode),
+        deploy=state.mode == Mode.DEPLOY_COMMANDED, deploy_reason=int(state.deploy_reason),
+        inhibited=state.inhibited, raw_mps2=state.raw_mps2, filtered_mps2=state.filtered_mps2,
+        peak_mps2=peak, peak_tick=state.peak_tick,
+        ratio=state.filtered_mps2 / peak if peak > 0.0 else 0.0,
+        threshold_mps2=params.deploy_threshold_factor * peak,
+        vote_count=_popcount(state.vote_bits), fall_count=state.fall_count,
+        onset_count=state.onset_count, channel_health=state.channels.health,
+        channels_in_service=int(state.channels.in_service[0]) + int(
+            state.channels.in_service[1]) + int(state.channels.in_service[2]),
+        invalid_samples=state.invalid_samples, saturated_samples=state.saturated_samples,
+        spikes_rejected=state.spikes_rejected, frames_rejected=state.frames_rejected,
+        ticks_since_entry=state.tick - state.entry_tick if entered else -1,
+        peak_ticks_after_entry=state.peak_tick - state.entry_tick if entered else -1,
+        peak_velocity_loss_mps=state.peak_velocity_loss_mps, faults=state.faults,
+    )
+
+
+def event_ids(mask: int) -> list[EventId]:
+    """The event ids set in a mask, in id order."""
+    return [e for e in EventId if mask & (1 << int(e))]
+
+
+def format_event(event: EventId, frame: Telemetry) -> str:
+    """An event's message with a telemetry frame's fields."""
+    return EVENTS[event].message.format(**frame._asdict())
+
+
+def fault_names(mask: int) -> list[str]:
+    """The latched fault flags set in a mask."""
+    return [f.name for f in Fault if mask & (1 << int(f))]

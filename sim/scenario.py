@@ -1,0 +1,476 @@
+"""Closed-loop scenarios (``configs/scenarios/*.toml``), validated before a run.
+
+A scenario is an entry case, an IMU model with its faults, the flight-software
+parameter set, the parachute, the qualification box, the ground commands and
+the run's stop conditions. A file may start from another with
+``base = "NAME"``: tables merge key by key, arrays of tables (``commands``,
+``faults``, ``imu.channels``) replace. Every key carries its unit; every
+problem in a file is reported at once (key, value, unit, allowed range).
+
+Fault windows may be timed from the entry state (``time_reference =
+"entry"``) or from the time of the true peak deceleration T_pk
+(``"peak"``), and a fault level may be a fraction of the true peak
+(``value_peak_fraction``): FAULTS.md states its injections that way. The runner
+resolves them from a fault-free reference trajectory of the same case.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+from flightsw.parameters import Params
+from flightsw.trigger import CommandId
+from sim.atmosphere import load_atmosphere
+from sim.config import ConfigError, Field, configs_dir, load_toml, parse_table
+from sim.entry import EntryCase
+from sim.fsw_config import check_fsw_values, load_fsw_values
+from sim.imu import FAULT_KINDS, AoaModel, ChannelModel
+from sim.units import UNIT_FAMILIES
+from sim.vehicle import Vehicle, load_vehicle
+
+_TOP = [
+    Field("description", "text", required=False, default=""),
+    Field("base", "text", required=False, default=""),
+    Field("atmosphere", "text", required=False, default="J"),
+    Field("vehicle", "text", required=False, default="paper_capsule"),
+    Field("fsw", "text", required=False, default="default"),
+    Field("seed", "dimensionless", 0, 2**63 - 1, required=False, default=1),
+    Field("run", "dimensionless", 0, 2**31 - 1, required=False, default=0),
+]
+_ENTRY = [
+    Field("velocity", "velocity", 0.0, 2.0e4, required=False, default=25_000 * 0.3048,
+          open_minimum=True, description="entry velocity V_E"),
+    Field("flight_path_angle", "angle", -math.pi / 2, math.pi / 2, required=False,
+          default=math.radians(-60.0), description="entry flight-path angle, negative down"),
+    Field("altitude", "length", 0.0, 1.0e7, required=False, default=1.089e6 * 0.3048,
+          open_minimum=True, description="entry altitude"),
+    Field("gravity_model", "text", required=False, default="inverse_square",
+          choices=("inverse_square", "constant", "none")),
+]
+_PLANT = [
+    Field("density_scale", "dimensionless", 0.0, 10.0, required=False, default=1.0,
+          open_minimum=True, description="multiplies the atmosphere's density"),
+    Field("lift_to_drag", "dimensionless", -2.0, 2.0, required=False, default=None,
+          description="override the vehicle's L/D"),
+]
+_RUN = [
+    Field("rk4_substeps", "dimensionless", 1, 100, required=False, default=1,
+          description="RK4 steps per sample tick"),
+    Field("max_time", "time", 0.0, 1.0e5, required=False, default=600.0, open_minimum=True),
+    Field("stop_after_deploy", "time", 0.0, 1.0e5, required=False, default=20.0,
+          description="keep flying this long after the deploy command"),
+    Field("stop_altitude", "length", 0.0, 1.0e6, required=False, default=0.0),
+    Field("frame_drop_every", "dimensionless", 0, 1.0e6, required=False, default=0,
+          description="drop one input frame in every N (0: none)"),
+    Field("sample_jitter_fraction", "dimensionless", 0.0, 0.5, required=False, default=0.0,
+          description="sample instant jitter, uniform +- this fraction of a period"),
+]
+_IMU = [
+    Field("bias", "acceleration", -1.0e3, 1.0e3, required=False, default=0.0),
+    Field("scale_factor_error", "dimensionless", -0.9, 10.0, required=False, default=0.0),
+    Field("misalignment", "angle", -math.pi / 4, math.pi / 4, required=False, default=0.0),
+    Field("noise_density", "noise_density", 0.0, 100.0, required=False, default=0.0),
+    Field("noise_peak_fraction", "dimensionless", 0.0, 1.0, required=False, default=None,
+          description="white noise sigma per sample as a fraction of the true peak"),
+    Field("quantization", "acceleration", 0.0, 100.0, required=False, default=0.0),
+    Field("full_scale", "acceleration", 0.0, 1.0e5, required=False, default=2000.0,
+          open_minimum=True),
+]
+_AOA = [
+    Field("amplitude", "angle", 0.0, math.pi / 2, required=False, default=0.0),
+    Field("frequency", "frequency", 0.0, 100.0, required=False, default=0.0),
+    Field("phase", "angle", -2 * math.pi, 2 * math.pi, required=False, default=0.0),
+    Field("reference_dynamic_pressure", "pressure", 0.0, 1.0e7, required=False, default=0.0,
+          description="q at which the amplitude is given (0: constant amplitude)"),
+    Field("q_exponent", "dimensionless", 0.0, 2.0, required=False, default=0.25),
+    Field("max_amplitude", "angle", 0.0, math.pi / 2, required=False,
+          default=math.radians(45.0)),
+    Field("law", "text", required=False, default="axial_force",
+          choices=("axial_force", "cosine")),
+    Field("axial_drop_at_reference", "dimensionless", 0.0, 0.5, required=False, default=0.04),
+    Field("reference_angle", "angle", 0.0, math.pi / 2, required=False,
+          default=math.radians(20.0), open_minimum=True),
+    Field("sensor_bandwidth", "frequency", 0.0, 1.0e4, required=False, default=0.0,
+          description="damped accelerometer: first-order bandwidth (0: ideal)"),
+]
+_PARACHUTE = [
+    Field("mass", "mass", 0.0, 1.0e6, required=False, default=600.0, open_minimum=True),
+    Field("canopy_cd_area", "area", 0.0, 1.0e4, required=False, default=100.0),
+    Field("inflation_delay", "time", 0.0, 100.0, required=False, default=0.5),
+    Field("inflation_time", "time", 0.0, 100.0, required=False, default=1.0),
+]
+_QUAL = [
+    Field("max_dynamic_pressure", "pressure", 0.0, 1.0e7, required=False, default=6500.0,
+          open_minimum=True),
+    Field("max_mach", "dimensionless", 0.0, 100.0, required=False, default=4.5,
+          open_minimum=True),
+    Field("max_heating_ratio", "dimensionless", 0.0, 100.0, required=False, default=1.0,
+          open_minimum=True, description="Eq 4 heating over the Hyperflo point"),
+    Field("heating_exponent", "dimensionless", 3.0, 3.5, required=False, default=3.5),
+    Field("min_altitude", "length", 0.0, 1.0e6, required=False, default=5000.0),
+]
+_COMMAND = [
+    Field("time", "time", 0.0, 1.0e5),
+    Field("command", "text", choices=tuple(c.name.lower() for c in CommandId)),
+]
+_FAULT = [
+    Field("kind", "text", choices=tuple(FAULT_KINDS)),
+    Field("channels", "text", required=False, default=None),  # checked below
+    Field("start", "time", -1.0e5, 1.0e5),
+    Field("duration", "time", 0.0, 1.0e6, required=False, default=1.0e6, open_minimum=True),
+    Field("time_reference", "text", required=False, default="entry",
+          choices=("entry", "peak")),
+    Field("value", "acceleration", -1.0e5, 1.0e5, required=False, default=None),
+    Field("value_peak_fraction", "dimensionless", -10.0, 10.0, required=False, default=None),
+]
+
+
+@dataclass(frozen=True)
+class Parachute:
+    """Canopy: opens ``inflation_delay_s`` after the command, full after ``inflation_time_s``."""
+
+    mass_kg: float
+    canopy_cd_area_m2: float
+    inflation_delay_s: float
+    inflation_time_s: float
+
+    def open_fraction(self, time_since_command_s: float) -> float:
+        """Fraction of the canopy's C_D A acting, linear through inflation."""
+        t = time_since_command_s - self.inflation_delay_s
+        if t < 0.0:
+            return 0.0
+        if self.inflation_time_s <= 0.0 or t >= self.inflation_time_s:
+            return 1.0
+        return t / self.inflation_time_s
+
+
+@dataclass(frozen=True)
+class Qualification:
+    """The parachute's qualification box (deploy limits)."""
+
+    max_dynamic_pressure_pa: float
+    max_mach: float
+    max_heating_ratio: float
+    heating_exponent: float
+    min_altitude_m: float
+
+
+@dataclass(frozen=True)
+class FaultSpec:
+    """A fault as written in a scenario (times may be relative to T_pk)."""
+
+    kind: str
+    channels: tuple[int, ...]
+    start_s: float
+    duration_s: float
+    time_reference: str
+    value_mps2: float | None
+    value_peak_fraction: float | None
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """Everything one closed-loop run needs, validated."""
+
+    name: str
+    description: str
+    case: EntryCase
+    density_scale: float
+    fsw_name: str
+    fsw_values: dict[str, Any]
+    fsw: Params
+    imu_channels: tuple[ChannelModel, ...]
+    noise_peak_fraction: tuple[float | None, ...]
+    aoa: AoaModel
+    faults: tuple[FaultSpec, ...]
+    parachute: Parachute
+    qualification: Qualification
+    commands: tuple[tuple[float, CommandId], ...]
+    seed: int
+    run: int
+    rk4_substeps: int
+    max_time_s: float
+    stop_after_deploy_s: float
+    stop_altitude_m: float
+    frame_drop_every: int
+    sample_jitter_fraction: float
+    raw: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
+
+    def with_overrides(self, **changes: Any) -> Scenario:
+        """A copy with fields replaced (entry changes go through :meth:`with_entry`)."""
+        return replace(self, **changes)
+
+    def with_entry(self, atmosphere: str | None = None, entry_angle_deg: float | None = None,
+                   entry_velocity_mps: float | None = None) -> Scenario:
+        """A copy with another atmosphere, entry angle or entry velocity (validated)."""
+        c = self.case
+        case = EntryCase(
+            atmosphere=load_atmosphere(atmosphere) if atmosphere else c.atmosphere,
+            vehicle=c.vehicle,
+            entry_velocity_mps=(entry_velocity_mps if entry_velocity_mps is not None
+                                else c.entry_velocity_mps),
+            entry_flight_path_angle_rad=(math.radians(entry_angle_deg)
+                                         if entry_angle_deg is not None
+                                         else c.entry_flight_path_angle_rad),
+            entry_altitude_m=c.entry_altitude_m,
+            gravity_model=c.gravity_model,
+            flat_planet=c.flat_planet,
+        )
+        return replace(self, case=case)
+
+
+def available_scenarios() -> list[str]:
+    """Names of the scenario files in ``configs/scenarios``."""
+    return sorted(p.stem for p in configs_dir("scenarios").glob("*.toml"))
+
+
+def scenario_path(name_or_path: str | Path) -> Path:
+    """The file of a scenario given by name or path."""
+    text = str(name_or_path)
+    if text.endswith(".toml") or os.sep in text:
+        p = Path(text)
+        if not p.is_file():
+            raise ConfigError(f"scenario file not found: {p}")
+        return p
+    p = configs_dir("scenarios") / f"{text}.toml"
+    if not p.is_file():
+        raise ConfigError(f"unknown scenario '{text}'; valid: "
+                          + ", ".join(available_scenarios()))
+    return p
+
+
+_SUFFIXES = sorted({s for fam in UNIT_FAMILIES.values() for s in fam if s}, key=len,
+                   reverse=True)
+
+
+def _stem(key: str) -> str:
+    """A key without its unit suffix (``velocity_fps`` -> ``velocity``)."""
+    for suffix in _SUFFIXES:
+        if key.endswith("_" + suffix):
+            return key[: -len(suffix) - 1]
+    return key
+
+
+def _merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
+    out = dict(base)
+    for k, v in over.items():
+        if isinstance(v, dict) and isinstance(out.get(k), dict):
+            out[k] = _merge(out[k], v)
+        else:
+            # the same quantity in another unit replaces the base's spelling
+            for old in [b for b in out if b != k and _stem(b) == _stem(k)
+                        and not isinstance(out[b], dict)]:
+                del out[old]
+            out[k] = v
+    return out
+
+
+def read_scenario_table(name_or_path: str | Path, _seen: tuple[str, ...] = ()) -> dict[str, Any]:
+    """The scenario's TOML with its ``base`` chain merged in."""
+    path = scenario_path(name_or_path)
+    key = str(path.resolve())
+    if key in _seen:
+        raise ConfigError(f"scenario '{path.stem}': base chain loops back to itself")
+    raw = load_toml(path)
+    base = raw.get("base")
+    if isinstance(base, str) and base:
+        raw = _merge(read_scenario_table(base, (*_seen, key)), raw)
+    raw["base"] = base if isinstance(base, str) else raw.get("base", "")
+    return raw
+
+
+def load_scenario(name_or_path: str | Path, extra_faults: list[dict[str, Any]] | None = None
+                  ) -> Scenario:
+    """Load and validate a scenario.
+
+    Parameters
+    ----------
+    name_or_path : str or Path
+        Registry name (``configs/scenarios/NAME.toml``) or a TOML path.
+    extra_faults : list of dict, optional
+        Fault tables appended to the scenario's own (``chute run --fault``).
+
+    Raises
+    ------
+    ConfigError
+        Every problem in the file: unknown keys, units, ranges, bad fault or
+        command entries, and the FSW parameter set's problems.
+    """
+    path = scenario_path(name_or_path)
+    raw = read_scenario_table(path)
+    if extra_faults:
+        raw = dict(raw)
+        raw["faults"] = list(raw.get("faults", [])) + list(extra_faults)
+    return scenario_from_table(raw, path.stem, f"scenario '{path.stem}' ({path})")
+
+
+def _table(raw: dict[str, Any], key: str, context: str, problems: list[str]) -> dict[str, Any]:
+    value = raw.get(key, {})
+    if not isinstance(value, dict):
+        problems.append(f"{context}: [{key}] must be a table")
+        return {}
+    return value
+
+
+def _list(raw: dict[str, Any], key: str, context: str, problems: list[str]
+          ) -> list[dict[str, Any]]:
+    value = raw.get(key, [])
+    if not isinstance(value, list) or not all(isinstance(v, dict) for v in value):
+        problems.append(f"{context}: '{key}' must be an array of tables ([[{key}]])")
+        return []
+    return value
+
+
+def _whole(x: Any, name: str, context: str, problems: list[str]) -> int:
+    if x is None:
+        return 0
+    if float(x) != int(x):
+        problems.append(f"{context}: '{name}' = {x!r} must be a whole number")
+    return int(x)
+
+
+def scenario_from_table(raw: dict[str, Any], name: str, context: str) -> Scenario:
+    """Build a :class:`Scenario` from a merged TOML table (see :func:`load_scenario`)."""
+    problems: list[str] = []
+    sections = ("entry", "plant", "run", "imu", "aoa", "parachute", "qualification")
+    top = parse_table(raw, _TOP, context, problems,
+                      ignore=(*sections, "commands", "faults"))
+    tables = {s: _table(raw, s, context, problems) for s in sections}
+    entry = parse_table(tables["entry"], _ENTRY, f"{context} [entry]", problems)
+    plant = parse_table(tables["plant"], _PLANT, f"{context} [plant]", problems)
+    run = parse_table(tables["run"], _RUN, f"{context} [run]", problems)
+    imu_raw = dict(tables["imu"])
+    channel_tables = imu_raw.pop("channels", [])
+    imu = parse_table(imu_raw, _IMU, f"{context} [imu]", problems)
+    aoa = parse_table(tables["aoa"], _AOA, f"{context} [aoa]", problems)
+    chute = parse_table(tables["parachute"], _PARACHUTE, f"{context} [parachute]", problems)
+    qual = parse_table(tables["qualification"], _QUAL, f"{context} [qualification]", problems)
+
+    fsw_params = None
+    fsw_values: dict[str, Any] = {}
+    try:
+        fsw_values = load_fsw_values(top.get("fsw") or "default")
+        fsw_params = check_fsw_values(fsw_values, f"{context} fsw '{top.get('fsw')}'")
+    except ConfigError as exc:
+        problems.extend(exc.problems)
+    n_channels = fsw_params.n_channels if fsw_params else 3
+
+    if not isinstance(channel_tables, list) or not all(
+            isinstance(t, dict) for t in channel_tables):
+        problems.append(f"{context} [imu]: 'channels' must be an array of tables "
+                        "([[imu.channels]])")
+        channel_tables = []
+    if len(channel_tables) > n_channels:
+        problems.append(f"{context} [imu]: {len(channel_tables)} [[imu.channels]] entries for "
+                        f"{n_channels} channels in use")
+    channels: list[ChannelModel] = []
+    noise_fraction: list[float | None] = []
+    overrides = [replace(f, default=None) for f in _IMU]
+    for c in range(n_channels):
+        own = channel_tables[c] if c < len(channel_tables) else {}
+        mine = parse_table(own, overrides, f"{context} [[imu.channels]] #{c}", problems)
+        # a channel's own keys win; the rest come from [imu]
+        v = {f.name: mine[f.name] if mine.get(f.name) is not None else imu.get(f.name)
+             for f in _IMU}
+        if problems:
+            continue
+        channels.append(ChannelModel(
+            bias_mps2=v["bias"], scale_factor_error=v["scale_factor_error"],
+            misalignment_rad=v["misalignment"], noise_density_mps2_rthz=v["noise_density"],
+            quantization_mps2=v["quantization"], full_scale_mps2=v["full_scale"]))
+        noise_fraction.append(v["noise_peak_fraction"])
+
+    commands: list[tuple[float, CommandId]] = []
+    cmd_tables = _list(raw, "commands", context, problems) if "commands" in raw else [
+        {"time_s": 1.0, "command": "arm"}]
+    for i, t in enumerate(cmd_tables):
+        v = parse_table(t, _COMMAND, f"{context} [[commands]] #{i}", problems)
+        if "time" in v and "command" in v:
+            commands.append((v["time"], CommandId[v["command"].upper()]))
+
+    faults: list[FaultSpec] = []
+    for i, t in enumerate(_list(raw, "faults", context, problems)):
+        ctx = f"{context} [[faults]] #{i}"
+        t = dict(t)
+        chans = t.pop("channels", "all")
+        v = parse_table(t, [f for f in _FAULT if f.name != "channels"], ctx, problems)
+        if chans == "all":
+            chan_tuple = tuple(range(n_channels))
+        elif (isinstance(chans, list) and chans and all(
+                isinstance(c, int) and not isinstance(c, bool) for c in chans)):
+            bad = [c for c in chans if not 0 <= c < n_channels]
+            if bad:
+                problems.append(f"{ctx}: 'channels' = {chans!r}: channel(s) {bad} not in "
+                                f"0..{n_channels - 1}")
+            chan_tuple = tuple(chans)
+        else:
+            problems.append(f"{ctx}: 'channels' must be \"all\" or a list of channel numbers, "
+                            f"got {chans!r}")
+            chan_tuple = ()
+        if "kind" not in v or "start" not in v:
+            continue
+        value, frac = v.get("value"), v.get("value_peak_fraction")
+        needs = v["kind"] in ("spike", "bias_step", "saturation_burst")
+        if needs and (value is None) == (frac is None):
+            problems.append(f"{ctx}: kind '{v['kind']}' needs exactly one of 'value_mps2' or "
+                            "'value_peak_fraction'")
+        if not needs and (value is not None or frac is not None):
+            problems.append(f"{ctx}: kind '{v['kind']}' takes no value")
+        faults.append(FaultSpec(v["kind"], chan_tuple, v["start"], v["duration"],
+                                v["time_reference"], value, frac))
+
+    case = None
+    vehicle: Vehicle | None = None
+    atm = None
+    try:
+        atm = load_atmosphere(top.get("atmosphere") or "J")
+    except ConfigError as exc:
+        problems.extend(exc.problems)
+    try:
+        vehicle = load_vehicle(top.get("vehicle") or "paper_capsule")
+        if plant.get("lift_to_drag") is not None:
+            vehicle = replace(vehicle, lift_to_drag=plant["lift_to_drag"])
+    except ConfigError as exc:
+        problems.extend(exc.problems)
+    if atm is not None and vehicle is not None and len(entry) == len(_ENTRY):
+        try:
+            case = EntryCase(atm, vehicle, entry["velocity"], entry["flight_path_angle"],
+                             entry["altitude"], entry["gravity_model"])
+        except ConfigError as exc:
+            problems.extend(f"{context} [entry]: {p}" for p in exc.problems)
+    seed = _whole(top.get("seed"), "seed", context, problems)
+    run_index = _whole(top.get("run"), "run", context, problems)
+    substeps = _whole(run.get("rk4_substeps"), "rk4_substeps", f"{context} [run]", problems)
+    drop = _whole(run.get("frame_drop_every"), "frame_drop_every", f"{context} [run]", problems)
+    if drop == 1:
+        problems.append(f"{context} [run]: 'frame_drop_every' = 1 would drop every frame")
+    if problems or case is None or fsw_params is None:
+        raise ConfigError(problems)
+    return Scenario(
+        name=name, description=top["description"], case=case,
+        density_scale=plant["density_scale"], fsw_name=str(top["fsw"]),
+        fsw_values=fsw_values, fsw=fsw_params, imu_channels=tuple(channels),
+        noise_peak_fraction=tuple(noise_fraction),
+        aoa=AoaModel(
+            amplitude_rad=aoa["amplitude"], frequency_hz=aoa["frequency"],
+            phase_rad=aoa["phase"], reference_dynamic_pressure_pa=aoa[
+                "reference_dynamic_pressure"], q_exponent=aoa["q_exponent"],
+            max_amplitude_rad=aoa["max_amplitude"], law=aoa["law"],
+            axial_drop_at_reference=aoa["axial_drop_at_reference"],
+            reference_angle_rad=aoa["reference_angle"],
+            sensor_bandwidth_hz=aoa["sensor_bandwidth"]),
+        faults=tuple(faults),
+        parachute=Parachute(chute["mass"], chute["canopy_cd_area"], chute["inflation_delay"],
+                            chute["inflation_time"]),
+        qualification=Qualification(qual["max_dynamic_pressure"], qual["max_mach"],
+                                    qual["max_heating_ratio"], qual["heating_exponent"],
+                                    qual["min_altitude"]),
+        commands=tuple(sorted(commands, key=lambda c: c[0])), seed=seed, run=run_index,
+        rk4_substeps=substeps, max_time_s=run["max_time"],
+        stop_after_deploy_s=run["stop_after_deploy"], stop_altitude_m=run["stop_altitude"],
+        frame_drop_every=drop, sample_jitter_fraction=run["sample_jitter_fraction"], raw=raw,
+    )
