@@ -652,9 +652,13 @@ def step(state: State, inputs: Inputs, params: Params) -> tuple[State, Outputs]:
     held = state.held_peak_mps2
     peak_tick = state.peak_tick
     sat_floor = state.sat_floor_mps2
-    sat_run = state.sat_run + 1 if any_sat else 0
-    sat_run_min = (min(state.sat_run_min_mps2, sat_value) if state.sat_run > 0 else sat_value
-                   ) if any_sat else 0.0
+    # only a valid unsaturated sample ends a saturation run; a gap in the data does not
+    sat_run = state.sat_run + 1 if any_sat else (0 if sample_ok else state.sat_run)
+    sat_run_min = state.sat_run_min_mps2
+    if any_sat:
+        sat_run_min = min(sat_run_min, sat_value) if state.sat_run > 0 else sat_value
+    elif sample_ok:
+        sat_run_min = 0.0
     entry_tick = state.entry_tick
     entry_level = state.entry_level_mps2
     rise_seen = state.rise_seen

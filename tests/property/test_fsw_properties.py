@@ -1,0 +1,123 @@
+"""Invariants of the trigger over random input streams (hypothesis)."""
+
+from __future__ import annotations
+
+import math
+
+from fswkit import SMALL, Driver, small_params
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from flightsw import DeployReason, EventId, Inputs, Mode, initial_state, step
+
+values = st.one_of(
+    st.floats(-50.0, 300.0, allow_nan=False),
+    st.just(math.nan), st.just(math.inf), st.just(5000.0),
+)
+frames = st.tuples(
+    st.tuples(values, values, values),
+    st.tuples(st.booleans(), st.booleans(), st.booleans()),
+    st.tuples(st.booleans(), st.booleans(), st.booleans()),
+)
+filters = st.sampled_from([("none", 1), ("boxcar", 3), ("median", 3), ("median", 4),
+                           ("first_order", 1)])
+
+
+def profile(n: int, peak: float) -> list[float]:
+    """A rise and fall through every threshold (a triangular pulse)."""
+    half = n // 2
+    return [peak * (i / half if i <= half else max(0.0, (n - i) / half)) for i in range(n)]
+
+
+def streams() -> st.SearchStrategy:
+    clean = st.lists(st.floats(0.0, 300.0), min_size=5, max_size=60)
+    noisy = st.lists(frames, min_size=1, max_size=80)
+    return st.tuples(clean, noisy, filters)
+
+
+def drive(clean: list[float], noisy: list, kind: tuple[str, int], **changes: object) -> Driver:
+    d = Driver(small_params(filter_kind=kind[0], filter_length=kind[1], **changes))
+    d.feed(profile(40, 150.0) + clean)
+    for acc, valid, sat in noisy:
+        d.tick += 1
+        d.feed_inputs([Inputs(d.tick, acc, valid, sat)])
+    return d
+
+
+@settings(max_examples=150)
+@given(streams())
+def test_deploy_is_latched_and_never_before_peak_except_backup(data) -> None:
+    clean, noisy, kind = data
+    d = Driver(small_params(filter_kind=kind[0], filter_length=kind[1], backup_delay_s=4.0))
+    deployed_at = None
+    inputs = [Inputs(i, (v, v, v), (True,) * 3, (False,) * 3)
+              for i, v in enumerate(profile(40, 150.0) + clean)]
+    inputs += [Inputs(len(inputs) + j, *f) for j, f in enumerate(noisy)]
+    for i in inputs:
+        d.feed_inputs([i])
+        if deployed_at is not None:
+            assert d.out.deploy and d.state.deploy_tick == deployed_at
+        elif d.out.deploy:
+            deployed_at = d.state.deploy_tick
+    if deployed_at is not None and d.state.deploy_reason == DeployReason.RATIO:
+        peaks = d.ticks_of(EventId.PEAK_PASSED)
+        assert peaks and peaks[0] < deployed_at
+
+
+@settings(max_examples=150)
+@given(streams())
+def test_invalid_samples_change_only_counters(data) -> None:
+    clean, noisy, kind = data
+    d = drive(clean, noisy, kind)
+    before = d.state
+    after, out = step(before, Inputs(d.tick + 1, (math.nan, 1.0, 2.0), (True, False, False),
+                                     (False, False, False)), d.params)
+    counters = {"tick", "invalid_samples", "sample_ok", "saturated", "faults", "channels"}
+    for name in before._fields:
+        if name not in counters:
+            assert repr(getattr(after, name)) == repr(getattr(before, name)), name
+    for name in ("last_mps2", "same_ticks", "disagree_ticks", "in_service", "stale",
+                 "pair_disagree_ticks"):
+        assert getattr(after.channels, name) == getattr(before.channels, name), name
+    assert after.invalid_samples == before.invalid_samples + 1
+    assert out.mode == before.mode
+
+
+@settings(max_examples=150)
+@given(streams())
+def test_held_peak_never_decreases_while_tracking(data) -> None:
+    clean, noisy, kind = data
+    d = Driver(small_params(filter_kind=kind[0], filter_length=kind[1]))
+    last = 0.0
+    inputs = [Inputs(i, (v, v, v), (True,) * 3, (False,) * 3)
+              for i, v in enumerate(profile(40, 150.0) + clean)]
+    inputs += [Inputs(len(inputs) + j, *f) for j, f in enumerate(noisy)]
+    for i in inputs:
+        d.feed_inputs([i])
+        if d.state.mode in (Mode.ENTRY_DETECTED, Mode.PEAK_PASSED):
+            assert d.state.held_peak_mps2 >= last
+            last = d.state.held_peak_mps2
+
+
+@settings(max_examples=100)
+@given(streams())
+def test_same_inputs_give_equal_outputs(data) -> None:
+    clean, noisy, kind = data
+    a = drive(clean, noisy, kind)
+    b = drive(clean, noisy, kind)
+    assert repr(a.state) == repr(b.state) and a.history == b.history
+
+
+@settings(max_examples=150)
+@given(st.lists(st.floats(-SMALL["onset_threshold_mps2"], SMALL["onset_threshold_mps2"]),
+                min_size=1, max_size=300), filters)
+def test_noise_below_the_onset_threshold_never_detects_entry(noise, kind) -> None:
+    d = Driver(small_params(filter_kind=kind[0], filter_length=kind[1]))
+    d.feed(noise)
+    assert not d.ticks_of(EventId.ENTRY_DETECTED)
+    assert d.state.mode == Mode.ARMED
+
+
+def test_initial_state_is_safe_and_empty() -> None:
+    s = initial_state(small_params())
+    assert s.mode == Mode.SAFE and s.held_peak_mps2 == 0.0 and s.tick == -1

@@ -1,0 +1,81 @@
+"""Parameter table, validation, refusal after arming, docs, and the design helper."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from flightsw import PARAMETERS, ParameterError, build_params, default_values, set_parameter
+from flightsw.design import deceleration_ratio, design_deploy_ratio, post_peak_velocity_ratio
+from sim.allen_eggers import velocity_ratios
+from sim.fsw_config import parameters_markdown
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def test_defaults_build_and_durations_become_ticks() -> None:
+    p = build_params()
+    assert p.onset_ticks == 10 and p.peak_persistence_ticks == 15
+    assert p.backup_delay_ticks == 2500 and p.deploy_threshold_factor == pytest.approx(0.1176)
+
+
+def test_every_problem_is_reported_at_once() -> None:
+    with pytest.raises(ParameterError) as info:
+        build_params({"deploy_ratio": 12, "onset_threshold_g": 3.0, "n_channels": 2.5,
+                      "filter_kind": "kalman", "deploy_vote_m": "3"})
+    text = str(info.value)
+    assert len(info.value.problems) == 5
+    assert "'deploy_ratio' = 12" in text and "(0, 1)" in text and "percentage" in text
+    assert "unknown parameter 'onset_threshold_g'" in text and "onset_threshold_mps2" in text
+    assert "'n_channels' = 2.5" in text and "'filter_kind' = 'kalman'" in text
+
+
+def test_cross_checks() -> None:
+    with pytest.raises(ParameterError) as info:
+        build_params({"onset_threshold_mps2": 200.0, "min_peak_mps2": 150.0,
+                      "deploy_vote_m": 6, "deploy_vote_n": 5, "peak_persistence_s": 0.5,
+                      "peak_window_min_s": 30.0})
+    text = str(info.value)
+    for key in ("min_peak_mps2", "deploy_vote_m", "peak_persistence_s", "peak_window_min_s"):
+        assert key in text
+
+
+def test_changes_refused_after_arming() -> None:
+    values = default_values()
+    new = set_parameter(values, "deploy_ratio", 0.15, armed=False)
+    assert new["deploy_ratio"] == 0.15
+    assert set_parameter(values, "FSW_RATIO", 0.1, armed=False)["deploy_ratio"] == 0.1
+    with pytest.raises(ParameterError, match="refused after arming"):
+        set_parameter(values, "deploy_ratio", 0.15, armed=True)
+    with pytest.raises(ParameterError, match="out of range"):
+        set_parameter(values, "deploy_ratio", 1.5, armed=False)
+
+
+def test_table_ids_are_unique_and_short() -> None:
+    assert len({p.number for p in PARAMETERS}) == len(PARAMETERS)
+    assert all(len(p.param_id) <= 16 for p in PARAMETERS)
+
+
+def test_docs_parameters_md_is_generated_from_the_table() -> None:
+    assert (REPO / "docs" / "parameters.md").read_text() == parameters_markdown()
+
+
+def test_eq7_inverse_matches_the_physics_core() -> None:
+    for r in (0.05, 0.12, 0.5, 0.9):
+        assert post_peak_velocity_ratio(r) == pytest.approx(velocity_ratios(r).post_peak,
+                                                            rel=1e-12)
+        assert deceleration_ratio(post_peak_velocity_ratio(r)) == pytest.approx(r, rel=1e-12)
+
+
+def test_design_recovers_12_percent_and_bounds_the_velocity() -> None:
+    ve = 7620.0
+    v12 = velocity_ratios(0.12).post_peak * ve
+    d = design_deploy_ratio(v12, ve)
+    assert d.deploy_ratio == pytest.approx(0.12, rel=1e-12)
+    d = design_deploy_ratio(v12, ve, entry_velocity_uncertainty=0.02, aoa_bias=0.02)
+    assert d.deploy_ratio < 0.12 and d.threshold_factor == pytest.approx(d.deploy_ratio * 0.98)
+    assert d.deploy_velocity_max_mps == pytest.approx(v12, rel=1e-12)
+    assert d.deploy_velocity_min_mps < d.deploy_velocity_nominal_mps < v12
+    with pytest.raises(ValueError, match="no post-peak root"):
+        design_deploy_ratio(0.7 * ve, ve)
