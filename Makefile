@@ -20,6 +20,7 @@ demo: $(STAMP)
 	$(BIN)/chute paper table1
 	$(BIN)/chute paper fig1 --out $(OUT)/figures
 	$(BIN)/chute paper fig2 --out $(OUT)/figures
+	$(BIN)/chute run --plot $(OUT)/figures/run_nominal.png
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
