@@ -317,6 +317,7 @@ class State(NamedTuple):
     sample_ok: bool
     saturated: bool
     last_ok_tick: int
+    last_data_tick: int
     filter_buf: tuple[float, ...]
     filter_pos: int
     filter_count: int
@@ -360,7 +361,8 @@ def initial_state(params: Params) -> State:
             invalid_count=(0, 0, 0), pair_disagree_ticks=0,
         ),
         raw_mps2=0.0, filtered_mps2=0.0, sample_ok=False, saturated=False, last_ok_tick=-1,
-        filter_buf=_ZEROS16, filter_pos=0, filter_count=0, onset_count=0, sign_count=0,
+        last_data_tick=-1, filter_buf=_ZEROS16, filter_pos=0, filter_count=0, onset_count=0,
+        sign_count=0,
         peak_buf=_ZEROS16, peak_pos=0, peak_count=0, held_peak_mps2=0.0, peak_tick=-1,
         sat_floor_mps2=0.0, sat_run=0, sat_run_min_mps2=0.0, entry_level_mps2=0.0,
         rise_seen=False, fall_count=0, vote_bits=0, excursion_count=0, velocity_loss_mps=0.0,
@@ -480,11 +482,11 @@ def step(state: State, inputs: Inputs, params: Params) -> tuple[State, Outputs]:
             state.mode, state.tick, state.inhibited, state.deploy_reason, state.deploy_tick,
             state.arm_tick, state.entry_tick, state.channels, state.raw_mps2,
             state.filtered_mps2, state.sample_ok, state.saturated, state.last_ok_tick,
-            state.filter_buf, state.filter_pos, state.filter_count, state.onset_count,
-            state.sign_count, state.peak_buf, state.peak_pos, state.peak_count,
-            state.held_peak_mps2, state.peak_tick, state.sat_floor_mps2, state.sat_run,
-            state.sat_run_min_mps2, state.entry_level_mps2, state.rise_seen, state.fall_count,
-            state.vote_bits, state.excursion_count, state.velocity_loss_mps,
+            state.last_data_tick, state.filter_buf, state.filter_pos, state.filter_count,
+            state.onset_count, state.sign_count, state.peak_buf, state.peak_pos,
+            state.peak_count, state.held_peak_mps2, state.peak_tick, state.sat_floor_mps2,
+            state.sat_run, state.sat_run_min_mps2, state.entry_level_mps2, state.rise_seen,
+            state.fall_count, state.vote_bits, state.excursion_count, state.velocity_loss_mps,
             state.peak_velocity_loss_mps, state.faults, state.invalid_samples,
             state.saturated_samples, state.spikes_rejected, state.frames_rejected + 1,
         )
@@ -676,10 +678,12 @@ def step(state: State, inputs: Inputs, params: Params) -> tuple[State, Outputs]:
 
     tracking = mode == Mode.ENTRY_DETECTED or mode == Mode.PEAK_PASSED
     if tracking:
-        # sensed velocity loss since entry detection (a saturated tick adds its lower bound)
+        # sensed velocity loss since entry detection (a saturated tick adds its lower
+        # bound); each sample covers the ticks since the last one that had data
         if sample_ok or any_sat:
             value = selected if sample_ok else sat_value
-            dv = dv + value * (tick - max(last_ok_tick, entry_tick)) * params.sample_period_s
+            since = tick - max(state.last_data_tick, entry_tick)
+            dv = dv + value * since * params.sample_period_s
         if sample_ok:
             pbuf = _put16(pbuf, ppos, filtered)
             ppos = (ppos + 1) % params.peak_persistence_ticks
@@ -693,7 +697,8 @@ def step(state: State, inputs: Inputs, params: Params) -> tuple[State, Outputs]:
             # a raw excursion above the held peak that ends before the persistence
             # window (the filter may hide a short one; the event should not)
             if mode == Mode.PEAK_PASSED:
-                if selected > held * (1.0 + params.peak_hysteresis_fraction):
+                peak_before = max(held, sat_floor)
+                if selected > peak_before * (1.0 + params.peak_hysteresis_fraction):
                     excursion += 1
                 else:
                     if 0 < excursion < params.peak_persistence_ticks:
@@ -780,9 +785,11 @@ def step(state: State, inputs: Inputs, params: Params) -> tuple[State, Outputs]:
 
     if sample_ok:
         last_ok_tick = tick
+    last_data_tick = tick if sample_ok or any_sat else state.last_data_tick
     new = State(
         new_mode, tick, state.inhibited, reason, deploy_tick, state.arm_tick, entry_tick,
-        channels, raw, filtered, sample_ok, any_sat, last_ok_tick, fbuf, fpos, fcount,
+        channels, raw, filtered, sample_ok, any_sat, last_ok_tick, last_data_tick, fbuf, fpos,
+        fcount,
         onset_count, sign_count, pbuf, ppos, pcount, held, peak_tick, sat_floor, sat_run,
         sat_run_min, entry_level, rise_seen, fall_count, vote_bits, excursion, dv, dv_peak,
         faults, invalid_samples, saturated_samples, spikes, state.frames_rejected,
@@ -890,7 +897,7 @@ def handle_command(state: State, command: Command,
                                 fresh.channels.health, ch.invalid_count, 0)
         new = State(
             Mode.ARMED, state.tick, inhibited, DeployReason.NONE, -1, command.tick, -1,
-            channels, 0.0, 0.0, state.sample_ok, state.saturated, -1, _ZEROS16, 0, 0, 0, 0,
+            channels, 0.0, 0.0, state.sample_ok, state.saturated, -1, -1, _ZEROS16, 0, 0, 0, 0,
             _ZEROS16, 0, 0, 0.0, -1, 0.0, 0, 0.0, 0.0, False, 0, 0, 0, 0.0, 0.0, 0,
             state.invalid_samples,
             state.saturated_samples, state.spikes_rejected, state.frames_rejected,
@@ -901,8 +908,9 @@ def handle_command(state: State, command: Command,
     new = State(
         new_mode, state.tick, inhibited, reason, deploy_tick, state.arm_tick, state.entry_tick,
         state.channels, state.raw_mps2, state.filtered_mps2, state.sample_ok, state.saturated,
-        state.last_ok_tick, state.filter_buf, state.filter_pos, state.filter_count,
-        state.onset_count, state.sign_count, state.peak_buf, state.peak_pos, state.peak_count,
+        state.last_ok_tick, state.last_data_tick, state.filter_buf, state.filter_pos,
+        state.filter_count, state.onset_count, state.sign_count, state.peak_buf,
+        state.peak_pos, state.peak_count,
         state.held_peak_mps2, state.peak_tick, state.sat_floor_mps2, state.sat_run,
         state.sat_run_min_mps2, state.entry_level_mps2, state.rise_seen, state.fall_count,
         state.vote_bits, state.excursion_count, state.velocity_loss_mps,

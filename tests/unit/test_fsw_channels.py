@@ -122,3 +122,14 @@ def test_sign_fault_on_sustained_negative_deceleration() -> None:
     assert not d.ticks_of(EventId.SIGN_FAULT)
     d.feed([-20.0])
     assert d.ticks_of(EventId.SIGN_FAULT) == [2] and d.state.mode == Mode.ARMED
+
+
+def test_velocity_loss_integrates_each_sample_over_its_own_ticks() -> None:
+    d = Driver(small_params())  # 10 Hz: each sample covers 0.1 s
+    d.feed([20.0, 20.0, 20.0])  # entry detected at tick 2
+    d.feed([60.0, 60.0])
+    assert d.state.velocity_loss_mps == pytest.approx(2 * 60.0 * 0.1)
+    d.feed([80.0] * 10, saturated=(True, True, True))  # lower bound 80 per saturated tick
+    assert d.state.velocity_loss_mps == pytest.approx(12.0 + 10 * 80.0 * 0.1)
+    d.feed_inputs(frames(d.tick + 3, [(50.0, 50.0, 50.0)]))  # two frames missing
+    assert d.state.velocity_loss_mps == pytest.approx(92.0 + 3 * 50.0 * 0.1)
