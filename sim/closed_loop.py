@@ -119,6 +119,7 @@ class RunResult:
     """Outcome of one closed-loop run (SI; keys of :meth:`as_dict` carry units)."""
 
     scenario: str
+    fsw: str
     seed: int
     run: int
     deployed: bool
@@ -146,10 +147,6 @@ class RunResult:
     def passed(self) -> bool:
         """All qualification verdicts pass."""
         return all(v["passed"] for v in self.verdicts)
-
-    def event_names(self) -> list[str]:
-        """Names of the events in order."""
-        return [e["name"] for e in self.events]
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready fields (``--json``); the history is left out."""
@@ -298,7 +295,7 @@ def run(scenario: Scenario, history: bool = False,
     d = deploy or {}
     tel = telemetry(fsw, p)
     return RunResult(
-        scenario=scenario.name, seed=scenario.seed, run=scenario.run,
+        scenario=scenario.name, fsw=scenario.fsw_name, seed=scenario.seed, run=scenario.run,
         deployed=deploy is not None, deploy_tick=d.get("tick"), deploy_time_s=d.get("time_s"),
         deploy_velocity_mps=d.get("velocity_mps"), deploy_altitude_m=d.get("altitude_m"),
         deploy_mach=d.get("mach"), deploy_dynamic_pressure_pa=d.get("dynamic_pressure_pa"),

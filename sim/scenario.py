@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 import os
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -198,7 +198,6 @@ class Scenario:
     stop_altitude_m: float
     frame_drop_every: int
     sample_jitter_fraction: float
-    raw: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
 
     def with_overrides(self, **changes: Any) -> Scenario:
         """A copy with fields replaced (entry changes go through :meth:`with_entry`)."""
@@ -472,5 +471,5 @@ def scenario_from_table(raw: dict[str, Any], name: str, context: str) -> Scenari
         commands=tuple(sorted(commands, key=lambda c: c[0])), seed=seed, run=run_index,
         rk4_substeps=substeps, max_time_s=run["max_time"],
         stop_after_deploy_s=run["stop_after_deploy"], stop_altitude_m=run["stop_altitude"],
-        frame_drop_every=drop, sample_jitter_fraction=run["sample_jitter_fraction"], raw=raw,
+        frame_drop_every=drop, sample_jitter_fraction=run["sample_jitter_fraction"],
     )

@@ -91,3 +91,25 @@ def test_fault_scenario_oracles_pass(case_id: str) -> None:
     result = run_fault_case(case_id, cli_main=main)
     failed = [c for c in result["checks"] if not c["passed"]]
     assert result["checks"] and not failed, failed
+
+
+def test_compiled_step_flies_the_same_closed_loop() -> None:
+    from flightsw import step
+    from sim.jit import compile_function
+
+    s = load_scenario("F6")  # noise exercises every branch of the vote
+    assert run(s, step_function=compile_function(step)).as_dict() == run(s).as_dict()
+
+
+@pytest.mark.parametrize("case_id,broken", [
+    ("F5", 'filter_kind = "none"\npeak_persistence_s = 0.01\n'),  # spikes become the peak
+    ("F7", "aoa_bias = 0.0\n"),  # the unbiased trigger fires fast under the oscillation
+    ("F9", "peak_velocity_loss_max_fraction = 2.0\n"),  # the window can no longer see it
+])
+def test_oracles_fail_when_the_trigger_is_broken(case_id, broken, config_copy) -> None:
+    default = config_copy / "fsw" / "default.toml"
+    kept = [ln for ln in default.read_text().splitlines()
+            if ln.split("=")[0].strip() not in {b.split("=")[0].strip()
+                                                for b in broken.splitlines()}]
+    default.write_text("\n".join(kept) + "\n" + broken)
+    assert run_fault_case(case_id)["passed"] is False
