@@ -122,7 +122,7 @@ class ImuModel:
 
 
 class ImuReader:
-    """Samples an :class:`ImuModel` tick by tick (ticks must be taken in order)."""
+    """Samples an :class:`ImuModel` tick by tick (every tick, in order, from 0)."""
 
     def __init__(self, model: ImuModel, seed: int, run: int) -> None:
         self.model = model
@@ -160,14 +160,17 @@ class ImuReader:
         Parameters
         ----------
         tick : int
-            Sample index (t = tick / rate); each tick at most once, increasing.
+            Sample index (t = tick / rate): 0, 1, 2, ... (a dropped frame is sampled
+            and then not delivered, so the noise of every tick is fixed).
         drag_per_mass_mps2, lift_per_mass_mps2 : float
             True D/m and L/m, m/s^2.
         dynamic_pressure_pa : float
             q, Pa (drives the oscillation amplitude).
         """
-        if tick < self._next_tick:
-            raise ValueError(f"IMU ticks must increase: got {tick} after {self._next_tick - 1}")
+        if tick != self._next_tick:
+            # the streams are drawn tick by tick: skipping one would shift every later draw
+            raise ValueError(f"IMU ticks must be consecutive: expected {self._next_tick}, "
+                             f"got {tick}")
         self._next_tick = tick + 1
         m = self.model
         j = self._draw(tick)

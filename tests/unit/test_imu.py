@@ -64,3 +64,10 @@ def test_aoa_reading_factor_averages_two_percent_low_at_20_deg() -> None:
     mean_c = np.mean([c.reading_factor(x, 1.0) for x in t])
     # cycle average of cos(A sin wt) is J0(A): 0.96977 at 20 deg (REFERENCE.md: 0.970)
     assert mean_c == pytest.approx(j0(math.radians(20.0)), abs=1e-9)
+
+
+def test_ticks_must_be_consecutive() -> None:
+    r = model().reader(1, 0)
+    r.sample(0, 1.0, 0.0, 0.0)
+    with pytest.raises(ValueError, match="consecutive: expected 1, got 2"):
+        r.sample(2, 1.0, 0.0, 0.0)
