@@ -949,26 +949,30 @@ class Telemetry(NamedTuple):
     faults: int
 
 
+def _code(member: int) -> int:
+    """The integer value of an IntEnum member (``int()`` of one does not compile in numba)."""
+    return member + 0
+
+
 def telemetry(state: State, params: Params) -> Telemetry:
     """The telemetry frame of a state."""
+    # positional construction with precomputed values: numba compiles neither
+    # keyword calls holding conditional expressions nor NamedTuple._replace
     peak = max(state.held_peak_mps2, state.sat_floor_mps2)
     entered = state.entry_tick >= 0
+    ratio = state.filtered_mps2 / peak if peak > 0.0 else 0.0
+    in_service = int(state.channels.in_service[0]) + int(state.channels.in_service[1]) + int(
+        state.channels.in_service[2])
+    since_entry = state.tick - state.entry_tick if entered else -1
+    peak_after_entry = state.peak_tick - state.entry_tick if entered else -1
     return Telemetry(
-        tick=state.tick, mode=int(state.mode),
-        deploy=state.mode == Mode.DEPLOY_COMMANDED, deploy_reason=int(state.deploy_reason),
-        inhibited=state.inhibited, raw_mps2=state.raw_mps2, filtered_mps2=state.filtered_mps2,
-        peak_mps2=peak, peak_tick=state.peak_tick,
-        ratio=state.filtered_mps2 / peak if peak > 0.0 else 0.0,
-        threshold_mps2=params.deploy_threshold_factor * peak,
-        vote_count=_popcount(state.vote_bits), fall_count=state.fall_count,
-        onset_count=state.onset_count, channel_health=state.channels.health,
-        channels_in_service=int(state.channels.in_service[0]) + int(
-            state.channels.in_service[1]) + int(state.channels.in_service[2]),
-        invalid_samples=state.invalid_samples, saturated_samples=state.saturated_samples,
-        spikes_rejected=state.spikes_rejected, frames_rejected=state.frames_rejected,
-        ticks_since_entry=state.tick - state.entry_tick if entered else -1,
-        peak_ticks_after_entry=state.peak_tick - state.entry_tick if entered else -1,
-        peak_velocity_loss_mps=state.peak_velocity_loss_mps, faults=state.faults,
+        state.tick, _code(state.mode), state.mode == Mode.DEPLOY_COMMANDED,
+        _code(state.deploy_reason), state.inhibited, state.raw_mps2, state.filtered_mps2,
+        peak, state.peak_tick, ratio, params.deploy_threshold_factor * peak,
+        _popcount(state.vote_bits), state.fall_count, state.onset_count,
+        state.channels.health, in_service, state.invalid_samples, state.saturated_samples,
+        state.spikes_rejected, state.frames_rejected, since_entry, peak_after_entry,
+        state.peak_velocity_loss_mps, state.faults,
     )
 
 

@@ -8,7 +8,10 @@
                       drag the deploy command has produced by then (inflation delay,
                       then a linear fill), so the chute acts from tick k+1
 
-The deploy conditions are the true state at the tick the command is issued.
+The loop itself is :func:`sim.loop.fly` (one source for single runs and the
+campaign kernel); this module prepares its inputs from a scenario and turns
+its outcome into a :class:`RunResult`. The deploy conditions are the true
+state at the tick the command is issued.
 A run continues after the deploy to a stop condition (``stop_after_deploy_s``,
 the ground or ``stop_altitude_m``, ``max_time_s``), so the canopy's effect is
 in the history.
@@ -17,6 +20,7 @@ in the history.
 from __future__ import annotations
 
 import math
+import typing
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from typing import Any
@@ -25,25 +29,28 @@ import numpy as np
 
 from flightsw.trigger import (
     EVENTS,
-    Command,
     DeployReason,
-    Inputs,
     Mode,
+    Telemetry,
     event_ids,
     fault_names,
     format_event,
-    handle_command,
-    initial_state,
-    step,
-    telemetry,
 )
-from sim.dynamics import DynamicsParams, aero_conditions, rk4_step
-from sim.heating import HEATING_EXPONENTS, heating_ratio, hyperflo_reference
-from sim.imu import FaultInjection, ImuModel, ImuReader
+from sim.dynamics import DynamicsParams
+from sim.heating import HeatingReference, hyperflo_reference
+from sim.imu import FaultInjection, ImuModel, imu_params
+from sim.jit import compile_function
+from sim.loop import (
+    END_REASONS,
+    EVENT_COLUMNS,
+    HISTORY_COLUMNS,
+    FlightOptions,
+    FlightOutcome,
+    FlightSetup,
+    fly,
+)
 from sim.scenario import Scenario
 from sim.trajectory import integrate_fixed
-
-_TIMING_STREAM = 1000  # stream id of the sample-jitter draws (channels are 0..2)
 
 
 @dataclass(frozen=True)
@@ -155,8 +162,53 @@ class RunResult:
         return d
 
 
-def run(scenario: Scenario, history: bool = False,
-        step_function: Callable[..., Any] | None = None) -> RunResult:
+def prepare(scenario: Scenario, ref: ReferencePeak | None = None) -> FlightSetup:
+    """Everything :func:`sim.loop.fly` needs for a scenario (the reference peak is
+    computed here if the scenario needs it and none is given)."""
+    if ref is None and needs_reference(scenario):
+        ref = reference_peak(scenario)
+    p = scenario.fsw
+    rate = p.sample_rate_hz
+    case = scenario.case
+    heat_ref = _heating_reference()
+    chute = scenario.parachute
+    options = FlightOptions(
+        sample_rate_hz=rate, rk4_substeps=scenario.rk4_substeps,
+        max_ticks=math.ceil(scenario.max_time_s * rate),
+        floor_altitude_m=case.floor_altitude_m, stop_altitude_m=scenario.stop_altitude_m,
+        ceiling_altitude_m=case.atmosphere.max_altitude_m,
+        stop_after_deploy_s=scenario.stop_after_deploy_s,
+        frame_drop_every=scenario.frame_drop_every,
+        sample_jitter_fraction=scenario.sample_jitter_fraction,
+        seed=scenario.seed, run=scenario.run,
+        canopy_cda_over_mass_m2_kg=chute.canopy_cd_area_m2 / chute.mass_kg,
+        inflation_delay_s=chute.inflation_delay_s, inflation_time_s=chute.inflation_time_s,
+        heating_reference_density_kg_m3=heat_ref.density_kg_m3,
+        heating_reference_velocity_mps=heat_ref.velocity_mps)
+    commands = sorted(((round(t * rate), int(c)) for t, c in scenario.commands),
+                      key=lambda x: x[0])
+    return FlightSetup(
+        plant=_plant_params(scenario), initial=case.initial_state(),
+        imu=imu_params(build_imu(scenario, ref), scenario.seed, scenario.run),
+        fsw=p, options=options,
+        commands=np.array(commands, dtype=np.int64).reshape(len(commands), 2))
+
+
+_HEAT_REF: list[HeatingReference] = []
+
+
+def _heating_reference() -> HeatingReference:
+    if not _HEAT_REF:
+        _HEAT_REF.append(hyperflo_reference())
+    return _HEAT_REF[0]
+
+
+def compiled_fly() -> Callable[..., FlightOutcome]:
+    """:func:`sim.loop.fly` compiled with numba (the whole loop; compiled once per process)."""
+    return compile_function(fly)
+
+
+def run(scenario: Scenario, history: bool = False, compiled: bool = False) -> RunResult:
     """Fly one closed-loop run.
 
     Parameters
@@ -165,151 +217,105 @@ def run(scenario: Scenario, history: bool = False,
         From :func:`sim.scenario.load_scenario`.
     history : bool
         Keep per-tick arrays (time, truth, readings, filter, peak, threshold, mode).
-    step_function : callable, optional
-        Replacement for :func:`flightsw.step` with the same contract (e.g. its
-        numba-compiled form).
+    compiled : bool
+        Fly the numba-compiled loop (the campaign kernel's) instead of the
+        interpreted one; the results are identical.
 
     Returns
     -------
     RunResult
     """
-    fsw_step = step_function or step
-    p = scenario.fsw
-    rate = p.sample_rate_hz
-    n_sub = scenario.rk4_substeps
-    dt = 1.0 / (rate * n_sub)
-    case = scenario.case
-    ref = reference_peak(scenario) if needs_reference(scenario) else None
-    reader: ImuReader = build_imu(scenario, ref).reader(scenario.seed, scenario.run)
-    jitter = scenario.sample_jitter_fraction
-    timing = np.random.default_rng(np.random.SeedSequence(
-        [scenario.seed, scenario.run, _TIMING_STREAM]))
-    body = _plant_params(scenario)
-    params_now = body
-    cda_over_mass = scenario.parachute.canopy_cd_area_m2 / scenario.parachute.mass_kg
-    fill = 0.0
-    stop_alt = max(case.floor_altitude_m, scenario.stop_altitude_m)
-    ceiling = case.atmosphere.max_altitude_m
-    heat_ref = hyperflo_reference()
-    commands = sorted(((round(t * rate), c) for t, c in scenario.commands), key=lambda x: x[0])
-    ci = 0
+    setup = prepare(scenario)
+    opts = setup.options
+    rows = opts.max_ticks + 1 if history else 0
+    hist = np.zeros((rows, len(HISTORY_COLUMNS)))
+    # at most one event row per tick and per command
+    log = np.zeros((opts.max_ticks + 2 + setup.commands.shape[0], len(EVENT_COLUMNS)))
+    out = (compiled_fly() if compiled else fly)(setup, hist, log)
+    return result_from_outcome(scenario, out, log, hist if history else None)
 
-    fsw = initial_state(p)
-    state = case.initial_state()
+
+_TELEMETRY_TYPES = typing.get_type_hints(Telemetry)
+
+
+def events_from_log(log: np.ndarray, count: int, rate_hz: float) -> list[dict[str, Any]]:
+    """The event dictionaries of a flight's event log (see :data:`sim.loop.EVENT_COLUMNS`)."""
     events: list[dict[str, Any]] = []
-    deploy: dict[str, Any] | None = None
-    true_peak = -math.inf
-    true_peak_tick = 0
-    hist: dict[str, list[float]] = {k: [] for k in (
-        "time_s", "velocity_mps", "altitude_m", "true_decel_mps2", "reading_mps2",
-        "filtered_mps2", "peak_mps2", "threshold_mps2", "mode")} if history else {}
-    k = 0
-    end_reason = "time_limit"
-    max_ticks = math.ceil(scenario.max_time_s * rate)
-    deploy_tick = -1
-
-    def record(mask: int, tick: int) -> None:
-        frame = telemetry(fsw, p)._replace(tick=tick)  # the event's own tick
-        for e in event_ids(mask):
-            events.append({"tick": tick, "time_s": tick / rate, "id": int(e), "name": e.name,
+    names = Telemetry._fields
+    for row in log[:count]:
+        vals = row[2:].tolist()
+        fields: dict[str, Any] = {}
+        i = 0
+        for name in names:
+            if name == "channel_health":
+                fields[name] = (int(vals[i]), int(vals[i + 1]), int(vals[i + 2]))
+                i += 3
+                continue
+            kind = _TELEMETRY_TYPES[name]
+            v = vals[i]
+            fields[name] = float(v) if kind is float else bool(v) if kind is bool else int(v)
+            i += 1
+        frame = Telemetry(**fields)
+        tick = int(row[0])
+        for e in event_ids(int(row[1])):
+            events.append({"tick": tick, "time_s": tick / rate_hz, "id": int(e), "name": e.name,
                            "severity": EVENTS[e].severity.name,
                            "message": format_event(e, frame)})
+    return events
 
-    while True:
-        aero = aero_conditions(state, params_now)
-        if deploy_tick < 0 and aero.drag_per_mass_mps2 > true_peak:
-            true_peak = aero.drag_per_mass_mps2
-            true_peak_tick = k
-        while ci < len(commands) and commands[ci][0] <= k:
-            fsw, resp = handle_command(fsw, Command(k, int(commands[ci][1])), p)
-            record(resp.events, k)
-            ci += 1
-        sensed = aero
-        if jitter > 0.0:
-            delta = (2.0 * timing.random() - 1.0) * jitter / rate
-            sensed = aero_conditions(rk4_step(state, delta, params_now), params_now)
-        acc, valid, sat = reader.sample(k, sensed.drag_per_mass_mps2,
-                                        sensed.lift_per_mass_mps2, sensed.dynamic_pressure_pa)
-        dropped = scenario.frame_drop_every > 0 and k % scenario.frame_drop_every == (
-            scenario.frame_drop_every - 1)
-        if not dropped:
-            fsw, out = fsw_step(fsw, Inputs(k, acc, valid, sat), p)
-            if out.events:
-                record(out.events, k)
-        if deploy_tick < 0 and fsw.mode == Mode.DEPLOY_COMMANDED:
-            deploy_tick = fsw.deploy_tick
-            frame = telemetry(fsw, p)
-            deploy = {
-                "tick": deploy_tick, "time_s": deploy_tick / rate,
-                "velocity_mps": state.velocity_mps, "altitude_m": state.altitude_m,
-                "mach": aero.mach, "dynamic_pressure_pa": aero.dynamic_pressure_pa,
-                "heating_ratio": {f"n{n:g}": heating_ratio(aero.density_kg_m3,
-                                                            state.velocity_mps, n, heat_ref)
-                                  for n in HEATING_EXPONENTS},
-                "reason": DeployReason(fsw.deploy_reason).name.lower(),
-                "peak_mps2": frame.peak_mps2,
-            }
-        if history:
-            frame = telemetry(fsw, p)
-            hist["time_s"].append(k / rate)
-            hist["velocity_mps"].append(state.velocity_mps)
-            hist["altitude_m"].append(state.altitude_m)
-            hist["true_decel_mps2"].append(aero.drag_per_mass_mps2)
-            hist["reading_mps2"].append(frame.raw_mps2)
-            hist["filtered_mps2"].append(frame.filtered_mps2)
-            hist["peak_mps2"].append(frame.peak_mps2)
-            hist["threshold_mps2"].append(frame.threshold_mps2)
-            hist["mode"].append(float(frame.mode))
-        if state.altitude_m <= stop_alt:
-            end_reason = "ground" if stop_alt == case.floor_altitude_m else "stop_altitude"
-            break
-        if state.altitude_m > ceiling:
-            end_reason = "above_atmosphere"
-            break
-        if k >= max_ticks:
-            break
-        if deploy_tick >= 0 and (k - deploy_tick) / rate >= scenario.stop_after_deploy_s:
-            end_reason = "after_deploy"
-            break
-        if deploy_tick >= 0:
-            new_fill = scenario.parachute.open_fraction((k + 1 - deploy_tick) / rate)
-            if new_fill != fill:
-                fill = new_fill
-                params_now = body._replace(parachute_cda_over_mass_m2_kg=fill * cda_over_mass)
-        for _ in range(n_sub):
-            state = rk4_step(state, dt, params_now)
-        k += 1
 
+def result_from_outcome(scenario: Scenario, out: FlightOutcome, log: np.ndarray | None = None,
+                        hist: np.ndarray | None = None) -> RunResult:
+    """A :class:`RunResult` from a flight's outcome (and its event log and history)."""
+    rate = scenario.fsw.sample_rate_hz
+    deployed = out.deploy_tick >= 0
+    events: list[dict[str, Any]] = []
+    if log is not None:
+        if out.events_logged > log.shape[0]:
+            raise RuntimeError(f"event log overflow: {out.events_logged} rows, "
+                               f"{log.shape[0]} allocated")
+        events = events_from_log(log, out.events_logged, rate)
     q = scenario.qualification
-    verdicts = [{"name": "deployed", "limit": True, "value": deploy is not None,
-                 "passed": deploy is not None}]
-    if deploy is not None:
-        heat = deploy["heating_ratio"][f"n{q.heating_exponent:g}"]
+    verdicts = [{"name": "deployed", "limit": True, "value": deployed, "passed": deployed}]
+    heat = None
+    if deployed:
+        heat = {"n3": out.deploy_heating_ratio_n3, "n3.5": out.deploy_heating_ratio_n3_5}
         verdicts += [
             _verdict("dynamic_pressure_pa", "<=", q.max_dynamic_pressure_pa,
-                     deploy["dynamic_pressure_pa"]),
-            _verdict("mach", "<=", q.max_mach, deploy["mach"]),
-            _verdict(f"heating_ratio_n{q.heating_exponent:g}", "<=", q.max_heating_ratio, heat),
-            _verdict("altitude_m", ">=", q.min_altitude_m, deploy["altitude_m"]),
+                     out.deploy_dynamic_pressure_pa),
+            _verdict("mach", "<=", q.max_mach, out.deploy_mach),
+            _verdict(f"heating_ratio_n{q.heating_exponent:g}", "<=", q.max_heating_ratio,
+                     heat[f"n{q.heating_exponent:g}"]),
+            _verdict("altitude_m", ">=", q.min_altitude_m, out.deploy_altitude_m),
         ]
-    d = deploy or {}
-    tel = telemetry(fsw, p)
+
+    def when(x: float) -> float | None:
+        return float(x) if deployed else None
+
+    history = None
+    if hist is not None:
+        n = out.last_tick + 1
+        history = {name: hist[:n, j].copy() for j, name in enumerate(HISTORY_COLUMNS)}
     return RunResult(
         scenario=scenario.name, fsw=scenario.fsw_name, seed=scenario.seed, run=scenario.run,
-        deployed=deploy is not None, deploy_tick=d.get("tick"), deploy_time_s=d.get("time_s"),
-        deploy_velocity_mps=d.get("velocity_mps"), deploy_altitude_m=d.get("altitude_m"),
-        deploy_mach=d.get("mach"), deploy_dynamic_pressure_pa=d.get("dynamic_pressure_pa"),
-        deploy_heating_ratio=d.get("heating_ratio"), deploy_reason=d.get("reason", "none"),
-        peak_decel_mps2=d.get("peak_mps2"), true_peak_decel_mps2=true_peak,
-        true_peak_time_s=true_peak_tick / rate, true_peak_tick=true_peak_tick,
-        events=events, verdicts=verdicts, faults=fault_names(fsw.faults),
-        counters={"invalid_samples": tel.invalid_samples,
-                  "saturated_samples": tel.saturated_samples,
-                  "spikes_rejected": tel.spikes_rejected,
-                  "frames_rejected": tel.frames_rejected,
-                  "ticks": k + 1},
-        end_reason=end_reason, end_time_s=k / rate,
-        history={key: np.array(v) for key, v in hist.items()} if history else None,
+        deployed=deployed, deploy_tick=int(out.deploy_tick) if deployed else None,
+        deploy_time_s=out.deploy_tick / rate if deployed else None,
+        deploy_velocity_mps=when(out.deploy_velocity_mps),
+        deploy_altitude_m=when(out.deploy_altitude_m), deploy_mach=when(out.deploy_mach),
+        deploy_dynamic_pressure_pa=when(out.deploy_dynamic_pressure_pa),
+        deploy_heating_ratio=heat,
+        deploy_reason=DeployReason(int(out.deploy_reason)).name.lower() if deployed else "none",
+        peak_decel_mps2=when(out.deploy_peak_mps2),
+        true_peak_decel_mps2=float(out.true_peak_decel_mps2),
+        true_peak_time_s=out.true_peak_tick / rate, true_peak_tick=int(out.true_peak_tick),
+        events=events, verdicts=verdicts, faults=fault_names(int(out.faults)),
+        counters={"invalid_samples": int(out.invalid_samples),
+                  "saturated_samples": int(out.saturated_samples),
+                  "spikes_rejected": int(out.spikes_rejected),
+                  "frames_rejected": int(out.frames_rejected),
+                  "ticks": int(out.last_tick) + 1},
+        end_reason=END_REASONS[int(out.end_reason)], end_time_s=out.last_tick / rate,
+        history=history,
     )
 
 

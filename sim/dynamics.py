@@ -90,6 +90,18 @@ class DynamicsParams(NamedTuple):
     parachute_cda_over_mass_m2_kg: float = 0.0
 
 
+def with_canopy(params: DynamicsParams, canopy_cda_over_mass_m2_kg: float) -> DynamicsParams:
+    """The same model with the canopy's (C_D A)_c / m acting, m^2/kg.
+
+    Built field by field (``NamedTuple._replace`` does not compile with numba).
+    """
+    return DynamicsParams(
+        params.planet_radius_m, params.surface_gravity_mps2, params.gravity_model,
+        params.flat_planet, params.mass_over_area_kg_m2, params.cd_mach, params.cd_values,
+        params.lift_to_drag, params.atmosphere, params.density_scale,
+        canopy_cda_over_mass_m2_kg)
+
+
 def drag_coefficient(params: DynamicsParams, mach: float) -> float:
     """C_D at a Mach number by linear interpolation in the vehicle's table."""
     xs = params.cd_mach

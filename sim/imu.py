@@ -19,18 +19,26 @@ One axial accelerometer channel reads, at sample tick k (t = k / rate)::
   pressure), capped at ``max_amplitude``; q_ref = 0 keeps A constant.
 * sigma = noise density * sqrt(sample rate).
 
-Randomness is a pure function of (seed, run, channel): each channel draws from
-its own ``numpy.random.SeedSequence([seed, run, channel])`` stream, the same
-number of draws every tick whatever faults are active, so a run is
-reproducible alone and bit-identical on any worker.
+Randomness is a pure function of (seed, run, channel, tick): each channel's
+noise is :func:`sim.rng.normal` of stream ``channel`` at counter ``tick`` (the
+garbage fault's draws use stream ``STREAM_GARBAGE + channel``), so a run is
+reproducible alone and bit-identical on any worker, whatever faults are active.
+
+The model is a pure function, :func:`imu_sample` of (:class:`ImuParams`,
+:class:`ImuState`, tick, truth), built from the dataclasses by
+:func:`imu_params`; the same source runs interpreted (:class:`ImuReader`, the
+closed loop) and compiled (the campaign kernel).
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
+
+from sim.rng import normal, uniform
 
 #: Fault kinds and what ``value_mps2`` means for each.
 FAULT_KINDS: dict[str, str] = {
@@ -44,7 +52,13 @@ FAULT_KINDS: dict[str, str] = {
     "garbage": "each sample NaN, +full scale or -full scale at random (value unused)",
 }
 
-_BLOCK = 4096
+#: Numeric codes of the fault kinds inside :class:`ImuParams` (append-only).
+FAULT_CODES: dict[str, int] = {name: i for i, name in enumerate(FAULT_KINDS)}
+_SIGN, _STUCK, _DROPOUT, _NAN, _SPIKE, _BIAS, _SATURATION, _GARBAGE = range(8)
+_LAW_AXIAL = 0
+_LAW_COSINE = 1
+#: Channels the flight software reads (absent ones are padded as invalid).
+N_CHANNELS = 3
 
 
 @dataclass(frozen=True)
@@ -74,26 +88,10 @@ class AoaModel:
     reference_angle_rad: float = math.radians(20.0)
     sensor_bandwidth_hz: float = 0.0
 
-    def amplitude(self, dynamic_pressure_pa: float) -> float:
-        """Oscillation amplitude A(q), rad."""
-        if self.reference_dynamic_pressure_pa <= 0.0 or self.amplitude_rad == 0.0:
-            return self.amplitude_rad
-        if dynamic_pressure_pa <= 0.0:
-            return self.max_amplitude_rad
-        a = self.amplitude_rad * (self.reference_dynamic_pressure_pa
-                                  / dynamic_pressure_pa) ** self.q_exponent
-        return min(a, self.max_amplitude_rad)
-
     def reading_factor(self, time_s: float, dynamic_pressure_pa: float) -> float:
-        """f(alpha(t)): the body-axis reading over the true D/m."""
-        if self.amplitude_rad == 0.0:
-            return 1.0
-        alpha = self.amplitude(dynamic_pressure_pa) * math.sin(
-            2.0 * math.pi * self.frequency_hz * time_s + self.phase_rad)
-        if self.law == "cosine":
-            return math.cos(alpha)
-        s = math.sin(alpha) / math.sin(self.reference_angle_rad)
-        return 1.0 - self.axial_drop_at_reference * s * s
+        """f(alpha(t)): the body-axis reading over the true D/m (see :func:`reading_factor`)."""
+        model = ImuModel((ChannelModel(),), 1.0, self)
+        return reading_factor(imu_params(model, 0, 0), time_s, dynamic_pressure_pa)
 
 
 @dataclass(frozen=True)
@@ -121,111 +119,277 @@ class ImuModel:
         return ImuReader(self, seed, run)
 
 
+
+class ImuParams(NamedTuple):
+    """An :class:`ImuModel` for one run in the form :func:`imu_sample` uses (SI).
+
+    Per-channel fields are 3-tuples; channels past ``n_channels`` are padded and
+    read as invalid. Faults are parallel arrays (one entry per injection, in the
+    model's order); ``fault_channels`` is a bit mask of the channels hit.
+    """
+
+    n_channels: int
+    sample_rate_hz: float
+    seed: int
+    run: int
+    gain: tuple[float, float, float]
+    bias_mps2: tuple[float, float, float]
+    cos_misalignment: tuple[float, float, float]
+    sin_misalignment: tuple[float, float, float]
+    sigma_mps2: tuple[float, float, float]
+    quantization_mps2: tuple[float, float, float]
+    full_scale_mps2: tuple[float, float, float]
+    lowpass_gain: float
+    aoa_amplitude_rad: float
+    aoa_omega_rad_s: float
+    aoa_phase_rad: float
+    aoa_reference_q_pa: float
+    aoa_q_exponent: float
+    aoa_max_amplitude_rad: float
+    aoa_law: int
+    aoa_axial_drop: float
+    aoa_inverse_sin_reference: float
+    fault_kind: np.ndarray
+    fault_channels: np.ndarray
+    fault_start_tick: np.ndarray
+    fault_end_tick: np.ndarray
+    fault_value_mps2: np.ndarray
+
+
+class ChannelSensorState(NamedTuple):
+    """What one channel carries from tick to tick."""
+
+    primed: bool
+    damped_mps2: float
+    holding: bool
+    held_mps2: float
+    held_valid: bool
+    held_saturated: bool
+
+
+class ImuState(NamedTuple):
+    """Sensor state of the three channels."""
+
+    next_tick: int
+    channel0: ChannelSensorState
+    channel1: ChannelSensorState
+    channel2: ChannelSensorState
+
+
+#: Stream id of channel c's garbage-fault draws is this + c.
+STREAM_GARBAGE = 100
+
+
+def _pad3(values: list[float], fill: float) -> tuple[float, float, float]:
+    v = [*values, fill, fill, fill][:N_CHANNELS]
+    return (float(v[0]), float(v[1]), float(v[2]))
+
+
+def imu_params(model: ImuModel, seed: int, run: int) -> ImuParams:
+    """Precompute an :class:`ImuModel` for one run (trig of fixed angles, sigma, codes).
+
+    Parameters
+    ----------
+    model : ImuModel
+        The accelerometer assembly.
+    seed : int
+        Root seed, 0 <= seed < 2^63.
+    run : int
+        Run index, 0 <= run < 2^32.
+    """
+    chans = model.channels
+    if not 1 <= len(chans) <= N_CHANNELS:
+        raise ValueError(f"an IMU has 1 to {N_CHANNELS} channels, not {len(chans)}")
+    rate = model.sample_rate_hz
+    a = model.aoa
+    bw = a.sensor_bandwidth_hz
+    faults = model.faults
+    for f in faults:
+        if f.kind not in FAULT_CODES:
+            raise ValueError(f"unknown fault kind {f.kind!r}; known: {', '.join(FAULT_KINDS)}")
+    return ImuParams(
+        n_channels=len(chans), sample_rate_hz=float(rate), seed=int(seed), run=int(run),
+        gain=_pad3([1.0 + c.scale_factor_error for c in chans], 1.0),
+        bias_mps2=_pad3([c.bias_mps2 for c in chans], 0.0),
+        cos_misalignment=_pad3([math.cos(c.misalignment_rad) for c in chans], 1.0),
+        sin_misalignment=_pad3([math.sin(c.misalignment_rad) for c in chans], 0.0),
+        # sigma per sample = density sqrt(rate)
+        sigma_mps2=_pad3([c.noise_density_mps2_rthz * math.sqrt(rate) for c in chans], 0.0),
+        quantization_mps2=_pad3([c.quantization_mps2 for c in chans], 0.0),
+        full_scale_mps2=_pad3([c.full_scale_mps2 for c in chans], 1.0),
+        lowpass_gain=1.0 - math.exp(-2.0 * math.pi * bw / rate) if bw else 1.0,
+        aoa_amplitude_rad=float(a.amplitude_rad), aoa_omega_rad_s=2.0 * math.pi * a.frequency_hz,
+        aoa_phase_rad=float(a.phase_rad), aoa_reference_q_pa=float(a.reference_dynamic_pressure_pa),
+        aoa_q_exponent=float(a.q_exponent), aoa_max_amplitude_rad=float(a.max_amplitude_rad),
+        aoa_law=_LAW_COSINE if a.law == "cosine" else _LAW_AXIAL,
+        aoa_axial_drop=float(a.axial_drop_at_reference),
+        aoa_inverse_sin_reference=1.0 / math.sin(a.reference_angle_rad),
+        fault_kind=np.array([FAULT_CODES[f.kind] for f in faults], dtype=np.int64),
+        fault_channels=np.array([sum(1 << c for c in set(f.channels)) for f in faults],
+                                dtype=np.int64),
+        fault_start_tick=np.array([f.start_tick for f in faults], dtype=np.int64),
+        fault_end_tick=np.array([f.end_tick for f in faults], dtype=np.int64),
+        fault_value_mps2=np.array([f.value_mps2 for f in faults], dtype=np.float64),
+    )
+
+
+_IDLE_CHANNEL = ChannelSensorState(False, 0.0, False, 0.0, True, False)
+
+
+def imu_initial_state() -> ImuState:
+    """Sensor state before tick 0."""
+    return ImuState(0, _IDLE_CHANNEL, _IDLE_CHANNEL, _IDLE_CHANNEL)
+
+
+def oscillation_amplitude(params: ImuParams, dynamic_pressure_pa: float) -> float:
+    """Oscillation amplitude A(q) = A_ref (q_ref / q)^p, capped, rad."""
+    if params.aoa_reference_q_pa <= 0.0 or params.aoa_amplitude_rad == 0.0:
+        return params.aoa_amplitude_rad
+    if dynamic_pressure_pa <= 0.0:
+        return params.aoa_max_amplitude_rad
+    a = params.aoa_amplitude_rad * (params.aoa_reference_q_pa
+                                    / dynamic_pressure_pa) ** params.aoa_q_exponent
+    return min(a, params.aoa_max_amplitude_rad)
+
+
+def reading_factor(params: ImuParams, time_s: float, dynamic_pressure_pa: float) -> float:
+    """f(alpha(t)): the body-axis reading over the true D/m (module docstring).
+
+    Parameters
+    ----------
+    params : ImuParams
+        The model.
+    time_s : float
+        t = tick / rate, s.
+    dynamic_pressure_pa : float
+        q, Pa.
+    """
+    if params.aoa_amplitude_rad == 0.0:
+        return 1.0
+    alpha = oscillation_amplitude(params, dynamic_pressure_pa) * math.sin(
+        params.aoa_omega_rad_s * time_s + params.aoa_phase_rad)
+    if params.aoa_law == _LAW_COSINE:
+        return math.cos(alpha)
+    s = math.sin(alpha) * params.aoa_inverse_sin_reference
+    return 1.0 - params.aoa_axial_drop * s * s
+
+
+def _sample_channel(params: ImuParams, st: ChannelSensorState, c: int, tick: int,
+                    axial_mps2: float, lift_per_mass_mps2: float
+                    ) -> tuple[ChannelSensorState, float, bool, bool]:
+    u = axial_mps2 * params.cos_misalignment[c] + lift_per_mass_mps2 * params.sin_misalignment[c]
+    y = u
+    if st.primed:
+        y = st.damped_mps2 + params.lowpass_gain * (u - st.damped_mps2)
+    sigma = params.sigma_mps2[c]
+    noise = normal(params.seed, params.run, c, tick) if sigma > 0.0 else 0.0
+    x = params.gain[c] * y + params.bias_mps2[c] + sigma * noise
+    full_scale = params.full_scale_mps2[c]
+    ok = c < params.n_channels
+    stuck = False
+    for i in range(params.fault_kind.shape[0]):
+        if (params.fault_channels[i] >> c) & 1 == 0:
+            continue
+        if not params.fault_start_tick[i] <= tick < params.fault_end_tick[i]:
+            continue
+        kind = params.fault_kind[i]
+        if kind == _SIGN:
+            x = -x
+        elif kind == _BIAS:
+            x += params.fault_value_mps2[i]
+        elif kind == _SPIKE:
+            x = params.fault_value_mps2[i]
+        elif kind == _SATURATION:
+            full_scale = min(full_scale, params.fault_value_mps2[i])
+        elif kind == _NAN:
+            x = math.nan
+        elif kind == _GARBAGE:
+            r = uniform(params.seed, params.run, STREAM_GARBAGE + c, tick)
+            fs = params.full_scale_mps2[c]
+            x = math.nan if r < 1.0 / 3.0 else (fs if r < 2.0 / 3.0 else -fs)
+        elif kind == _DROPOUT:
+            ok = False
+        elif kind == _STUCK:
+            stuck = True
+    saturated = False
+    if math.isfinite(x):
+        q = params.quantization_mps2[c]
+        if q > 0.0:
+            x = q * round(x / q)
+        if abs(x) >= full_scale:
+            x = math.copysign(full_scale, x)
+            saturated = True
+    if stuck:
+        if not st.holding:
+            return ChannelSensorState(True, y, True, x, ok, saturated), x, ok, saturated
+        return (ChannelSensorState(True, y, True, st.held_mps2, st.held_valid,
+                                   st.held_saturated),
+                st.held_mps2, st.held_valid, st.held_saturated)
+    return ChannelSensorState(True, y, False, 0.0, True, False), x, ok, saturated
+
+
+def imu_sample(params: ImuParams, state: ImuState, tick: int, drag_per_mass_mps2: float,
+               lift_per_mass_mps2: float, dynamic_pressure_pa: float
+               ) -> tuple[ImuState, tuple[float, float, float], tuple[bool, bool, bool],
+                          tuple[bool, bool, bool]]:
+    """Readings, validity and saturation flags of the three channels at a tick.
+
+    Parameters
+    ----------
+    params : ImuParams
+        From :func:`imu_params`.
+    state : ImuState
+        From :func:`imu_initial_state` or the previous tick; ``state.next_tick``
+        must equal ``tick`` (the damped sensor and stuck holds advance per tick).
+    tick : int
+        Sample index, t = tick / rate.
+    drag_per_mass_mps2, lift_per_mass_mps2 : float
+        True D/m and L/m, m/s^2.
+    dynamic_pressure_pa : float
+        q, Pa (drives the oscillation amplitude).
+
+    Returns
+    -------
+    (ImuState, readings m/s^2, valid, saturated)
+    """
+    if tick != state.next_tick:
+        # the sensor filter and stuck holds advance per tick: a skip is a caller bug
+        raise ValueError("IMU ticks must be consecutive")
+    t = tick / params.sample_rate_hz
+    axial = reading_factor(params, t, dynamic_pressure_pa) * drag_per_mass_mps2
+    s0, x0, v0, f0 = _sample_channel(params, state.channel0, 0, tick, axial, lift_per_mass_mps2)
+    s1, x1, v1, f1 = _sample_channel(params, state.channel1, 1, tick, axial, lift_per_mass_mps2)
+    s2, x2, v2, f2 = _sample_channel(params, state.channel2, 2, tick, axial, lift_per_mass_mps2)
+    return ImuState(tick + 1, s0, s1, s2), (x0, x1, x2), (v0, v1, v2), (f0, f1, f2)
+
+
 class ImuReader:
     """Samples an :class:`ImuModel` tick by tick (every tick, in order, from 0)."""
 
     def __init__(self, model: ImuModel, seed: int, run: int) -> None:
         self.model = model
-        n = len(model.channels)
-        self._streams = [np.random.default_rng(np.random.SeedSequence([seed, run, c]))
-                         for c in range(n)]
-        self._noise = [np.empty(0)] * n
-        self._uniform = [np.empty(0)] * n
-        self._block_start = -_BLOCK
-        self._next_tick = 0
-        self._sigma = [c.noise_density_mps2_rthz * math.sqrt(model.sample_rate_hz)
-                       for c in model.channels]
-        bw = model.aoa.sensor_bandwidth_hz
-        self._lowpass = 1.0 - math.exp(-2.0 * math.pi * bw / model.sample_rate_hz) if bw else 1.0
-        self._damped: list[float | None] = [None] * n
-        self._held: list[tuple[float, bool, bool] | None] = [None] * n
-        self._active = [[f for f in model.faults if c in f.channels] for c in range(n)]
-
-    def _draw(self, tick: int) -> int:
-        j = tick - self._block_start
-        if j >= _BLOCK:
-            self._block_start = tick - tick % _BLOCK
-            for c, rng in enumerate(self._streams):
-                # fixed draw order per block keeps every tick's numbers independent of faults
-                self._noise[c] = rng.standard_normal(_BLOCK)
-                self._uniform[c] = rng.random(_BLOCK)
-            j = tick - self._block_start
-        return j
+        self.params = imu_params(model, seed, run)
+        self._state = imu_initial_state()
+        self._n = len(model.channels)
 
     def sample(self, tick: int, drag_per_mass_mps2: float, lift_per_mass_mps2: float,
                dynamic_pressure_pa: float
                ) -> tuple[tuple[float, ...], tuple[bool, ...], tuple[bool, ...]]:
-        """Readings, validity flags and saturation flags of every channel at a tick.
+        """Readings, validity flags and saturation flags of the model's channels at a tick.
 
         Parameters
         ----------
         tick : int
-            Sample index (t = tick / rate): 0, 1, 2, ... (a dropped frame is sampled
-            and then not delivered, so the noise of every tick is fixed).
+            Sample index (t = tick / rate): 0, 1, 2, ...
         drag_per_mass_mps2, lift_per_mass_mps2 : float
             True D/m and L/m, m/s^2.
         dynamic_pressure_pa : float
             q, Pa (drives the oscillation amplitude).
         """
-        if tick != self._next_tick:
-            # the streams are drawn tick by tick: skipping one would shift every later draw
-            raise ValueError(f"IMU ticks must be consecutive: expected {self._next_tick}, "
+        if tick != self._state.next_tick:
+            raise ValueError(f"IMU ticks must be consecutive: expected {self._state.next_tick}, "
                              f"got {tick}")
-        self._next_tick = tick + 1
-        m = self.model
-        j = self._draw(tick)
-        t = tick / m.sample_rate_hz
-        axial = m.aoa.reading_factor(t, dynamic_pressure_pa) * drag_per_mass_mps2
-        values: list[float] = []
-        valid: list[bool] = []
-        sat: list[bool] = []
-        for c, ch in enumerate(m.channels):
-            u = axial * math.cos(ch.misalignment_rad) + lift_per_mass_mps2 * math.sin(
-                ch.misalignment_rad)
-            prev = self._damped[c]
-            y = u if prev is None else prev + self._lowpass * (u - prev)
-            self._damped[c] = y
-            x = (1.0 + ch.scale_factor_error) * y + ch.bias_mps2 + self._sigma[c] * float(
-                self._noise[c][j])
-            full_scale = ch.full_scale_mps2
-            ok = True
-            stuck = False
-            for f in self._active[c]:
-                if not f.start_tick <= tick < f.end_tick:
-                    continue
-                kind = f.kind
-                if kind == "sign_inversion":
-                    x = -x
-                elif kind == "bias_step":
-                    x += f.value_mps2
-                elif kind == "spike":
-                    x = f.value_mps2
-                elif kind == "saturation_burst":
-                    full_scale = min(full_scale, f.value_mps2)
-                elif kind == "nan":
-                    x = math.nan
-                elif kind == "garbage":
-                    r = float(self._uniform[c][j])
-                    x = math.nan if r < 1.0 / 3.0 else (
-                        ch.full_scale_mps2 if r < 2.0 / 3.0 else -ch.full_scale_mps2)
-                elif kind == "dropout":
-                    ok = False
-                elif kind == "stuck":
-                    stuck = True
-            saturated = False
-            if math.isfinite(x):
-                if ch.quantization_mps2 > 0.0:
-                    x = ch.quantization_mps2 * round(x / ch.quantization_mps2)
-                if abs(x) >= full_scale:
-                    x = math.copysign(full_scale, x)
-                    saturated = True
-            if stuck:
-                if self._held[c] is None:
-                    self._held[c] = (x, ok, saturated)
-                x, ok, saturated = self._held[c]  # type: ignore[misc]
-            else:
-                self._held[c] = None
-            values.append(x)
-            valid.append(ok)
-            sat.append(saturated)
-        return tuple(values), tuple(valid), tuple(sat)
+        self._state, x, ok, sat = imu_sample(self.params, self._state, tick, drag_per_mass_mps2,
+                                             lift_per_mass_mps2, dynamic_pressure_pa)
+        n = self._n
+        return x[:n], ok[:n], sat[:n]

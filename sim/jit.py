@@ -24,13 +24,24 @@ def _is_project_function(obj: object) -> bool:
     )
 
 
-def compile_function(fn: types.FunctionType, _inline: bool = False) -> Any:
+#: Callees with more bytecode than this are compiled as separate functions rather
+#: than inlined: inlining ``flightsw.step`` (about 9 kB) into the closed loop
+#: doubled the compile time (23 s -> 40 s) and ran slower (13.5 ms -> 14 ms per
+#: nominal run); the small physics helpers gain from inlining.
+INLINE_MAX_BYTECODE = 2000
+
+
+def compile_function(fn: types.FunctionType, _inline: bool = False,
+                     parallel: bool = False) -> Any:
     """Return ``numba.njit`` of ``fn`` with its project callees compiled too.
 
     Parameters
     ----------
     fn : function
         A numba-compatible project function (e.g. :func:`sim.dynamics.rk4_step`).
+    parallel : bool
+        Compile ``fn`` itself with ``parallel=True`` (its ``numba.prange`` loops
+        run on all threads); callees are compiled serial.
 
     Returns
     -------
@@ -39,19 +50,23 @@ def compile_function(fn: types.FunctionType, _inline: bool = False) -> Any:
     """
     import numba  # deferred: only compiled runs pay for the import
 
-    key = (fn, _inline)
+    key = (fn, _inline, parallel)
     if key in _cache:
         return _cache[key]
     env = dict(fn.__globals__)
     for name in fn.__code__.co_names:
         obj = env.get(name)
         if _is_project_function(obj) and obj is not fn:
-            env[name] = compile_function(obj, _inline=True)
+            small = len(obj.__code__.co_code) <= INLINE_MAX_BYTECODE
+            env[name] = compile_function(obj, _inline=small)
     clone = types.FunctionType(fn.__code__, env, fn.__name__, fn.__defaults__, fn.__closure__)
     clone.__doc__ = fn.__doc__
     # callees are inlined at numba-IR level: a call boundary would incref and
     # decref every array in the params NamedTuple, which measured as ~90% of a
     # compiled RK4 step (benchmarks/rk4_throughput.py)
-    compiled = numba.njit(clone, inline="always") if _inline else numba.njit(clone)
+    if _inline:
+        compiled = numba.njit(clone, inline="always")
+    else:
+        compiled = numba.njit(clone, parallel=parallel)
     _cache[key] = compiled
     return compiled

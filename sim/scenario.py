@@ -140,12 +140,10 @@ class Parachute:
 
     def open_fraction(self, time_since_command_s: float) -> float:
         """Fraction of the canopy's C_D A acting, linear through inflation."""
-        t = time_since_command_s - self.inflation_delay_s
-        if t < 0.0:
-            return 0.0
-        if self.inflation_time_s <= 0.0 or t >= self.inflation_time_s:
-            return 1.0
-        return t / self.inflation_time_s
+        from sim.loop import canopy_open_fraction  # deferred: sim.loop imports this module's users
+
+        return canopy_open_fraction(time_since_command_s, self.inflation_delay_s,
+                                    self.inflation_time_s)
 
 
 @dataclass(frozen=True)

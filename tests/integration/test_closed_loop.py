@@ -94,11 +94,9 @@ def test_fault_scenario_oracles_pass(case_id: str) -> None:
 
 
 def test_compiled_step_flies_the_same_closed_loop() -> None:
-    from flightsw import step
-    from sim.jit import compile_function
 
     s = load_scenario("F6")  # noise exercises every branch of the vote
-    assert run(s, step_function=compile_function(step)).as_dict() == run(s).as_dict()
+    assert run(s, compiled=True).as_dict() == run(s).as_dict()
 
 
 @pytest.mark.parametrize("case_id,broken", [
