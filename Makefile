@@ -21,6 +21,7 @@ demo: $(STAMP)
 	$(BIN)/chute paper fig1 --out $(OUT)/figures
 	$(BIN)/chute paper fig2 --out $(OUT)/figures
 	$(BIN)/chute run --plot $(OUT)/figures/run_nominal.png
+	$(BIN)/chute campaign kaplan-demo --out $(OUT)/campaigns/kaplan-demo --resume --plots $(OUT)/figures/campaign
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

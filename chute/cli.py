@@ -492,6 +492,139 @@ def _cmd_fsw_design(args: argparse.Namespace) -> int:
 # ------------------------------------------------------------------ main
 
 
+# --------------------------------------------------------------- campaign
+
+
+def _cmd_campaign(args: argparse.Namespace) -> int:
+    if args.target == "summary":
+        return _campaign_summary(args)
+    if args.dir is not None:
+        raise ConfigError(f"unexpected argument {args.dir!r} (only `chute campaign summary DIR` "
+                          "takes a directory)")
+    from sim.campaign.results import CampaignIOError
+    from sim.campaign.runner import run_campaign, run_only
+    from sim.campaign.spec import load_campaign
+
+    problems: list[str] = []
+    if args.workers is not None and args.workers < 1:
+        problems.append(f"--workers = {args.workers} must be >= 1")
+    if args.keep_history < 0:
+        problems.append(f"--keep-history = {args.keep_history} must be >= 0")
+    if args.scheduler is not None and not args.scheduler.startswith(("tcp://", "tls://",
+                                                                       "inproc://")):
+        problems.append(f"--scheduler {args.scheduler!r}: expected tcp://HOST:PORT")
+    plots = Path(args.plots) if args.plots else None
+    if plots is not None and plots.exists() and not plots.is_dir():
+        problems.append(f"--plots {plots}: exists and is not a directory")
+    try:
+        spec = load_campaign(args.target, runs=args.runs, seed=args.seed)
+    except ConfigError as exc:
+        problems.extend(exc.problems)
+        spec = None
+    if problems or spec is None:
+        raise ConfigError(problems)
+    if args.only is not None:
+        row = run_only(spec, args.only)
+        if args.json:
+            _print_json(row)
+        else:
+            for k, v in row.items():
+                print(f"{k:>40} {v}")
+        return EXIT_OK
+    out = Path(args.out) if args.out else Path("out") / "campaigns" / spec.name
+    try:
+        summary = run_campaign(spec, out, workers=args.workers, scheduler=args.scheduler,
+                               resume=args.resume, keep_history=args.keep_history,
+                               progress=not args.quiet)
+    except CampaignIOError as exc:
+        print(f"chute: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE if "--out" in str(exc) or "--scheduler" in str(exc) else EXIT_FAILED
+    except KeyboardInterrupt:
+        print(f"chute: interrupted; finished chunks are kept: complete with "
+              f"`chute campaign {args.target} --out {out} --resume`", file=sys.stderr)
+        return 130
+    if plots is not None:
+        summary["plots"] = _campaign_plots(out, spec.baseline, plots)
+    if args.json:
+        _print_json(summary)
+    else:
+        _print_campaign_summary(summary)
+    return EXIT_OK
+
+
+def _campaign_plots(out: Path, baseline: Any, plots: Path) -> list[str]:
+    import pyarrow.parquet as pq
+
+    from sim.campaign.plots import write_plots
+
+    try:
+        return write_plots(pq.read_table(out / "results.parquet"), baseline, plots)
+    except OSError as exc:
+        raise ConfigError(f"--plots {plots}: cannot write: {exc.strerror or exc}") from None
+
+
+def _campaign_summary(args: argparse.Namespace) -> int:
+    import pyarrow.parquet as pq
+
+    from sim.campaign.results import ResultStore, summarise
+
+    if args.dir is None:
+        raise ConfigError("campaign summary: give the campaign's output directory")
+    store = ResultStore(Path(args.dir))
+    manifest = None
+    try:
+        manifest = store.read_manifest()
+    except Exception as exc:
+        raise ConfigError(str(exc)) from None
+    if manifest is None or not store.results_path.exists():
+        raise ConfigError(f"{args.dir}: no complete campaign results (manifest.json and "
+                          "results.parquet); run or --resume the campaign first")
+    try:
+        table = pq.read_table(store.results_path)
+    except Exception as exc:
+        raise ConfigError(f"{store.results_path}: unreadable ({exc})") from None
+    summary = summarise(table)
+    summary.update({"campaign": manifest.get("campaign"), "root_seed": manifest.get("root_seed"),
+                    "config_hash": manifest.get("config_hash"),
+                    "code_version": manifest.get("code_version"),
+                    "results": str(store.results_path), "manifest": str(store.manifest_path)})
+    if args.plots:
+        from sim.campaign.spec import load_campaign
+
+        spec = load_campaign(manifest["campaign_path"])
+        summary["plots"] = _campaign_plots(store.root, spec.baseline, Path(args.plots))
+    if args.json:
+        _print_json(summary)
+    else:
+        _print_campaign_summary(summary)
+    return EXIT_OK
+
+
+def _print_campaign_summary(s: dict[str, Any]) -> None:
+    lo, hi = s["success_interval_95"]
+    print(f"campaign {s.get('campaign')}: {s['runs']} runs, {s['successes']} successes, "
+          f"P(success) = {s['success_probability']:.4f} (95% Wilson [{lo:.4f}, {hi:.4f}])")
+    if s.get("runs_per_second"):
+        print(f"  kernel {s['runs_per_second']:.1f} runs/s over {s['runs_computed']} runs "
+              f"(compile {s['compile_seconds']:.1f} s, excluded)")
+    if s["failures"]:
+        print("  failures: " + ", ".join(f"{k} {v}" for k, v in s["failures"].items()))
+    groups = [("all", s), *s["per_atmosphere"].items()]
+    for q in ("deploy_velocity_mps", "deploy_altitude_m", "deploy_mach",
+              "deploy_dynamic_pressure_pa", "deploy_heating_ratio"):
+        print(f"  {q}: percentiles " + " ".join(
+            f"{k}" for k in s["percentiles"][q]))
+        for name, g in groups:
+            vals = g["percentiles"][q]
+            print(f"    {name:>4} ({g['runs']:>6}): " + " ".join(
+                "       -" if v is None else f"{v:8.4g}" for v in vals.values()))
+    for k in ("results", "manifest", "summary_path", "histories"):
+        if s.get(k):
+            print(f"  {k}: {s[k]}")
+    for p in s.get("plots", []):
+        print(f"  plot: {p}")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser (exposed for the docs and tests)."""
     p = _Parser(prog="chute", description="Parachute deployment trigger: simulator and tools.")
@@ -565,6 +698,27 @@ def build_parser() -> argparse.ArgumentParser:
     sc.add_argument("id", help="list, all, or an id (F1..F13)")
     sc.add_argument("--json", action="store_true")
     sc.set_defaults(func=_cmd_scenario)
+
+    cp = sub.add_parser("campaign", help="Monte Carlo deployment campaign (or `summary DIR`)")
+    cp.add_argument("target", metavar="FILE", help="campaign file or name in configs/campaigns/, "
+                    "or `summary`")
+    cp.add_argument("dir", nargs="?", default=None, metavar="DIR",
+                    help="with `summary`: the campaign's output directory")
+    cp.add_argument("--runs", type=int, help="number of runs (overrides the file)")
+    cp.add_argument("--seed", type=int, help="root seed (overrides the file)")
+    wg = cp.add_mutually_exclusive_group()
+    wg.add_argument("--workers", type=int, help="local threads (default: all cores)")
+    wg.add_argument("--scheduler", metavar="URL", help="Dask scheduler, tcp://HOST:PORT")
+    cp.add_argument("--out", help="output directory (default out/campaigns/<name>)")
+    cp.add_argument("--resume", action="store_true",
+                    help="complete an interrupted campaign in --out")
+    cp.add_argument("--only", type=int, metavar="I", help="run I alone and print its row")
+    cp.add_argument("--keep-history", type=int, default=0, metavar="N",
+                    help="store per-tick histories of the first N runs")
+    cp.add_argument("--plots", metavar="DIR", help="write the campaign's plots here")
+    cp.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    cp.add_argument("--json", action="store_true", help="print the summary as JSON")
+    cp.set_defaults(func=_cmd_campaign)
 
     fsw = sub.add_parser("fsw", help="flight-software parameters and deploy-ratio design")
     fsub = fsw.add_subparsers(dest="fsw_cmd", required=True, parser_class=_Parser)

@@ -1,0 +1,327 @@
+"""Campaign results: rows, chunked Parquet files with checksums, manifest, summary.
+
+Layout of an output directory::
+
+    manifest.json                  config, its hash, root seed, code version, times, status
+    chunks/chunk-<start>.parquet   rows [start, stop), written atomically
+    chunks/chunk-<start>.json      its run range, row count and sha256
+    results.parquet                every row in run order (written last, atomically)
+    histories.parquet              per-tick histories of the first N runs (--keep-history)
+    summary.json                   the summary (also printed)
+
+A chunk counts as done only if its sidecar exists, names the campaign's config
+hash and the chunk's run range, and the Parquet file's sha256 matches; anything
+else is recomputed on ``--resume``. Files are written to a temporary name,
+fsynced and renamed, so an interrupted write leaves no half file under a
+final name.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import subprocess
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+#: Percentiles of the summary (3-sigma, 1%, 5%, median and their mirrors).
+PERCENTILES = (0.135, 1.0, 5.0, 50.0, 95.0, 99.0, 99.865)
+#: Deploy quantities summarised and plotted.
+DEPLOY_QUANTITIES = ("deploy_velocity_mps", "deploy_altitude_m", "deploy_mach",
+                     "deploy_dynamic_pressure_pa", "deploy_heating_ratio")
+SCHEMA_VERSION = 1
+
+
+class CampaignIOError(RuntimeError):
+    """An output directory problem (refused, unreadable, disk full)."""
+
+
+def code_version() -> str:
+    """The package version and, in a git checkout, the commit (``+dirty`` if modified)."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        v = version("chute")
+    except PackageNotFoundError:
+        v = "unknown"
+    root = Path(__file__).resolve().parents[2]
+    try:
+        commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True,
+                                text=True, timeout=10, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"],
+                               cwd=root, capture_output=True, text=True, timeout=10,
+                               check=True).stdout.strip()
+        return f"{v}+g{commit[:12]}" + ("-dirty" if dirty else "")
+    except (OSError, subprocess.SubprocessError):
+        return v
+
+
+def sha256_file(path: Path) -> str:
+    """Hex sha256 of a file."""
+    h = hashlib.sha256()
+    with path.open("rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def _fsync_dir(path: Path) -> None:
+    try:
+        fd = os.open(path, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def write_atomic(path: Path, write: Any) -> None:
+    """Call ``write(tmp_path)``, fsync, then rename onto ``path`` (no half files).
+
+    Raises
+    ------
+    CampaignIOError
+        If writing fails (e.g. the disk is full); the temporary file is removed.
+    """
+    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+    try:
+        write(tmp)
+        with tmp.open("rb+") as fh:
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+        _fsync_dir(path.parent)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise CampaignIOError(f"cannot write {path}: {exc.strerror or exc}") from exc
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def write_json_atomic(path: Path, data: Any) -> None:
+    """Write JSON atomically."""
+    text = json.dumps(data, indent=2, sort_keys=True, default=str) + "\n"
+    write_atomic(path, lambda p: p.write_text(text))
+
+
+def rows_to_table(rows: list[dict[str, Any]]) -> Any:
+    """A pyarrow Table from row dicts (columns in first-row order)."""
+    import pyarrow as pa
+
+    if not rows:
+        raise ValueError("no rows")
+    names = list(rows[0])
+    return pa.table({n: [r[n] for r in rows] for n in names})
+
+
+class ResultStore:
+    """The output directory of one campaign."""
+
+    def __init__(self, root: Path) -> None:
+        self.root = root
+        self.chunks = root / "chunks"
+        self.manifest_path = root / "manifest.json"
+        self.results_path = root / "results.parquet"
+        self.histories_path = root / "histories.parquet"
+        self.summary_path = root / "summary.json"
+
+    # ------------------------------------------------------------ manifest
+    def read_manifest(self) -> dict[str, Any] | None:
+        """The manifest, or None if the directory holds none."""
+        if not self.manifest_path.exists():
+            return None
+        try:
+            return json.loads(self.manifest_path.read_text())
+        except (OSError, json.JSONDecodeError) as exc:
+            raise CampaignIOError(f"{self.manifest_path}: unreadable manifest ({exc}); "
+                                  "move the directory aside") from None
+
+    def open(self, config_hash: str, resume: bool) -> dict[str, Any] | None:
+        """Check the directory may take this campaign; returns the old manifest if resuming.
+
+        Raises
+        ------
+        CampaignIOError
+            The directory holds another campaign's results, or results without
+            ``--resume``, or is not a directory.
+        """
+        if self.root.exists() and not self.root.is_dir():
+            raise CampaignIOError(f"--out {self.root}: exists and is not a directory")
+        old = self.read_manifest()
+        if old is None:
+            if self.root.exists() and any(self.root.iterdir()) and not resume:
+                raise CampaignIOError(f"--out {self.root}: directory is not empty and holds no "
+                                      "campaign manifest; choose an empty or new directory")
+            return None
+        if old.get("config_hash") != config_hash:
+            raise CampaignIOError(
+                f"--out {self.root}: holds results of another campaign (config hash "
+                f"{str(old.get('config_hash'))[:12]}..., this one {config_hash[:12]}...); "
+                "choose another directory")
+        if not resume:
+            raise CampaignIOError(f"--out {self.root}: already holds this campaign's results "
+                                  f"(status {old.get('status')}); pass --resume to complete "
+                                  "them or choose another directory")
+        return old
+
+    def write_manifest(self, manifest: dict[str, Any]) -> None:
+        """Write the manifest atomically."""
+        self.root.mkdir(parents=True, exist_ok=True)
+        write_json_atomic(self.manifest_path, manifest)
+
+    # -------------------------------------------------------------- chunks
+    def chunk_paths(self, start: int) -> tuple[Path, Path]:
+        """Parquet file and sidecar of the chunk starting at run ``start``."""
+        return (self.chunks / f"chunk-{start:09d}.parquet",
+                self.chunks / f"chunk-{start:09d}.json")
+
+    def chunk_done(self, start: int, stop: int, config_hash: str) -> bool:
+        """True if the chunk is complete and its checksum matches."""
+        data, side = self.chunk_paths(start)
+        if not (data.exists() and side.exists()):
+            return False
+        try:
+            meta = json.loads(side.read_text())
+            return (meta.get("config_hash") == config_hash and meta.get("start") == start
+                    and meta.get("stop") == stop and meta.get("rows") == stop - start
+                    and meta.get("sha256") == sha256_file(data))
+        except (OSError, json.JSONDecodeError):
+            return False
+
+    def write_chunk(self, start: int, stop: int, table: Any, config_hash: str) -> None:
+        """Write a chunk's Parquet file, then its sidecar (both atomically)."""
+        import pyarrow.parquet as pq
+
+        run_index = table.column("run_index").to_pylist()
+        if run_index != list(range(start, stop)):
+            raise RuntimeError(f"chunk {start}: rows are not runs {start}..{stop - 1}")
+        self.chunks.mkdir(parents=True, exist_ok=True)
+        data, side = self.chunk_paths(start)
+        side.unlink(missing_ok=True)  # a stale sidecar must never vouch for a new file
+        write_atomic(data, lambda p: pq.write_table(table, p))
+        write_json_atomic(side, {"start": start, "stop": stop, "rows": stop - start,
+                                 "sha256": sha256_file(data), "config_hash": config_hash})
+
+    def write_histories(self, start: int, table: Any) -> None:
+        """Histories of a chunk's kept runs (merged into histories.parquet at the end)."""
+        import pyarrow.parquet as pq
+
+        self.chunks.mkdir(parents=True, exist_ok=True)
+        write_atomic(self.chunks / f"history-{start:09d}.parquet",
+                     lambda p: pq.write_table(table, p))
+
+    def combine(self, starts: Iterable[int]) -> str:
+        """Stream the chunks into results.parquet in run order; returns its sha256."""
+        import pyarrow.parquet as pq
+
+        starts = list(starts)
+
+        def write(path: Path) -> None:
+            writer = None
+            try:
+                for s in starts:
+                    t = pq.read_table(self.chunk_paths(s)[0])
+                    if writer is None:
+                        writer = pq.ParquetWriter(path, t.schema)
+                    writer.write_table(t)
+            finally:
+                if writer is not None:
+                    writer.close()
+
+        write_atomic(self.results_path, write)
+        hist = sorted(self.chunks.glob("history-*.parquet"))
+        if hist:
+            def write_h(path: Path) -> None:
+                writer = None
+                try:
+                    for f in hist:
+                        t = pq.read_table(f)
+                        if writer is None:
+                            writer = pq.ParquetWriter(path, t.schema)
+                        writer.write_table(t)
+                finally:
+                    if writer is not None:
+                        writer.close()
+
+            write_atomic(self.histories_path, write_h)
+        return sha256_file(self.results_path)
+
+
+# ------------------------------------------------------------------ summary
+
+
+def wilson_interval(successes: int, n: int, z: float = 1.959963984540054
+                    ) -> tuple[float, float]:
+    """Wilson score interval of a binomial proportion (95% by default).
+
+    Wilson, E. B. (1927), J. Am. Stat. Assoc. 22, 209:
+    (p + z^2/2n -+ z sqrt(p(1-p)/n + z^2/4n^2)) / (1 + z^2/n).
+    """
+    if n <= 0:
+        return (0.0, 1.0)
+    p = successes / n
+    z2 = z * z
+    centre = p + z2 / (2 * n)
+    half = z * math.sqrt(p * (1 - p) / n + z2 / (4 * n * n))
+    den = 1 + z2 / n
+    return (max(0.0, (centre - half) / den), min(1.0, (centre + half) / den))
+
+
+def _percentiles(x: np.ndarray) -> dict[str, float | None]:
+    x = x[np.isfinite(x)]
+    if x.size == 0:
+        return {f"p{p:g}": None for p in PERCENTILES}
+    vals = np.percentile(x, PERCENTILES)
+    return {f"p{p:g}": float(v) for p, v in zip(PERCENTILES, vals, strict=True)}
+
+
+def _group_summary(cols: dict[str, np.ndarray], mask: np.ndarray) -> dict[str, Any]:
+    n = int(mask.sum())
+    ok = int((cols["success"] & mask).sum())
+    lo, hi = wilson_interval(ok, n)
+    reasons: dict[str, int] = {}
+    for r in cols["failure_reason"][mask & ~cols["success"]]:
+        reasons[str(r)] = reasons.get(str(r), 0) + 1
+    deployed = mask & cols["deployed"]
+    return {
+        "runs": n, "successes": ok,
+        "success_probability": ok / n if n else None,
+        "success_interval_95": [lo, hi],
+        "deployed": int(deployed.sum()),
+        "failures": dict(sorted(reasons.items(), key=lambda kv: (-kv[1], kv[0]))),
+        "deploy_reasons": _counts(cols["deploy_reason"][mask]),
+        "percentiles": {q: _percentiles(cols[q][deployed]) for q in DEPLOY_QUANTITIES},
+    }
+
+
+def _counts(values: np.ndarray) -> dict[str, int]:
+    out: dict[str, int] = {}
+    for v in values:
+        out[str(v)] = out.get(str(v), 0) + 1
+    return dict(sorted(out.items()))
+
+
+def summarise(table: Any) -> dict[str, Any]:
+    """Success probability (Wilson 95%), failure breakdown and deploy percentiles,
+    overall and per atmosphere."""
+    cols = {
+        "success": np.asarray(table.column("success").to_numpy(zero_copy_only=False), bool),
+        "deployed": np.asarray(table.column("deployed").to_numpy(zero_copy_only=False), bool),
+        "failure_reason": np.asarray(table.column("failure_reason").to_pylist(), object),
+        "deploy_reason": np.asarray(table.column("deploy_reason").to_pylist(), object),
+        "atmosphere": np.asarray(table.column("atmosphere").to_pylist(), object),
+    }
+    for q in DEPLOY_QUANTITIES:
+        cols[q] = np.asarray(table.column(q).to_numpy(zero_copy_only=False), float)
+    everything = np.ones(len(cols["success"]), bool)
+    out = _group_summary(cols, everything)
+    out["per_atmosphere"] = {
+        str(a): _group_summary(cols, cols["atmosphere"] == a)
+        for a in sorted(set(cols["atmosphere"].tolist()))}
+    return out

@@ -1,0 +1,535 @@
+"""Campaign files: the baseline scenario, dispersions, sweeps, and run i's inputs.
+
+A campaign TOML (``configs/campaigns/``)::
+
+    description = "..."
+    scenario = "nominal"          # baseline scenario (name or path)
+    runs = 2000
+    seed = 20261213               # root seed
+    chunk_size = 200              # runs per results chunk (optional)
+
+    [run]                         # overrides of the baseline's [run] options
+    stop_after_deploy_s = 0.0
+
+    [dispersions]                 # key = quantity with its unit suffix
+    entry_flight_path_angle_deg = { distribution = "uniform", low = -70.0, high = -50.0 }
+    entry_velocity_fps = { distribution = "normal", mean = 25000.0, std = 150.0 }
+    atmosphere = { distribution = "choice", values = ["G", "H", "I", "J"] }
+    density_scale = { distribution = "truncated_normal", mean = 1.0, std = 0.1,
+                      low = 0.7, high = 1.3 }
+    accel_bias_mps2 = { distribution = "normal", mean = 0.0, std = 0.5 }   # per channel
+    "fsw.deploy_ratio" = { distribution = "uniform", low = 0.11, high = 0.13 }
+
+    [sweep]                       # optional: a grid over one or two quantities
+    entry_flight_path_angle_deg = { values = [-30.0, -60.0, -90.0] }
+    repeats = 10                  # runs per grid point (runs = points x repeats)
+
+Distributions: ``fixed`` (``value``; a bare number is fixed too), ``uniform``
+(``low``, ``high``), ``normal`` (``mean``, ``std``), ``truncated_normal``
+(``mean``, ``std``, ``low``, ``high``), ``choice`` (``values``, optional
+``weights``). Parameters are in the key's unit.
+
+Run i's inputs are a pure function of (campaign, root seed, i): dispersion
+``name`` on channel c draws :func:`sim.rng.uniform` of stream
+``0x80000000 | crc32(name)`` at counter c for run i, transformed by the
+distribution's inverse CDF (``scipy.special.ndtri`` for the normals). Adding a
+dispersion never changes another's draws.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import zlib
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+from flightsw.parameters import PARAMETERS, ParameterError, build_params
+from sim.atmosphere import Atmosphere, available_atmospheres, load_atmosphere
+from sim.config import ConfigError, configs_dir, load_toml
+from sim.entry import EntryCase
+from sim.rng import uniform
+from sim.scenario import Scenario, read_scenario_table, scenario_from_table
+from sim.units import UNIT_FAMILIES
+
+#: Dispersable quantities: name -> (unit family, canonical column unit suffix,
+#: per channel). ``fsw.<parameter>`` keys take the parameter's own unit.
+QUANTITIES: dict[str, tuple[str, str, bool]] = {
+    "entry_flight_path_angle": ("angle", "deg", False),
+    "entry_velocity": ("velocity", "mps", False),
+    "entry_altitude": ("length", "m", False),
+    "m_over_cda": ("mass_per_area", "kg_m2", False),
+    "lift_to_drag": ("dimensionless", "", False),
+    "atmosphere": ("text", "", False),
+    "density_scale": ("dimensionless", "", False),
+    "accel_bias": ("acceleration", "mps2", True),
+    "accel_scale_factor_error": ("dimensionless", "", True),
+    "accel_noise_density": ("noise_density", "mps2_rthz", True),
+    "aoa_amplitude": ("angle", "deg", False),
+    "aoa_frequency": ("frequency", "hz", False),
+}
+DISTRIBUTIONS = ("fixed", "uniform", "normal", "truncated_normal", "choice")
+_DIST_KEYS = {"fixed": {"value"}, "uniform": {"low", "high"}, "normal": {"mean", "std"},
+              "truncated_normal": {"mean", "std", "low", "high"},
+              "choice": {"values"}}
+_TOP_KEYS = {"description", "scenario", "runs", "seed", "chunk_size", "run", "dispersions",
+             "sweep"}
+_RUN_KEYS = {"rk4_substeps", "max_time_s", "stop_after_deploy_s", "stop_altitude_m",
+             "stop_altitude_km", "stop_altitude_ft"}
+MAX_RUNS = 100_000_000
+_PARAM_BY_NAME = {p.name: p for p in PARAMETERS}
+
+
+@dataclass(frozen=True)
+class Dispersion:
+    """One dispersed quantity, its parameters converted to the column's unit."""
+
+    key: str
+    column: str
+    quantity: str
+    per_channel: bool
+    distribution: str
+    params: dict[str, Any]
+    stream: int
+
+
+@dataclass(frozen=True)
+class SweepAxis:
+    """One grid axis: the quantity and its values (column units)."""
+
+    key: str
+    column: str
+    quantity: str
+    values: tuple[Any, ...]
+
+
+@dataclass(frozen=True)
+class CampaignSpec:
+    """A validated campaign."""
+
+    name: str
+    path: str
+    description: str
+    scenario_name: str
+    baseline: Scenario
+    runs: int
+    seed: int
+    chunk_size: int
+    dispersions: tuple[Dispersion, ...]
+    sweep: tuple[SweepAxis, ...]
+    repeats: int
+    #: the resolved campaign and baseline tables, hashed into ``config_hash``
+    document: dict[str, Any]
+
+    @property
+    def config_hash(self) -> str:
+        """sha256 of the resolved configuration (campaign, baseline, runs, seed)."""
+        text = json.dumps(self.document, sort_keys=True, separators=(",", ":"), default=str)
+        return hashlib.sha256(text.encode()).hexdigest()
+
+
+def campaign_path(name_or_path: str | Path) -> Path:
+    """A campaign file by path or by name in ``configs/campaigns/``."""
+    p = Path(name_or_path)
+    if p.suffix == ".toml" or p.exists():
+        return p
+    return configs_dir("campaigns") / f"{name_or_path}.toml"
+
+
+def _split_key(key: str) -> tuple[str, str, float] | None:
+    """(quantity, unit suffix, factor to SI) of a dispersion key, or None."""
+    for q, (family, _, _) in QUANTITIES.items():
+        if family in ("text", "dimensionless"):
+            if key == q:
+                return q, "", 1.0
+            continue
+        for suffix, factor in UNIT_FAMILIES[family].items():
+            if key == f"{q}_{suffix}":
+                return q, suffix, factor
+    return None
+
+
+def _column(quantity: str) -> str:
+    _family, unit, _ = QUANTITIES[quantity]
+    return f"{quantity}_{unit}" if unit else quantity
+
+
+def _stream(name: str) -> int:
+    # high bit set: never one of the fixed stream ids (channels, timing)
+    return 0x80000000 | (zlib.crc32(name.encode()) & 0x7FFFFFFF)
+
+
+def _number(x: Any) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+
+
+def _parse_dispersion(key: str, value: Any, problems: list[str]) -> Dispersion | None:
+    ctx = f"[dispersions] {key}"
+    if key.startswith("fsw."):
+        pname = key[4:]
+        p = _PARAM_BY_NAME.get(pname)
+        if p is None:
+            problems.append(f"{ctx}: unknown flight-software parameter {pname!r} "
+                            "(see `chute fsw params`)")
+            return None
+        quantity, factor, column = key, 1, f"fsw_{pname}"  # 1: whole numbers stay whole
+        text = p.kind == "choice"
+    else:
+        split = _split_key(key)
+        if split is None:
+            known = ", ".join(
+                f"{q}" + ("" if QUANTITIES[q][0] in ("text", "dimensionless")
+                          else f"_<{'|'.join(UNIT_FAMILIES[QUANTITIES[q][0]])}>")
+                for q in QUANTITIES)
+            problems.append(f"{ctx}: unknown quantity or missing/wrong unit suffix; known: "
+                            f"{known}, fsw.<parameter>")
+            return None
+        quantity, _suffix, factor = split
+        column = _column(quantity)
+        text = quantity == "atmosphere"
+        # column unit may differ from the key's (deg vs rad, fps vs mps)
+        fam, col_unit, _ = QUANTITIES[quantity]
+        if fam not in ("text", "dimensionless"):
+            factor = factor / UNIT_FAMILIES[fam][col_unit]
+    if not isinstance(value, dict):
+        value = {"distribution": "fixed", "value": value}
+    dist = value.get("distribution")
+    if dist not in DISTRIBUTIONS:
+        problems.append(f"{ctx}: distribution = {dist!r}; allowed: {', '.join(DISTRIBUTIONS)}")
+        return None
+    need = _DIST_KEYS[dist]
+    allowed = need | ({"weights"} if dist == "choice" else set()) | {"distribution"}
+    for k in sorted(set(value) - allowed):
+        problems.append(f"{ctx}: unknown key {k!r} for a {dist} distribution; allowed: "
+                        f"{', '.join(sorted(allowed - {'distribution'}))}")
+    missing = sorted(need - set(value))
+    if missing:
+        problems.append(f"{ctx}: a {dist} distribution needs {', '.join(missing)}")
+        return None
+    n0 = len(problems)
+    params: dict[str, Any] = {}
+    if dist == "choice":
+        vals = value["values"]
+        if not isinstance(vals, list) or not vals:
+            problems.append(f"{ctx}: values must be a non-empty list")
+            return None
+        if text:
+            if quantity == "atmosphere":
+                known = available_atmospheres()
+                bad = [v for v in vals if v not in known]
+                if bad:
+                    problems.append(f"{ctx}: unknown atmospheres {bad}; known: "
+                                    f"{', '.join(known)}")
+            params["values"] = list(vals)
+        elif not all(_number(v) for v in vals):
+            problems.append(f"{ctx}: values must be finite numbers")
+        else:
+            params["values"] = [v * factor for v in vals]
+        w = value.get("weights", [1.0] * len(vals))
+        if not (isinstance(w, list) and len(w) == len(vals) and all(_number(x) and x >= 0
+                                                                    for x in w)
+                and sum(w) > 0):
+            problems.append(f"{ctx}: weights must be {len(vals)} non-negative numbers with a "
+                            "positive sum")
+        else:
+            params["weights"] = [x / sum(w) for x in w]
+    else:
+        if text:
+            if dist != "fixed":
+                problems.append(f"{ctx}: a text quantity takes a fixed or choice distribution")
+                return None
+            params["value"] = value["value"]
+        else:
+            for k in sorted(need):
+                if not _number(value[k]):
+                    problems.append(f"{ctx}: {k} = {value[k]!r} is not a finite number")
+                else:
+                    params[k] = value[k] * factor
+            if len(problems) == n0:
+                if dist == "uniform" and not params["low"] < params["high"]:
+                    problems.append(f"{ctx}: needs low < high")
+                if dist in ("normal", "truncated_normal") and not params["std"] > 0:
+                    problems.append(f"{ctx}: std must be > 0")
+                if dist == "truncated_normal" and not params["low"] < params["high"]:
+                    problems.append(f"{ctx}: needs low < high")
+    if len(problems) > n0:
+        return None
+    per_channel = False if key.startswith("fsw.") else QUANTITIES[quantity][2]
+    return Dispersion(key, column, quantity, per_channel, dist, params, _stream(key))
+
+
+def _draw(d: Dispersion, seed: int, run: int, channel: int) -> Any:
+    from scipy.special import ndtr, ndtri  # deferred: scipy import is slow
+
+    p = d.params
+    if d.distribution == "fixed":
+        return p["value"]
+    u = uniform(seed, run, d.stream, channel)
+    if d.distribution == "uniform":
+        return p["low"] + u * (p["high"] - p["low"])
+    if d.distribution == "normal":
+        return p["mean"] + p["std"] * float(ndtri(u))
+    if d.distribution == "truncated_normal":
+        a = float(ndtr((p["low"] - p["mean"]) / p["std"]))
+        b = float(ndtr((p["high"] - p["mean"]) / p["std"]))
+        x = p["mean"] + p["std"] * float(ndtri(a + u * (b - a)))
+        # the inverse CDF can round a hair outside at extreme truncations
+        return min(max(x, p["low"]), p["high"])
+    acc = 0.0
+    for v, w in zip(p["values"], p["weights"], strict=True):
+        acc += w
+        if u < acc:
+            return v
+    return p["values"][-1]
+
+
+def load_campaign(name_or_path: str | Path, runs: int | None = None,
+                  seed: int | None = None) -> CampaignSpec:
+    """Read and validate a campaign file (every problem reported at once).
+
+    Parameters
+    ----------
+    name_or_path : str or Path
+        File, or name in ``configs/campaigns/``.
+    runs, seed : int, optional
+        Command-line overrides of ``runs`` and ``seed``.
+
+    Raises
+    ------
+    ConfigError
+        Naming every bad key, its value, unit and allowed range.
+    """
+    path = campaign_path(name_or_path)
+    raw = load_toml(path)
+    problems: list[str] = []
+    for k in sorted(set(raw) - _TOP_KEYS):
+        problems.append(f"unknown key {k!r}; allowed: {', '.join(sorted(_TOP_KEYS))}")
+    scen_name = raw.get("scenario")
+    if not isinstance(scen_name, str):
+        problems.append("scenario: the baseline scenario's name or path is required")
+    n_runs = runs if runs is not None else raw.get("runs")
+    root = seed if seed is not None else raw.get("seed")
+    chunk = raw.get("chunk_size", 200)
+    for key, v, lo, hi in (("runs", n_runs, 1, MAX_RUNS), ("seed", root, 0, 2**63 - 1),
+                           ("chunk_size", chunk, 1, 1_000_000)):
+        if not (isinstance(v, int) and not isinstance(v, bool) and lo <= v <= hi):
+            problems.append(f"{key} = {v!r} must be a whole number in [{lo}, {hi}]")
+    run_over = raw.get("run", {})
+    if not isinstance(run_over, dict):
+        problems.append("[run] must be a table")
+        run_over = {}
+    for k in sorted(set(run_over) - _RUN_KEYS):
+        problems.append(f"[run] {k}: unknown key; allowed: {', '.join(sorted(_RUN_KEYS))}")
+    disp_raw = raw.get("dispersions", {})
+    sweep_raw = dict(raw.get("sweep", {})) if isinstance(raw.get("sweep", {}), dict) else None
+    if not isinstance(disp_raw, dict):
+        problems.append("[dispersions] must be a table")
+        disp_raw = {}
+    dispersions = [d for k, v in disp_raw.items()
+                   if (d := _parse_dispersion(k, v, problems)) is not None]
+    streams: dict[int, str] = {}
+    for d in dispersions:
+        if d.stream in streams:
+            problems.append(f"[dispersions] {d.key} and {streams[d.stream]} hash to the same "
+                            "random stream; rename one")
+        streams[d.stream] = d.key
+    cols = [d.column for d in dispersions]
+    for c in sorted({c for c in cols if cols.count(c) > 1}):
+        problems.append(f"[dispersions]: {c} is given twice (in two units?)")
+    axes: list[SweepAxis] = []
+    repeats = 1
+    if sweep_raw is None:
+        problems.append("[sweep] must be a table")
+    elif sweep_raw:
+        repeats = sweep_raw.pop("repeats", 1)
+        if not (isinstance(repeats, int) and repeats >= 1):
+            problems.append(f"[sweep] repeats = {repeats!r} must be a whole number >= 1")
+            repeats = 1
+        if not 1 <= len(sweep_raw) <= 2:
+            problems.append(f"[sweep] grids over one or two quantities, not {len(sweep_raw)}")
+        for k, v in sweep_raw.items():
+            spec = v if isinstance(v, dict) else {}
+            vals = spec.get("values")
+            if isinstance(spec, dict) and {"start", "stop", "count"} <= set(spec):
+                n = spec["count"]
+                if isinstance(n, int) and n >= 2 and _number(spec["start"]) and _number(
+                        spec["stop"]):
+                    vals = [spec["start"] + (spec["stop"] - spec["start"]) * j / (n - 1)
+                            for j in range(n)]
+            if not isinstance(vals, list) or not vals:
+                problems.append(f"[sweep] {k}: needs values = [...] or start, stop, count (>= 2)")
+                continue
+            d = _parse_dispersion(k, {"distribution": "choice", "values": vals}, problems)
+            if d is None:
+                continue
+            if d.per_channel:
+                problems.append(f"[sweep] {k}: per-channel quantities cannot be swept")
+                continue
+            if d.column in cols:
+                problems.append(f"[sweep] {k}: also dispersed in [dispersions]")
+                continue
+            axes.append(SweepAxis(k, d.column, d.quantity, tuple(d.params["values"])))
+        if axes and isinstance(n_runs, int) and runs is None and "runs" in raw:
+            grid = math.prod(len(a.values) for a in axes) * repeats
+            if n_runs != grid:
+                problems.append(f"runs = {n_runs} but the sweep has {grid} runs "
+                                f"({' x '.join(str(len(a.values)) for a in axes)} points x "
+                                f"{repeats} repeats); drop runs or make them equal")
+    baseline = None
+    scen_table: dict[str, Any] = {}
+    if isinstance(scen_name, str):
+        try:
+            scen_table = read_scenario_table(scen_name)
+            merged = dict(scen_table)
+            merged["run"] = {**scen_table.get("run", {}), **run_over}
+            baseline = scenario_from_table(merged, Path(scen_name).stem, scen_name)
+        except ConfigError as exc:
+            problems.extend(f"scenario {scen_name}: {p}" for p in exc.problems)
+    if baseline is not None:
+        _check_against_baseline(baseline, dispersions, axes, problems)
+    if problems:
+        raise ConfigError(problems, str(path))
+    assert baseline is not None and isinstance(n_runs, int) and isinstance(root, int)
+    if axes and "runs" not in raw and runs is None:
+        n_runs = math.prod(len(a.values) for a in axes) * repeats
+    document = {"campaign": raw, "scenario": scen_table, "runs": n_runs, "seed": root,
+                "chunk_size": chunk}
+    return CampaignSpec(
+        name=path.stem, path=str(path), description=str(raw.get("description", "")),
+        scenario_name=scen_name, baseline=baseline, runs=n_runs, seed=root, chunk_size=chunk,
+        dispersions=tuple(dispersions), sweep=tuple(axes), repeats=repeats, document=document)
+
+
+def _check_against_baseline(base: Scenario, dispersions: list[Dispersion],
+                            axes: list[SweepAxis], problems: list[str]) -> None:
+    quantities = {d.quantity for d in dispersions} | {a.quantity for a in axes}
+    if "m_over_cda" in quantities and not base.case.vehicle.constant_cd:
+        problems.append("m_over_cda: dispersing m/(C_D A) needs a constant-C_D vehicle; "
+                        f"{base.case.vehicle.name} has a C_D(Mach) table")
+    for d in dispersions:
+        if not d.key.startswith("fsw."):
+            continue
+        kind = _PARAM_BY_NAME[d.key[4:]].kind
+        if kind == "choice" and d.distribution != "fixed":
+            problems.append(f"{d.key}: a choice parameter can only be fixed in a campaign")
+        if kind == "int" and not (d.distribution == "fixed" and isinstance(
+                d.params["value"], int)) and not (d.distribution == "choice" and all(
+                isinstance(x, int) for x in d.params["values"])):
+            problems.append(f"{d.key}: a whole-number parameter takes a fixed or choice "
+                            "distribution of whole numbers")
+
+
+def sweep_point(spec: CampaignSpec, run: int) -> dict[str, Any]:
+    """Grid values of run ``run`` (empty without a sweep); the first axis varies slowest."""
+    if not spec.sweep:
+        return {}
+    point = run // spec.repeats
+    out: dict[str, Any] = {}
+    for axis in reversed(spec.sweep):
+        n = len(axis.values)
+        out[axis.column] = axis.values[point % n]
+        point //= n
+    return out
+
+
+def run_inputs(spec: CampaignSpec, run: int) -> dict[str, Any]:
+    """Every input column of run ``run`` (canonical units), a pure function of (spec, run)."""
+    base = spec.baseline
+    case = base.case
+    ch = base.imu_channels
+    vals: dict[str, Any] = {
+        "entry_flight_path_angle_deg": math.degrees(case.entry_flight_path_angle_rad),
+        "entry_velocity_mps": case.entry_velocity_mps,
+        "entry_altitude_m": case.entry_altitude_m,
+        "m_over_cda_kg_m2": case.vehicle.mass_over_area_kg_m2,
+        "lift_to_drag": case.vehicle.lift_to_drag,
+        "atmosphere": case.atmosphere.name,
+        "density_scale": base.density_scale,
+        "aoa_amplitude_deg": math.degrees(base.aoa.amplitude_rad),
+        "aoa_frequency_hz": base.aoa.frequency_hz,
+    }
+    for c in range(3):
+        m = ch[c] if c < len(ch) else None
+        vals[f"accel_bias_mps2_ch{c}"] = m.bias_mps2 if m else math.nan
+        vals[f"accel_scale_factor_error_ch{c}"] = m.scale_factor_error if m else math.nan
+        vals[f"accel_noise_density_mps2_rthz_ch{c}"] = (m.noise_density_mps2_rthz if m
+                                                        else math.nan)
+    for d in spec.dispersions:
+        if d.per_channel:
+            for c in range(len(ch)):
+                vals[f"{d.column}_ch{c}"] = _draw(d, spec.seed, run, c)
+        else:
+            vals[d.column] = _draw(d, spec.seed, run, 0)
+    vals.update(sweep_point(spec, run))
+    return vals
+
+
+_ATMOSPHERES: dict[str, Atmosphere] = {}
+
+
+def _atmosphere(name: str) -> Atmosphere:
+    if name not in _ATMOSPHERES:
+        _ATMOSPHERES[name] = load_atmosphere(name)
+    return _ATMOSPHERES[name]
+
+
+def fsw_columns(spec: CampaignSpec) -> list[str]:
+    """Input columns of the dispersed or swept flight-software parameters."""
+    return [d.column for d in spec.dispersions if d.key.startswith("fsw.")] + [
+        a.column for a in spec.sweep if a.key.startswith("fsw.")]
+
+
+def run_scenario(spec: CampaignSpec, run: int, inputs: dict[str, Any] | None = None
+                 ) -> Scenario:
+    """The scenario run ``run`` flies: the baseline with its inputs applied.
+
+    Raises
+    ------
+    ConfigError
+        If a drawn input is outside what the models accept (recorded by the
+        campaign as a failed run, never dropped).
+    """
+    v = inputs if inputs is not None else run_inputs(spec, run)
+    base = spec.baseline
+    case = base.case
+    vehicle = case.vehicle
+    if (v["m_over_cda_kg_m2"] != vehicle.mass_over_area_kg_m2
+            or v["lift_to_drag"] != vehicle.lift_to_drag):
+        if not v["m_over_cda_kg_m2"] > 0.0:
+            raise ConfigError(f"m_over_cda = {v['m_over_cda_kg_m2']!r} kg/m^2 must be > 0")
+        vehicle = replace(vehicle, mass_over_area_kg_m2=float(v["m_over_cda_kg_m2"]),
+                          lift_to_drag=float(v["lift_to_drag"]))
+    atm = case.atmosphere if v["atmosphere"] == case.atmosphere.name else _atmosphere(
+        v["atmosphere"])
+    new_case = EntryCase(
+        atmosphere=atm, vehicle=vehicle, entry_velocity_mps=float(v["entry_velocity_mps"]),
+        entry_flight_path_angle_rad=math.radians(v["entry_flight_path_angle_deg"]),
+        entry_altitude_m=float(v["entry_altitude_m"]), gravity_model=case.gravity_model,
+        flat_planet=case.flat_planet)
+    channels = tuple(
+        replace(m, bias_mps2=float(v[f"accel_bias_mps2_ch{c}"]),
+                scale_factor_error=float(v[f"accel_scale_factor_error_ch{c}"]),
+                noise_density_mps2_rthz=float(v[f"accel_noise_density_mps2_rthz_ch{c}"]))
+        for c, m in enumerate(base.imu_channels))
+    for c, m in enumerate(channels):
+        if not (m.noise_density_mps2_rthz >= 0.0):
+            raise ConfigError(f"accel_noise_density channel {c} = "
+                              f"{m.noise_density_mps2_rthz!r} mps2_rthz must be >= 0")
+    aoa = replace(base.aoa, amplitude_rad=math.radians(v["aoa_amplitude_deg"]),
+                  frequency_hz=float(v["aoa_frequency_hz"]))
+    if not v["density_scale"] > 0.0:
+        raise ConfigError(f"density_scale = {v['density_scale']!r} must be > 0")
+    fsw = base.fsw
+    fsw_values = base.fsw_values
+    cols = fsw_columns(spec)
+    if cols:
+        fsw_values = {**base.fsw_values, **{c[4:]: v[c] for c in cols}}
+        try:
+            fsw = build_params(fsw_values)
+        except ParameterError as exc:
+            raise ConfigError(exc.problems) from None
+    return replace(base, case=new_case, imu_channels=channels, aoa=aoa,
+                   density_scale=float(v["density_scale"]), fsw=fsw, fsw_values=fsw_values,
+                   seed=spec.seed, run=run)

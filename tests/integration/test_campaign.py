@@ -1,0 +1,232 @@
+"""Monte Carlo campaigns: kernel == chute run, determinism, resume, Dask, bad input."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import pyarrow.parquet as pq
+import pytest
+
+from chute.cli import main
+from sim.campaign.results import CampaignIOError, wilson_interval
+from sim.campaign.runner import compute_chunk, result_row, run_campaign, run_only
+from sim.campaign.spec import load_campaign, run_inputs, run_scenario
+from sim.closed_loop import run
+from sim.config import ConfigError
+
+SMALL = """
+description = "test campaign"
+scenario = "{scenario}"
+runs = {runs}
+seed = 77
+chunk_size = {chunk}
+
+[run]
+stop_after_deploy_s = 0.0
+
+[dispersions]
+entry_flight_path_angle_deg = {{ distribution = "uniform", low = -65.0, high = -55.0 }}
+entry_velocity_fps = {{ distribution = "normal", mean = 25000.0, std = 50.0 }}
+m_over_cda_kg_m2 = {{distribution = "truncated_normal", mean = 103, std = 5, low = 95, high = 111 }}
+atmosphere = {{ distribution = "choice", values = ["G", "H", "I", "J"], weights = [1, 1, 1, 2] }}
+density_scale = {{ distribution = "uniform", low = 0.9, high = 1.1 }}
+accel_bias_mps2 = {{ distribution = "normal", mean = 0.0, std = 0.3 }}
+accel_noise_density_mps2_rthz = {{ distribution = "uniform", low = 0.05, high = 0.5 }}
+aoa_amplitude_deg = {{ distribution = "uniform", low = 0.0, high = 20.0 }}
+aoa_frequency_hz = 1.5
+"fsw.deploy_ratio" = {{ distribution = "uniform", low = 0.11, high = 0.13 }}
+"""
+
+
+def write_campaign(tmp_path: Path, name: str = "small", scenario: str = "nominal",
+                   runs: int = 12, chunk: int = 5, extra: str = "") -> Path:
+    p = tmp_path / f"{name}.toml"
+    p.write_text(SMALL.format(scenario=scenario, runs=runs, chunk=chunk) + extra)
+    return p
+
+
+def same_row(a: dict, b: dict) -> bool:
+    if a.keys() != b.keys():
+        return False
+    for k in a:
+        x, y = a[k], b[k]
+        if isinstance(x, float) and isinstance(y, float) and math.isnan(x) and math.isnan(y):
+            continue
+        if x != y or type(x) is not type(y):
+            return False
+    return True
+
+
+def same_table(a, b) -> bool:
+    """Schema and every value equal (NaN equals NaN; chunk layout ignored)."""
+    ra, rb = a.to_pylist(), b.to_pylist()
+    return a.schema == b.schema and len(ra) == len(rb) and all(
+        same_row(x, y) for x, y in zip(ra, rb, strict=True))
+
+
+@pytest.mark.parametrize("scenario", ["nominal", "F5", "F6", "F2"])
+def test_kernel_rows_equal_chute_run_field_by_field(tmp_path: Path, scenario: str) -> None:
+    # F5 spikes and F2 saturation are timed from the true peak; F6 is the noisy sensor
+    spec = load_campaign(write_campaign(tmp_path, scenario=scenario, runs=4, chunk=4))
+    table, _ = compute_chunk(spec, 0, 4)
+    rows = table.to_pylist()
+    for i in range(4):
+        inputs = run_inputs(spec, i)
+        ref = run(run_scenario(spec, i, inputs))
+        assert same_row(rows[i], result_row(i, inputs, ref)), (scenario, i)
+        assert rows[i]["run_index"] == i
+    # the runs really differ (dispersions drawn) and deploy
+    assert len({r["deploy_tick"] for r in rows}) > 1
+    assert all(r["deployed"] for r in rows)
+
+
+def test_results_do_not_depend_on_chunks_or_workers(tmp_path: Path) -> None:
+    a = run_campaign(load_campaign(write_campaign(tmp_path, "a", chunk=12)), tmp_path / "a",
+                     workers=1, progress=False)
+    b = run_campaign(load_campaign(write_campaign(tmp_path, "b", chunk=5)), tmp_path / "b",
+                     workers=2, progress=False)
+    ta = pq.read_table(a["results"])
+    tb = pq.read_table(b["results"])
+    assert same_table(ta, tb)
+    assert ta.column("run_index").to_pylist() == list(range(12))
+    only = run_only(load_campaign(write_campaign(tmp_path, "c")), 7)
+    assert same_row(only, ta.to_pylist()[7])
+    m = json.loads((tmp_path / "a" / "manifest.json").read_text())
+    assert m["status"] == "complete" and m["root_seed"] == 77 and len(m["config_hash"]) == 64
+    assert m["code_version"] and m["start_time"] and m["end_time"]
+
+
+def test_interrupted_campaign_resumes_to_the_same_rows(tmp_path: Path) -> None:
+    path = write_campaign(tmp_path, runs=15, chunk=4)
+    full = run_campaign(load_campaign(path), tmp_path / "full", progress=False)
+    out = tmp_path / "cut"
+
+    def stop_after_two(start: int, stop: int) -> None:
+        if start == 4:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        run_campaign(load_campaign(path), out, progress=False, on_chunk=stop_after_two)
+    assert not (out / "results.parquet").exists()
+    assert json.loads((out / "manifest.json").read_text())["status"] == "running"
+    # a corrupt chunk (half written by a crash) must be recomputed, not trusted
+    chunk0 = out / "chunks" / "chunk-000000000.parquet"
+    chunk0.write_bytes(chunk0.read_bytes()[:100])
+    with pytest.raises(CampaignIOError, match="pass --resume"):
+        run_campaign(load_campaign(path), out, progress=False)
+    resumed = run_campaign(load_campaign(path), out, resume=True, progress=False)
+    # chunks 0 (corrupt), 8 and 12 (never written) are recomputed; chunk 4 is kept
+    assert resumed["runs_computed"] == 4 + 4 + 3
+    assert same_table(pq.read_table(resumed["results"]), pq.read_table(full["results"]))
+    again = run_campaign(load_campaign(path), out, resume=True, progress=False)
+    assert again["runs_computed"] == 0
+    assert not list((out / "chunks").glob(".*tmp*"))
+
+
+def test_another_campaigns_directory_is_refused(tmp_path: Path,
+                                                capsys: pytest.CaptureFixture[str]) -> None:
+    path = write_campaign(tmp_path, runs=3, chunk=3)
+    out = tmp_path / "o"
+    assert main(["campaign", str(path), "--out", str(out), "--json", "--quiet"]) == 0
+    s = json.loads(capsys.readouterr().out)
+    for key in ("runs", "runs_per_second", "compile_seconds", "success_probability",
+                "percentiles", "results", "manifest"):
+        assert key in s
+    assert s["runs"] == 3 and s["runs_per_second"] > 0
+    assert set(s["percentiles"]["deploy_velocity_mps"]) == {
+        "p0.135", "p1", "p5", "p50", "p95", "p99", "p99.865"}
+    before = (out / "results.parquet").read_bytes()
+    assert main(["campaign", str(path), "--out", str(out), "--seed", "5", "--resume",
+                 "--quiet"]) == 2
+    assert "another campaign" in capsys.readouterr().err
+    assert (out / "results.parquet").read_bytes() == before
+    assert main(["campaign", "summary", str(out), "--json"]) == 0
+    again = json.loads(capsys.readouterr().out)
+    assert again["success_probability"] == s["success_probability"]
+
+
+def test_bad_campaign_names_every_problem(tmp_path: Path,
+                                          capsys: pytest.CaptureFixture[str]) -> None:
+    p = tmp_path / "bad.toml"
+    p.write_text('scenario = "nominal"\nruns = 0\nseed = 1\nbogus = 3\n[dispersions]\n'
+                 'entry_velocity = { distribution = "normal", mean = 1, std = 1 }\n'
+                 'density_scale = { distribution = "uniform", low = 2.0, high = 1.0 }\n'
+                 'accel_bias_mps2 = { distribution = "gamma" }\n'
+                 '"fsw.no_such" = 1.0\n')
+    out = tmp_path / "never"
+    assert main(["campaign", str(p), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    for text in ("runs = 0", "bogus", "entry_velocity", "low < high", "gamma", "no_such"):
+        assert text in err, text
+    assert not out.exists()
+    with pytest.raises(ConfigError, match=r"runs 0\.\.2"):
+        run_only(load_campaign(write_campaign(tmp_path, runs=3)), 3)
+
+
+def test_invalid_draws_are_recorded_as_failed_rows(tmp_path: Path) -> None:
+    extra = '\n[sweep]\nentry_velocity_mps = { values = [7620.0, -5.0] }\n'
+    text = SMALL.replace('entry_velocity_fps = {{ distribution = "normal", mean = 25000.0, '
+                         'std = 50.0 }}\n', '')
+    p = tmp_path / "sweep.toml"
+    p.write_text(text.format(scenario="nominal", runs=4, chunk=4) + extra.replace(
+        "[sweep]\n", "[sweep]\nrepeats = 2\n"))
+    spec = load_campaign(p)
+    assert spec.runs == 4
+    table, _ = compute_chunk(spec, 0, 4)
+    rows = table.to_pylist()
+    assert [r["entry_velocity_mps"] for r in rows] == [7620.0, 7620.0, -5.0, -5.0]
+    assert [r["success"] for r in rows[2:]] == [False, False]
+    assert rows[2]["failure_reason"] == "invalid_input" and "entry_velocity" in rows[2]["error"]
+    assert rows[0]["deployed"]
+
+
+def test_sweep_grid_covers_every_point(tmp_path: Path) -> None:
+    extra = ('\n[sweep]\natmosphere = { values = ["G", "J"] }\n'
+             'entry_altitude_km = { start = 300.0, stop = 330.0, count = 3 }\n')
+    text = SMALL.replace('atmosphere = {{ distribution = "choice", values = ["G", "H", "I", '
+                         '"J"], weights = [1, 1, 1, 2] }}\n', '')
+    p = tmp_path / "grid.toml"
+    p.write_text(text.format(scenario="nominal", runs=6, chunk=6) + extra)
+    spec = load_campaign(p)
+    points = [(run_inputs(spec, i)["atmosphere"], run_inputs(spec, i)["entry_altitude_m"])
+              for i in range(spec.runs)]
+    assert points == [("G", 300e3), ("G", 315e3), ("G", 330e3),
+                      ("J", 300e3), ("J", 315e3), ("J", 330e3)]
+
+
+def test_wilson_interval_published_values() -> None:
+    # Newcombe (1998), Stat. Med. 17, 857, Table I: 81/263 -> 0.2553-0.3662; 0/10 -> 0-0.2775
+    lo, hi = wilson_interval(81, 263)
+    assert (round(lo, 4), round(hi, 4)) == (0.2553, 0.3662)
+    lo, hi = wilson_interval(0, 10)
+    assert lo == 0.0 and round(hi, 4) == 0.2775
+
+
+def test_dask_cluster_gives_the_same_rows(tmp_path: Path) -> None:
+    from distributed import LocalCluster
+
+    path = write_campaign(tmp_path, runs=10, chunk=3)
+    local = run_campaign(load_campaign(path), tmp_path / "local", progress=False)
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=False, protocol="tcp://",
+                      dashboard_address=None) as cluster:
+        assert cluster.scheduler_address.startswith("tcp://")
+        dist = run_campaign(load_campaign(path), tmp_path / "dask",
+                            scheduler=cluster.scheduler_address, progress=False)
+    assert same_table(pq.read_table(dist["results"]), pq.read_table(local["results"]))
+
+
+def test_keep_history_stores_the_first_runs_only(tmp_path: Path) -> None:
+    import numpy as np
+
+    path = write_campaign(tmp_path, runs=5, chunk=2)
+    spec = load_campaign(path)
+    s = run_campaign(spec, tmp_path / "h", keep_history=3, progress=False)
+    h = pq.read_table(s["histories"])
+    assert sorted(set(h.column("run_index").to_pylist())) == [0, 1, 2]
+    ref = run(run_scenario(spec, 2), history=True).history
+    rows = [r for r in h.to_pylist() if r["run_index"] == 2]
+    assert len(rows) == len(ref["time_s"])
+    for name in ("velocity_mps", "altitude_m", "reading_mps2", "peak_mps2", "mode"):
+        assert np.array_equal(np.array([r[name] for r in rows]), ref[name]), name
