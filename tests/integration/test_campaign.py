@@ -230,3 +230,33 @@ def test_keep_history_stores_the_first_runs_only(tmp_path: Path) -> None:
     assert len(rows) == len(ref["time_s"])
     for name in ("velocity_mps", "altitude_m", "reading_mps2", "peak_mps2", "mode"):
         assert np.array_equal(np.array([r[name] for r in rows]), ref[name]), name
+
+
+def test_full_disk_leaves_no_half_file_and_resumes(tmp_path: Path,
+                                                   monkeypatch: pytest.MonkeyPatch) -> None:
+    import errno
+
+    import pyarrow.parquet as real_pq
+
+    path = write_campaign(tmp_path, runs=6, chunk=3)
+    full = run_campaign(load_campaign(path), tmp_path / "full", progress=False)
+    original = real_pq.write_table
+    calls = {"n": 0}
+
+    def disk_full_on_second(table, where, *a, **k):
+        calls["n"] += 1
+        if calls["n"] == 2:
+            Path(where).write_bytes(b"PAR1 half a file")
+            raise OSError(errno.ENOSPC, "No space left on device")
+        return original(table, where, *a, **k)
+
+    monkeypatch.setattr(real_pq, "write_table", disk_full_on_second)
+    out = tmp_path / "disk"
+    with pytest.raises(CampaignIOError, match="No space left"):
+        run_campaign(load_campaign(path), out, progress=False)
+    monkeypatch.setattr(real_pq, "write_table", original)
+    names = sorted(p.name for p in (out / "chunks").iterdir())
+    assert names == ["chunk-000000000.json", "chunk-000000000.parquet"]  # nothing half-written
+    resumed = run_campaign(load_campaign(path), out, resume=True, progress=False)
+    assert resumed["runs_computed"] == 3
+    assert same_table(pq.read_table(resumed["results"]), pq.read_table(full["results"]))
