@@ -218,39 +218,30 @@ class ResultStore:
 
     def combine(self, starts: Iterable[int]) -> str:
         """Stream the chunks into results.parquet in run order; returns its sha256."""
-        import pyarrow.parquet as pq
-
         starts = list(starts)
 
-        def write(path: Path) -> None:
-            writer = None
-            try:
-                for s in starts:
-                    t = pq.read_table(self.chunk_paths(s)[0])
-                    if writer is None:
-                        writer = pq.ParquetWriter(path, t.schema)
-                    writer.write_table(t)
-            finally:
-                if writer is not None:
-                    writer.close()
-
-        write_atomic(self.results_path, write)
+        write_atomic(self.results_path,
+                     lambda p: _concatenate([self.chunk_paths(s)[0] for s in starts], p))
         hist = sorted(self.chunks.glob("history-*.parquet"))
         if hist:
-            def write_h(path: Path) -> None:
-                writer = None
-                try:
-                    for f in hist:
-                        t = pq.read_table(f)
-                        if writer is None:
-                            writer = pq.ParquetWriter(path, t.schema)
-                        writer.write_table(t)
-                finally:
-                    if writer is not None:
-                        writer.close()
-
-            write_atomic(self.histories_path, write_h)
+            write_atomic(self.histories_path, lambda p: _concatenate(hist, p))
         return sha256_file(self.results_path)
+
+
+def _concatenate(files: list[Path], path: Path) -> None:
+    """Stream Parquet files into one, a file at a time (memory: one chunk)."""
+    import pyarrow.parquet as pq
+
+    writer = None
+    try:
+        for f in files:
+            t = pq.read_table(f)
+            if writer is None:
+                writer = pq.ParquetWriter(path, t.schema)
+            writer.write_table(t)
+    finally:
+        if writer is not None:
+            writer.close()
 
 
 # ------------------------------------------------------------------ summary

@@ -227,6 +227,18 @@ def run_campaign(spec: CampaignSpec, out: Path, workers: int | None = None,
     bar.update(done)
     compile_s = 0.0
     kernel_s = 0.0
+
+    def finish(a: int, b: int, table: Any, hist: Any) -> None:
+        nonlocal done
+        # histories first: the chunk's sidecar, written last, is the commit point
+        if hist is not None:
+            store.write_histories(a, hist)
+        store.write_chunk(a, b, table, chash)
+        done += b - a
+        bar.update(done)
+        if on_chunk:
+            on_chunk(a, b)
+
     if todo and scheduler is None:
         import numba
 
@@ -237,13 +249,7 @@ def run_campaign(spec: CampaignSpec, out: Path, workers: int | None = None,
             t0 = time.perf_counter()
             table, hist = compute_chunk(spec, a, b, parallel=True, keep_history=keep_history)
             kernel_s += time.perf_counter() - t0
-            store.write_chunk(a, b, table, chash)
-            if hist is not None:
-                store.write_histories(a, hist)
-            done += b - a
-            bar.update(done)
-            if on_chunk:
-                on_chunk(a, b)
+            finish(a, b, table, hist)
     elif todo:
         from distributed import Client, as_completed
 
@@ -261,13 +267,7 @@ def run_campaign(spec: CampaignSpec, out: Path, workers: int | None = None,
             for fut in as_completed(futures):
                 a, b = futures[fut]
                 table, hist = fut.result()
-                store.write_chunk(a, b, table, chash)
-                if hist is not None:
-                    store.write_histories(a, hist)
-                done += b - a
-                bar.update(done)
-                if on_chunk:
-                    on_chunk(a, b)
+                finish(a, b, table, hist)
             kernel_s = time.perf_counter() - t0
         finally:
             client.close()
