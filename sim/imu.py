@@ -319,6 +319,9 @@ def _sample_channel(params: ImuParams, st: ChannelSensorState, c: int, tick: int
         if abs(x) >= full_scale:
             x = math.copysign(full_scale, x)
             saturated = True
+    # the output word is IEEE single (as in MAVLink HIL_SENSOR.xacc): a flight computer
+    # behind a link sees exactly the bits the in-process loop and the campaign kernel see
+    x = np.float64(np.float32(x))
     if stuck:
         if not st.holding:
             return ChannelSensorState(True, y, True, x, ok, saturated), x, ok, saturated

@@ -57,7 +57,8 @@ def compile_function(fn: types.FunctionType, _inline: bool = False,
     for name in fn.__code__.co_names:
         obj = env.get(name)
         if _is_project_function(obj) and obj is not fn:
-            small = len(obj.__code__.co_code) <= INLINE_MAX_BYTECODE
+            small = (len(obj.__code__.co_code) <= INLINE_MAX_BYTECODE
+                     and getattr(obj, "jit_inline", True))
             env[name] = compile_function(obj, _inline=small)
     clone = types.FunctionType(fn.__code__, env, fn.__name__, fn.__defaults__, fn.__closure__)
     clone.__doc__ = fn.__doc__

@@ -35,7 +35,14 @@ from flightsw.trigger import (
     step,
     telemetry,
 )
-from sim.dynamics import DynamicsParams, TrajectoryState, aero_conditions, rk4_step, with_canopy
+from sim.dynamics import (
+    AeroConditions,
+    DynamicsParams,
+    TrajectoryState,
+    aero_conditions,
+    rk4_step,
+    with_canopy,
+)
 from sim.heating import HeatingReference, heating_ratio
 from sim.imu import ImuParams, imu_initial_state, imu_sample
 from sim.rng import STREAM_TIMING, uniform
@@ -170,6 +177,96 @@ def _log_event(log: np.ndarray, n: int, tick: int, mask: int, tel: Telemetry) ->
     return n + 1
 
 
+def sensed_conditions(state: TrajectoryState, plant: DynamicsParams, aero: AeroConditions,
+                      k: int, opts: FlightOptions) -> AeroConditions:
+    """The conditions the IMU samples at tick ``k`` (shared with the HIL simulator).
+
+    ``aero`` is the truth at t_k. With jitter the sample is taken at t_k + delta
+    (delta uniform in +-jitter/rate from the timing stream, :func:`sample_offset_s`)
+    but carries tick k.
+    """
+    if opts.sample_jitter_fraction > 0.0:
+        return aero_conditions(rk4_step(state, sample_offset_s(k, opts), plant), plant)
+    return aero
+
+
+def frame_dropped(k: int, opts: FlightOptions) -> bool:
+    """True if the drop rule removes tick ``k``'s frame (the sensor still ran)."""
+    drop_every = opts.frame_drop_every
+    return drop_every > 0 and k % drop_every == drop_every - 1
+
+
+def sample_offset_s(k: int, opts: FlightOptions) -> float:
+    """The jitter of tick ``k``'s sample time, s (0 without jitter)."""
+    if opts.sample_jitter_fraction <= 0.0:
+        return 0.0
+    return (2.0 * uniform(opts.seed, opts.run, STREAM_TIMING, k) - 1.0
+            ) * opts.sample_jitter_fraction / opts.sample_rate_hz
+
+
+class DeployConditions(NamedTuple):
+    """The true conditions at a deploy command (SI)."""
+
+    velocity_mps: float
+    altitude_m: float
+    mach: float
+    dynamic_pressure_pa: float
+    heating_ratio_n3: float
+    heating_ratio_n3_5: float
+
+
+def deploy_conditions(state: TrajectoryState, aero: AeroConditions,
+                      opts: FlightOptions) -> DeployConditions:
+    """V, h, Mach, q and the heating ratios (n = 3 and 3.5) at a deploy."""
+    ref = HeatingReference(opts.heating_reference_density_kg_m3,
+                           opts.heating_reference_velocity_mps)
+    return DeployConditions(
+        state.velocity_mps, state.altitude_m, aero.mach, aero.dynamic_pressure_pa,
+        heating_ratio(aero.density_kg_m3, state.velocity_mps, 3.0, ref),
+        heating_ratio(aero.density_kg_m3, state.velocity_mps, 3.5, ref))
+
+
+def end_check(state: TrajectoryState, k: int, deploy_tick: int, opts: FlightOptions) -> int:
+    """The END_* reason the flight stops at after tick ``k``, or -1 to go on."""
+    stop_alt = max(opts.floor_altitude_m, opts.stop_altitude_m)
+    if state.altitude_m <= stop_alt:
+        return END_GROUND if stop_alt == opts.floor_altitude_m else END_STOP_ALTITUDE
+    if state.altitude_m > opts.ceiling_altitude_m:
+        return END_ABOVE_ATMOSPHERE
+    if k >= opts.max_ticks:
+        return END_TIME_LIMIT
+    if deploy_tick >= 0 and (k - deploy_tick) / opts.sample_rate_hz >= opts.stop_after_deploy_s:
+        return END_AFTER_DEPLOY
+    return -1
+
+
+def state_is_finite(state: TrajectoryState) -> bool:
+    """Speed positive and every state component finite (else END_NUMERICAL)."""
+    return (state.velocity_mps > 0.0 and math.isfinite(state.velocity_mps)
+            and math.isfinite(state.altitude_m) and math.isfinite(state.flight_path_angle_rad))
+
+
+def advance_tick(state: TrajectoryState, body: DynamicsParams, plant: DynamicsParams,
+                 fill: float, k: int, deploy_tick: int,
+                 opts: FlightOptions) -> tuple[TrajectoryState, DynamicsParams, float]:
+    """truth_{k+1}: RK4 substeps with the canopy the deploy command has opened by k + 1.
+
+    Returns the new state, the plant in effect and the canopy's open fraction.
+    """
+    rate = opts.sample_rate_hz
+    if deploy_tick >= 0:
+        new_fill = canopy_open_fraction((k + 1 - deploy_tick) / rate, opts.inflation_delay_s,
+                                        opts.inflation_time_s)
+        if new_fill != fill:
+            fill = new_fill
+            plant = with_canopy(body, fill * opts.canopy_cda_over_mass_m2_kg)
+    n_sub = opts.rk4_substeps
+    dt = 1.0 / (rate * n_sub)
+    for _ in range(n_sub):
+        state = rk4_step(state, dt, plant)
+    return state, plant, fill
+
+
 def fly(setup: FlightSetup, history: np.ndarray, event_log: np.ndarray) -> FlightOutcome:
     """Fly one closed-loop run to its stop condition.
 
@@ -196,12 +293,6 @@ def fly(setup: FlightSetup, history: np.ndarray, event_log: np.ndarray) -> Fligh
     imu = setup.imu
     commands = setup.commands
     rate = opts.sample_rate_hz
-    n_sub = opts.rk4_substeps
-    dt = 1.0 / (rate * n_sub)
-    stop_alt = max(opts.floor_altitude_m, opts.stop_altitude_m)
-    ground = stop_alt == opts.floor_altitude_m
-    jitter = opts.sample_jitter_fraction
-    drop_every = opts.frame_drop_every
 
     fsw = initial_state(p)
     sensor = imu_initial_state()
@@ -217,12 +308,14 @@ def fly(setup: FlightSetup, history: np.ndarray, event_log: np.ndarray) -> Fligh
     true_peak = -math.inf
     true_peak_tick = 0
     while True:
-        if not (state.velocity_mps > 0.0 and math.isfinite(state.velocity_mps)
-                and math.isfinite(state.altitude_m)
-                and math.isfinite(state.flight_path_angle_rad)):
+        if not state_is_finite(state):
             end_reason = END_NUMERICAL
             break
         aero = aero_conditions(state, plant)
+        sensed = sensed_conditions(state, plant, aero, k, opts)
+        sensor, acc, valid, sat = imu_sample(imu, sensor, k, sensed.drag_per_mass_mps2,
+                                             sensed.lift_per_mass_mps2,
+                                             sensed.dynamic_pressure_pa)
         if deploy_tick < 0 and aero.drag_per_mass_mps2 > true_peak:
             true_peak = aero.drag_per_mass_mps2
             true_peak_tick = k
@@ -231,28 +324,19 @@ def fly(setup: FlightSetup, history: np.ndarray, event_log: np.ndarray) -> Fligh
             if resp.events != 0:
                 n_events = _log_event(event_log, n_events, k, resp.events, telemetry(fsw, p))
             ci += 1
-        sensed = aero
-        if jitter > 0.0:
-            delta = (2.0 * uniform(opts.seed, opts.run, STREAM_TIMING, k) - 1.0) * jitter / rate
-            sensed = aero_conditions(rk4_step(state, delta, plant), plant)
-        sensor, acc, valid, sat = imu_sample(imu, sensor, k, sensed.drag_per_mass_mps2,
-                                             sensed.lift_per_mass_mps2,
-                                             sensed.dynamic_pressure_pa)
-        dropped = drop_every > 0 and k % drop_every == drop_every - 1
-        if not dropped:
+        if not frame_dropped(k, opts):
             fsw, out = step(fsw, Inputs(k, acc, valid, sat), p)
             if out.events != 0:
                 n_events = _log_event(event_log, n_events, k, out.events, telemetry(fsw, p))
         if deploy_tick < 0 and fsw.mode == Mode.DEPLOY_COMMANDED:
             deploy_tick = fsw.deploy_tick
-            deploy_v = state.velocity_mps
-            deploy_h = state.altitude_m
-            deploy_mach = aero.mach
-            deploy_q = aero.dynamic_pressure_pa
-            ref = HeatingReference(opts.heating_reference_density_kg_m3,
-                                   opts.heating_reference_velocity_mps)
-            heat3 = heating_ratio(aero.density_kg_m3, state.velocity_mps, 3.0, ref)
-            heat35 = heating_ratio(aero.density_kg_m3, state.velocity_mps, 3.5, ref)
+            cond = deploy_conditions(state, aero, opts)
+            deploy_v = cond.velocity_mps
+            deploy_h = cond.altitude_m
+            deploy_mach = cond.mach
+            deploy_q = cond.dynamic_pressure_pa
+            heat3 = cond.heating_ratio_n3
+            heat35 = cond.heating_ratio_n3_5
             deploy_peak = telemetry(fsw, p).peak_mps2
         if k < history.shape[0]:
             tel = telemetry(fsw, p)
@@ -266,25 +350,11 @@ def fly(setup: FlightSetup, history: np.ndarray, event_log: np.ndarray) -> Fligh
             row[6] = tel.peak_mps2
             row[7] = tel.threshold_mps2
             row[8] = tel.mode
-        if state.altitude_m <= stop_alt:
-            end_reason = END_GROUND if ground else END_STOP_ALTITUDE
+        stop = end_check(state, k, deploy_tick, opts)
+        if stop >= 0:
+            end_reason = stop
             break
-        if state.altitude_m > opts.ceiling_altitude_m:
-            end_reason = END_ABOVE_ATMOSPHERE
-            break
-        if k >= opts.max_ticks:
-            break
-        if deploy_tick >= 0 and (k - deploy_tick) / rate >= opts.stop_after_deploy_s:
-            end_reason = END_AFTER_DEPLOY
-            break
-        if deploy_tick >= 0:
-            new_fill = canopy_open_fraction((k + 1 - deploy_tick) / rate, opts.inflation_delay_s,
-                                            opts.inflation_time_s)
-            if new_fill != fill:
-                fill = new_fill
-                plant = with_canopy(body, fill * opts.canopy_cda_over_mass_m2_kg)
-        for _ in range(n_sub):
-            state = rk4_step(state, dt, plant)
+        state, plant, fill = advance_tick(state, body, plant, fill, k, deploy_tick, opts)
         k += 1
     tel = telemetry(fsw, p)
     # `+ 0`: the IntEnum's value (int() of an IntEnum does not compile)
@@ -293,3 +363,9 @@ def fly(setup: FlightSetup, history: np.ndarray, event_log: np.ndarray) -> Fligh
         fsw.deploy_reason + 0, deploy_peak, true_peak, true_peak_tick, end_reason, k,
         fsw.mode + 0, fsw.faults, tel.invalid_samples, tel.saturated_samples,
         tel.spikes_rejected, tel.frames_rejected, n_events)
+
+
+# the campaign kernel's prange body calls fly: inlined there, numba's parallel
+# array analysis fails on its NamedTuple unpacking ("Dimension mismatch"), so
+# fly stays its own compiled function whatever its bytecode size
+fly.jit_inline = False  # type: ignore[attr-defined]
