@@ -336,19 +336,10 @@ def _cmd_trajectory(args: argparse.Namespace) -> int:
 # -------------------------------------------------------------------- run
 
 
-def _cmd_run(args: argparse.Namespace) -> int:
-    from sim.closed_loop import run, write_run_plot
+def _scenario_from_args(args: argparse.Namespace, problems: list[str]) -> Any:
+    """The scenario the ``chute run`` options name (problems appended, None on failure)."""
     from sim.scenario import load_scenario, read_scenario_table
 
-    problems: list[str] = []
-    plot = Path(args.plot) if args.plot else None
-    if plot is not None:
-        if plot.suffix.lower() != ".png":
-            problems.append(f"--plot {plot}: the file name must end in .png")
-        elif plot.exists() and plot.is_dir():
-            problems.append(f"--plot {plot}: is a directory")
-        elif not plot.parent.exists():
-            problems.append(f"--plot {plot}: directory {plot.parent} does not exist")
     if args.seed is not None and not (0 <= args.seed < 2**63):
         problems.append(f"--seed = {args.seed} is out of range; allowed [0, 2^63)")
     extra = None
@@ -371,6 +362,32 @@ def _cmd_run(args: argparse.Namespace) -> int:
             scenario = scenario.with_overrides(seed=args.seed)
     except ConfigError as exc:
         problems.extend(exc.problems)
+    return scenario
+
+
+def _add_scenario_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--scenario", help="scenario TOML (default configs/scenarios/nominal.toml)")
+    p.add_argument("--atmosphere", help="override the atmosphere (G, H, I, J, ...)")
+    p.add_argument("--entry-angle-deg", type=_finite("--entry-angle-deg"))
+    p.add_argument("--entry-velocity-mps", type=_finite("--entry-velocity-mps"))
+    p.add_argument("--fault", help="add the faults of a scenario id (e.g. F2; see "
+                   "`chute scenario list`)")
+    p.add_argument("--seed", type=int)
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from sim.closed_loop import run, write_run_plot
+
+    problems: list[str] = []
+    plot = Path(args.plot) if args.plot else None
+    if plot is not None:
+        if plot.suffix.lower() != ".png":
+            problems.append(f"--plot {plot}: the file name must end in .png")
+        elif plot.exists() and plot.is_dir():
+            problems.append(f"--plot {plot}: is a directory")
+        elif not plot.parent.exists():
+            problems.append(f"--plot {plot}: directory {plot.parent} does not exist")
+    scenario = _scenario_from_args(args, problems)
     if problems or scenario is None:
         raise ConfigError(problems)
     result = run(scenario, history=plot is not None)
@@ -683,13 +700,7 @@ def build_parser() -> argparse.ArgumentParser:
     tr.set_defaults(func=_cmd_trajectory)
 
     rn = sub.add_parser("run", help="one closed-loop run: plant, IMU and flight software")
-    rn.add_argument("--scenario", help="scenario TOML (default configs/scenarios/nominal.toml)")
-    rn.add_argument("--atmosphere", help="override the atmosphere (G, H, I, J, ...)")
-    rn.add_argument("--entry-angle-deg", type=_finite("--entry-angle-deg"))
-    rn.add_argument("--entry-velocity-mps", type=_finite("--entry-velocity-mps"))
-    rn.add_argument("--fault", help="add the faults of a scenario id (e.g. F2; see "
-                    "`chute scenario list`)")
-    rn.add_argument("--seed", type=int)
+    _add_scenario_args(rn)
     rn.add_argument("--json", action="store_true")
     rn.add_argument("--plot", help="PNG: deceleration, held peak, threshold and mode")
     rn.set_defaults(func=_cmd_run)
@@ -720,8 +731,12 @@ def build_parser() -> argparse.ArgumentParser:
     cp.add_argument("--json", action="store_true", help="print the summary as JSON")
     cp.set_defaults(func=_cmd_campaign)
 
-    fsw = sub.add_parser("fsw", help="flight-software parameters and deploy-ratio design")
-    fsub = fsw.add_subparsers(dest="fsw_cmd", required=True, parser_class=_Parser)
+    fsw = sub.add_parser("fsw", help="the flight-computer process (--link URL), or the "
+                         "parameter table and deploy-ratio design")
+    from chute.hil_cli import add_fsw_process_args, add_hil_parsers
+
+    add_fsw_process_args(fsw)
+    fsub = fsw.add_subparsers(dest="fsw_cmd", required=False, parser_class=_Parser)
     fp = fsub.add_parser("params", help="the parameter table")
     fp.add_argument("--markdown", action="store_true", help="docs/parameters.md")
     fp.add_argument("--json", action="store_true")
@@ -736,6 +751,7 @@ def build_parser() -> argparse.ArgumentParser:
     fd.add_argument("--aoa-bias", type=_finite("--aoa-bias"), default=0.02)
     fd.add_argument("--json", action="store_true")
     fd.set_defaults(func=_cmd_fsw_design)
+    add_hil_parsers(sub, _add_scenario_args)
     return p
 
 

@@ -5,9 +5,10 @@ calls it interpreted (or compiled) for one run; the campaign kernel
 (:mod:`sim.campaign.kernel`) calls the same source compiled for blocks of
 runs in parallel. Per tick k (t = k / rate)::
 
-    commands due at k              -> flightsw.handle_command
     sample_k = imu(truth_k, k)        sim.imu.imu_sample
-    state, out_k = flightsw.step(state, sample_k, params)
+    unless frame k is dropped:
+        commands due by k          -> flightsw.handle_command (tick k)
+        state, out_k = flightsw.step(state, sample_k, params)
     truth_{k+1} = rk4^n(truth_k, dt)  sim.dynamics.rk4_step, dt = 1 / (rate n), with the
                                       canopy drag the deploy command has produced by then
 
@@ -319,12 +320,15 @@ def fly(setup: FlightSetup, history: np.ndarray, event_log: np.ndarray) -> Fligh
         if deploy_tick < 0 and aero.drag_per_mass_mps2 > true_peak:
             true_peak = aero.drag_per_mass_mps2
             true_peak_tick = k
-        while ci < commands.shape[0] and commands[ci, 0] <= k:
-            fsw, resp = handle_command(fsw, Command(k, commands[ci, 1]), p)
-            if resp.events != 0:
-                n_events = _log_event(event_log, n_events, k, resp.events, telemetry(fsw, p))
-            ci += 1
         if not frame_dropped(k, opts):
+            # a command takes effect before the next step the flight software runs (a
+            # flight computer behind a link applies it with the next frame it receives)
+            while ci < commands.shape[0] and commands[ci, 0] <= k:
+                fsw, resp = handle_command(fsw, Command(k, commands[ci, 1]), p)
+                if resp.events != 0:
+                    n_events = _log_event(event_log, n_events, k, resp.events,
+                                          telemetry(fsw, p))
+                ci += 1
             fsw, out = step(fsw, Inputs(k, acc, valid, sat), p)
             if out.events != 0:
                 n_events = _log_event(event_log, n_events, k, out.events, telemetry(fsw, p))

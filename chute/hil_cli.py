@@ -1,0 +1,406 @@
+"""``chute fsw --link``, ``chute simulate``, ``chute sil``, ``chute replay``, ``chute tlog``.
+
+The only importer of :mod:`hil`. Exit codes as in :mod:`chute.cli`: 0 ok, 1 a
+run or a comparison failed, 2 bad usage, a bad link, key file, log or
+parameter (every problem named, nothing half-written).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from sim.config import ConfigError
+
+EXIT_OK = 0
+EXIT_FAILED = 1
+DEFAULT_GCS = "udpout:127.0.0.1:14550"
+
+
+def _print_json(obj: Any) -> None:
+    print(json.dumps(obj, indent=2, allow_nan=True))
+
+
+def _positive(name: str) -> Callable[[str], float]:
+    def parse(text: str) -> float:
+        try:
+            x = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} = {text!r} is not a number") from None
+        if not (x > 0 and x < float("inf")):
+            raise argparse.ArgumentTypeError(f"{name} = {text!r} must be positive and finite")
+        return x
+
+    return parse
+
+
+def _check_link(url: str, option: str, problems: list[str]) -> None:
+    from hil.links import LinkError, parse_link
+
+    try:
+        parse_link(url, option)
+    except LinkError as exc:
+        problems.append(str(exc))
+
+
+def _key(path: str | None, problems: list[str]) -> bytes | None:
+    from hil.mavlink import MavlinkConfigError, load_signing_key
+
+    if path is None:
+        return None
+    try:
+        return load_signing_key(path)
+    except MavlinkConfigError as exc:
+        problems.append(str(exc))
+        return None
+
+
+def _check_tlog_target(path: str | None, problems: list[str]) -> None:
+    if path is None:
+        return
+    p = Path(path)
+    if p.is_dir():
+        problems.append(f"--tlog {p}: is a directory")
+    elif not p.parent.is_dir():
+        problems.append(f"--tlog {p}: directory {p.parent} does not exist")
+
+
+# ------------------------------------------------------------------ fsw
+
+
+def add_fsw_process_args(p: argparse.ArgumentParser) -> None:
+    """The flight-computer process options on the ``chute fsw`` parser."""
+    p.add_argument("--link", metavar="URL", help="simulator / sensor link (udpin:HOST:PORT, "
+                   "udpout:..., tcp:..., tcpin:..., /dev/DEVICE[:BAUD], pty:PATH)")
+    p.add_argument("--gcs", metavar="URL", default=DEFAULT_GCS,
+                   help=f"ground-station link (default {DEFAULT_GCS})")
+    p.add_argument("--params", metavar="FILE", help="flight-software parameter file "
+                   "(configs/fsw format or a name there; default: the table defaults)")
+    p.add_argument("--tlog", metavar="FILE", help="log every message in both directions")
+    p.add_argument("--signing-key", metavar="FILE",
+                   help="MAVLink 2 signing key (32 raw bytes or 64 hex characters)")
+    p.add_argument("--real-time", action="store_true",
+                   help="hardware-in-the-loop: step on this computer's monotonic clock")
+    p.add_argument("--speed", type=_positive("--speed"), default=1.0,
+                   help="real time: run the clock this many times faster than the wall "
+                   "(tests; default 1)")
+    p.add_argument("--watchdog-s", type=_positive("--watchdog-s"), default=0.2,
+                   help="real time: sensor watchdog, s (default 0.2)")
+    p.add_argument("--system-id", type=int, default=1, help="MAVLink system id (default 1)")
+    p.add_argument("--allow-system", type=int, action="append", metavar="ID",
+                   help="accept packets from this source system (repeatable; default the "
+                   "simulator 200 and the ground 255)")
+    p.add_argument("--max-run-s", type=_positive("--max-run-s"),
+                   help="stop after this long (default: until SIGINT or SIGTERM)")
+    p.add_argument("--json", action="store_true", help="print the report as JSON at exit")
+    p.set_defaults(func=_cmd_fsw_process)
+
+
+def _cmd_fsw_process(args: argparse.Namespace) -> int:
+    from flightsw.parameters import ParameterError
+    from hil.fc_process import FcOptions, run_flight_computer
+    from hil.flight_computer import FlightComputer
+    from hil.links import LinkError, open_link
+    from hil.tlog import TlogError, TlogWriter
+    from sim.fsw_config import load_fsw_values
+
+    if args.link is None:
+        raise ConfigError("chute fsw: give --link URL to run the flight computer, or a "
+                          "subcommand (params, design)")
+    problems: list[str] = []
+    _check_link(args.link, "--link", problems)
+    _check_link(args.gcs, "--gcs", problems)
+    key = _key(args.signing_key, problems)
+    _check_tlog_target(args.tlog, problems)
+    if not 1 <= args.system_id <= 255:
+        problems.append(f"--system-id = {args.system_id} is out of range; allowed [1, 255]")
+    for s in args.allow_system or []:
+        if not 1 <= s <= 255:
+            problems.append(f"--allow-system = {s} is out of range; allowed [1, 255]")
+    values: dict[str, Any] = {}
+    if args.params:
+        try:
+            values = load_fsw_values(args.params)
+        except ConfigError as exc:
+            problems.extend(exc.problems)
+    core = None
+    if not problems:
+        try:
+            core = FlightComputer(values, lockstep=not args.real_time,
+                                  system_id=args.system_id, watchdog_s=args.watchdog_s)
+        except ParameterError as exc:
+            problems.extend(exc.problems)
+    if problems or core is None:
+        raise ConfigError(problems)
+    options = FcOptions(real_time=args.real_time, watchdog_s=args.watchdog_s,
+                        system_id=args.system_id, signing_key=key,
+                        max_run_s=args.max_run_s or 0.0, speed=args.speed)
+    if args.allow_system:
+        options.allowed_systems = frozenset(args.allow_system)
+    links = []
+    try:
+        sim_link = open_link(args.link, "--link")
+        links.append(sim_link)
+        gcs_link = open_link(args.gcs, "--gcs")
+        links.append(gcs_link)
+        tlog = TlogWriter(args.tlog) if args.tlog else None
+    except (LinkError, TlogError) as exc:
+        for link in links:
+            link.close()
+        raise ConfigError(str(exc)) from None
+    try:
+        report = run_flight_computer(core, sim_link, gcs_link, options, tlog)
+    finally:
+        for link in links:
+            link.close()
+    if args.json:
+        _print_json(report)
+    else:
+        print(f"chute fsw: {report['counters']['steps']} steps, deploy tick "
+              f"{report['deploy_tick']}, {len(report['event_log'])} event rows", file=sys.stderr)
+    return EXIT_OK
+
+
+# ------------------------------------------------------------ simulate
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    from chute.cli import _scenario_from_args
+    from hil.endpoint import Endpoint
+    from hil.links import LinkError, open_link
+    from hil.mavlink import FC_SYSTEM_ID, SIM_COMPONENT_ID, SIM_SYSTEM_ID, AllowList, Codec
+    from hil.sil import SIM_ACCEPTS
+    from hil.simulator import LockstepError, SimOptions, simulate
+    from hil.tlog import TlogError, TlogWriter
+
+    problems: list[str] = []
+    _check_link(args.link, "--link", problems)
+    if args.gcs:
+        _check_link(args.gcs, "--gcs", problems)
+    key = _key(args.signing_key, problems)
+    _check_tlog_target(args.tlog, problems)
+    scenario = _scenario_from_args(args, problems)
+    if problems or scenario is None:
+        raise ConfigError(problems)
+    try:
+        link = open_link(args.link, "--link")
+    except LinkError as exc:
+        raise ConfigError(str(exc)) from None
+    tlog = None
+    clock = {"us": 0}
+    try:
+        try:
+            tlog = TlogWriter(args.tlog) if args.tlog else None
+        except TlogError as exc:
+            raise ConfigError(str(exc)) from None
+        import time
+
+        base = int(time.time() * 1e6)
+        stamp = (lambda: int(time.time() * 1e6)) if args.real_time else (
+            lambda: base + clock["us"])
+        ep = Endpoint(link, Codec(SIM_SYSTEM_ID, SIM_COMPONENT_ID, key),
+                      AllowList(SIM_ACCEPTS, frozenset({FC_SYSTEM_ID})), tlog, stamp)
+
+        def on_clock(t_us: int) -> None:
+            clock["us"] = max(clock["us"], t_us)
+
+        try:
+            result = simulate(scenario, ep, SimOptions(real_time=args.real_time,
+                                                       speed=args.speed), on_clock)
+        except LockstepError as exc:
+            print(f"chute simulate: {exc}", file=sys.stderr)
+            return EXIT_FAILED
+    finally:
+        link.close()
+        if tlog is not None:
+            tlog.close()
+    out = result.outcome
+    rate = scenario.fsw.sample_rate_hz
+    d = {"scenario": scenario.name, "deployed": out.deploy_tick >= 0,
+         "deploy_tick": out.deploy_tick if out.deploy_tick >= 0 else None,
+         "deploy_time_s": out.deploy_tick / rate if out.deploy_tick >= 0 else None,
+         "deploy_velocity_mps": out.deploy_velocity_mps if out.deploy_tick >= 0 else None,
+         "deploy_altitude_m": out.deploy_altitude_m if out.deploy_tick >= 0 else None,
+         "ticks": out.last_tick + 1, "simulator": result.stats.as_dict(), "link": result.link}
+    if args.json:
+        _print_json(d)
+    else:
+        print(f"chute simulate: {d['ticks']} ticks, deploy tick {d['deploy_tick']}, "
+              f"{result.stats.resends} re-sends, {result.stats.wall_s:.2f} s wall")
+    return EXIT_OK if out.deploy_tick >= 0 else EXIT_FAILED
+
+
+# ------------------------------------------------------------------ sil
+
+
+def _cmd_sil(args: argparse.Namespace) -> int:
+    from chute.cli import _print_run, _scenario_from_args
+    from hil.netem import parse_impairment
+    from hil.sil import SilError, SilOptions, run_sil
+
+    problems: list[str] = []
+    _check_link(args.gcs, "--gcs", problems)
+    _key(args.signing_key, problems)
+    _check_tlog_target(args.tlog, problems)
+    faults = None
+    if args.telemetry_faults is not None:
+        try:
+            faults = parse_impairment(args.telemetry_faults)
+        except ValueError as exc:
+            problems.append(str(exc))
+    scenario = _scenario_from_args(args, problems)
+    if problems or scenario is None:
+        raise ConfigError(problems)
+    opts = SilOptions(gcs_url=args.gcs, tlog=Path(args.tlog) if args.tlog else None,
+                      signing_key_file=Path(args.signing_key) if args.signing_key else None,
+                      telemetry_faults=faults)
+    try:
+        result, record = run_sil(scenario, opts)
+    except SilError as exc:
+        print(f"chute sil: {exc}", file=sys.stderr)
+        return EXIT_FAILED
+    if args.json:
+        d = result.as_dict()
+        d["sil"] = record
+        _print_json(d)
+    else:
+        _print_run(result)
+        s = record["simulator"]
+        print(f"  sil: {s['ticks']} ticks in {s['wall_s']:.2f} s wall "
+              f"({s['ticks'] / scenario.fsw.sample_rate_hz / max(s['wall_s'], 1e-9):.0f}x real "
+              f"time), {s['resends']} re-sends, {s['duplicate_replies']} duplicate replies")
+        if "ground" in record:
+            g = record["ground"]
+            print(f"  ground: {g['packets']} packets, {g['sequence_gaps']} gaps, "
+                  f"{g['packets_lost']} lost")
+    return EXIT_OK if result.deployed and result.passed else EXIT_FAILED
+
+
+# --------------------------------------------------------------- replay
+
+
+def _cmd_replay(args: argparse.Namespace) -> int:
+    from hil.links import LinkError, open_link
+    from hil.replay import replay_compare, restream
+    from hil.tlog import TlogError
+
+    problems: list[str] = []
+    if args.to:
+        _check_link(args.to, "--to", problems)
+    if problems:
+        raise ConfigError(problems)
+    try:
+        if args.to:
+            try:
+                link = open_link(args.to, "--to")
+            except LinkError as exc:
+                raise ConfigError(str(exc)) from None
+            try:
+                rep = restream(args.log, link, args.speed or 1.0)
+            finally:
+                link.close()
+            if args.json:
+                _print_json(rep.as_dict())
+            else:
+                print(f"re-streamed {rep.packets} packets of a {rep.log_duration_s:.2f} s log in "
+                      f"{rep.wall_s:.2f} s at {rep.speed:g}x; late by at most "
+                      f"{rep.max_late_ms:.2f} ms (mean {rep.mean_late_ms:.3f} ms)")
+                for n in rep.notes:
+                    print(f"  note: {n}")
+            return EXIT_OK
+        report = replay_compare(args.log, speed=args.speed)
+    except TlogError as exc:
+        raise ConfigError(str(exc)) from None
+    if args.json:
+        _print_json(report.as_dict())
+    else:
+        print(f"replayed {report.inbound} inbound messages of {report.records} records "
+              f"({report.mode}); compared {report.outputs_compared} outputs; deploy tick "
+              f"{report.deploy_tick}")
+        for n in report.notes:
+            print(f"  note: {n}")
+        if report.identical:
+            print("  identical: every output equals the logged one")
+        else:
+            d = report.first_difference or {}
+            print(f"  FIRST DIFFERENCE at tick {d.get('tick')} (record {d.get('record')}): "
+                  f"{d.get('message')}.{d.get('field')} logged {d.get('logged')!r}, replayed "
+                  f"{d.get('replayed')!r}")
+    return EXIT_OK if report.identical else EXIT_FAILED
+
+
+def _cmd_tlog_summary(args: argparse.Namespace) -> int:
+    from hil.replay import tlog_summary
+    from hil.tlog import TlogError
+
+    try:
+        s = tlog_summary(args.log)
+    except TlogError as exc:
+        raise ConfigError(str(exc)) from None
+    if args.json:
+        _print_json(s)
+        return EXIT_OK
+    print(f"{s['log']}: {s['records']} records over {s['duration_s']:.2f} s from "
+          f"{', '.join(s['sources'])}")
+    for n in s["notes"]:
+        print(f"  note: {n}")
+    for k, v in s["counts"].items():
+        print(f"  {k:<24} {v}")
+    print(f"  sequence gaps {s['sequence_gaps']} ({s['packets_lost']} packets lost); "
+          f"stamp gaps over 1 s: {len(s['time_gaps_over_1s'])}")
+    print(f"  events ({len(s['events'])}):")
+    for e in s["events"]:
+        print(f"    {e['t_s']:9.3f} s  sev {e['severity']}  {e['text']}")
+    return EXIT_OK
+
+
+def add_hil_parsers(sub: Any, add_scenario_args: Callable[[argparse.ArgumentParser], None]
+                    ) -> None:
+    """``simulate``, ``sil``, ``replay`` and ``tlog`` on the top-level subparsers."""
+    sm = sub.add_parser("simulate", help="the simulator process: plant and IMU over MAVLink")
+    sm.add_argument("--link", required=True, metavar="URL", help="the flight computer's link")
+    add_scenario_args(sm)
+    sm.add_argument("--gcs", metavar="URL", help="(accepted for symmetry with chute sil; the "
+                    "flight computer talks to the ground)")
+    sm.add_argument("--tlog", metavar="FILE")
+    sm.add_argument("--signing-key", metavar="FILE")
+    sm.add_argument("--real-time", action="store_true",
+                    help="HIL: pace frames by the wall clock, do not wait for replies")
+    sm.add_argument("--speed", type=_positive("--speed"), default=1.0,
+                    help="real time: wall-clock multiple (default 1)")
+    sm.add_argument("--json", action="store_true")
+    sm.set_defaults(func=_cmd_simulate)
+
+    si = sub.add_parser("sil", help="software-in-the-loop: chute fsw and the simulator on "
+                        "loopback, lockstep")
+    add_scenario_args(si)
+    si.add_argument("--gcs", metavar="URL", default=DEFAULT_GCS,
+                    help=f"the flight computer's ground link (default {DEFAULT_GCS})")
+    si.add_argument("--tlog", metavar="FILE", help="the flight computer's log")
+    si.add_argument("--signing-key", metavar="FILE")
+    si.add_argument("--telemetry-faults", metavar="SPEC", nargs="?", const="",
+                    help="F14: bursty loss and reordering toward a ground monitor "
+                    "(p_good_to_bad=,p_bad_to_good=,loss_in_bad=,reorder=,seed=)")
+    si.add_argument("--json", action="store_true")
+    si.set_defaults(func=_cmd_sil)
+
+    rp = sub.add_parser("replay", help="replay a .tlog into a fresh flight computer (or "
+                        "--to a ground station)")
+    rp.add_argument("log", metavar="LOG.tlog")
+    rp.add_argument("--to", metavar="URL", help="re-stream the log to this link")
+    rp.add_argument("--speed", type=_positive("--speed"),
+                    help="multiple of the log's real time (re-stream default 1; compare "
+                    "default: as fast as possible)")
+    rp.add_argument("--json", action="store_true")
+    rp.set_defaults(func=_cmd_replay)
+
+    tl = sub.add_parser("tlog", help="telemetry-log tools")
+    tsub = tl.add_subparsers(dest="tlog_cmd", required=True)
+    ts = tsub.add_parser("summary", help="message counts, duration, gaps and events")
+    ts.add_argument("log", metavar="LOG.tlog")
+    ts.add_argument("--json", action="store_true")
+    ts.set_defaults(func=_cmd_tlog_summary)

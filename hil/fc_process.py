@@ -1,0 +1,174 @@
+"""The flight-computer process (``chute fsw --link URL``): links, clock, log, shutdown.
+
+Lockstep: wait on both links; each HIL_SENSOR set is stepped as it completes,
+and the log's stamps are the lockstep clock (the time of the last sensor
+frame, on a base of the wall time at start). Before the first frame a
+HEARTBEAT goes to the ground once a wall-clock second, so a ground station
+sees the flight computer while the simulator starts.
+
+Real time: the flight computer's monotonic clock sets the ticks, t0 at the
+first received sensor frame (or at start with ``start_clock_at_boot``);
+each tick's deadline is absolute (t0 + k / rate, never accumulated), so a late
+wake-up is a cycle slip rather than a drift. Stamps are wall time.
+
+SIGINT or SIGTERM ends the loop cleanly: the log is synced and closed and the
+report (``--json``) printed.
+"""
+
+from __future__ import annotations
+
+import select
+import signal
+import time
+from dataclasses import dataclass
+from typing import Any
+
+from hil.endpoint import Endpoint
+from hil.flight_computer import TO_GCS, TO_SIM, TO_SOURCE, FlightComputer
+from hil.links import Link
+from hil.mavlink import GCS_SYSTEM_ID, SIM_SYSTEM_ID, AllowList, Codec, ids_of
+from hil.tlog import TlogWriter
+
+#: Messages the flight computer accepts on each link (everything else is counted, dropped).
+SIM_LINK_MESSAGES = ids_of(("HIL_SENSOR", "HEARTBEAT", "COMMAND_LONG", "PARAM_REQUEST_READ"))
+GCS_LINK_MESSAGES = ids_of(("HEARTBEAT", "COMMAND_LONG", "PARAM_REQUEST_LIST",
+                            "PARAM_REQUEST_READ", "PARAM_SET"))
+
+
+@dataclass
+class FcOptions:
+    """How the flight-computer process runs."""
+
+    real_time: bool = False
+    watchdog_s: float = 0.2
+    system_id: int = 1
+    component_id: int = 161
+    allowed_systems: frozenset[int] = frozenset({SIM_SYSTEM_ID, GCS_SYSTEM_ID})
+    signing_key: bytes | None = None
+    start_clock_at_boot: bool = False
+    speed: float = 1.0  # real time: the clock runs this many times faster than the wall
+    max_run_s: float = 0.0  # 0: until a signal
+
+
+class _Stop:
+    def __init__(self) -> None:
+        self.requested = False
+
+    def __call__(self, *_: object) -> None:
+        self.requested = True
+
+
+def run_flight_computer(core: FlightComputer, sim_link: Link, gcs_link: Link | None,
+                        options: FcOptions, tlog: TlogWriter | None = None,
+                        stop: Any = None) -> dict[str, Any]:
+    """Serve the flight computer until stopped; return its report.
+
+    Parameters
+    ----------
+    core : FlightComputer
+        The trigger behind MAVLink.
+    sim_link, gcs_link : Link
+        Sensor side and ground side.
+    options : FcOptions
+        Clock mode, identity, allow-list, signing.
+    tlog : TlogWriter, optional
+        Log of every message in both directions.
+    stop : object with ``requested``, optional
+        Polled; SIGINT and SIGTERM set it when none is given.
+    """
+    if stop is None:
+        stop = _Stop()
+        signal.signal(signal.SIGINT, stop)
+        signal.signal(signal.SIGTERM, stop)
+    base_us = int(time.time() * 1e6)
+    clock = {"us": 0}
+
+    def lockstep_stamp() -> int:
+        return base_us + clock["us"]
+
+    def wall_stamp() -> int:
+        return int(time.time() * 1e6)
+
+    stamp = wall_stamp if options.real_time else lockstep_stamp
+    allow_sim = AllowList(SIM_LINK_MESSAGES, options.allowed_systems)
+    allow_gcs = AllowList(GCS_LINK_MESSAGES, options.allowed_systems)
+    sim = Endpoint(sim_link, Codec(options.system_id, options.component_id,
+                                   options.signing_key, link_id=0), allow_sim, tlog, stamp)
+    gcs = None
+    if gcs_link is not None:
+        gcs = Endpoint(gcs_link, Codec(options.system_id, options.component_id,
+                                       options.signing_key, link_id=1), allow_gcs, tlog, stamp)
+    endpoints = [e for e in (sim, gcs) if e is not None]
+    by_fd = {e.link.fileno(): e for e in endpoints}
+
+    def dispatch(source: Endpoint, out: list[tuple[str, Any]]) -> None:
+        # packed and logged in the core's order (what replay compares), then sent as
+        # one datagram per link
+        to_sim: list[bytes] = []
+        to_gcs: list[bytes] = []
+        for dest, msg in out:
+            ep = sim if dest == TO_SIM or (dest == TO_SOURCE and source is sim) else gcs
+            if ep is None:
+                continue
+            (to_sim if ep is sim else to_gcs).append(ep.pack(msg))
+        sim.send_packets(to_sim)
+        if gcs is not None:
+            gcs.send_packets(to_gcs)
+
+    dispatch(sim, [(TO_GCS, m) for _, m in core.boot_messages()])
+    started = time.monotonic()
+    last_idle_hb = -1.0
+    t0: float | None = started if options.start_clock_at_boot else None
+    next_tick = 0
+    rate = core.rate_hz * options.speed  # ticks per wall-clock second
+    seen_sensor = False
+    while not stop.requested:
+        now = time.monotonic()
+        if options.max_run_s > 0 and now - started >= options.max_run_s:
+            break
+        if options.real_time and t0 is not None:
+            deadline = t0 + next_tick / rate
+            timeout = max(0.0, deadline - now)
+        else:
+            timeout = 0.2
+        if not seen_sensor and gcs is not None and now - last_idle_hb >= 1.0:
+            last_idle_hb = now
+            gcs.send([core.heartbeat()])
+        fds = list(by_fd)
+        try:
+            ready, _, _ = select.select(fds, [], [], timeout)
+        except InterruptedError:  # pragma: no cover - signals restart select on 3.11
+            continue
+        for fd in ready:
+            ep = by_fd[fd]
+            data = ep.link.recv_nowait()
+            if fd != ep.link.fileno():  # a tcpin link accepted its peer: new descriptor
+                by_fd = {e.link.fileno(): e for e in endpoints}
+            if data is None:
+                if ep.link.spec.kind == "tcpin":
+                    ep.link.recv(0.0)
+                    by_fd = {e.link.fileno(): e for e in endpoints}
+                continue
+            for msg in ep.accept(data):
+                if msg.get_type() == "HIL_SENSOR":
+                    seen_sensor = True
+                    if t0 is None and options.real_time:
+                        t0 = time.monotonic()
+                out = core.handle(msg)
+                if not options.real_time:
+                    clock["us"] = max(clock["us"], core.clock_time_usec)
+                dispatch(ep, out)
+        if options.real_time and t0 is not None:
+            now = time.monotonic()
+            if now >= t0 + next_tick / rate:
+                tick = int((now - t0) * rate)
+                dispatch(sim, core.clock_step(tick))
+                next_tick = tick + 1
+    report = core.report()
+    report["links"] = {"sim": sim.stats.as_dict(), **(
+        {"gcs": gcs.stats.as_dict()} if gcs is not None else {})}
+    report["mode"] = "real_time" if options.real_time else "lockstep"
+    if tlog is not None:
+        tlog.close()
+        report["tlog_records"] = tlog.records
+    return report

@@ -1,0 +1,548 @@
+"""The flight computer: :func:`flightsw.step` behind MAVLink (the core, without I/O).
+
+:class:`FlightComputer` turns received messages into ``flightsw`` calls and
+returns the messages to send; the process loop in :mod:`hil.processes` owns
+the links and the log, and replay (:mod:`hil.replay`) drives a fresh core from
+a log. Two clocks:
+
+* **lockstep** (software-in-the-loop): the only clock is ``HIL_SENSOR.time_usec``;
+  tick = round(time_usec * rate / 1e6). The step runs when every channel
+  ``0 .. n_channels-1`` of one time has arrived; a repeated frame of the last
+  stepped time gets the same reply again (the simulator re-sends on a timeout).
+* **real time** (hardware-in-the-loop): the core steps at the ticks of the
+  flight computer's own monotonic clock (:meth:`FlightComputer.clock_step`),
+  with the newest frame of each channel received since the previous step; a
+  channel with none is an invalid sample, so the trigger's backup timers keep
+  counting ticks of the flight computer's clock when the sensor goes silent.
+  A skipped tick is a cycle slip; a frame superseded before it was used is late.
+
+Ground commands (COMMAND_LONG) are checked on arrival and applied before the
+next step, with that step's tick, and acknowledged then: the same place
+``sim.loop.fly`` applies a scripted command.
+"""
+
+from __future__ import annotations
+
+import math
+import struct
+from dataclasses import dataclass, field
+from typing import Any
+
+from flightsw.parameters import (
+    PARAMETERS,
+    PARAMETERS_BY_ID,
+    Parameter,
+    ParameterError,
+    build_params,
+    set_parameter,
+)
+from flightsw.trigger import (
+    EVENTS,
+    Command,
+    CommandId,
+    CommandResult,
+    Inputs,
+    Mode,
+    Severity,
+    Telemetry,
+    event_ids,
+    format_event,
+    handle_command,
+    initial_state,
+    step,
+    telemetry,
+)
+from hil.mavlink import (
+    FC_COMPONENT_ID,
+    FC_SYSTEM_ID,
+    MAV,
+    UPDATED_XACC,
+    UPDATED_XACC_SATURATED,
+)
+
+#: Where an outgoing message goes: the simulator (sensor) link, the ground link,
+#: or back on the link its request came from.
+TO_SIM = "sim"
+TO_GCS = "gcs"
+TO_SOURCE = "source"
+
+SEVERITY = {Severity.INFO: MAV.MAV_SEVERITY_INFO, Severity.WARNING: MAV.MAV_SEVERITY_WARNING,
+            Severity.FAULT: MAV.MAV_SEVERITY_CRITICAL}
+#: flight-computer events (not flightsw's): name -> (MAV severity, message format)
+FC_EVENTS = {
+    "SENSOR_WATCHDOG": (MAV.MAV_SEVERITY_CRITICAL,
+                        "sensor watchdog: no valid sample for {seconds:.2f} s at tick {tick}; "
+                        "backup timers run on the flight computer clock"),
+    "SENSOR_RESUMED": (MAV.MAV_SEVERITY_INFO, "sensor samples resumed at tick {tick}"),
+    "CYCLE_SLIP": (MAV.MAV_SEVERITY_WARNING, "cycle slip: {ticks} tick(s) skipped before tick "
+                   "{tick}"),
+    "LATE_FRAME": (MAV.MAV_SEVERITY_WARNING, "late sensor frame on channel {channel} at tick "
+                   "{tick} (superseded before use)"),
+}
+#: NAMED_VALUE_FLOAT names (at most 10 characters) and their telemetry fields.
+NAMED_VALUES = (("FILT_DECEL", "filtered_mps2"), ("PEAK", "peak_mps2"), ("RATIO", "ratio"),
+                ("THRESHOLD", "threshold_mps2"), ("MODE", "mode"), ("VOTES", "vote_count"),
+                ("FALLS", "fall_count"), ("ONSETS", "onset_count"))
+STATUSTEXT_LEN = 50
+
+
+def single_precision_value(x: float) -> float:
+    """The shortest decimal that rounds to the same IEEE single as ``x``.
+
+    A parameter set from the ground arrives as a REAL32; 0.12 arrives as
+    0.1199999973. The parameter takes the decimal the operator meant.
+    """
+    if not math.isfinite(x):
+        return x
+    target = struct.pack("<f", x)
+    for digits in range(1, 10):
+        y = float(f"{x:.{digits}g}")
+        if struct.pack("<f", y) == target:
+            return y
+    return float(struct.unpack("<f", target)[0])
+
+
+def param_type(p: Parameter) -> int:
+    """The MAV_PARAM_TYPE of a table row (ints and choices travel as C-cast INT32)."""
+    return MAV.MAV_PARAM_TYPE_REAL32 if p.kind == "float" else MAV.MAV_PARAM_TYPE_INT32
+
+
+def wire_value(p: Parameter, value: object) -> float:
+    """A parameter value as PARAM_VALUE.param_value (a choice is its index)."""
+    if p.kind == "choice":
+        return float(p.choices.index(str(value)))
+    return float(value)  # type: ignore[arg-type]
+
+
+@dataclass
+class Counters:
+    """What the flight computer saw (all counts)."""
+
+    frames: int = 0
+    steps: int = 0
+    duplicate_frames: int = 0
+    stale_frames: int = 0
+    unused_channel_frames: int = 0
+    late_frames: int = 0
+    cycle_slips: int = 0
+    slipped_ticks: int = 0
+    watchdog_trips: int = 0
+    commands_accepted: int = 0
+    commands_denied: int = 0
+    commands_not_for_us: int = 0
+    params_set: int = 0
+    params_refused: int = 0
+
+    def as_dict(self) -> dict[str, int]:
+        """JSON-ready."""
+        return dict(self.__dict__)
+
+
+@dataclass
+class FlightComputer:
+    """``flightsw`` behind MAVLink messages (no I/O, no clock of its own).
+
+    Parameters
+    ----------
+    values : dict
+        Flight-software parameter values by name (validated here).
+    lockstep : bool
+        Lockstep clock (SIL) or the flight computer's own clock (HIL).
+    system_id, component_id : int
+        This flight computer's MAVLink identity.
+    watchdog_s : float
+        Real time: raise SENSOR_WATCHDOG after this long without a valid sample.
+    """
+
+    values: dict[str, Any] = field(default_factory=dict)
+    lockstep: bool = True
+    system_id: int = FC_SYSTEM_ID
+    component_id: int = FC_COMPONENT_ID
+    watchdog_s: float = 0.2
+
+    def __post_init__(self) -> None:
+        self.params = build_params(self.values)  # ParameterError names every problem
+        self.values = dict(self.values)
+        self.state = initial_state(self.params)
+        self.counters = Counters()
+        self.event_log: list[list[float]] = []
+        self.fc_events: list[dict[str, Any]] = []
+        self.deploy_peak_mps2: float | None = None
+        self.deploy_tick: int | None = None
+        self._pending: dict[int, dict[int, tuple[float, bool, bool]]] = {}
+        self._last_time_usec = -1
+        self._last_reply: Any = None
+        self._latest: dict[int, tuple[int, float, bool, bool]] = {}
+        self._last_seen_sensor: dict[int, int] = {}
+        self._last_clock_tick = -1
+        self._last_valid_tick = -1
+        self._watchdog_tripped = False
+        self._tel_slot = -1
+        self._hb_slot = -1
+        self._text_id = 0
+        self._queued: list[tuple[Any, int]] = []
+        self._acks: dict[tuple[int, int, float], list[tuple[str, Any]]] = {}
+
+    # --------------------------------------------------------------- inputs
+    @property
+    def clock_time_usec(self) -> int:
+        """The time of the last stepped sample, us (-1 before the first)."""
+        return self._last_time_usec
+
+    @property
+    def rate_hz(self) -> float:
+        """The sample rate, Hz."""
+        return self.params.sample_rate_hz
+
+    def tick_of(self, time_usec: int) -> int:
+        """The sample tick of a sensor time, us."""
+        return round(time_usec * self.rate_hz / 1e6)
+
+    def time_usec_of(self, tick: int) -> int:
+        """The time of a tick, us."""
+        return round(tick * 1e6 / self.rate_hz)
+
+    def handle(self, msg: Any) -> list[tuple[str, Any]]:
+        """The messages to send in answer to one received message."""
+        kind = msg.get_type()
+        if kind == "HIL_SENSOR":
+            return self._on_sensor(msg)
+        if kind == "COMMAND_LONG":
+            return self._on_command(msg)
+        if kind == "PARAM_REQUEST_LIST":
+            if self._for_us(msg, allow_broadcast_component=True):
+                return [(TO_SOURCE, self._param_value(i)) for i in range(len(PARAMETERS))]
+            return []
+        if kind == "PARAM_REQUEST_READ":
+            return self._on_param_read(msg)
+        if kind == "PARAM_SET":
+            return self._on_param_set(msg)
+        return []  # HEARTBEAT and the like: nothing to answer
+
+    def _for_us(self, msg: Any, allow_broadcast_component: bool = False) -> bool:
+        comp_ok = msg.target_component == self.component_id or (
+            allow_broadcast_component and msg.target_component == 0)
+        return msg.target_system == self.system_id and comp_ok
+
+    def _on_sensor(self, msg: Any) -> list[tuple[str, Any]]:
+        c = self.counters
+        c.frames += 1
+        channel = int(msg.id)
+        if channel >= self.params.n_channels:
+            c.unused_channel_frames += 1
+            return []
+        sample = (float(msg.xacc), bool(msg.fields_updated & UPDATED_XACC),
+                  bool(msg.fields_updated & UPDATED_XACC_SATURATED))
+        t_us = int(msg.time_usec)
+        if not self.lockstep:
+            tick = self.tick_of(t_us)
+            last = self._last_seen_sensor.get(channel, -1)
+            if t_us <= last:
+                c.stale_frames += 1
+                return []
+            self._last_seen_sensor[channel] = t_us
+            if channel in self._latest:
+                c.late_frames += 1
+                out = self._fc_event("LATE_FRAME", self.state.tick + 1, channel=channel)
+                self._latest[channel] = (tick, *sample)
+                return out
+            self._latest[channel] = (tick, *sample)
+            return []
+        if t_us == self._last_time_usec:
+            c.duplicate_frames += 1
+            return [(TO_SIM, self._last_reply)] if self._last_reply is not None else []
+        if t_us < self._last_time_usec or self.tick_of(t_us) <= self.state.tick:
+            c.stale_frames += 1
+            return []
+        frames = self._pending.setdefault(t_us, {})
+        frames[channel] = sample
+        if len(frames) < self.params.n_channels:
+            return []
+        del self._pending[t_us]
+        for old in [t for t in self._pending if t < t_us]:
+            del self._pending[old]
+        return self._step(self.tick_of(t_us), t_us, frames)
+
+    def clock_step(self, tick: int) -> list[tuple[str, Any]]:
+        """Real time: step at the flight computer's tick with the frames received since the last.
+
+        A tick more than one after the last is a cycle slip (counted, one event).
+        """
+        out: list[tuple[str, Any]] = []
+        c = self.counters
+        if tick <= self._last_clock_tick:
+            return out
+        if self._last_clock_tick >= 0 and tick > self._last_clock_tick + 1:
+            skipped = tick - self._last_clock_tick - 1
+            c.cycle_slips += 1
+            c.slipped_ticks += skipped
+            out += self._fc_event("CYCLE_SLIP", tick, ticks=skipped)
+        self._last_clock_tick = tick
+        frames = {ch: (x, ok, sat) for ch, (_t, x, ok, sat) in self._latest.items()}
+        self._latest.clear()
+        out += self._step(tick, self.time_usec_of(tick), frames)
+        return out
+
+    # ----------------------------------------------------------------- step
+    def _step(self, tick: int, time_usec: int,
+              frames: dict[int, tuple[float, bool, bool]]) -> list[tuple[str, Any]]:
+        x = [0.0, 0.0, 0.0]
+        ok = [False, False, False]
+        sat = [False, False, False]
+        for ch, (xc, okc, satc) in frames.items():
+            x[ch] = xc
+            ok[ch] = okc
+            sat[ch] = satc
+        p = self.params
+        out: list[tuple[str, Any]] = self._apply_commands(tick) if self._queued else []
+        self.state, result = step(self.state, Inputs(tick, (x[0], x[1], x[2]),
+                                                     (ok[0], ok[1], ok[2]),
+                                                     (sat[0], sat[1], sat[2])), p)
+        self.counters.steps += 1
+        self._last_time_usec = time_usec
+        deploy = self.state.mode == Mode.DEPLOY_COMMANDED
+        tel = telemetry(self.state, p)
+        if deploy and self.deploy_tick is None:
+            self.deploy_tick = int(self.state.deploy_tick)
+            self.deploy_peak_mps2 = float(tel.peak_mps2)
+        flags = MAV.HIL_ACTUATOR_CONTROLS_FLAGS_LOCKSTEP if self.lockstep else 0
+        controls = [1.0 if deploy else 0.0] + [0.0] * 15
+        reply = MAV.MAVLink_hil_actuator_controls_message(time_usec, controls,
+                                                          self._base_mode(), flags)
+        self._last_reply = reply
+        out.append((TO_SIM, reply))
+        if result.events:
+            out += self._events(tick, result.events, tel)
+        out += self._watchdog(tick, any(ok))
+        rate = p.sample_rate_hz
+        slot = math.floor(tick * 10 / rate)
+        if slot != self._tel_slot:
+            self._tel_slot = slot
+            ms = round(tick * 1000 / rate)
+            out += [(TO_GCS, MAV.MAVLink_named_value_float_message(
+                ms, name.encode(), float(getattr(tel, f)))) for name, f in NAMED_VALUES]
+        hb = math.floor(tick / rate)
+        if hb != self._hb_slot:
+            self._hb_slot = hb
+            out.append((TO_GCS, self.heartbeat()))
+        return out
+
+    def _watchdog(self, tick: int, any_valid: bool) -> list[tuple[str, Any]]:
+        if any_valid:
+            self._last_valid_tick = tick
+            if self._watchdog_tripped:
+                self._watchdog_tripped = False
+                return self._fc_event("SENSOR_RESUMED", tick)
+            return []
+        if self.lockstep or self._watchdog_tripped:
+            return []
+        since = tick - self._last_valid_tick if self._last_valid_tick >= 0 else tick + 1
+        if since >= max(1, math.ceil(self.watchdog_s * self.rate_hz - 1e-9)):
+            self._watchdog_tripped = True
+            self.counters.watchdog_trips += 1
+            return self._fc_event("SENSOR_WATCHDOG", tick, seconds=since / self.rate_hz)
+        return []
+
+    def _events(self, tick: int, mask: int, tel: Telemetry) -> list[tuple[str, Any]]:
+        row = [float(tick), float(mask)]
+        for f in Telemetry._fields:
+            v = getattr(tel, f)
+            if f == "channel_health":
+                row += [float(int(h)) for h in v]
+            else:
+                row.append(float(v))
+        row[2] = float(tick)  # the event's own tick (as sim.loop records it)
+        self.event_log.append(row)
+        out: list[tuple[str, Any]] = []
+        frame = tel._replace(tick=tick)  # the event's own tick, as in sim.loop's log
+        for e in event_ids(mask):
+            out += self._statustext(SEVERITY[EVENTS[e].severity], format_event(e, frame))
+        return out
+
+    def _fc_event(self, name: str, tick: int, **fields: Any) -> list[tuple[str, Any]]:
+        severity, fmt = FC_EVENTS[name]
+        text = fmt.format(tick=tick, **fields)
+        self.fc_events.append({"tick": tick, "name": name, "message": text})
+        return self._statustext(severity, text)
+
+    def _statustext(self, severity: int, text: str) -> list[tuple[str, Any]]:
+        data = text.encode("ascii", "replace")
+        if len(data) <= STATUSTEXT_LEN:
+            return [(TO_GCS, MAV.MAVLink_statustext_message(severity, data, 0, 0))]
+        # MAVLink 2 chunking: one id, chunk_seq 0.., a short (or empty) chunk ends it
+        self._text_id = self._text_id % 65535 + 1
+        chunks = [data[i:i + STATUSTEXT_LEN] for i in range(0, len(data), STATUSTEXT_LEN)]
+        if len(chunks[-1]) == STATUSTEXT_LEN:
+            chunks.append(b"")
+        return [(TO_GCS, MAV.MAVLink_statustext_message(severity, ch, self._text_id, i))
+                for i, ch in enumerate(chunks)]
+
+    # -------------------------------------------------------------- ground
+    def _base_mode(self) -> int:
+        mode = MAV.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | MAV.MAV_MODE_FLAG_HIL_ENABLED
+        if self.state.mode != Mode.SAFE:
+            mode |= MAV.MAV_MODE_FLAG_SAFETY_ARMED
+        return mode
+
+    def heartbeat(self) -> Any:
+        """HEARTBEAT: custom_mode is the trigger mode, base_mode carries the armed flag."""
+        st = self.state
+        if st.faults:
+            status = MAV.MAV_STATE_CRITICAL
+        elif st.mode == Mode.SAFE:
+            status = MAV.MAV_STATE_STANDBY
+        else:
+            status = MAV.MAV_STATE_ACTIVE
+        return MAV.MAVLink_heartbeat_message(MAV.MAV_TYPE_PARACHUTE, MAV.MAV_AUTOPILOT_INVALID,
+                                             self._base_mode(), int(st.mode), status, 3)
+
+    def _on_command(self, msg: Any) -> list[tuple[str, Any]]:
+        """Check a COMMAND_LONG; a valid arm or parachute command waits for the next step.
+
+        A retransmission (confirmation > 0) of a command already answered gets
+        the same ACK again and is not applied twice.
+        """
+        c = self.counters
+        if msg.target_system not in (self.system_id, 0):
+            c.commands_not_for_us += 1
+            return []
+        cmd = msg.command
+        key = (msg.get_srcSystem(), cmd, float(msg.param1))
+        if msg.confirmation > 0:
+            if key in self._acks:
+                return list(self._acks[key])
+            if any(k == key for k in ((m.get_srcSystem(), m.command, float(m.param1))
+                                      for m, _ in self._queued)):
+                return []  # still waiting for its step
+        self._acks.pop(key, None)
+        fsw_cmd: int | None = None
+        if cmd == MAV.MAV_CMD_COMPONENT_ARM_DISARM:
+            fsw_cmd = {1.0: CommandId.ARM, 0.0: CommandId.DISARM}.get(float(msg.param1))
+        elif cmd == MAV.MAV_CMD_DO_PARACHUTE:
+            fsw_cmd = {float(MAV.PARACHUTE_DISABLE): CommandId.INHIBIT,
+                       float(MAV.PARACHUTE_ENABLE): CommandId.RELEASE_INHIBIT,
+                       float(MAV.PARACHUTE_RELEASE): CommandId.FORCE_DEPLOY}.get(
+                           float(msg.param1))
+        else:
+            return self._ack(msg, MAV.MAV_RESULT_UNSUPPORTED)
+        if not self._for_us(msg):
+            # a broadcast (or another component's) arm or release is never obeyed
+            return self._ack(msg, MAV.MAV_RESULT_DENIED) + self._statustext(
+                MAV.MAV_SEVERITY_WARNING,
+                f"command {cmd} denied: not addressed to {self.system_id}/{self.component_id}")
+        if fsw_cmd is None:
+            return self._ack(msg, MAV.MAV_RESULT_DENIED)
+        self._queued.append((msg, fsw_cmd))
+        return []
+
+    def _ack(self, msg: Any, result: int) -> list[tuple[str, Any]]:
+        c = self.counters
+        if result == MAV.MAV_RESULT_ACCEPTED:
+            c.commands_accepted += 1
+        else:
+            c.commands_denied += 1
+        out = [(TO_SOURCE, MAV.MAVLink_command_ack_message(
+            msg.command, result, 0, 0, msg.get_srcSystem(), msg.get_srcComponent()))]
+        self._acks[(msg.get_srcSystem(), msg.command, float(msg.param1))] = out
+        return out
+
+    def _apply_commands(self, tick: int) -> list[tuple[str, Any]]:
+        """The queued commands, applied before the step of ``tick`` (as sim.loop.fly does)."""
+        out: list[tuple[str, Any]] = []
+        queued, self._queued = self._queued, []
+        for msg, fsw_cmd in queued:
+            self.state, resp = handle_command(self.state, Command(tick, fsw_cmd), self.params)
+            if resp.accepted:
+                result = MAV.MAV_RESULT_ACCEPTED
+            elif resp.result == CommandResult.REJECTED_MODE:
+                result = MAV.MAV_RESULT_TEMPORARILY_REJECTED
+            else:
+                result = MAV.MAV_RESULT_DENIED
+            out += self._ack(msg, result)
+            if resp.events:
+                out += self._events(tick, resp.events, telemetry(self.state, self.params))
+        return out
+
+    def _param_value(self, index: int) -> Any:
+        p = PARAMETERS[index]
+        value = self.values.get(p.name, p.default)
+        return MAV.MAVLink_param_value_message(p.param_id.encode(), wire_value(p, value),
+                                               param_type(p), len(PARAMETERS), index)
+
+    def _on_param_read(self, msg: Any) -> list[tuple[str, Any]]:
+        if not self._for_us(msg, allow_broadcast_component=True):
+            return []
+        if msg.param_index >= 0:
+            if msg.param_index >= len(PARAMETERS):
+                return self._statustext(MAV.MAV_SEVERITY_WARNING,
+                                        f"no parameter with index {msg.param_index}")
+            return [(TO_SOURCE, self._param_value(msg.param_index))]
+        pid = _text(msg.param_id)
+        p = PARAMETERS_BY_ID.get(pid)
+        if p is None:
+            return self._statustext(MAV.MAV_SEVERITY_WARNING, f"no parameter {pid}")
+        return [(TO_SOURCE, self._param_value(PARAMETERS.index(p)))]
+
+    def _on_param_set(self, msg: Any) -> list[tuple[str, Any]]:
+        if not self._for_us(msg, allow_broadcast_component=True):
+            return []
+        pid = _text(msg.param_id)
+        p = PARAMETERS_BY_ID.get(pid)
+        if p is None:
+            self.counters.params_refused += 1
+            return self._statustext(MAV.MAV_SEVERITY_WARNING, f"PARAM_SET: no parameter {pid}")
+        raw = float(msg.param_value)
+        value: object
+        if p.kind == "choice":
+            i = int(raw) if raw.is_integer() else -1
+            value = p.choices[i] if 0 <= i < len(p.choices) else raw
+        elif p.kind == "int":
+            value = int(raw) if raw.is_integer() else raw
+        else:
+            value = single_precision_value(raw)
+        try:
+            new = set_parameter(self.values, p.name, value, self.state.mode != Mode.SAFE)
+        except ParameterError as exc:
+            self.counters.params_refused += 1
+            out = self._statustext(MAV.MAV_SEVERITY_WARNING, f"PARAM_SET {pid}: {exc}")
+            return [(TO_SOURCE, self._param_value(PARAMETERS.index(p))), *out]
+        self.values = new
+        self.params = build_params(new)
+        self.counters.params_set += 1
+        return [(TO_SOURCE, self._param_value(PARAMETERS.index(p)))]
+
+    def boot_messages(self) -> list[tuple[str, Any]]:
+        """What the process sends to the ground at start: a STATUSTEXT naming the clock
+        and the whole parameter table (so a log carries the parameters replay needs)."""
+        mode = "lockstep" if self.lockstep else "real-time"
+        text = (f"chute fsw: {mode} clock, watchdog {self.watchdog_s:g} s, "
+                f"{len(PARAMETERS)} parameters")
+        return [*self._statustext(MAV.MAV_SEVERITY_INFO, text),
+                *((TO_GCS, self._param_value(i)) for i in range(len(PARAMETERS)))]
+
+    # --------------------------------------------------------------- report
+    def report(self) -> dict[str, Any]:
+        """The flight computer's record: deploy, final state, events, counters (JSON-ready)."""
+        st = self.state
+        tel = telemetry(st, self.params)
+        return {
+            "deploy_tick": self.deploy_tick,
+            "deploy_reason": int(st.deploy_reason),
+            "deploy_peak_mps2": self.deploy_peak_mps2,
+            "final_mode": int(st.mode),
+            "faults": int(st.faults),
+            "invalid_samples": int(tel.invalid_samples),
+            "saturated_samples": int(tel.saturated_samples),
+            "spikes_rejected": int(tel.spikes_rejected),
+            "frames_rejected": int(tel.frames_rejected),
+            "last_tick": int(st.tick),
+            "event_log": self.event_log,
+            "fc_events": self.fc_events,
+            "counters": self.counters.as_dict(),
+        }
+
+
+def _text(raw: Any) -> str:
+    if isinstance(raw, bytes):
+        return raw.split(b"\x00", 1)[0].decode("ascii", "replace")
+    return str(raw).split("\x00", 1)[0]

@@ -1,0 +1,313 @@
+"""The simulator process (``chute simulate``): plant and IMU, sensor frames out, deploy in.
+
+The plant side of :func:`sim.loop.fly`, tick for tick, with the flight
+software replaced by a flight computer on a link. Per tick k:
+
+1. truth and the IMU sample (:func:`sim.loop.sensed_conditions`, ``imu_sample``);
+2. unless the drop rule removes the frame: the scenario's ground commands due
+   by k as COMMAND_LONG, then one HIL_SENSOR per channel, in one datagram on
+   the sensor link (so the lockstep orders them exactly where ``fly`` applies
+   them); time_usec = the sample's own time (t_k plus its jitter, from 0);
+3. wait for the ACKs and the HIL_ACTUATOR_CONTROLS echoing that time; on a
+   timeout everything is re-sent (counted as lost); a reply to an older time is
+   a duplicate;
+4. the deploy from the reply acts from tick k + 1 (:func:`sim.loop.advance_tick`).
+
+Real-time mode (HIL) paces the frames by the wall clock instead and never
+waits: the deploy is the newest reply's.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+from flightsw.trigger import CommandId
+from hil.endpoint import Endpoint
+from hil.mavlink import MAV, UPDATED_XACC, UPDATED_XACC_SATURATED
+from sim.closed_loop import prepare
+from sim.dynamics import aero_conditions
+from sim.imu import imu_initial_state, imu_sample
+from sim.loop import (
+    END_NUMERICAL,
+    END_TIME_LIMIT,
+    FlightOutcome,
+    advance_tick,
+    deploy_conditions,
+    end_check,
+    frame_dropped,
+    sample_offset_s,
+    sensed_conditions,
+    state_is_finite,
+)
+from sim.scenario import Scenario
+
+
+class LockstepError(RuntimeError):
+    """The flight computer stopped answering (after every re-send)."""
+
+
+@dataclass
+class SimStats:
+    """What the lockstep cost and saw."""
+
+    ticks: int = 0
+    frames_sent: int = 0
+    resends: int = 0
+    lost_frames: int = 0
+    duplicate_replies: int = 0
+    commands_sent: int = 0
+    commands_denied: int = 0
+    dropped_by_scenario: int = 0
+    wall_s: float = 0.0
+    startup_s: float = 0.0
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-ready."""
+        return dict(self.__dict__)
+
+
+@dataclass
+class SimOptions:
+    """Lockstep and pacing settings."""
+
+    fc_system_id: int = 1
+    fc_component_id: int = 161
+    reply_timeout_s: float = 0.05
+    max_resends: int = 40
+    startup_timeout_s: float = 20.0
+    real_time: bool = False
+    speed: float = 1.0
+
+
+@dataclass
+class SimResult:
+    """The plant's outcome (FC-side fields as the replies showed them) and the lockstep's counts."""
+
+    outcome: FlightOutcome
+    stats: SimStats
+    link: dict[str, int] = field(default_factory=dict)
+
+
+_COMMANDS = {
+    CommandId.ARM: (MAV.MAV_CMD_COMPONENT_ARM_DISARM, 1.0),
+    CommandId.DISARM: (MAV.MAV_CMD_COMPONENT_ARM_DISARM, 0.0),
+    CommandId.FORCE_DEPLOY: (MAV.MAV_CMD_DO_PARACHUTE, float(MAV.PARACHUTE_RELEASE)),
+    CommandId.INHIBIT: (MAV.MAV_CMD_DO_PARACHUTE, float(MAV.PARACHUTE_DISABLE)),
+    CommandId.RELEASE_INHIBIT: (MAV.MAV_CMD_DO_PARACHUTE, float(MAV.PARACHUTE_ENABLE)),
+}
+
+
+def sensor_frames(time_usec: int, accel: tuple[float, ...], valid: tuple[bool, ...],
+                  saturated: tuple[bool, ...], n_channels: int) -> list[Any]:
+    """One HIL_SENSOR per channel: axial specific force in xacc (m/s^2), validity and
+    the sensor's saturation flag in fields_updated, the channel in id."""
+    out = []
+    for c in range(n_channels):
+        flags = (UPDATED_XACC if valid[c] else 0) | (UPDATED_XACC_SATURATED if saturated[c]
+                                                     else 0)
+        out.append(MAV.MAVLink_hil_sensor_message(time_usec, accel[c], 0.0, 0.0, 0.0, 0.0, 0.0,
+                                                  0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, flags, c))
+    return out
+
+
+def simulate(scenario: Scenario, endpoint: Endpoint, options: SimOptions,
+             on_clock: Any = None) -> SimResult:
+    """Fly the scenario's plant against a flight computer on ``endpoint``.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        As for ``chute run``.
+    endpoint : Endpoint
+        The sensor link to the flight computer.
+    options : SimOptions
+        Lockstep or real time; timeouts.
+    on_clock : callable, optional
+        Called with the sample time in us before each tick's frames (log stamps).
+
+    Raises
+    ------
+    LockstepError
+        No reply after ``max_resends`` re-sends (or none at all at start-up).
+    """
+    setup = prepare(scenario)
+    opts = setup.options
+    body = setup.plant
+    plant = body
+    imu = setup.imu
+    rate = opts.sample_rate_hz
+    n_ch = setup.fsw.n_channels
+    commands = setup.commands
+    stats = SimStats()
+    sensor = imu_initial_state()
+    state = setup.initial
+    fill = 0.0
+    ci = 0
+    k = 0
+    end_reason = END_TIME_LIMIT
+    deploy_tick = -1
+    cond = None
+    true_peak = -math.inf
+    true_peak_tick = 0
+    deploy_seen = False
+    handshake(endpoint, options, rate, n_ch, stats)
+    wall0 = time.monotonic()
+    while True:
+        if not state_is_finite(state):
+            end_reason = END_NUMERICAL
+            break
+        aero = aero_conditions(state, plant)
+        sensed = sensed_conditions(state, plant, aero, k, opts)
+        sensor, acc, valid, sat = imu_sample(imu, sensor, k, sensed.drag_per_mass_mps2,
+                                             sensed.lift_per_mass_mps2,
+                                             sensed.dynamic_pressure_pa)
+        if deploy_tick < 0 and aero.drag_per_mass_mps2 > true_peak:
+            true_peak = aero.drag_per_mass_mps2
+            true_peak_tick = k
+        # the sample's own time (its jitter included); the sensor clock starts at 0
+        t_us = max(0, round((k / rate + sample_offset_s(k, opts)) * 1e6))
+        if on_clock is not None:
+            on_clock(t_us)
+        if frame_dropped(k, opts):
+            stats.dropped_by_scenario += 1
+        else:
+            due: list[int] = []
+            while ci < commands.shape[0] and commands[ci, 0] <= k:
+                due.append(int(commands[ci, 1]))
+                ci += 1
+            frames = sensor_frames(t_us, acc, valid, sat, n_ch)
+            if options.real_time:
+                _pace(wall0, k, rate, options.speed)
+                endpoint.send([*_command_messages(due, options, 0), *frames])
+                stats.commands_sent += len(due)
+                stats.frames_sent += len(frames)
+                deploy_seen = _drain(endpoint, deploy_seen)
+            else:
+                deploy_seen = _exchange(endpoint, due, frames, t_us, options, stats)
+        if deploy_tick < 0 and deploy_seen:
+            deploy_tick = k
+            cond = deploy_conditions(state, aero, opts)
+        stop = end_check(state, k, deploy_tick, opts)
+        if stop >= 0:
+            end_reason = stop
+            break
+        state, plant, fill = advance_tick(state, body, plant, fill, k, deploy_tick, opts)
+        k += 1
+    stats.ticks = k + 1
+    stats.wall_s = time.monotonic() - wall0
+    nan = math.nan
+    outcome = FlightOutcome(
+        deploy_tick, *(cond if cond is not None else (nan,) * 6), 0, nan, true_peak,
+        true_peak_tick, end_reason, k, 0, 0, 0, 0, 0, 0, 0)
+    return SimResult(outcome, stats, endpoint.stats.as_dict())
+
+
+def _command_messages(due: list[int], options: SimOptions, confirmation: int) -> list[Any]:
+    out = []
+    for command in due:
+        mav_cmd, p1 = _COMMANDS[CommandId(command)]
+        out.append(MAV.MAVLink_command_long_message(
+            options.fc_system_id, options.fc_component_id, mav_cmd, confirmation, p1,
+            0, 0, 0, 0, 0, 0))
+    return out
+
+
+def _exchange(endpoint: Endpoint, due: list[int], frames: list[Any], t_us: int,
+              options: SimOptions, stats: SimStats) -> bool:
+    """One lockstep tick: the due commands and the frames out, the ACKs and the reply echoing
+    ``t_us`` back; returns the reply's deploy flag.
+
+    On a timeout everything is re-sent; the commands carry confirmation 1, 2, ...
+    (the MAVLink command protocol) so the flight computer answers a re-send with
+    its first ACK instead of acting twice, and a repeated frame gets the cached reply.
+    """
+    acks_wanted = [_COMMANDS[CommandId(c)][0] for c in due]
+    stats.commands_sent += len(due)
+    deploy: bool | None = None
+    for attempt in range(options.max_resends + 1):
+        endpoint.send([*_command_messages(due, options, attempt), *frames])
+        stats.frames_sent += len(frames)
+        sent_at = time.monotonic()
+        while True:
+            left = options.reply_timeout_s - (time.monotonic() - sent_at)
+            if left <= 0:
+                break
+            for m in endpoint.receive(left) or []:
+                kind = m.get_type()
+                if kind == "HIL_ACTUATOR_CONTROLS":
+                    if m.time_usec == t_us:
+                        deploy = m.controls[0] >= 0.5
+                    else:
+                        stats.duplicate_replies += 1
+                elif kind == "COMMAND_ACK" and m.command in acks_wanted:
+                    acks_wanted.remove(m.command)
+                    if m.result != MAV.MAV_RESULT_ACCEPTED:
+                        stats.commands_denied += 1
+            if deploy is not None and not acks_wanted:
+                return deploy
+        stats.resends += 1
+        stats.lost_frames += 1
+    raise LockstepError(
+        f"no HIL_ACTUATOR_CONTROLS for time_usec {t_us} after {options.max_resends} re-sends "
+        f"of {options.reply_timeout_s:g} s")
+
+
+def handshake(endpoint: Endpoint, options: SimOptions, rate_hz: float, n_channels: int,
+              stats: SimStats) -> None:
+    """Wait for the flight computer and check it runs the scenario's rate and channels.
+
+    Asks for FSW_RATE_HZ and FSW_N_CHAN (PARAM_REQUEST_READ) every 0.1 s until
+    the answers come, up to ``startup_timeout_s``.
+
+    Raises
+    ------
+    LockstepError
+        No answer in time, or a flight computer configured differently.
+    """
+    start = time.monotonic()
+    want = {"FSW_RATE_HZ": rate_hz, "FSW_N_CHAN": float(n_channels)}
+    got: dict[str, float] = {}
+    while len(got) < len(want):
+        if time.monotonic() - start > options.startup_timeout_s:
+            raise LockstepError(f"no flight computer answered on {endpoint.link.url} within "
+                                f"{options.startup_timeout_s:g} s")
+        for pid in want:
+            if pid not in got:
+                endpoint.send([MAV.MAVLink_param_request_read_message(
+                    options.fc_system_id, options.fc_component_id, pid.encode(), -1)])
+        deadline = time.monotonic() + 0.1
+        while time.monotonic() < deadline and len(got) < len(want):
+            for m in endpoint.receive(max(0.0, deadline - time.monotonic())) or []:
+                if m.get_type() == "PARAM_VALUE":
+                    pid = m.param_id if isinstance(m.param_id, str) else m.param_id.decode()
+                    if pid in want:
+                        got[pid] = float(m.param_value)
+    for pid, value in want.items():
+        if got[pid] != float(value):
+            raise LockstepError(f"the flight computer runs {pid} = {got[pid]:g}; the scenario "
+                                f"needs {value:g}")
+    stats.startup_s = time.monotonic() - start
+
+
+def _pace(wall0: float, k: int, rate: float, speed: float) -> None:
+    deadline = wall0 + k / (rate * speed)
+    while True:
+        delay = deadline - time.monotonic()
+        if delay <= 0:
+            return
+        time.sleep(min(delay, 0.01))
+
+
+def _drain(endpoint: Endpoint, deploy_seen: bool) -> bool:
+    while True:
+        msgs = endpoint.receive(0.0)
+        if msgs is None:
+            return deploy_seen
+        for m in msgs:
+            if m.get_type() == "HIL_ACTUATOR_CONTROLS" and m.controls[0] >= 0.5:
+                deploy_seen = True
+
+

@@ -1,0 +1,282 @@
+"""Software-in-the-loop, .tlog replay and the HIL CLI, end to end on loopback.
+
+The SIL oracle is the in-process run: ``chute sil --json`` must report every
+field of ``chute run --json`` identically (deploy tick, conditions, events,
+faults, counters), noise and faults included.
+"""
+
+from __future__ import annotations
+
+import json
+import random
+import socket
+import struct
+import threading
+from pathlib import Path
+from typing import Any
+
+import pytest
+from hilkit import FcThread
+
+from chute.cli import main
+from hil.endpoint import Endpoint
+from hil.links import open_link
+from hil.mavlink import MAV, Codec
+from hil.sil import SIM_ACCEPTS
+from hil.simulator import SimOptions, simulate
+from hil.tlog import read_tlog
+from sim.closed_loop import run
+from sim.scenario import load_scenario
+
+
+def cli_json(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, Any]:
+    code = main(list(argv))
+    out = capsys.readouterr().out
+    return code, json.loads(out) if out.strip().startswith("{") else out
+
+
+@pytest.mark.parametrize("scenario", ["nominal", "F2", "F6", "F11", "F12"])
+def test_sil_reports_exactly_what_chute_run_reports(capsys: pytest.CaptureFixture[str],
+                                                     scenario: str) -> None:
+    code_run, ref = cli_json(capsys, "run", "--scenario", scenario, "--json")
+    code_sil, got = cli_json(capsys, "sil", "--scenario", scenario, "--json")
+    record = got.pop("sil")
+    assert code_sil == code_run
+    assert got == ref
+    assert record["simulator"]["resends"] == 0
+    assert record["flight_computer"]["steps"] == ref["counters"]["ticks"] - record[
+        "simulator"]["dropped_by_scenario"]
+
+
+@pytest.fixture(scope="module")
+def f6_log(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    path = tmp_path_factory.mktemp("tlog") / "f6.tlog"
+    assert main(["sil", "--scenario", "F6", "--tlog", str(path), "--json"]) == 0
+    return path
+
+
+def test_replay_of_a_sil_log_is_identical_at_any_speed(capsys: pytest.CaptureFixture[str],
+                                                       f6_log: Path) -> None:
+    code, rep = cli_json(capsys, "replay", str(f6_log), "--json")
+    assert code == 0 and rep["identical"] and rep["first_difference"] is None
+    assert rep["deploy_tick"] == run(load_scenario("F6")).deploy_tick
+    assert rep["outputs_compared"] > 7000
+    code, paced = cli_json(capsys, "replay", str(f6_log), "--speed", "400", "--json")
+    assert code == 0 and paced == rep
+
+
+def _tamper(src: Path, dst: Path, pick: int) -> tuple[int, int]:
+    """Flip the deploy output of the ``pick``-th HIL_ACTUATOR_CONTROLS (re-packed, valid)."""
+    data = bytearray()
+    n = 0
+    where = (-1, -1)
+    for r in read_tlog(src):
+        pkt = r.packet
+        m = r.message
+        if m.get_type() == "HIL_ACTUATOR_CONTROLS":
+            if n == pick:
+                controls = list(m.controls)
+                controls[0] = 1.0 - controls[0]
+                codec = Codec(m.get_srcSystem(), m.get_srcComponent())
+                codec.mav.seq = m.get_seq()
+                pkt = codec.pack(MAV.MAVLink_hil_actuator_controls_message(
+                    m.time_usec, controls, m.mode, m.flags))
+                where = (m.time_usec // 10_000, n)
+            n += 1
+        data += struct.pack(">Q", r.stamp_us) + pkt
+    dst.write_bytes(bytes(data))
+    return where
+
+
+def test_replay_reports_the_first_difference_and_exits_1(
+        capsys: pytest.CaptureFixture[str], f6_log: Path, tmp_path: Path) -> None:
+    bad = tmp_path / "tampered.tlog"
+    tick, _ = _tamper(f6_log, bad, 3000)
+    code, rep = cli_json(capsys, "replay", str(bad), "--json")
+    assert code == 1 and not rep["identical"]
+    d = rep["first_difference"]
+    assert d["message"] == "HIL_ACTUATOR_CONTROLS" and d["field"] == "controls"
+    assert d["tick"] == tick
+    code, text = cli_json(capsys, "replay", str(bad))
+    assert code == 1 and f"FIRST DIFFERENCE at tick {tick}" in text
+
+
+def test_truncated_log_replays_to_its_last_whole_packet(capsys: pytest.CaptureFixture[str],
+                                                         f6_log: Path, tmp_path: Path) -> None:
+    data = f6_log.read_bytes()
+    cut = tmp_path / "cut.tlog"
+    cut.write_bytes(data[: len(data) // 2 + 7])
+    code, rep = cli_json(capsys, "replay", str(cut), "--json")
+    assert code == 0 and rep["identical"] and rep["truncated"]
+    assert any("trailing bytes" in n for n in rep["notes"])
+
+
+def test_tlog_summary(capsys: pytest.CaptureFixture[str], f6_log: Path) -> None:
+    code, s = cli_json(capsys, "tlog", "summary", str(f6_log), "--json")
+    assert code == 0
+    ticks = run(load_scenario("F6")).counters["ticks"]
+    assert s["counts"]["HIL_ACTUATOR_CONTROLS"] == ticks
+    assert s["counts"]["HIL_SENSOR"] == 3 * ticks
+    assert s["sequence_gaps"] == 0
+    assert abs(s["duration_s"] - (ticks - 1) / 100) < 0.02
+    texts = [e["text"] for e in s["events"]]
+    assert texts[0].startswith("chute fsw: lockstep clock")
+    assert any(t.startswith("DEPLOY at tick 5415") for t in texts)
+
+
+def test_restream_is_paced_by_the_log_stamps(capsys: pytest.CaptureFixture[str],
+                                             f6_log: Path) -> None:
+    rx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    rx.bind(("127.0.0.1", 0))
+    rx.settimeout(0.5)
+    got = []
+
+    def listen() -> None:
+        while True:
+            try:
+                got.append(rx.recv(65536))
+            except OSError:
+                return
+
+    t = threading.Thread(target=listen, daemon=True)
+    t.start()
+    port = rx.getsockname()[1]
+    code, rep = cli_json(capsys, "replay", str(f6_log), "--to", f"udpout:127.0.0.1:{port}",
+                         "--speed", "50", "--json")
+    t.join(timeout=5)
+    rx.close()
+    records = sum(1 for _ in read_tlog(f6_log))
+    assert code == 0 and rep["packets"] == records
+    assert len(got) == records  # one datagram per packet
+    # 74 s of log at 50x: about 1.5 s of wall time, never faster than the stamps allow
+    assert rep["wall_s"] >= rep["log_duration_s"] / 50
+
+
+def test_telemetry_link_faults_change_nothing_but_the_ground_gaps(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    ref = cli_json(capsys, "run", "--json")[1]
+    code, got = cli_json(capsys, "sil", "--telemetry-faults",
+                         "p_good_to_bad=0.05,p_bad_to_good=0.3,loss_in_bad=0.9,reorder=0.1",
+                         "--json")
+    record = got.pop("sil")
+    assert code == 0
+    assert got == ref  # F14: decisions never depend on the telemetry link
+    ground, relay = record["ground"], record["telemetry_link"]
+    assert relay["dropped"] > 0 and relay["reordered"] > 0
+    assert ground["sequence_gaps"] > 0 and ground["packets_lost"] > 0
+    assert ground["packets"] < record["flight_computer_links"]["gcs"]["packets_out"]
+
+
+def test_signed_sil_and_the_refusal_of_unsigned_frames(
+        capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    key = tmp_path / "link.key"
+    key.write_bytes(bytes(range(32)))
+    ref = cli_json(capsys, "run", "--json")[1]
+    code, got = cli_json(capsys, "sil", "--signing-key", str(key), "--json")
+    record = got.pop("sil")
+    assert code == 0 and got == ref
+    assert record["flight_computer_links"]["sim"]["unsigned_rejected"] == 0
+    # a flight computer with a key ignores an unsigned simulator entirely
+    fc = FcThread(key=bytes(range(32)))
+    link = open_link(f"udpout:127.0.0.1:{fc.port}")
+    ep = Endpoint(link, Codec(200, 1), None)
+    ep.send([MAV.MAVLink_hil_sensor_message(0, 1.0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1, c)
+             for c in range(3)])
+    assert ep.receive(0.3) is None
+    link.close()
+    report = fc.close()
+    assert report["links"]["sim"]["unsigned_rejected"] == 3
+    assert report["counters"]["frames"] == 0
+
+
+class FuzzingEndpoint(Endpoint):
+    """Before every real send: random bytes, truncated and corrupted copies, unknown ids."""
+
+    def __init__(self, *a: Any, seed: int = 5, **k: Any) -> None:
+        super().__init__(*a, **k)
+        self.rng = random.Random(seed)
+        self.injected = 0
+
+    def send_packets(self, packets: list[bytes]) -> None:
+        rng = self.rng
+        for pkt in packets:
+            choice = rng.randrange(6)
+            if choice == 0:
+                junk = bytes(rng.randrange(256) for _ in range(rng.randrange(1, 80)))
+            elif choice == 1:
+                junk = pkt[: rng.randrange(1, len(pkt))]
+            elif choice == 2:
+                b = bytearray(pkt)
+                b[rng.randrange(len(b))] ^= 1 << rng.randrange(8)
+                junk = bytes(b)
+            elif choice == 3:
+                b = bytearray(pkt)
+                b[7], b[8] = 0x34, 0x12  # an id outside the dialect
+                junk = bytes(b)
+            else:
+                continue
+            self.link.send(junk)  # its own datagram, or glued to the next one
+            self.injected += 1
+        super().send_packets(packets)
+
+
+def test_fuzzed_link_deploys_on_the_same_tick_and_counts_the_bad_input() -> None:
+    scenario = load_scenario("nominal")
+    ref = run(scenario)
+    fc = FcThread(values=scenario.fsw_values)
+    link = open_link(f"udpout:127.0.0.1:{fc.port}")
+    ep = FuzzingEndpoint(link, Codec(200, 1), None)
+    from hil.mavlink import AllowList
+
+    ep.framer.allow = AllowList(SIM_ACCEPTS, frozenset({1}))
+    result = simulate(scenario, ep, SimOptions(reply_timeout_s=0.05))
+    link.close()
+    report = fc.close()
+    assert result.outcome.deploy_tick == ref.deploy_tick
+    assert report["deploy_tick"] == ref.deploy_tick
+    sim_stats = report["links"]["sim"]
+    assert ep.injected > 1000
+    assert sim_stats["crc_errors"] + sim_stats["junk_bytes"] + sim_stats["unknown_id"] > 1000
+    assert report["counters"]["steps"] == ref.counters["ticks"]
+
+
+@pytest.mark.parametrize(("argv", "words"), [
+    (["fsw", "--link", "udpin:127.0.0.1"], "HOST:PORT"),
+    (["fsw", "--link", "udpin:127.0.0.1:0", "--gcs", "nowhere"], "--gcs"),
+    (["fsw"], "give --link"),
+    (["fsw", "--link", "udpin:127.0.0.1:0", "--signing-key", "/nonexistent.key"], "cannot read"),
+    (["sil", "--telemetry-faults", "loss=2"], "KEY=VALUE"),
+    (["sil", "--gcs", "udpout:127.0.0.1"], "HOST:PORT"),
+    (["replay", "/nonexistent.tlog"], "cannot read"),
+    (["tlog", "summary", "/nonexistent.tlog"], "cannot read"),
+    (["simulate", "--link", "bogus:1:2"], "unknown link kind"),
+    (["fsw", "--link", "/dev/null:115200"], "not a serial device"),
+])
+def test_bad_input_is_a_clear_error_exit_2(capsys: pytest.CaptureFixture[str],
+                                           argv: list[str], words: str) -> None:
+    assert main(argv) == 2
+    assert words in capsys.readouterr().err
+
+
+def test_invalid_params_file_names_every_bad_key(capsys: pytest.CaptureFixture[str],
+                                                 tmp_path: Path) -> None:
+    bad = tmp_path / "bad.toml"
+    bad.write_text("deploy_ratio = 12\nonset_time_s = -1\nno_such = 1\n")
+    assert main(["fsw", "--link", "udpin:127.0.0.1:0", "--params", str(bad)]) == 2
+    err = capsys.readouterr().err
+    for key in ("deploy_ratio", "onset_time_s", "no_such"):
+        assert key in err
+
+
+def test_a_wrong_key_file_is_refused(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    k = tmp_path / "short.key"
+    k.write_bytes(b"abc")
+    assert main(["sil", "--signing-key", str(k)]) == 2
+    assert "32 raw bytes or 64 hex" in capsys.readouterr().err
+
+
+def test_tlog_that_is_not_a_tlog(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    p = tmp_path / "x.tlog"
+    p.write_bytes(b"\x00" * 100)
+    assert main(["replay", str(p)]) == 2
+    assert "not a MAVLink 2 telemetry log" in capsys.readouterr().err
