@@ -22,6 +22,9 @@ demo: $(STAMP)
 	$(BIN)/chute paper fig2 --out $(OUT)/figures
 	$(BIN)/chute run --plot $(OUT)/figures/run_nominal.png
 	$(BIN)/chute campaign kaplan-demo --out $(OUT)/campaigns/kaplan-demo --resume --plots $(OUT)/figures/campaign
+	mkdir -p $(OUT)/hil
+	$(BIN)/chute sil --tlog $(OUT)/hil/sil_nominal.tlog
+	$(BIN)/chute replay $(OUT)/hil/sil_nominal.tlog
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

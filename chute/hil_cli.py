@@ -208,12 +208,22 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         def on_clock(t_us: int) -> None:
             clock["us"] = max(clock["us"], t_us)
 
+        ground = None
+        if args.gcs:
+            try:
+                gcs_link = open_link(args.gcs, "--gcs")
+            except LinkError as exc:
+                raise ConfigError(str(exc)) from None
+            ground = Endpoint(gcs_link, Codec(SIM_SYSTEM_ID, SIM_COMPONENT_ID, key))
         try:
             result = simulate(scenario, ep, SimOptions(real_time=args.real_time,
-                                                       speed=args.speed), on_clock)
+                                                       speed=args.speed), on_clock, ground)
         except LockstepError as exc:
             print(f"chute simulate: {exc}", file=sys.stderr)
             return EXIT_FAILED
+        finally:
+            if ground is not None:
+                ground.link.close()
     finally:
         link.close()
         if tlog is not None:
@@ -364,8 +374,8 @@ def add_hil_parsers(sub: Any, add_scenario_args: Callable[[argparse.ArgumentPars
     sm = sub.add_parser("simulate", help="the simulator process: plant and IMU over MAVLink")
     sm.add_argument("--link", required=True, metavar="URL", help="the flight computer's link")
     add_scenario_args(sm)
-    sm.add_argument("--gcs", metavar="URL", help="(accepted for symmetry with chute sil; the "
-                    "flight computer talks to the ground)")
+    sm.add_argument("--gcs", metavar="URL", help="send the truth (TRUE_V, TRUE_ALT, TRUE_DECEL "
+                    "at 10 Hz, a HEARTBEAT at 1 Hz, system 200) to a ground station too")
     sm.add_argument("--tlog", metavar="FILE")
     sm.add_argument("--signing-key", metavar="FILE")
     sm.add_argument("--real-time", action="store_true",

@@ -1,4 +1,5 @@
-"""Hardware/software-in-the-loop: MAVLink links and processes (arrives with issue 5).
+"""Hardware/software-in-the-loop: MAVLink 2 links, the flight-computer and simulator
+processes, lockstep, .tlog recording and replay (``docs/hil.md``).
 
 The only package that does I/O with other programs; nothing imports it except
 the CLI.

@@ -99,7 +99,6 @@ def run_flight_computer(core: FlightComputer, sim_link: Link, gcs_link: Link | N
         gcs = Endpoint(gcs_link, Codec(options.system_id, options.component_id,
                                        options.signing_key, link_id=1), allow_gcs, tlog, stamp)
     endpoints = [e for e in (sim, gcs) if e is not None]
-    by_fd = {e.link.fileno(): e for e in endpoints}
 
     def dispatch(source: Endpoint, out: list[tuple[str, Any]]) -> None:
         # packed and logged in the core's order (what replay compares), then sent as
@@ -134,6 +133,8 @@ def run_flight_computer(core: FlightComputer, sim_link: Link, gcs_link: Link | N
         if not seen_sensor and gcs is not None and now - last_idle_hb >= 1.0:
             last_idle_hb = now
             gcs.send([core.heartbeat()])
+        # rebuilt every pass: a tcpin link's descriptor changes when its peer comes or goes
+        by_fd = {e.link.fileno(): e for e in endpoints if e.link.fileno() >= 0}
         fds = list(by_fd)
         try:
             ready, _, _ = select.select(fds, [], [], timeout)
@@ -141,13 +142,11 @@ def run_flight_computer(core: FlightComputer, sim_link: Link, gcs_link: Link | N
             continue
         for fd in ready:
             ep = by_fd[fd]
+            if ep.link.awaiting_peer():
+                ep.link.recv(0.0)  # accept the connection
+                continue
             data = ep.link.recv_nowait()
-            if fd != ep.link.fileno():  # a tcpin link accepted its peer: new descriptor
-                by_fd = {e.link.fileno(): e for e in endpoints}
             if data is None:
-                if ep.link.spec.kind == "tcpin":
-                    ep.link.recv(0.0)
-                    by_fd = {e.link.fileno(): e for e in endpoints}
                 continue
             for msg in ep.accept(data):
                 if msg.get_type() == "HIL_SENSOR":

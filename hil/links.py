@@ -113,6 +113,7 @@ class Link:
         self._peer: tuple[str, int] | None = None
         self._pty_link: Path | None = None
         self.send_failures = 0
+        self.eof = False
         self._open()
 
     # ---------------------------------------------------------------- open
@@ -191,13 +192,19 @@ class Link:
         return sock.getsockname()[1] if sock is not None else 0
 
     def fileno(self) -> int:
-        """The descriptor ``select`` waits on."""
+        """The descriptor ``select`` waits on (-1 for a client whose peer closed)."""
+        if self.eof:
+            return -1
         if self._sock is not None:
             return self._sock.fileno()
         if self._listen is not None:
             return self._listen.fileno()
         assert self._fd is not None
         return self._fd
+
+    def awaiting_peer(self) -> bool:
+        """A tcpin link with no connection yet (readable means: accept)."""
+        return self._listen is not None and self._sock is None
 
     # ---------------------------------------------------------------- I/O
     def send(self, data: bytes) -> bool:
@@ -269,6 +276,11 @@ class Link:
                     return data
                 data = self._sock.recv(65536)
                 if not data:
+                    # the peer closed: a listening link waits for the next one
+                    self._sock.close()
+                    self._sock = None
+                    if self._listen is None:
+                        self.eof = True
                     return None
                 return data
             if self._fd is not None:

@@ -113,8 +113,25 @@ def sensor_frames(time_usec: int, accel: tuple[float, ...], valid: tuple[bool, .
     return out
 
 
+def truth_messages(k: int, rate: float, velocity_mps: float, altitude_m: float,
+                   decel_mps2: float) -> list[Any]:
+    """The simulator's truth for a ground station: 10 Hz NAMED_VALUE_FLOAT, 1 Hz HEARTBEAT
+    (on simulated time), so a ground station can overlay truth on the trigger's telemetry."""
+    out: list[Any] = []
+    if math.floor(k * 10 / rate) != math.floor((k - 1) * 10 / rate):
+        ms = round(k * 1000 / rate)
+        out += [MAV.MAVLink_named_value_float_message(ms, b"TRUE_V", velocity_mps),
+                MAV.MAVLink_named_value_float_message(ms, b"TRUE_ALT", altitude_m),
+                MAV.MAVLink_named_value_float_message(ms, b"TRUE_DECEL", decel_mps2)]
+    if math.floor(k / rate) != math.floor((k - 1) / rate):
+        out.append(MAV.MAVLink_heartbeat_message(MAV.MAV_TYPE_GENERIC, MAV.MAV_AUTOPILOT_INVALID,
+                                                 MAV.MAV_MODE_FLAG_HIL_ENABLED, 0,
+                                                 MAV.MAV_STATE_ACTIVE, 3))
+    return out
+
+
 def simulate(scenario: Scenario, endpoint: Endpoint, options: SimOptions,
-             on_clock: Any = None) -> SimResult:
+             on_clock: Any = None, ground: Endpoint | None = None) -> SimResult:
     """Fly the scenario's plant against a flight computer on ``endpoint``.
 
     Parameters
@@ -127,6 +144,8 @@ def simulate(scenario: Scenario, endpoint: Endpoint, options: SimOptions,
         Lockstep or real time; timeouts.
     on_clock : callable, optional
         Called with the sample time in us before each tick's frames (log stamps).
+    ground : Endpoint, optional
+        Where to send the truth (:func:`truth_messages`).
 
     Raises
     ------
@@ -171,6 +190,9 @@ def simulate(scenario: Scenario, endpoint: Endpoint, options: SimOptions,
         t_us = max(0, round((k / rate + sample_offset_s(k, opts)) * 1e6))
         if on_clock is not None:
             on_clock(t_us)
+        if ground is not None:
+            ground.send(truth_messages(k, rate, state.velocity_mps, state.altitude_m,
+                                       aero.drag_per_mass_mps2))
         if frame_dropped(k, opts):
             stats.dropped_by_scenario += 1
         else:

@@ -1,9 +1,10 @@
 """The closed loop of ARCHITECTURE.md: plant, IMU and flight software, tick by tick.
 
     for tick k (t = k / rate):
-        commands due at k   -> flightsw.handle_command
         sample_k = imu(truth_k, k)                          sim.imu
-        state, out_k = flightsw.step(state, sample_k, params)
+        unless frame k is dropped:
+            commands due by k -> flightsw.handle_command
+            state, out_k = flightsw.step(state, sample_k, params)
         truth_{k+1} = rk4(truth_k, dt), dt = 1 / (rate * substeps), with the canopy
                       drag the deploy command has produced by then (inflation delay,
                       then a linear fill), so the chute acts from tick k+1

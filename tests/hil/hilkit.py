@@ -49,9 +49,10 @@ class FcThread:
     """A flight-computer process loop in a thread (no signals), on loopback UDP."""
 
     def __init__(self, values: dict[str, Any] | None = None, key: bytes | None = None,
-                 tlog: Any = None, real_time: bool = False) -> None:
+                 tlog: Any = None, real_time: bool = False,
+                 link: str = "udpin:127.0.0.1:0") -> None:
         self.core = FlightComputer(values or {}, lockstep=not real_time)
-        self.sim_link = open_link("udpin:127.0.0.1:0")
+        self.sim_link = open_link(link)
         self.gcs_link = open_link("udpin:127.0.0.1:0")  # nobody listens: sends are dropped
         self.port = self.sim_link.local_port()
         self.stop = Stop()

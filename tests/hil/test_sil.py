@@ -48,6 +48,21 @@ def test_sil_reports_exactly_what_chute_run_reports(capsys: pytest.CaptureFixtur
         "simulator"]["dropped_by_scenario"]
 
 
+ALL_SCENARIOS = sorted(p.stem for p in (Path(__file__).resolve().parents[2] / "configs" /
+                                       "scenarios").glob("*.toml"))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("scenario", [s for s in ALL_SCENARIOS
+                                      if s not in ("nominal", "F2", "F6", "F11", "F12")])
+def test_sil_equals_chute_run_for_every_scenario(capsys: pytest.CaptureFixture[str],
+                                                 scenario: str) -> None:
+    code_run, ref = cli_json(capsys, "run", "--scenario", scenario, "--json")
+    code_sil, got = cli_json(capsys, "sil", "--scenario", scenario, "--json")
+    got.pop("sil")
+    assert (code_sil, got) == (code_run, ref)
+
+
 @pytest.fixture(scope="module")
 def f6_log(tmp_path_factory: pytest.TempPathFactory) -> Path:
     path = tmp_path_factory.mktemp("tlog") / "f6.tlog"
@@ -280,3 +295,44 @@ def test_tlog_that_is_not_a_tlog(capsys: pytest.CaptureFixture[str], tmp_path: P
     p.write_bytes(b"\x00" * 100)
     assert main(["replay", str(p)]) == 2
     assert "not a MAVLink 2 telemetry log" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("transport", ["udp", "tcp"])
+def test_chute_simulate_flies_against_a_separate_flight_computer(
+        capsys: pytest.CaptureFixture[str], tmp_path: Path, transport: str) -> None:
+    ref = run(load_scenario("F2"))
+    scenario = load_scenario("F2")
+    if transport == "udp":
+        fc = FcThread(values=scenario.fsw_values)
+        url = f"udpout:127.0.0.1:{fc.port}"
+    else:
+        with socket.socket() as s:
+            s.bind(("127.0.0.1", 0))
+            port = s.getsockname()[1]
+        fc = FcThread(values=scenario.fsw_values, link=f"tcpin:127.0.0.1:{port}")
+        url = f"tcp:127.0.0.1:{port}"
+    ground = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    ground.bind(("127.0.0.1", 0))
+    ground.setblocking(False)
+    log = tmp_path / "sim.tlog"
+    try:
+        code, d = cli_json(capsys, "simulate", "--scenario", "F2", "--link", url, "--gcs",
+                           f"udpout:127.0.0.1:{ground.getsockname()[1]}", "--tlog", str(log),
+                           "--json")
+    finally:
+        report = fc.close()
+    truth = b""
+    while True:
+        try:
+            truth += ground.recv(65536)
+        except BlockingIOError:
+            break
+    ground.close()
+    assert code == 0 and d["deploy_tick"] == ref.deploy_tick == report["deploy_tick"]
+    assert d["deploy_velocity_mps"] == ref.deploy_velocity_mps
+    assert b"TRUE_V" in truth and b"TRUE_ALT" in truth
+    counts = {}
+    for r in read_tlog(log):
+        counts[r.message.get_type()] = counts.get(r.message.get_type(), 0) + 1
+    assert counts["HIL_SENSOR"] == 3 * ref.counters["ticks"]
+    assert counts["HIL_ACTUATOR_CONTROLS"] == ref.counters["ticks"]
