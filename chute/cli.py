@@ -438,25 +438,29 @@ def _print_run(r: Any) -> None:
 
 
 def _cmd_scenario(args: argparse.Namespace) -> int:
+    from hil.faults import LINK_CASES, run_link_case
     from sim.faults import FAULT_CASES, run_fault_case
 
+    titles = {c.id: c.title for c in FAULT_CASES.values()}
+    titles.update({k: t for k, (t, _) in LINK_CASES.items()})
     target = args.id
     if target == "list":
         if args.json:
-            _print_json([{"id": c.id, "title": c.title} for c in FAULT_CASES.values()])
+            _print_json([{"id": k, "title": t} for k, t in titles.items()])
         else:
-            for c in FAULT_CASES.values():
-                print(f"{c.id:>4}  {c.title}")
-            print("F11's real-time part, F14 and F15 need the MAVLink links (not built yet).")
+            for k, t in titles.items():
+                print(f"{k:>8}  {t}")
         return EXIT_OK
+    by_upper = {k.upper(): k for k in titles}
     if target == "all":
-        ids = list(FAULT_CASES)
-    elif target.upper() in FAULT_CASES:
-        ids = [target.upper()]
+        ids = list(titles)
+    elif target.upper() in by_upper:
+        ids = [by_upper[target.upper()]]
     else:
         raise ConfigError(f"unknown fault scenario '{target}'; valid: list, all, "
-                          + ", ".join(FAULT_CASES))
-    results = [run_fault_case(i, cli_main=main) for i in ids]
+                          + ", ".join(titles))
+    results = [run_link_case(i) if i in LINK_CASES else run_fault_case(i, cli_main=main)
+               for i in ids]
     if args.json:
         _print_json(results)
     else:
@@ -706,7 +710,7 @@ def build_parser() -> argparse.ArgumentParser:
     rn.set_defaults(func=_cmd_run)
 
     sc = sub.add_parser("scenario", help="the fault scenarios of FAULTS.md with their oracles")
-    sc.add_argument("id", help="list, all, or an id (F1..F13)")
+    sc.add_argument("id", help="list, all, or an id (F1..F15, F11-link)")
     sc.add_argument("--json", action="store_true")
     sc.set_defaults(func=_cmd_scenario)
 

@@ -88,6 +88,9 @@ def add_fsw_process_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--speed", type=_positive("--speed"), default=1.0,
                    help="real time: run the clock this many times faster than the wall "
                    "(tests; default 1)")
+    p.add_argument("--clock-from-boot", action="store_true",
+                   help="real time: start the clock at start-up, not at the first sensor frame "
+                   "(the watchdog then also covers a sensor that never speaks)")
     p.add_argument("--watchdog-s", type=_positive("--watchdog-s"), default=0.2,
                    help="real time: sensor watchdog, s (default 0.2)")
     p.add_argument("--system-id", type=int, default=1, help="MAVLink system id (default 1)")
@@ -138,7 +141,8 @@ def _cmd_fsw_process(args: argparse.Namespace) -> int:
         raise ConfigError(problems)
     options = FcOptions(real_time=args.real_time, watchdog_s=args.watchdog_s,
                         system_id=args.system_id, signing_key=key,
-                        max_run_s=args.max_run_s or 0.0, speed=args.speed)
+                        max_run_s=args.max_run_s or 0.0, speed=args.speed,
+                        start_clock_at_boot=args.clock_from_boot)
     if args.allow_system:
         options.allowed_systems = frozenset(args.allow_system)
     links = []

@@ -10,7 +10,6 @@ from __future__ import annotations
 import json
 import random
 import socket
-import struct
 import threading
 from pathlib import Path
 from typing import Any
@@ -20,6 +19,7 @@ from hilkit import FcThread
 
 from chute.cli import main
 from hil.endpoint import Endpoint
+from hil.faults import flip_one_deploy_output
 from hil.links import open_link
 from hil.mavlink import MAV, Codec
 from hil.sil import SIM_ACCEPTS
@@ -80,33 +80,10 @@ def test_replay_of_a_sil_log_is_identical_at_any_speed(capsys: pytest.CaptureFix
     assert code == 0 and paced == rep
 
 
-def _tamper(src: Path, dst: Path, pick: int) -> tuple[int, int]:
-    """Flip the deploy output of the ``pick``-th HIL_ACTUATOR_CONTROLS (re-packed, valid)."""
-    data = bytearray()
-    n = 0
-    where = (-1, -1)
-    for r in read_tlog(src):
-        pkt = r.packet
-        m = r.message
-        if m.get_type() == "HIL_ACTUATOR_CONTROLS":
-            if n == pick:
-                controls = list(m.controls)
-                controls[0] = 1.0 - controls[0]
-                codec = Codec(m.get_srcSystem(), m.get_srcComponent())
-                codec.mav.seq = m.get_seq()
-                pkt = codec.pack(MAV.MAVLink_hil_actuator_controls_message(
-                    m.time_usec, controls, m.mode, m.flags))
-                where = (m.time_usec // 10_000, n)
-            n += 1
-        data += struct.pack(">Q", r.stamp_us) + pkt
-    dst.write_bytes(bytes(data))
-    return where
-
-
 def test_replay_reports_the_first_difference_and_exits_1(
         capsys: pytest.CaptureFixture[str], f6_log: Path, tmp_path: Path) -> None:
     bad = tmp_path / "tampered.tlog"
-    tick, _ = _tamper(f6_log, bad, 3000)
+    tick = flip_one_deploy_output(f6_log, bad, 3000)
     code, rep = cli_json(capsys, "replay", str(bad), "--json")
     assert code == 1 and not rep["identical"]
     d = rep["first_difference"]
@@ -336,3 +313,26 @@ def test_chute_simulate_flies_against_a_separate_flight_computer(
         counts[r.message.get_type()] = counts.get(r.message.get_type(), 0) + 1
     assert counts["HIL_SENSOR"] == 3 * ref.counters["ticks"]
     assert counts["HIL_ACTUATOR_CONTROLS"] == ref.counters["ticks"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", ["F14", "F15", "F11-link"])
+def test_link_fault_scenarios_pass_their_oracles(capsys: pytest.CaptureFixture[str],
+                                                 case: str) -> None:
+    assert main(["scenario", case, "--json"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    assert res[0]["id"] == case and res[0]["passed"]
+    assert len(res[0]["checks"]) >= 3
+
+
+def test_real_time_watchdog_covers_a_sensor_that_never_speaks(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    code, rep = cli_json(capsys, "fsw", "--link", "udpin:127.0.0.1:0", "--gcs",
+                         "udpout:127.0.0.1:9", "--real-time", "--clock-from-boot",
+                         "--watchdog-s", "0.1", "--max-run-s", "0.5", "--json")
+    assert code == 0 and rep["mode"] == "real_time"
+    c = rep["counters"]
+    # at most 0.5 s of 100 Hz ticks from boot, each stepped or counted as slipped
+    assert c["steps"] >= 1 and c["steps"] + c["slipped_ticks"] <= 51
+    assert [e["name"] for e in rep["fc_events"]] == ["SENSOR_WATCHDOG"]
+    assert rep["invalid_samples"] == rep["counters"]["steps"]

@@ -70,7 +70,8 @@ def test_bad_scenario_keys_all_named(tmp_path: Path, capsys: pytest.CaptureFixtu
 def test_scenario_list_and_json(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["scenario", "list"]) == 0
     listing = capsys.readouterr().out
-    assert all(f"F{i} " in listing for i in range(1, 14))
+    assert all(f"F{i} " in listing for i in range(1, 16))
+    assert "F11-link" in listing
     assert main(["scenario", "F4", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out[0]["id"] == "F4" and out[0]["passed"] is True

@@ -1,0 +1,177 @@
+"""The fault scenarios of FAULTS.md that need the links: F11 over a real link, F14, F15.
+
+Each oracle runs the real processes (``chute fsw`` as a child, loopback UDP or
+a pty pair) and returns :class:`sim.faults.Check` rows, as the in-process
+scenarios of :mod:`sim.faults` do; ``chute scenario`` lists and runs both.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import struct
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from hil.endpoint import Endpoint
+from hil.links import open_link
+from hil.mavlink import FC_SYSTEM_ID, MAV, SIM_COMPONENT_ID, SIM_SYSTEM_ID, AllowList, Codec
+from hil.netem import Impairment
+from hil.replay import replay_compare
+from hil.sil import SIM_ACCEPTS, SilOptions, run_sil
+from hil.simulator import SimOptions, simulate
+from hil.tlog import read_tlog
+from sim.closed_loop import run
+from sim.faults import Check
+from sim.scenario import load_scenario
+
+
+def _check(name: str, expected: str, got: Any, passed: bool) -> Check:
+    return Check(name, expected, str(got), bool(passed))
+
+
+def _f11_link() -> list[Check]:
+    """F11 over the links: lockstep over UDP and real time over a pty pair (5x)."""
+    sc = load_scenario("F11")
+    ref = run(sc)
+    sil, record = run_sil(sc, SilOptions())
+    checks = [
+        _check("lockstep over UDP: deploy tick equals the in-process run", str(ref.deploy_tick),
+               sil.deploy_tick, sil.deploy_tick == ref.deploy_tick),
+        _check("lockstep: frames the scenario drops are never sent", "148",
+               record["simulator"]["dropped_by_scenario"],
+               record["simulator"]["dropped_by_scenario"] == 148),
+    ]
+    with tempfile.TemporaryDirectory(prefix="chute-f11-") as tmp:
+        pty = Path(tmp) / "fc.pty"
+        env = dict(os.environ)
+        root = str(Path(__file__).resolve().parent.parent)
+        env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH")
+                                    else "")
+        fc = subprocess.Popen(
+            [sys.executable, "-m", "chute", "fsw", "--link", f"pty:{pty}", "--real-time",
+             "--speed", "5", "--json", "--max-run-s", "120", "--gcs", "udpout:127.0.0.1:9"],
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+        try:
+            for _ in range(400):
+                if pty.is_symlink():
+                    break
+                time.sleep(0.05)
+            link = open_link(f"{pty}:921600", "pty")
+            ep = Endpoint(link, Codec(SIM_SYSTEM_ID, SIM_COMPONENT_ID),
+                          AllowList(SIM_ACCEPTS, frozenset({FC_SYSTEM_ID})))
+            hil = simulate(sc, ep, SimOptions(real_time=True, speed=5.0))
+            link.close()
+        finally:
+            fc.send_signal(signal.SIGINT)
+            out, _err = fc.communicate(timeout=30)
+    report = json.loads(out) if fc.returncode == 0 and out.strip() else {}
+    tick = report.get("deploy_tick")
+    checks += [
+        _check("real time over a pty pair (5x): the flight computer's deploy tick is within "
+               "1 period of the in-process run", f"{ref.deploy_tick} +- 1", tick,
+               tick is not None and abs(tick - ref.deploy_tick) <= 1),
+        _check("real time: the plant acts on the deploy within 1 more period", "0..2 ticks",
+               None if tick is None else hil.outcome.deploy_tick - tick,
+               tick is not None and 0 <= hil.outcome.deploy_tick - tick <= 2),
+    ]
+    return checks
+
+
+def _f14() -> list[Check]:
+    """F14: bursty loss and reordering toward the ground change no decision."""
+    sc = load_scenario("nominal")
+    clean, _ = run_sil(sc, SilOptions())
+    faulty, record = run_sil(sc, SilOptions(telemetry_faults=Impairment(
+        p_good_to_bad=0.05, p_bad_to_good=0.3, loss_in_bad=0.9, reorder=0.1)))
+    ground = record["ground"]
+    relay = record["telemetry_link"]
+    return [
+        _check("same deploy tick with and without telemetry-link faults",
+               str(clean.deploy_tick), faulty.deploy_tick,
+               faulty.deploy_tick == clean.deploy_tick),
+        _check("every field of the result unchanged", "equal", "equal" if
+               faulty.as_dict() == clean.as_dict() else "different",
+               faulty.as_dict() == clean.as_dict()),
+        _check("the link lost and reordered datagrams", "> 0 each",
+               f"dropped {relay['dropped']}, reordered {relay['reordered']}",
+               relay["dropped"] > 0 and relay["reordered"] > 0),
+        _check("the ground counts the gaps", "> 0",
+               f"{ground['sequence_gaps']} gaps, {ground['packets_lost']} lost",
+               ground["sequence_gaps"] > 0 and ground["packets_lost"] > 0),
+    ]
+
+
+def _f15() -> list[Check]:
+    """F15: a recorded SIL run replays bit-identically at any speed; a change is caught."""
+    sc = load_scenario("F6")
+    ref = run(sc)
+    with tempfile.TemporaryDirectory(prefix="chute-f15-") as tmp:
+        log = Path(tmp) / "f6.tlog"
+        run_sil(sc, SilOptions(tlog=log))
+        fast = replay_compare(log)
+        paced = replay_compare(log, speed=400.0)
+        tampered = Path(tmp) / "tampered.tlog"
+        flipped_tick = flip_one_deploy_output(log, tampered)
+        caught = replay_compare(tampered)
+    diff = caught.first_difference or {}
+    return [
+        _check("every output equal, as fast as possible", "identical",
+               f"{fast.outputs_compared} outputs, first difference {fast.first_difference}",
+               fast.identical),
+        _check("every output equal, paced at 400x", "identical",
+               f"{paced.outputs_compared} outputs", paced.identical
+               and paced.outputs_compared == fast.outputs_compared),
+        _check("the replayed deploy tick is the in-process one", str(ref.deploy_tick),
+               fast.deploy_tick, fast.deploy_tick == ref.deploy_tick),
+        _check("one flipped deploy output in the log is reported at its tick",
+               f"HIL_ACTUATOR_CONTROLS.controls at tick {flipped_tick}",
+               f"{diff.get('message')}.{diff.get('field')} at tick {diff.get('tick')}",
+               diff.get("tick") == flipped_tick and diff.get("field") == "controls"),
+    ]
+
+
+def flip_one_deploy_output(src: Path, dst: Path, pick: int = 3000) -> int:
+    """Copy a log with the ``pick``-th deploy output inverted (a valid, re-packed packet)."""
+    data = bytearray()
+    n = 0
+    tick = -1
+    for r in read_tlog(src):
+        pkt = r.packet
+        m = r.message
+        if m.get_type() == "HIL_ACTUATOR_CONTROLS":
+            if n == pick:
+                controls = list(m.controls)
+                controls[0] = 1.0 - controls[0]
+                codec = Codec(m.get_srcSystem(), m.get_srcComponent())
+                codec.mav.seq = m.get_seq()
+                pkt = codec.pack(MAV.MAVLink_hil_actuator_controls_message(
+                    m.time_usec, controls, m.mode, m.flags))
+                tick = round(m.time_usec / 10_000)
+            n += 1
+        data += struct.pack(">Q", r.stamp_us) + pkt
+    dst.write_bytes(bytes(data))
+    return tick
+
+
+#: id -> (title, oracle)
+LINK_CASES: dict[str, tuple[str, Callable[[], list[Check]]]] = {
+    "F11-link": ("timing faults over the links: lockstep UDP and real-time serial (pty, 5x)",
+                 _f11_link),
+    "F14": ("Huygens relay: bursty loss and reordering on the telemetry link", _f14),
+    "F15": ("replay: a recorded SIL run into a fresh flight computer, at any speed", _f15),
+}
+
+
+def run_link_case(case_id: str) -> dict[str, Any]:
+    """Run a link scenario's oracle: ``{id, title, passed, checks}``."""
+    title, oracle = LINK_CASES[case_id]
+    checks = oracle()
+    return {"id": case_id, "title": title, "passed": all(c.passed for c in checks),
+            "checks": [c.as_dict() for c in checks]}
