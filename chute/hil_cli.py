@@ -139,8 +139,7 @@ def _cmd_fsw_process(args: argparse.Namespace) -> int:
             problems.extend(exc.problems)
     if problems or core is None:
         raise ConfigError(problems)
-    options = FcOptions(real_time=args.real_time, watchdog_s=args.watchdog_s,
-                        system_id=args.system_id, signing_key=key,
+    options = FcOptions(real_time=args.real_time, signing_key=key,
                         max_run_s=args.max_run_s or 0.0, speed=args.speed,
                         start_clock_at_boot=args.clock_from_boot)
     if args.allow_system:

@@ -40,9 +40,6 @@ class FcOptions:
     """How the flight-computer process runs."""
 
     real_time: bool = False
-    watchdog_s: float = 0.2
-    system_id: int = 1
-    component_id: int = 161
     allowed_systems: frozenset[int] = frozenset({SIM_SYSTEM_ID, GCS_SYSTEM_ID})
     signing_key: bytes | None = None
     start_clock_at_boot: bool = False
@@ -66,11 +63,11 @@ def run_flight_computer(core: FlightComputer, sim_link: Link, gcs_link: Link | N
     Parameters
     ----------
     core : FlightComputer
-        The trigger behind MAVLink.
+        The trigger behind MAVLink (its system and component ids are the links').
     sim_link, gcs_link : Link
         Sensor side and ground side.
     options : FcOptions
-        Clock mode, identity, allow-list, signing.
+        Clock mode, allow-list, signing.
     tlog : TlogWriter, optional
         Log of every message in both directions.
     stop : object with ``requested``, optional
@@ -92,11 +89,12 @@ def run_flight_computer(core: FlightComputer, sim_link: Link, gcs_link: Link | N
     stamp = wall_stamp if options.real_time else lockstep_stamp
     allow_sim = AllowList(SIM_LINK_MESSAGES, options.allowed_systems)
     allow_gcs = AllowList(GCS_LINK_MESSAGES, options.allowed_systems)
-    sim = Endpoint(sim_link, Codec(options.system_id, options.component_id,
+    # the links speak as the core's identity (system and component of the trigger)
+    sim = Endpoint(sim_link, Codec(core.system_id, core.component_id,
                                    options.signing_key, link_id=0), allow_sim, tlog, stamp)
     gcs = None
     if gcs_link is not None:
-        gcs = Endpoint(gcs_link, Codec(options.system_id, options.component_id,
+        gcs = Endpoint(gcs_link, Codec(core.system_id, core.component_id,
                                        options.signing_key, link_id=1), allow_gcs, tlog, stamp)
     endpoints = [e for e in (sim, gcs) if e is not None]
 
