@@ -756,6 +756,9 @@ def build_parser() -> argparse.ArgumentParser:
     fd.add_argument("--json", action="store_true")
     fd.set_defaults(func=_cmd_fsw_design)
     add_hil_parsers(sub, _add_scenario_args)
+    from chute.gas_cli import add_gas_parsers
+
+    add_gas_parsers(sub)
     return p
 
 

@@ -84,7 +84,7 @@ UNIT_FAMILIES: dict[str, dict[str, float]] = {
     "acceleration": {"mps2": 1.0, "fps2": FT_M},
     "pressure": {"pa": 1.0, "mb": MB_PA, "psf": LBF_FT2_PA},
     "temperature": {"k": 1.0, "r": RANKINE_K},
-    "density": {"kg_m3": 1.0, "slug_ft3": SLUG_FT3_KG_M3},
+    "density": {"kg_m3": 1.0, "slug_ft3": SLUG_FT3_KG_M3, "g_cm3": 1000.0},
     "mass_per_area": {"kg_m2": 1.0, "slug_ft2": SLUG_FT2_KG_M2},
     "inverse_length": {"per_m": 1.0, "per_ft": PER_FT_PER_M},
     "angle": {"deg": math.pi / 180.0, "rad": 1.0},
