@@ -7,6 +7,13 @@ Read from ``configs/vehicles/*.toml``. Two drag forms:
 * C_D(Mach): ``mass_over_area_kg_m2`` (m/A) and ``cd_mach_table`` rows
   ``[Mach, C_D]`` starting at Mach 0, linear between rows. A run whose Mach
   leaves the table is rejected before it starts (see :func:`check_mach_range`).
+* ``drag = "cone"``: a sharp cone's forebody pressure drag from the
+  Taylor-Maccoll solver (:func:`sim.gas.cone.cone_drag_table`, perfect gas of
+  ``cone_gamma``) from ``cone_from_mach`` up, and the file's
+  ``cd_mach_table`` below it: the attached-shock solution does not exist at
+  low supersonic and subsonic speeds, so that part stays the user's to give.
+  ``cone_from_mach`` below the shock-attachment Mach of the half-angle is an
+  error naming that Mach.
 """
 
 from __future__ import annotations
@@ -85,6 +92,16 @@ _FIELDS = [
           description="rows [Mach, C_D], Mach from 0, C_D in (0, 10]"),
     Field("lift_to_drag", "dimensionless", -2.0, 2.0, required=False, default=0.0,
           description="L/D"),
+    Field("drag", "text", required=False, default="", choices=("", "constant", "table", "cone"),
+          description="drag model (default: constant or table, by the keys given)"),
+    Field("cone_half_angle", "angle", 0.0, 1.4, required=False, open_minimum=True,
+          description="sharp-cone half-angle, with drag = cone"),
+    Field("cone_gamma", "dimensionless", 1.0, 5.0 / 3.0, required=False, default=1.4,
+          open_minimum=True, description="ratio of specific heats for the cone table"),
+    Field("cone_from_mach", "dimensionless", 1.0, 50.0, required=False, open_minimum=True,
+          description="the cone table's first Mach (the file's table below it)"),
+    Field("cone_to_mach", "dimensionless", 1.0, 100.0, required=False, default=40.0,
+          open_minimum=True, description="the cone table's last Mach"),
     Field("description", "text", required=False, default=""),
 ]
 
@@ -115,6 +132,11 @@ def load_vehicle(name_or_path: str | Path) -> Vehicle:
     context = f"vehicle '{path.stem}' ({path})"
     problems: list[str] = []
     v = parse_table(load_toml(path), _FIELDS, context, problems)
+    if v.get("drag") == "cone" and not problems:
+        return _cone_vehicle(path.stem, v, context)
+    for key in ("cone_half_angle", "cone_from_mach"):
+        if v.get(key) is not None and v.get("drag") != "cone":
+            problems.append(f"{context}: {key}_* needs drag = \"cone\"")
     const = v.get("m_over_cda") is not None
     table = v.get("cd_mach_table") is not None or v.get("mass_over_area") is not None
     if not problems:
@@ -141,3 +163,46 @@ def load_vehicle(name_or_path: str | Path) -> Vehicle:
     mach, cd = v["cd_mach_table"]
     return Vehicle(path.stem, v["mass_over_area"], np.array(mach), np.array(cd),
                    v["lift_to_drag"], v["description"])
+
+
+def _cone_vehicle(name: str, v: dict, context: str) -> Vehicle:
+    """A vehicle whose C_D above ``cone_from_mach`` is the sharp cone's (module docstring)."""
+    from sim.gas.cone import attachment_mach, cone_drag_table
+
+    problems: list[str] = []
+    for key in ("cone_half_angle", "cone_from_mach", "mass_over_area", "cd_mach_table"):
+        if v.get(key) is None:
+            problems.append(f"{context}: drag = \"cone\" needs {key}"
+                            + ("" if key == "cd_mach_table" else "_<unit>")
+                            + (" (the rows below cone_from_mach)" if key == "cd_mach_table"
+                               else ""))
+    if v.get("m_over_cda") is not None:
+        problems.append(f"{context}: drag = \"cone\" takes mass_over_area_*, not m_over_cda_*")
+    if problems:
+        raise ConfigError(problems)
+    theta = float(v["cone_half_angle"])
+    gamma = float(v["cone_gamma"])
+    start = float(v["cone_from_mach"])
+    stop = float(v["cone_to_mach"])
+    m_att = attachment_mach(theta, gamma)
+    if start < m_att:
+        problems.append(f"{context}: cone_from_mach = {start:g} is below Mach {m_att:.4f}, "
+                        f"where the shock on a {np.degrees(theta):g} deg cone (gamma "
+                        f"{gamma:g}) detaches")
+    if stop <= start:
+        problems.append(f"{context}: cone_to_mach = {stop:g} must exceed cone_from_mach")
+    mach, cd = (np.array(x, dtype=float) for x in v["cd_mach_table"])
+    if mach[0] != 0.0:
+        problems.append(f"{context}: cd_mach_table must start at Mach 0")
+    # the file's rows run from Mach 0 to below cone_from_mach; the cone's first row, at
+    # cone_from_mach, closes the gap (linear between them)
+    low = mach < start
+    if np.any(~low):
+        problems.append(f"{context}: cd_mach_table rows above cone_from_mach = {start:g} "
+                        "would be replaced by the cone's: remove them")
+    if problems:
+        raise ConfigError(problems)
+    cone_mach, cone_cd = cone_drag_table(theta, gamma, start, stop)
+    return Vehicle(name, v["mass_over_area"], np.concatenate([mach[low], cone_mach]),
+                   np.concatenate([cd[low], cone_cd]), v["lift_to_drag"],
+                   v["description"] or f"sharp cone {np.degrees(theta):g} deg")

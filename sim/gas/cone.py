@@ -255,3 +255,54 @@ def perfect_counterpart(free: FreeStream, gamma: float) -> FreeStream:
     rho = p_pa / (g.gas_constant_j_kgk * t_k)
     gas = PerfectGas(f"perfect gamma={gamma:g}", gamma, g.gas_constant_j_kgk, t_k, rho)
     return free_stream(gas, p_pa, t_k, free.velocity * g.velocity_unit_mps)
+
+
+def _perfect_free_stream(mach: float, gamma: float) -> FreeStream:
+    """A perfect-gas free stream at Mach ``mach`` (Cp and p_c/p_inf depend on M, gamma only)."""
+    t_k, p_pa, r = 250.0, 1000.0, 287.05
+    gas = PerfectGas(f"gamma={gamma:g}", gamma, r, t_k, p_pa / (r * t_k))
+    return free_stream(gas, p_pa, t_k, mach * math.sqrt(gamma * r * t_k))
+
+
+def attachment_mach(half_angle_rad: float, gamma: float) -> float:
+    """The lowest Mach number at which a cone of this half-angle keeps its shock attached."""
+    def margin(mach: float) -> float:
+        return detachment_angle(_perfect_free_stream(mach, gamma)) - half_angle_rad
+
+    hi = 2.0
+    while margin(hi) < 0.0:
+        hi *= 2.0
+        if hi > 1e3:
+            raise ValueError("no attached shock at any Mach number for this half-angle")
+    return brentq(margin, 1.0005, hi, xtol=1e-10)
+
+
+_DRAG_CACHE: dict[tuple[float, float, float, float, int], tuple[list[float], list[float]]] = {}
+
+
+def cone_drag_table(half_angle_rad: float, gamma: float, from_mach: float, to_mach: float,
+                    points: int = 48) -> tuple[list[float], list[float]]:
+    """Sharp-cone forebody pressure drag C_D(Mach) on the base area (base drag excluded).
+
+    The pressure on a cone at zero incidence is uniform, so C_D = Cp_c. Machs
+    are spaced geometrically (C_D changes fastest near the attachment Mach).
+    """
+    key = (half_angle_rad, gamma, from_mach, to_mach, points)
+    if key not in _DRAG_CACHE:
+        ratio = (to_mach / from_mach) ** (1.0 / (points - 1))
+        machs = [from_mach * ratio ** j for j in range(points)]
+        machs[-1] = to_mach
+        cds = [float(solve_cone(_perfect_free_stream(m, gamma), half_angle_rad).as_dict()["cp"])
+               for m in machs]
+        _DRAG_CACHE[key] = (machs, cds)
+    machs, cds = _DRAG_CACHE[key]
+    return list(machs), list(cds)
+
+
+def modified_newtonian_cp(half_angle_rad: float, gamma: float, mach: float) -> float:
+    """Cp_max sin^2(theta): Cp_max behind a normal shock (Rayleigh pitot formula)."""
+    m2 = mach * mach
+    p02_p1 = ((gamma + 1.0) ** 2 * m2 / (4.0 * gamma * m2 - 2.0 * (gamma - 1.0))) ** (
+        gamma / (gamma - 1.0)) * (1.0 - gamma + 2.0 * gamma * m2) / (gamma + 1.0)
+    cp_max = (p02_p1 - 1.0) / (0.5 * gamma * m2)
+    return cp_max * math.sin(half_angle_rad) ** 2

@@ -11,6 +11,7 @@ in (ln rho, ln T, u, v) through a generic Rankine-Hugoniot root. Agreement to
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import pytest
@@ -196,3 +197,24 @@ def test_bad_free_streams_are_errors() -> None:
     for p, t in ((1000.0, -5.0), (0.0, 226.0), (float("nan"), 226.0)):
         with pytest.raises(ValueError, match="must be positive"):
             free_stream(gas, p, t, 7000.0)
+
+
+def test_cone_drag_table_is_the_surface_cp_and_beats_newtonian_limits() -> None:
+    from sim.gas.cone import attachment_mach, cone_drag_table, modified_newtonian_cp
+
+    theta = math.radians(20)
+    m_att = attachment_mach(theta, 1.4)
+    assert 1.2 < m_att < 1.22
+    # at the attachment Mach the shock sits at the detachment limit
+    assert math.degrees(detachment_angle(perfect_free_stream(m_att))) == pytest.approx(20.0,
+                                                                                      abs=1e-6)
+    machs, cds = cone_drag_table(theta, 1.4, 1.6, 40.0, points=12)
+    assert machs[0] == 1.6 and machs[-1] == 40.0
+    for m, cd in zip(machs, cds, strict=True):
+        assert cd == pytest.approx(solve_cone(perfect_free_stream(m), theta).as_dict()["cp"],
+                                   rel=1e-12)
+    # C_D falls toward the hypersonic limit; modified Newtonian (Cp_max sin^2) sits below it
+    assert all(a > b for a, b in itertools.pairwise(cds))
+    assert modified_newtonian_cp(theta, 1.4, 40.0) < cds[-1]
+    assert modified_newtonian_cp(theta, 1.4, 40.0) == pytest.approx(1.839 * math.sin(theta) ** 2,
+                                                                    rel=1e-3)
