@@ -387,10 +387,18 @@ def _cmd_run(args: argparse.Namespace) -> int:
             problems.append(f"--plot {plot}: is a directory")
         elif not plot.parent.exists():
             problems.append(f"--plot {plot}: directory {plot.parent} does not exist")
+    if args.plant == "jsbsim" and plot is not None:
+        problems.append("--plot needs the 3-DOF plant's history; it is not kept with "
+                        "--plant jsbsim")
     scenario = _scenario_from_args(args, problems)
     if problems or scenario is None:
         raise ConfigError(problems)
-    result = run(scenario, history=plot is not None)
+    if args.plant == "jsbsim":
+        from sim.closed_loop import run_jsbsim
+
+        result = run_jsbsim(scenario)
+    else:
+        result = run(scenario, history=plot is not None)
     if plot is not None:
         try:
             write_run_plot(result, plot)
@@ -401,6 +409,25 @@ def _cmd_run(args: argparse.Namespace) -> int:
     else:
         _print_run(result)
     return EXIT_OK if result.deployed and result.passed else EXIT_FAILED
+
+
+def _cmd_crosscheck(args: argparse.Namespace) -> int:
+    from sim.crosscheck import LIMITS, compare, default_cases
+
+    results = [compare(c) for c in default_cases()]
+    if args.json:
+        _print_json(results)
+    else:
+        print("3-DOF RK4 vs JSBSim 1.3.3 (AB4), same planet, atmosphere, vehicle and step; "
+              "limits: " + ", ".join(f"{k} {v:g}" for k, v in LIMITS.items()))
+        print(f"  {'case':<20} {'peak rel':>10} {'t_peak s':>9} {'V12 m/s':>9} "
+              f"{'t_M2 s':>9} {'V rel':>9} {'h m':>9}")
+        for r in results:
+            print(f"  {r['name']:<20} {r['peak_rel']:>10.2e} {r['peak_time_s']:>9.2e} "
+                  f"{r['velocity_at_12pct_mps']:>9.2e} {r['mach2_time_s']:>9.2e} "
+                  f"{r['velocity_rel']:>9.2e} {r['altitude_m']:>9.2e}  "
+                  f"{'pass' if r['passed'] else 'FAIL'}")
+    return EXIT_OK if all(r["passed"] for r in results) else EXIT_FAILED
 
 
 def _print_run(r: Any) -> None:
@@ -705,6 +732,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     rn = sub.add_parser("run", help="one closed-loop run: plant, IMU and flight software")
     _add_scenario_args(rn)
+    rn.add_argument("--plant", choices=("3dof", "jsbsim"), default="3dof",
+                    help="the project's 3-DOF (default) or JSBSim 1.3.3 on the same physics")
     rn.add_argument("--json", action="store_true")
     rn.add_argument("--plot", help="PNG: deceleration, held peak, threshold and mode")
     rn.set_defaults(func=_cmd_run)
@@ -756,6 +785,10 @@ def build_parser() -> argparse.ArgumentParser:
     fd.add_argument("--json", action="store_true")
     fd.set_defaults(func=_cmd_fsw_design)
     add_hil_parsers(sub, _add_scenario_args)
+    xc = sub.add_parser("crosscheck", help="the 3-DOF simulator against JSBSim, same physics")
+    xc.add_argument("backend", choices=("jsbsim",))
+    xc.add_argument("--json", action="store_true")
+    xc.set_defaults(func=_cmd_crosscheck)
     from chute.gas_cli import add_gas_parsers
 
     add_gas_parsers(sub)

@@ -209,6 +209,14 @@ def compiled_fly() -> Callable[..., FlightOutcome]:
     return compile_function(fly)
 
 
+def run_jsbsim(scenario: Scenario) -> RunResult:
+    """One closed-loop run with JSBSim as the plant (:func:`sim.jsbsim_plant.fly_with_jsbsim`)."""
+    from sim.jsbsim_plant import fly_with_jsbsim
+
+    out, log = fly_with_jsbsim(prepare(scenario))
+    return result_from_outcome(scenario, out, log)
+
+
 def run(scenario: Scenario, history: bool = False, compiled: bool = False) -> RunResult:
     """Fly one closed-loop run.
 

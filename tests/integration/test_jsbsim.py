@@ -1,0 +1,72 @@
+"""JSBSim 1.3.3 on identical physics: the cross-check, the closed loop, bad input."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from chute.cli import main
+from sim.closed_loop import run, run_jsbsim
+from sim.config import ConfigError
+from sim.crosscheck import LIMITS, CrossCase, compare, default_cases
+from sim.scenario import load_scenario
+
+
+@pytest.mark.parametrize("case", [CrossCase("J", -60.0, 100.0), CrossCase("G", -60.0, 1000.0),
+                                  CrossCase("us1962", -60.0, 100.0)],
+                         ids=lambda c: c.name)
+def test_crosscheck_cases_agree_within_the_limits(case: CrossCase) -> None:
+    r = compare(case)
+    assert r["passed"], r
+    # far inside the limits: the physics is the same, only the integrators differ
+    assert r["peak_rel"] < 1e-5 and r["altitude_m"] < 0.01
+
+
+@pytest.mark.slow
+def test_every_crosscheck_case(capfd: pytest.CaptureFixture[str]) -> None:
+    assert len(default_cases()) >= 20
+    assert main(["crosscheck", "jsbsim", "--json"]) == 0
+    rows = json.loads(capfd.readouterr().out)
+    assert len(rows) == len(default_cases()) and all(r["passed"] for r in rows)
+    assert {"name", "passed", *LIMITS} <= set(rows[0])
+
+
+@pytest.mark.parametrize("name", ["nominal", "F2", "F6"])
+def test_flight_software_with_the_jsbsim_plant_deploys_on_the_same_tick(name: str) -> None:
+    sc = load_scenario(name)
+    a, b = run(sc), run_jsbsim(sc)
+    assert b.deploy_tick is not None and abs(b.deploy_tick - a.deploy_tick) <= 1
+    assert b.deploy_velocity_mps == pytest.approx(a.deploy_velocity_mps, rel=1e-5)
+    assert [e["name"] for e in b.events] == [e["name"] for e in a.events]
+
+
+def test_run_plant_jsbsim_json_is_clean(capfd: pytest.CaptureFixture[str]) -> None:
+    assert main(["run", "--plant", "jsbsim", "--json"]) == 0
+    out = capfd.readouterr().out  # fd-level: JSBSim's own prints would land here
+    assert json.loads(out)["deploy_tick"] == 5423
+
+
+def test_jitter_is_not_representable(capfd: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(ConfigError, match="jitter"):
+        run_jsbsim(load_scenario("F11"))
+    assert main(["run", "--plant", "jsbsim", "--scenario", "F11"]) == 2
+    assert "cannot represent" in capfd.readouterr().err
+
+
+def test_wrong_jsbsim_version_is_named(monkeypatch: pytest.MonkeyPatch) -> None:
+    import jsbsim
+
+    from sim.jsbsim_plant import require_jsbsim
+
+    monkeypatch.setattr(jsbsim, "__version__", "1.2.0")
+    with pytest.raises(ConfigError, match=r"jsbsim==1\.3\.3; found 1\.2\.0"):
+        require_jsbsim()
+
+
+def test_flat_planet_is_refused_before_running() -> None:
+    from sim.jsbsim_plant import check_representable
+
+    p = load_scenario("nominal").case.params()._replace(flat_planet=True)
+    with pytest.raises(ConfigError, match="spherical planet"):
+        check_representable(p)
