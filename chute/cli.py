@@ -411,6 +411,46 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return EXIT_OK if result.deployed and result.passed else EXIT_FAILED
 
 
+def _cmd_aoa_study(args: argparse.Namespace) -> int:
+    from sim.aoa_study import study, write_plot
+
+    problems: list[str] = []
+    plot = Path(args.plot) if args.plot else None
+    if plot is not None:
+        if plot.suffix.lower() != ".png":
+            problems.append(f"--plot {plot}: the file name must end in .png")
+        elif not plot.parent.is_dir():
+            problems.append(f"--plot {plot}: directory {plot.parent} does not exist")
+    for a in args.amplitudes_deg:
+        if not 0.0 <= a <= 45.0:
+            problems.append(f"--amplitudes-deg {a:g} is out of range; allowed [0, 45] deg")
+    if not args.amplitudes_deg:
+        problems.append("--amplitudes-deg: give at least one amplitude")
+    if problems:
+        raise ConfigError(problems)
+    rows, runs = study(args.amplitudes_deg)
+    if plot is not None:
+        write_plot(runs, plot)
+    if args.json:
+        _print_json(rows)
+        return EXIT_OK
+    print("6-DOF (JSBSim) nominal entry, Apollo-like spherical cap (modified Newtonian), "
+          "reading = body-axis aerodynamic force / m")
+    print(f"  {'alpha0':>6} {'amp@pk':>7} {'amp@12%':>7} {'err@pk':>8} {'err@12%':>8} "
+          f"{'steady':>7} {'V_true':>8} {'V_bias':>8} {'V_nobias':>8} {'dV bias':>8} "
+          f"{'dV none':>8}")
+    for r in rows:
+        print(f"  {r['amplitude_deg']:>6g} {r['alpha_amplitude_at_peak_deg']:>7.2f} "
+              f"{r['alpha_amplitude_at_12pct_deg']:>7.2f} {r['reading_error_at_peak']:>+8.4%} "
+              f"{r['reading_error_at_12pct']:>+8.4%} {r['steady_reading_ratio'] - 1:>+7.2%} "
+              f"{r['deploy_velocity_true_drag_mps']:>8.2f} "
+              f"{r['deploy_velocity_reading_bias_mps']:>8.2f} "
+              f"{r['deploy_velocity_reading_no_bias_mps']:>8.2f} "
+              f"{r['deploy_velocity_error_bias']:>+8.3%} "
+              f"{r['deploy_velocity_error_no_bias']:>+8.3%}")
+    return EXIT_OK
+
+
 def _cmd_crosscheck(args: argparse.Namespace) -> int:
     from sim.crosscheck import LIMITS, compare, default_cases
 
@@ -785,6 +825,13 @@ def build_parser() -> argparse.ArgumentParser:
     fd.add_argument("--json", action="store_true")
     fd.set_defaults(func=_cmd_fsw_design)
     add_hil_parsers(sub, _add_scenario_args)
+    ao = sub.add_parser("aoa-study", help="6-DOF (JSBSim): what an axial accelerometer reads "
+                        "through an oscillating entry")
+    ao.add_argument("--amplitudes-deg", type=_float_list("--amplitudes-deg"),
+                    default=[0.0, 10.0, 20.0, 30.0])
+    ao.add_argument("--json", action="store_true")
+    ao.add_argument("--plot", help="PNG: angle of attack and reading / true drag")
+    ao.set_defaults(func=_cmd_aoa_study)
     xc = sub.add_parser("crosscheck", help="the 3-DOF simulator against JSBSim, same physics")
     xc.add_argument("backend", choices=("jsbsim",))
     xc.add_argument("--json", action="store_true")
