@@ -32,10 +32,10 @@ from typing import Any
 import numpy as np
 
 from sim.jsbsim_plant import (
-    _LBF,
+    LBF_N,
     JsbsimError,
-    _quiet_stdout,
     planet_xml,
+    quiet_stdout,
     require_jsbsim,
 )
 from sim.units import FT_M, SLUG_KG
@@ -193,7 +193,7 @@ def fly(amplitude_deg: float, cap: Capsule | None = None, rate_hz: float = 100.0
         alphas = [float(a) for a in np.arange(-60.0, 60.5, 1.0)]
         (root / "aircraft" / "aoa_capsule" / "aoa_capsule.xml").write_text(
             _capsule_xml(cap, alphas))
-        with _quiet_stdout():
+        with quiet_stdout():
             fdm = jsbsim.FGFDMExec(str(root), None)
             fdm.set_debug_level(0)
             fdm.set_aircraft_path("aircraft")
@@ -223,14 +223,13 @@ def fly(amplitude_deg: float, cap: Capsule | None = None, rate_hz: float = 100.0
                 out.velocity_mps.append(v)
                 out.alpha_deg.append(fdm["aero/alpha-deg"])
                 out.qbar_pa.append(fdm["aero/qbar-psf"] * 47.88025898)
-                out.reading_mps2.append(-fdm["forces/fbx-aero-lbs"] * _LBF / mass)
-                out.true_drag_mps2.append(fdm["forces/fwx-aero-lbs"] * _LBF / mass)
+                out.reading_mps2.append(-fdm["forces/fbx-aero-lbs"] * LBF_N / mass)
+                out.true_drag_mps2.append(fdm["forces/fwx-aero-lbs"] * LBF_N / mass)
             if h < 5000.0 or v < 300.0 or k > 200 * rate_hz:
                 break
             for _ in range(substeps):
                 fdm.run()
             k += 1
-    del params
     return out
 
 

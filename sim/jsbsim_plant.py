@@ -46,7 +46,7 @@ from sim.units import FT_M, LBF_FT2_PA, SLUG_KG
 
 REQUIRED_VERSION = "1.3.3"
 _SLUG_FT3 = SLUG_KG / FT_M ** 3  # kg/m^3 per slug/ft^3
-_LBF = LBF_FT2_PA * FT_M * FT_M  # N per lbf
+LBF_N = LBF_FT2_PA * FT_M * FT_M  # N per lbf
 _G_FT = 32.174049  # lbm -> slug: JSBSim reads <emptywt> in lbs at standard gravity
 
 
@@ -55,7 +55,7 @@ class JsbsimError(ConfigError):
 
 
 @contextlib.contextmanager
-def _quiet_stdout() -> Iterator[None]:
+def quiet_stdout() -> Iterator[None]:
     """Send file descriptor 1 to /dev/null: JSBSim's C++ side prints some load-time
     notices whatever its debug level, and they would corrupt ``--json`` output."""
     sys.stdout.flush()
@@ -264,7 +264,7 @@ class JsbsimPlant:
         (root / "planet.xml").write_text(planet_xml(self.params, self.top_altitude_m))
         (root / "aircraft" / "chute_capsule" / "chute_capsule.xml").write_text(
             aircraft_xml(self.params))
-        with _quiet_stdout():
+        with quiet_stdout():
             fdm = jsbsim.FGFDMExec(str(root), None)
             fdm.set_debug_level(0)
             fdm.set_aircraft_path("aircraft")
@@ -318,7 +318,7 @@ class JsbsimPlant:
         """Aerodynamic drag over mass in this frame (what an axial accelerometer senses)."""
         f = self._fdm
         # wind-axis x force: JSBSim reports the drag as positive
-        return f["forces/fwx-aero-lbs"] * _LBF / (f["inertia/mass-slugs"] * SLUG_KG)
+        return f["forces/fwx-aero-lbs"] * LBF_N / (f["inertia/mass-slugs"] * SLUG_KG)
 
     def mach(self) -> float:
         """V / a(h) with our speed of sound."""
@@ -327,7 +327,7 @@ class JsbsimPlant:
     def lift_per_mass_mps2(self) -> float:
         """Aerodynamic lift over mass in this frame (wind-axis z force, up positive)."""
         f = self._fdm
-        return -f["forces/fwz-aero-lbs"] * _LBF / (f["inertia/mass-slugs"] * SLUG_KG)
+        return -f["forces/fwz-aero-lbs"] * LBF_N / (f["inertia/mass-slugs"] * SLUG_KG)
 
 
 def fly_with_jsbsim(setup: Any) -> tuple[Any, np.ndarray]:
