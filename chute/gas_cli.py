@@ -5,44 +5,13 @@ from __future__ import annotations
 import argparse
 import json
 import math
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from chute.cli import _finite, _float_list
 from sim.config import ConfigError
 
 EXIT_OK = 0
-
-
-def _floats(name: str) -> Callable[[str], list[float]]:
-    def parse(text: str) -> list[float]:
-        out = []
-        for part in filter(None, (p.strip() for p in text.split(","))):
-            try:
-                x = float(part)
-            except ValueError:
-                raise argparse.ArgumentTypeError(f"{name}: {part!r} is not a number") from None
-            if not math.isfinite(x):
-                raise argparse.ArgumentTypeError(f"{name}: {part!r} is not finite")
-            out.append(x)
-        if not out:
-            raise argparse.ArgumentTypeError(f"{name}: no value given")
-        return out
-
-    return parse
-
-
-def _number(name: str) -> Callable[[str], float]:
-    def parse(text: str) -> float:
-        try:
-            x = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} = {text!r} is not a number") from None
-        if not math.isfinite(x):
-            raise argparse.ArgumentTypeError(f"{name} = {text!r} is not finite")
-        return x
-
-    return parse
 
 
 def _plot_target(path: str | None, problems: list[str]) -> Path | None:
@@ -83,6 +52,8 @@ def _cmd_cone(args: argparse.Namespace) -> int:
     for name, v in (("--pressure-pa", args.pressure_pa), ("--temperature-k", args.temperature_k)):
         if v is not None and v <= 0.0:
             problems.append(f"{name} = {v:g} must be positive")
+    if not args.half_angle_deg:
+        problems.append("--half-angle-deg: give at least one half-angle")
     for a in args.half_angle_deg:
         if not 0.0 < a < 89.0:
             problems.append(f"--half-angle-deg {a:g} is out of range; allowed (0, 89) deg")
@@ -202,6 +173,8 @@ def _cmd_mhd(args: argparse.Namespace) -> int:
     plot = _plot_target(args.plot, problems)
     if not args.eps > 0.0:
         problems.append(f"--eps = {args.eps:g} must be positive (eps = eta / (A delta^2))")
+    if not args.times:
+        problems.append("--times: give at least one time")
     for t in args.times:
         if t < 0.0:
             problems.append(f"--times {t:g}: times must be >= 0 (units 1/A)")
@@ -286,13 +259,13 @@ def add_gas_parsers(sub: Any) -> None:
     """``cone`` and ``mhd`` on the top-level subparsers."""
     cn = sub.add_parser("cone", help="equilibrium flow of an ideal dissociating gas over a cone")
     cn.add_argument("--gas", default="oxygen", help="oxygen, nitrogen (configs/gases) or perfect")
-    cn.add_argument("--gamma", type=_number("--gamma"), help="perfect gas: gamma (default 1.4)")
-    cn.add_argument("--mach", type=_number("--mach"), default=26.24)
-    cn.add_argument("--altitude-ft", type=_number("--altitude-ft"),
+    cn.add_argument("--gamma", type=_finite("--gamma"), help="perfect gas: gamma (default 1.4)")
+    cn.add_argument("--mach", type=_finite("--mach"), default=26.24)
+    cn.add_argument("--altitude-ft", type=_finite("--altitude-ft"),
                     help="free stream from US 1962 (default 100,000 ft)")
-    cn.add_argument("--pressure-pa", type=_number("--pressure-pa"))
-    cn.add_argument("--temperature-k", type=_number("--temperature-k"))
-    cn.add_argument("--half-angle-deg", type=_floats("--half-angle-deg"),
+    cn.add_argument("--pressure-pa", type=_finite("--pressure-pa"))
+    cn.add_argument("--temperature-k", type=_finite("--temperature-k"))
+    cn.add_argument("--half-angle-deg", type=_float_list("--half-angle-deg"),
                     default=[10.0, 20.0, 30.0, 40.0, 50.0, 60.0])
     cn.add_argument("--json", action="store_true")
     cn.add_argument("--plot", metavar="FILE.png")
@@ -300,10 +273,10 @@ def add_gas_parsers(sub: Any) -> None:
 
     mh = sub.add_parser("mhd", help="magnetic field in a stagnation-point flow (first note)")
     mh.add_argument("--profile", choices=("gaussian", "odd", "even"), required=True)
-    mh.add_argument("--eps", type=_number("--eps"), required=True,
+    mh.add_argument("--eps", type=_finite("--eps"), required=True,
                     help="eps = eta / (A delta^2)")
-    mh.add_argument("--times", type=_floats("--times"), required=True)
-    mh.add_argument("--x", type=_floats("--x"), help="points for H (default 0,0.5,1,2,3)")
+    mh.add_argument("--times", type=_float_list("--times"), required=True)
+    mh.add_argument("--x", type=_float_list("--x"), help="points for H (default 0,0.5,1,2,3)")
     mh.add_argument("--clark", action="store_true", help="Clark's reversed flow (A -> -A)")
     mh.add_argument("--json", action="store_true")
     mh.add_argument("--plot", metavar="FILE.png")

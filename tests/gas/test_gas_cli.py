@@ -53,6 +53,8 @@ def test_cone_perfect_gas_and_explicit_state(capsys: pytest.CaptureFixture[str])
     (["cone", "--gamma", "1.3"], "--gas perfect only"),
     (["cone", "--altitude-ft", "9e9"], "altitude"),
     (["mhd", "--profile", "odd", "--eps", "0", "--times", "1"], "must be positive"),
+    (["mhd", "--profile", "odd", "--eps", "0.2", "--times", ","], "at least one time"),
+    (["cone", "--half-angle-deg", ","], "at least one half-angle"),
     (["mhd", "--profile", "odd", "--eps", "0.2", "--times", "-1"], ">= 0"),
     (["mhd", "--profile", "even", "--eps", "0.2", "--times", "1", "--clark"], "odd"),
     (["mhd", "--profile", "odd", "--eps", "0.2", "--times", "1", "--plot", "x.pdf"], ".png"),
