@@ -59,6 +59,20 @@ def _check_out_dir(path: Path) -> None:
         raise ConfigError(f"--out {path}: exists and is not a directory")
 
 
+def _plot_target(path: str | None, problems: list[str]) -> Path | None:
+    """A --plot PNG path, checked (problems appended); None when not asked for."""
+    if path is None:
+        return None
+    p = Path(path)
+    if p.suffix.lower() != ".png":
+        problems.append(f"--plot {p}: the file name must end in .png")
+    elif p.is_dir():
+        problems.append(f"--plot {p}: is a directory")
+    elif not p.parent.is_dir():
+        problems.append(f"--plot {p}: directory {p.parent} does not exist")
+    return p
+
+
 # ------------------------------------------------------------------ paper
 
 
@@ -379,14 +393,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from sim.closed_loop import run, write_run_plot
 
     problems: list[str] = []
-    plot = Path(args.plot) if args.plot else None
-    if plot is not None:
-        if plot.suffix.lower() != ".png":
-            problems.append(f"--plot {plot}: the file name must end in .png")
-        elif plot.exists() and plot.is_dir():
-            problems.append(f"--plot {plot}: is a directory")
-        elif not plot.parent.exists():
-            problems.append(f"--plot {plot}: directory {plot.parent} does not exist")
+    plot = _plot_target(args.plot, problems)
     if args.plant == "jsbsim" and plot is not None:
         problems.append("--plot needs the 3-DOF plant's history; it is not kept with "
                         "--plant jsbsim")
@@ -415,12 +422,7 @@ def _cmd_aoa_study(args: argparse.Namespace) -> int:
     from sim.aoa_study import study, write_plot
 
     problems: list[str] = []
-    plot = Path(args.plot) if args.plot else None
-    if plot is not None:
-        if plot.suffix.lower() != ".png":
-            problems.append(f"--plot {plot}: the file name must end in .png")
-        elif not plot.parent.is_dir():
-            problems.append(f"--plot {plot}: directory {plot.parent} does not exist")
+    plot = _plot_target(args.plot, problems)
     for a in args.amplitudes_deg:
         if not 0.0 <= a <= 45.0:
             problems.append(f"--amplitudes-deg {a:g} is out of range; allowed [0, 45] deg")

@@ -8,23 +8,10 @@ import math
 from pathlib import Path
 from typing import Any
 
-from chute.cli import _finite, _float_list
+from chute.cli import _finite, _float_list, _plot_target
 from sim.config import ConfigError
 
 EXIT_OK = 0
-
-
-def _plot_target(path: str | None, problems: list[str]) -> Path | None:
-    if path is None:
-        return None
-    p = Path(path)
-    if p.suffix.lower() != ".png":
-        problems.append(f"--plot {p}: the file name must end in .png")
-    elif p.is_dir():
-        problems.append(f"--plot {p}: is a directory")
-    elif not p.parent.is_dir():
-        problems.append(f"--plot {p}: directory {p.parent} does not exist")
-    return p
 
 
 # ------------------------------------------------------------------ cone
