@@ -37,27 +37,27 @@ from sim.campaign.spec import load_campaign, run_scenario
 from sim.closed_loop import prepare
 from sim.dynamics import TrajectoryState, aero_conditions, rhs
 from sim.imu import imu_initial_state, imu_sample
-from sim.loop import FlightSetup
+from sim.loop import PreparedFlight
 
 _TICK = OUTCOME_COLUMNS.index("deploy_tick")
 _LAST = OUTCOME_COLUMNS.index("last_tick")
 
 
-def baseline_run(setup: FlightSetup) -> tuple[int, int]:
+def baseline_run(flight: PreparedFlight) -> tuple[int, int]:
     """(deploy tick, ticks flown) by solve_ivp + the trigger on its dense output."""
+    setup, tables, imu_faults, commands = flight
     p = setup.plant
     opts = setup.options
     rate = opts.sample_rate_hz
 
     def f(_t: float, y: np.ndarray) -> list[float]:
-        return list(rhs(TrajectoryState(*y), p))
+        return list(rhs(TrajectoryState(*y), p, tables))
 
     fsw = initial_state(setup.fsw)
     sensor = imu_initial_state()
     y0 = np.array(setup.initial)
     k = 0
     ci = 0
-    commands = setup.commands
     segment = 1000  # ticks per solve_ivp call (10 s at 100 Hz)
     while k <= opts.max_ticks:
         t0, t1 = k / rate, (k + segment) / rate
@@ -67,12 +67,12 @@ def baseline_run(setup: FlightSetup) -> tuple[int, int]:
         states = sol.sol(ticks / rate)
         for j, tick in enumerate(ticks):
             s = TrajectoryState(*states[:, j])
-            aero = aero_conditions(s, p)
+            aero = aero_conditions(s, p, tables)
             while ci < commands.shape[0] and commands[ci, 0] <= tick:
                 fsw, _ = handle_command(fsw, Command(int(tick), int(commands[ci, 1])),
                                         setup.fsw)
                 ci += 1
-            sensor, acc, valid, sat = imu_sample(setup.imu, sensor, int(tick),
+            sensor, acc, valid, sat = imu_sample(setup.imu, imu_faults, sensor, int(tick),
                                                  aero.drag_per_mass_mps2,
                                                  aero.lift_per_mass_mps2,
                                                  aero.dynamic_pressure_pa)

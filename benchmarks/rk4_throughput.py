@@ -23,15 +23,15 @@ _step = compile_function(rk4_step)
 
 
 @numba.njit
-def _run_compiled(state, dt, params, n):
+def _run_compiled(state, dt, params, tables, n):
     for _ in range(n):
-        state = _step(state, dt, params)
+        state = _step(state, dt, params, tables)
     return state
 
 
-def _run_interpreted(state, dt, params, n):
+def _run_interpreted(state, dt, params, tables, n):
     for _ in range(n):
-        state = rk4_step(state, dt, params)
+        state = rk4_step(state, dt, params, tables)
     return state
 
 
@@ -40,15 +40,15 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=5000, help="RK4 steps per timing (J -60 deg)")
     args = ap.parse_args()
     case = paper_case("J", -60.0)
-    params, s0 = case.params(), case.initial_state()
-    _run_compiled(s0, 0.01, params, 1)  # compile outside the timing
+    (params, tables), s0 = case.plant(), case.initial_state()
+    _run_compiled(s0, 0.01, params, tables, 1)  # compile outside the timing
     t0 = time.perf_counter()
-    a = _run_interpreted(s0, 0.01, params, args.steps)
+    a = _run_interpreted(s0, 0.01, params, tables, args.steps)
     t_py = time.perf_counter() - t0
     best = math.inf
     for _ in range(5):
         t0 = time.perf_counter()
-        b = _run_compiled(s0, 0.01, params, args.steps)
+        b = _run_compiled(s0, 0.01, params, tables, args.steps)
         best = min(best, time.perf_counter() - t0)
     print(f"interpreted: {args.steps / t_py:12.0f} steps/s (baseline)")
     print(f"compiled:    {args.steps / best:12.0f} steps/s")

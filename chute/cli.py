@@ -295,12 +295,12 @@ def _cmd_trajectory(args: argparse.Namespace) -> int:
             problems.extend(exc.problems)
     if problems or case is None or atm is None or vehicle is None:
         raise ConfigError(problems)
-    params = case.params()
-    traj = integrate_fixed(params, case.initial_state(), args.dt_s, args.max_time_s,
+    params, tables = case.plant()
+    traj = integrate_fixed(params, tables, case.initial_state(), args.dt_s, args.max_time_s,
                            stop_altitude_m=case.floor_altitude_m,
                            ceiling_altitude_m=case.atmosphere.max_altitude_m)
     heating = hyperflo_reference()
-    ev = find_events(traj, params, args.ratio, args.sample_rate_hz, heating)
+    ev = find_events(traj, params, tables, args.ratio, args.sample_rate_hz, heating)
 
     def point(p):
         if p is None:

@@ -152,14 +152,13 @@ def simulate(scenario: Scenario, endpoint: Endpoint, options: SimOptions,
     LockstepError
         No reply after ``max_resends`` re-sends (or none at all at start-up).
     """
-    setup = prepare(scenario)
+    setup, tables, imu_faults, commands = prepare(scenario)
     opts = setup.options
     body = setup.plant
     plant = body
     imu = setup.imu
     rate = opts.sample_rate_hz
     n_ch = setup.fsw.n_channels
-    commands = setup.commands
     stats = SimStats()
     sensor = imu_initial_state()
     state = setup.initial
@@ -178,9 +177,10 @@ def simulate(scenario: Scenario, endpoint: Endpoint, options: SimOptions,
         if not state_is_finite(state):
             end_reason = END_NUMERICAL
             break
-        aero = aero_conditions(state, plant)
-        sensed = sensed_conditions(state, plant, aero, k, opts)
-        sensor, acc, valid, sat = imu_sample(imu, sensor, k, sensed.drag_per_mass_mps2,
+        aero = aero_conditions(state, plant, tables)
+        sensed = sensed_conditions(state, plant, tables, aero, k, opts)
+        sensor, acc, valid, sat = imu_sample(imu, imu_faults, sensor, k,
+                                             sensed.drag_per_mass_mps2,
                                              sensed.lift_per_mass_mps2,
                                              sensed.dynamic_pressure_pa)
         if deploy_tick < 0 and aero.drag_per_mass_mps2 > true_peak:
@@ -216,7 +216,8 @@ def simulate(scenario: Scenario, endpoint: Endpoint, options: SimOptions,
         if stop >= 0:
             end_reason = stop
             break
-        state, plant, fill = advance_tick(state, body, plant, fill, k, deploy_tick, opts)
+        state, plant, fill = advance_tick(state, body, plant, tables, fill, k, deploy_tick,
+                                          opts)
         k += 1
     stats.ticks = k + 1
     stats.wall_s = time.monotonic() - wall0

@@ -189,7 +189,7 @@ def fly(amplitude_deg: float, cap: Capsule | None = None, rate_hz: float = 100.0
     with tempfile.TemporaryDirectory(prefix="chute-aoa-") as tmp:
         root = Path(tmp)
         (root / "aircraft" / "aoa_capsule").mkdir(parents=True)
-        (root / "planet.xml").write_text(planet_xml(params, s0.altitude_m))
+        (root / "planet.xml").write_text(planet_xml(params, case.tables(), s0.altitude_m))
         alphas = [float(a) for a in np.arange(-60.0, 60.5, 1.0)]
         (root / "aircraft" / "aoa_capsule" / "aoa_capsule.xml").write_text(
             _capsule_xml(cap, alphas))

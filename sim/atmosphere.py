@@ -51,10 +51,14 @@ class AtmosphereKind(IntEnum):
 
 
 class AtmosphereModel(NamedTuple):
-    """Numbers of one atmosphere model, SI. Unused fields hold placeholders.
+    """Numbers of one atmosphere model, SI: scalars only. Unused fields hold 0.
 
-    All array fields are 1-D float64 arrays so that every kind has the same
-    compiled type.
+    A layered or tabulated model's rows live in a flat float64 array beside it
+    (:attr:`Atmosphere.table`, or a plant's packed tables), ``table_rows`` rows
+    of :data:`TABLE_WIDTH` values from ``table_offset``: layered (base
+    geopotential m, base temperature K, lapse K/m, base pressure Pa); tabulated
+    (altitude m, ln density, ln pressure, temperature K). Keeping arrays out of
+    the NamedTuple is what makes a compiled call on it cheap (docs/campaigns.md).
     """
 
     kind: int
@@ -74,21 +78,16 @@ class AtmosphereModel(NamedTuple):
     polytropic_exponent: float
     tropopause_altitude_m: float
     geopotential_radius_m: float
-    layer_base_geopotential_m: np.ndarray
-    layer_base_temperature_k: np.ndarray
-    layer_lapse_k_per_m: np.ndarray
-    layer_base_pressure_pa: np.ndarray
-    table_altitude_m: np.ndarray
-    table_log_density: np.ndarray
-    table_log_pressure: np.ndarray
-    table_temperature_k: np.ndarray
+    table_offset: int
+    table_rows: int
 
 
-_PLACEHOLDER = np.zeros(1)
+#: Values per row of a layered or tabulated model's table.
+TABLE_WIDTH = 4
 
 
 def atmosphere_state(
-    model: AtmosphereModel, altitude_m: float
+    model: AtmosphereModel, tables: np.ndarray, altitude_m: float
 ) -> tuple[float, float, float, float]:
     """Density, pressure, temperature and speed of sound at a geometric altitude.
 
@@ -101,6 +100,9 @@ def atmosphere_state(
     ----------
     model : AtmosphereModel
         The model.
+    tables : numpy.ndarray
+        Flat float64 array holding the model's rows at ``model.table_offset``
+        (any array, e.g. ``Atmosphere.table``, for the kinds without rows).
     altitude_m : float
         Geometric altitude above the reference surface, m.
 
@@ -129,50 +131,48 @@ def atmosphere_state(
     elif kind == 2:
         r0 = model.geopotential_radius_m
         geopotential = r0 * altitude_m / (r0 + altitude_m)
-        bases = model.layer_base_geopotential_m
+        off = model.table_offset
         i = 0
-        for j in range(1, bases.shape[0]):
-            if geopotential >= bases[j]:
+        for j in range(1, model.table_rows):
+            if geopotential >= tables[off + 4 * j]:
                 i = j
-        base_t = float(model.layer_base_temperature_k[i])
-        lapse = float(model.layer_lapse_k_per_m[i])
-        dh = geopotential - float(bases[i])
+        row = off + 4 * i
+        base_t = float(tables[row + 1])
+        lapse = float(tables[row + 2])
+        dh = geopotential - float(tables[row])
         temperature = base_t + lapse * dh
         if lapse == 0.0:
-            pressure = float(model.layer_base_pressure_pa[i]) * math.exp(
+            pressure = float(tables[row + 3]) * math.exp(
                 -model.gravity_mps2 * dh / (r_gas * base_t)
             )
         else:
-            pressure = float(model.layer_base_pressure_pa[i]) * (base_t / temperature) ** (
+            pressure = float(tables[row + 3]) * (base_t / temperature) ** (
                 model.gravity_mps2 / (r_gas * lapse)
             )
         density = pressure / (r_gas * temperature)
     else:
-        alt = model.table_altitude_m
-        n = alt.shape[0]
+        off = model.table_offset
         lo = 0
-        hi = n - 1
+        hi = model.table_rows - 1
         # bisection: the segment [lo, lo+1] that holds the altitude (end
         # segments extended outside the table)
         while hi - lo > 1:
             mid = (lo + hi) // 2
-            if altitude_m >= alt[mid]:
+            if altitude_m >= tables[off + 4 * mid]:
                 lo = mid
             else:
                 hi = mid
-        h0 = float(alt[lo])
-        w = (altitude_m - h0) / (float(alt[hi]) - h0)
+        a = off + 4 * lo
+        b = off + 4 * hi
+        h0 = float(tables[a])
+        w = (altitude_m - h0) / (float(tables[b]) - h0)
         density = math.exp(
-            float(model.table_log_density[lo])
-            + w * (float(model.table_log_density[hi]) - float(model.table_log_density[lo]))
+            float(tables[a + 1]) + w * (float(tables[b + 1]) - float(tables[a + 1]))
         )
         pressure = math.exp(
-            float(model.table_log_pressure[lo])
-            + w * (float(model.table_log_pressure[hi]) - float(model.table_log_pressure[lo]))
+            float(tables[a + 2]) + w * (float(tables[b + 2]) - float(tables[a + 2]))
         )
-        temperature = float(model.table_temperature_k[lo]) + w * (
-            float(model.table_temperature_k[hi]) - float(model.table_temperature_k[lo])
-        )
+        temperature = float(tables[a + 3]) + w * (float(tables[b + 3]) - float(tables[a + 3]))
     sound_speed = math.sqrt(model.gamma * r_gas * temperature)
     return density, pressure, temperature, sound_speed
 
@@ -187,6 +187,9 @@ class Atmosphere:
         Registry name (``"G"``, ``"G-exp"``, ``"us1962"``).
     model : AtmosphereModel
         The numbers, SI.
+    table : numpy.ndarray
+        The model's rows, flat (see :class:`AtmosphereModel`); empty for the
+        exponential and two-layer kinds.
     planet : Planet
         The planet it belongs to.
     min_altitude_m, max_altitude_m : float
@@ -202,6 +205,7 @@ class Atmosphere:
     planet: Planet
     min_altitude_m: float
     max_altitude_m: float
+    table: np.ndarray = field(default_factory=lambda: np.zeros(0))
     description: str = ""
     source: str = ""
     printed: dict[str, float] = field(default_factory=dict)
@@ -234,7 +238,7 @@ class Atmosphere:
     def state(self, altitude_m: float) -> tuple[float, float, float, float]:
         """Checked (density kg/m^3, pressure Pa, temperature K, sound speed m/s)."""
         self.check_altitude(altitude_m)
-        return atmosphere_state(self.model, float(altitude_m))
+        return atmosphere_state(self.model, self.table, float(altitude_m))
 
     def density(self, altitude_m: float) -> float:
         """Density, kg/m^3, at a geometric altitude in m."""
@@ -393,13 +397,14 @@ def _atmosphere_from_file(path: Path, name: str) -> Atmosphere:
         "layered": _build_layered,
         "tabulated": _build_tabulated,
     }[kind]
-    model, lo, hi = builder(values, planet, path, context)
+    model, table, lo, hi = builder(values, planet, path, context)
     return Atmosphere(
         name=name,
         model=model,
         planet=planet,
         min_altitude_m=lo,
         max_altitude_m=hi,
+        table=table,
         description=values["description"],
         source=values["source"],
         printed={str(k): float(v) for k, v in printed.items()},
@@ -417,10 +422,7 @@ def _blank(kind: int, r_gas: float, gamma: float, g: float) -> dict[str, Any]:
         surface_temperature_k=0.0, surface_pressure_pa=0.0, surface_density_kg_m3=0.0,
         lapse_rate_k_per_m=0.0, polytropic_exponent=0.0, tropopause_altitude_m=0.0,
         geopotential_radius_m=0.0,
-        layer_base_geopotential_m=_PLACEHOLDER, layer_base_temperature_k=_PLACEHOLDER,
-        layer_lapse_k_per_m=_PLACEHOLDER, layer_base_pressure_pa=_PLACEHOLDER,
-        table_altitude_m=_PLACEHOLDER, table_log_density=_PLACEHOLDER,
-        table_log_pressure=_PLACEHOLDER, table_temperature_k=_PLACEHOLDER,
+        table_offset=0, table_rows=0,
     )
 
 
@@ -457,12 +459,12 @@ def exponential_model(
 
 def _build_exponential(
     values: dict[str, Any], planet: Planet, path: Path, context: str
-) -> tuple[AtmosphereModel, float, float]:
+) -> tuple[AtmosphereModel, np.ndarray, float, float]:
     model = exponential_model(
         values["surface_density"], values["beta"], _gas_constant(values), values["gamma"],
         planet.surface_gravity_mps2,
     )
-    return model, 0.0, values["max_altitude"]
+    return model, np.zeros(0), 0.0, values["max_altitude"]
 
 
 def two_layer_model(
@@ -529,7 +531,7 @@ def two_layer_model(
 
 def _build_two_layer(
     values: dict[str, Any], planet: Planet, path: Path, context: str
-) -> tuple[AtmosphereModel, float, float]:
+) -> tuple[AtmosphereModel, np.ndarray, float, float]:
     try:
         model = two_layer_model(
             values["surface_pressure"], values["surface_temperature"],
@@ -538,7 +540,7 @@ def _build_two_layer(
         )
     except ConfigError as exc:
         raise ConfigError([f"{context}: {p}" for p in exc.problems]) from None
-    return model, 0.0, values["max_altitude"]
+    return model, np.zeros(0), 0.0, values["max_altitude"]
 
 
 def artificial_exponential(atmosphere: Atmosphere) -> Atmosphere:
@@ -572,7 +574,7 @@ def artificial_exponential(atmosphere: Atmosphere) -> Atmosphere:
 
 def _build_layered(
     values: dict[str, Any], planet: Planet, path: Path, context: str
-) -> tuple[AtmosphereModel, float, float]:
+) -> tuple[AtmosphereModel, np.ndarray, float, float]:
     rows_km, lapses_k_per_km = values["layers_geopotential_km_lapse_k_per_km"]
     if rows_km[0] != 0.0:
         raise ConfigError(f"{context}: the first layer must start at 0 km geopotential")
@@ -603,15 +605,13 @@ def _build_layered(
     d = _blank(2, r_gas, values["gamma"], g)
     d.update(
         geopotential_radius_m=r0,
-        layer_base_geopotential_m=bases,
-        layer_base_temperature_k=temps,
-        layer_lapse_k_per_m=lapses,
-        layer_base_pressure_pa=press,
+        table_rows=int(bases.size),
         surface_temperature_k=float(temps[0]),
         surface_pressure_pa=float(press[0]),
     )
     top_geometric = r0 * top_m / (r0 - top_m)
-    return AtmosphereModel(**d), 0.0, top_geometric
+    table = np.column_stack([bases, temps, lapses, press]).ravel()
+    return AtmosphereModel(**d), table, 0.0, top_geometric
 
 
 _CSV_COLUMNS = {
@@ -700,15 +700,12 @@ def read_profile_csv(path: Path) -> dict[str, np.ndarray]:
 
 def _build_tabulated(
     values: dict[str, Any], planet: Planet, path: Path, context: str
-) -> tuple[AtmosphereModel, float, float]:
+) -> tuple[AtmosphereModel, np.ndarray, float, float]:
     csv_path = (path.parent / values["profile_csv"]).resolve()
     prof = read_profile_csv(csv_path)
     d = _blank(3, _gas_constant(values), values["gamma"], planet.surface_gravity_mps2)
-    d.update(
-        table_altitude_m=prof["altitude_m"],
-        table_log_density=np.log(prof["density_kg_m3"]),
-        table_log_pressure=np.log(prof["pressure_pa"]),
-        table_temperature_k=prof["temperature_k"],
-    )
-    return (AtmosphereModel(**d), float(prof["altitude_m"][0]),
+    d.update(table_rows=int(prof["altitude_m"].size))
+    table = np.column_stack([prof["altitude_m"], np.log(prof["density_kg_m3"]),
+                             np.log(prof["pressure_pa"]), prof["temperature_k"]]).ravel()
+    return (AtmosphereModel(**d), table, float(prof["altitude_m"][0]),
             float(prof["altitude_m"][-1]))

@@ -39,7 +39,7 @@ from flightsw.trigger import (
 )
 from sim.dynamics import DynamicsParams
 from sim.heating import HeatingReference, hyperflo_reference
-from sim.imu import FaultInjection, ImuModel, imu_params
+from sim.imu import FaultInjection, ImuModel, imu_faults, imu_params
 from sim.jit import compile_function
 from sim.loop import (
     END_REASONS,
@@ -48,6 +48,7 @@ from sim.loop import (
     FlightOptions,
     FlightOutcome,
     FlightSetup,
+    PreparedFlight,
     fly,
 )
 from sim.scenario import Scenario
@@ -72,9 +73,9 @@ def reference_peak(scenario: Scenario) -> ReferencePeak:
     rate = scenario.fsw.sample_rate_hz
     n = scenario.rk4_substeps
     params = _plant_params(scenario)
-    traj = integrate_fixed(params, scenario.case.initial_state(), 1.0 / (rate * n),
-                           scenario.max_time_s, stop_altitude_m=scenario.case.floor_altitude_m,
-                           stop_after_ratio=0.05,
+    traj = integrate_fixed(params, scenario.case.tables(), scenario.case.initial_state(),
+                           1.0 / (rate * n), scenario.max_time_s,
+                           stop_altitude_m=scenario.case.floor_altitude_m, stop_after_ratio=0.05,
                            ceiling_altitude_m=scenario.case.atmosphere.max_altitude_m)
     decel = traj.sensed_decel_mps2[::n]
     k = int(np.argmax(decel))
@@ -163,7 +164,7 @@ class RunResult:
         return d
 
 
-def prepare(scenario: Scenario, ref: ReferencePeak | None = None) -> FlightSetup:
+def prepare(scenario: Scenario, ref: ReferencePeak | None = None) -> PreparedFlight:
     """Everything :func:`sim.loop.fly` needs for a scenario (the reference peak is
     computed here if the scenario needs it and none is given)."""
     if ref is None and needs_reference(scenario):
@@ -188,11 +189,11 @@ def prepare(scenario: Scenario, ref: ReferencePeak | None = None) -> FlightSetup
         heating_reference_velocity_mps=heat_ref.velocity_mps)
     commands = sorted(((round(t * rate), int(c)) for t, c in scenario.commands),
                       key=lambda x: x[0])
-    return FlightSetup(
-        plant=_plant_params(scenario), initial=case.initial_state(),
-        imu=imu_params(build_imu(scenario, ref), scenario.seed, scenario.run),
-        fsw=p, options=options,
-        commands=np.array(commands, dtype=np.int64).reshape(len(commands), 2))
+    imu = build_imu(scenario, ref)
+    setup = FlightSetup(plant=_plant_params(scenario), initial=case.initial_state(),
+                        imu=imu_params(imu, scenario.seed, scenario.run), fsw=p, options=options)
+    return PreparedFlight(setup, case.tables(), imu_faults(imu),
+                  np.array(commands, dtype=np.int64).reshape(len(commands), 2))
 
 
 _HEAT_REF: list[HeatingReference] = []
@@ -234,13 +235,13 @@ def run(scenario: Scenario, history: bool = False, compiled: bool = False) -> Ru
     -------
     RunResult
     """
-    setup = prepare(scenario)
-    opts = setup.options
+    flight = prepare(scenario)
+    opts = flight.setup.options
     rows = opts.max_ticks + 1 if history else 0
     hist = np.zeros((rows, len(HISTORY_COLUMNS)))
     # at most one event row per tick and per command
-    log = np.zeros((opts.max_ticks + 2 + setup.commands.shape[0], len(EVENT_COLUMNS)))
-    out = (compiled_fly() if compiled else fly)(setup, hist, log)
+    log = np.zeros((opts.max_ticks + 2 + flight.commands.shape[0], len(EVENT_COLUMNS)))
+    out = (compiled_fly() if compiled else fly)(*flight, hist, log)
     return result_from_outcome(scenario, out, log, hist if history else None)
 
 

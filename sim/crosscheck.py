@@ -72,33 +72,34 @@ def _entry(case: CrossCase) -> EntryCase:
 def fly_3dof(case: CrossCase) -> Flight:
     """The project's RK4 at 1/rate."""
     entry = _entry(case)
-    p = entry.params()
+    p, tables = entry.plant()
     s = entry.initial_state()
     dt = 1.0 / case.rate_hz
     out = Flight()
     k = 0
     while True:
-        a = aero_conditions(s, p)
+        a = aero_conditions(s, p, tables)
         _record(out, k * dt, s, a.drag_per_mass_mps2, a.mach)
         if a.mach < STOP_MACH or s.altitude_m <= entry.floor_altitude_m or k > 10_000_000:
             return out
-        s = rk4_step(s, dt, p)
+        s = rk4_step(s, dt, p, tables)
         k += 1
 
 
 def fly_jsbsim(case: CrossCase) -> Flight:
     """JSBSim at 1/rate on the same physics."""
     entry = _entry(case)
-    p = entry.params()
+    p, tables = entry.plant()
     s0 = entry.initial_state()
-    plant = JsbsimPlant(p, s0, 1.0 / case.rate_hz, s0.altitude_m)
+    plant = JsbsimPlant(p, tables, s0, 1.0 / case.rate_hz, s0.altitude_m)
     out = Flight()
     try:
         k = 0
         while True:
             s = plant.state()
-            d = plant.drag_per_mass_mps2() if k else aero_conditions(s0, p).drag_per_mass_mps2
-            m = plant.mach() if k else aero_conditions(s0, p).mach
+            a0 = aero_conditions(s0, p, tables)
+            d = plant.drag_per_mass_mps2() if k else a0.drag_per_mass_mps2
+            m = plant.mach() if k else a0.mach
             _record(out, k / case.rate_hz, s, d, m)
             if m < STOP_MACH or s.altitude_m <= entry.floor_altitude_m or k > 10_000_000:
                 return out

@@ -62,13 +62,14 @@ class DynamicsParams(NamedTuple):
         Drop curvature terms.
     mass_over_area_kg_m2 : float
         m/A, or m/(C_D A) when the C_D table is the single value 1.
-    cd_mach, cd_values : numpy.ndarray
-        C_D(Mach) table, linear between points, end values held outside it
-        (runs are range-checked before they start).
+    cd_offset, cd_rows : int
+        Where the C_D(Mach) table lies in the plant's flat ``tables`` array:
+        ``cd_rows`` (Mach, C_D) pairs from ``cd_offset``, linear between points,
+        end values held outside it (runs are range-checked before they start).
     lift_to_drag : float
         L/D.
     atmosphere : AtmosphereModel
-        The atmosphere.
+        The atmosphere (its rows, if any, also in ``tables``).
     density_scale : float
         Multiplies the atmosphere's density (dispersions off the design set);
         temperature and sound speed are unchanged.
@@ -82,8 +83,8 @@ class DynamicsParams(NamedTuple):
     gravity_model: int
     flat_planet: bool
     mass_over_area_kg_m2: float
-    cd_mach: np.ndarray
-    cd_values: np.ndarray
+    cd_offset: int
+    cd_rows: int
     lift_to_drag: float
     atmosphere: AtmosphereModel
     density_scale: float = 1.0
@@ -97,25 +98,61 @@ def with_canopy(params: DynamicsParams, canopy_cda_over_mass_m2_kg: float) -> Dy
     """
     return DynamicsParams(
         params.planet_radius_m, params.surface_gravity_mps2, params.gravity_model,
-        params.flat_planet, params.mass_over_area_kg_m2, params.cd_mach, params.cd_values,
+        params.flat_planet, params.mass_over_area_kg_m2, params.cd_offset, params.cd_rows,
         params.lift_to_drag, params.atmosphere, params.density_scale,
         canopy_cda_over_mass_m2_kg)
 
 
-def drag_coefficient(params: DynamicsParams, mach: float) -> float:
-    """C_D at a Mach number by linear interpolation in the vehicle's table."""
-    xs = params.cd_mach
-    ys = params.cd_values
-    n = xs.shape[0]
-    if n == 1 or mach <= xs[0]:
-        return float(ys[0])
-    if mach >= xs[n - 1]:
-        return float(ys[n - 1])
+def drag_coefficient(params: DynamicsParams, tables: np.ndarray, mach: float) -> float:
+    """C_D at a Mach number by linear interpolation in the vehicle's table.
+
+    Parameters
+    ----------
+    params : DynamicsParams
+        Holds where the table lies (``cd_offset``, ``cd_rows``).
+    tables : numpy.ndarray
+        The plant's flat tables (:func:`plant_tables`).
+    mach : float
+        Mach number.
+    """
+    off = params.cd_offset
+    n = params.cd_rows
+    if n == 1 or mach <= tables[off]:
+        return float(tables[off + 1])
+    if mach >= tables[off + 2 * (n - 1)]:
+        return float(tables[off + 2 * (n - 1) + 1])
     i = 0
-    while mach >= xs[i + 1]:
+    while mach >= tables[off + 2 * (i + 1)]:
         i += 1
-    w = (mach - float(xs[i])) / (float(xs[i + 1]) - float(xs[i]))
-    return float(ys[i]) + w * (float(ys[i + 1]) - float(ys[i]))
+    x0 = float(tables[off + 2 * i])
+    y0 = float(tables[off + 2 * i + 1])
+    x1 = float(tables[off + 2 * i + 2])
+    y1 = float(tables[off + 2 * i + 3])
+    w = (mach - x0) / (x1 - x0)
+    return y0 + w * (y1 - y0)
+
+
+def plant_tables(atmosphere_table: np.ndarray, cd_mach: np.ndarray,
+                 cd_values: np.ndarray) -> tuple[np.ndarray, int, int]:
+    """Pack a plant's tables into one flat float64 array.
+
+    The atmosphere's rows come first (so its ``table_offset`` 0 holds), then the
+    C_D(Mach) table as (Mach, C_D) pairs.
+
+    Returns
+    -------
+    (tables, cd_offset, cd_rows)
+    """
+    cd = np.column_stack([np.asarray(cd_mach, dtype=np.float64),
+                          np.asarray(cd_values, dtype=np.float64)]).ravel()
+    tables = np.ascontiguousarray(np.concatenate([np.asarray(atmosphere_table, np.float64), cd]))
+    return tables, int(np.asarray(atmosphere_table).size), int(np.asarray(cd_mach).size)
+
+
+def cd_table(params: DynamicsParams, tables: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The C_D(Mach) table of a plant as (Mach, C_D) arrays."""
+    pairs = tables[params.cd_offset:params.cd_offset + 2 * params.cd_rows].reshape(-1, 2)
+    return pairs[:, 0].copy(), pairs[:, 1].copy()
 
 
 def gravity(params: DynamicsParams, altitude_m: float) -> float:
@@ -139,7 +176,8 @@ class AeroConditions(NamedTuple):
     sound_speed_mps: float
 
 
-def aero_conditions(state: TrajectoryState, params: DynamicsParams) -> AeroConditions:
+def aero_conditions(state: TrajectoryState, params: DynamicsParams,
+                    tables: np.ndarray) -> AeroConditions:
     """Drag and lift per unit mass, Mach, dynamic pressure, density and sound speed.
 
     The drag per unit mass D/m is what an axial accelerometer on a non-lifting
@@ -151,24 +189,27 @@ def aero_conditions(state: TrajectoryState, params: DynamicsParams) -> AeroCondi
         Current state, SI.
     params : DynamicsParams
         Vehicle, planet and atmosphere.
+    tables : numpy.ndarray
+        The plant's flat tables (atmosphere rows, C_D table).
     """
-    density, _, _, sound_speed = atmosphere_state(params.atmosphere, state.altitude_m)
+    density, _, _, sound_speed = atmosphere_state(params.atmosphere, tables, state.altitude_m)
     density = density * params.density_scale
     v = state.velocity_mps
     q = 0.5 * density * v * v
     mach = v / sound_speed
-    body = q * drag_coefficient(params, mach) / params.mass_over_area_kg_m2
+    body = q * drag_coefficient(params, tables, mach) / params.mass_over_area_kg_m2
     # lift is the body's (L/D) D; the canopy adds drag only
     drag = body + q * params.parachute_cda_over_mass_m2_kg
     return AeroConditions(drag, params.lift_to_drag * body, mach, q, density, sound_speed)
 
 
-def sensed_deceleration(state: TrajectoryState, params: DynamicsParams) -> float:
+def sensed_deceleration(state: TrajectoryState, params: DynamicsParams,
+                        tables: np.ndarray) -> float:
     """Axial specific force D/m, m/s^2 (positive while decelerating)."""
-    return aero_conditions(state, params).drag_per_mass_mps2
+    return aero_conditions(state, params, tables).drag_per_mass_mps2
 
 
-def rhs(state: TrajectoryState, params: DynamicsParams) -> TrajectoryState:
+def rhs(state: TrajectoryState, params: DynamicsParams, tables: np.ndarray) -> TrajectoryState:
     """Time derivative of the state (equations in the module docstring).
 
     Parameters
@@ -177,13 +218,15 @@ def rhs(state: TrajectoryState, params: DynamicsParams) -> TrajectoryState:
         V (m/s), gamma (rad), h (m), x (m).
     params : DynamicsParams
         Model.
+    tables : numpy.ndarray
+        The plant's flat tables.
 
     Returns
     -------
     TrajectoryState
         (dV/dt m/s^2, dgamma/dt rad/s, dh/dt m/s, dx/dt m/s).
     """
-    aero = aero_conditions(state, params)
+    aero = aero_conditions(state, params, tables)
     v = state.velocity_mps
     sin_g = math.sin(state.flight_path_angle_rad)
     cos_g = math.cos(state.flight_path_angle_rad)
@@ -212,7 +255,8 @@ def advance(state: TrajectoryState, rate: TrajectoryState, dt_s: float) -> Traje
     )
 
 
-def rk4_step(state: TrajectoryState, dt_s: float, params: DynamicsParams) -> TrajectoryState:
+def rk4_step(state: TrajectoryState, dt_s: float, params: DynamicsParams,
+             tables: np.ndarray) -> TrajectoryState:
     """One classical fourth-order Runge-Kutta step.
 
     Parameters
@@ -223,6 +267,8 @@ def rk4_step(state: TrajectoryState, dt_s: float, params: DynamicsParams) -> Tra
         Step, s.
     params : DynamicsParams
         Model.
+    tables : numpy.ndarray
+        The plant's flat tables.
 
     Returns
     -------
@@ -230,10 +276,10 @@ def rk4_step(state: TrajectoryState, dt_s: float, params: DynamicsParams) -> Tra
         State at t + dt.
     """
     h2 = 0.5 * dt_s
-    k1 = rhs(state, params)
-    k2 = rhs(advance(state, k1, h2), params)
-    k3 = rhs(advance(state, k2, h2), params)
-    k4 = rhs(advance(state, k3, dt_s), params)
+    k1 = rhs(state, params, tables)
+    k2 = rhs(advance(state, k1, h2), params, tables)
+    k3 = rhs(advance(state, k2, h2), params, tables)
+    k4 = rhs(advance(state, k3, dt_s), params, tables)
     # Simpson weights (k1 + 2 k2 + 2 k3 + k4) / 6, summed per component
     slope = TrajectoryState(
         k1.velocity_mps + 2.0 * k2.velocity_mps + 2.0 * k3.velocity_mps + k4.velocity_mps,

@@ -11,9 +11,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from sim.atmosphere import Atmosphere, atmosphere_state
 from sim.config import ConfigError
-from sim.dynamics import GRAVITY_MODELS, DynamicsParams, TrajectoryState
+from sim.dynamics import GRAVITY_MODELS, DynamicsParams, TrajectoryState, plant_tables
 from sim.vehicle import Vehicle
 
 
@@ -73,7 +75,7 @@ class EntryCase:
             )
         if problems:
             raise ConfigError(problems)
-        _, _, _, sound = atmosphere_state(a.model, h)
+        _, _, _, sound = atmosphere_state(a.model, a.table, h)
         # margin: gravity can speed a shallow entry up a little before drag builds
         self.vehicle.check_mach_range(1.1 * v / sound)
 
@@ -83,16 +85,25 @@ class EntryCase:
         tabulated atmosphere that starts above it (never extrapolated), m."""
         return max(0.0, self.atmosphere.min_altitude_m)
 
+    def tables(self) -> np.ndarray:
+        """The flat tables :meth:`params` points into (atmosphere rows, then C_D)."""
+        return plant_tables(self.atmosphere.table, self.vehicle.cd_mach,
+                            self.vehicle.cd_values)[0]
+
+    def plant(self) -> tuple[DynamicsParams, np.ndarray]:
+        """(:meth:`params`, :meth:`tables`): what the dynamics functions take."""
+        return self.params(), self.tables()
+
     def params(self) -> DynamicsParams:
-        """The dynamics parameters of this case."""
+        """The dynamics parameters of this case (their tables: :meth:`tables`)."""
         return DynamicsParams(
             planet_radius_m=self.atmosphere.planet.radius_m,
             surface_gravity_mps2=self.atmosphere.planet.surface_gravity_mps2,
             gravity_model=GRAVITY_MODELS[self.gravity_model],
             flat_planet=self.flat_planet,
             mass_over_area_kg_m2=self.vehicle.mass_over_area_kg_m2,
-            cd_mach=self.vehicle.cd_mach,
-            cd_values=self.vehicle.cd_values,
+            cd_offset=int(self.atmosphere.table.size),
+            cd_rows=int(self.vehicle.cd_mach.size),
             lift_to_drag=self.vehicle.lift_to_drag,
             atmosphere=self.atmosphere.model,
         )

@@ -124,8 +124,8 @@ class ImuParams(NamedTuple):
     """An :class:`ImuModel` for one run in the form :func:`imu_sample` uses (SI).
 
     Per-channel fields are 3-tuples; channels past ``n_channels`` are padded and
-    read as invalid. Faults are parallel arrays (one entry per injection, in the
-    model's order); ``fault_channels`` is a bit mask of the channels hit.
+    read as invalid. Scalars only: the fault injections are a separate float64
+    array (:func:`imu_faults`), so a compiled call on this tuple moves no array.
     """
 
     n_channels: int
@@ -149,11 +149,12 @@ class ImuParams(NamedTuple):
     aoa_law: int
     aoa_axial_drop: float
     aoa_inverse_sin_reference: float
-    fault_kind: np.ndarray
-    fault_channels: np.ndarray
-    fault_start_tick: np.ndarray
-    fault_end_tick: np.ndarray
-    fault_value_mps2: np.ndarray
+
+
+#: Columns of the fault array (:func:`imu_faults`), one row per injection.
+FAULT_COLUMNS = ("kind", "channel_mask", "start_tick", "end_tick", "value_mps2")
+#: Tick windows are held in float64 (exact to 2^53); "until the end" is this.
+FAULT_END_OF_RUN = 2.0**62
 
 
 class ChannelSensorState(NamedTuple):
@@ -203,10 +204,6 @@ def imu_params(model: ImuModel, seed: int, run: int) -> ImuParams:
     rate = model.sample_rate_hz
     a = model.aoa
     bw = a.sensor_bandwidth_hz
-    faults = model.faults
-    for f in faults:
-        if f.kind not in FAULT_CODES:
-            raise ValueError(f"unknown fault kind {f.kind!r}; known: {', '.join(FAULT_KINDS)}")
     return ImuParams(
         n_channels=len(chans), sample_rate_hz=float(rate), seed=int(seed), run=int(run),
         gain=_pad3([1.0 + c.scale_factor_error for c in chans], 1.0),
@@ -224,13 +221,25 @@ def imu_params(model: ImuModel, seed: int, run: int) -> ImuParams:
         aoa_law=_LAW_COSINE if a.law == "cosine" else _LAW_AXIAL,
         aoa_axial_drop=float(a.axial_drop_at_reference),
         aoa_inverse_sin_reference=1.0 / math.sin(a.reference_angle_rad),
-        fault_kind=np.array([FAULT_CODES[f.kind] for f in faults], dtype=np.int64),
-        fault_channels=np.array([sum(1 << c for c in set(f.channels)) for f in faults],
-                                dtype=np.int64),
-        fault_start_tick=np.array([f.start_tick for f in faults], dtype=np.int64),
-        fault_end_tick=np.array([f.end_tick for f in faults], dtype=np.int64),
-        fault_value_mps2=np.array([f.value_mps2 for f in faults], dtype=np.float64),
     )
+
+
+def imu_faults(model: ImuModel) -> np.ndarray:
+    """The model's fault injections as a float64 array, one row per injection.
+
+    Columns are :data:`FAULT_COLUMNS` (kind code, bit mask of the channels hit,
+    first tick, end tick (exclusive), value); rows keep the model's order, which
+    is the order :func:`imu_sample` applies them in. Ticks are clamped to
+    :data:`FAULT_END_OF_RUN`, which no run reaches.
+    """
+    rows = []
+    for f in model.faults:
+        if f.kind not in FAULT_CODES:
+            raise ValueError(f"unknown fault kind {f.kind!r}; known: {', '.join(FAULT_KINDS)}")
+        rows.append((FAULT_CODES[f.kind], sum(1 << c for c in set(f.channels)),
+                     min(float(f.start_tick), FAULT_END_OF_RUN),
+                     min(float(f.end_tick), FAULT_END_OF_RUN), float(f.value_mps2)))
+    return np.array(rows, dtype=np.float64).reshape(len(rows), len(FAULT_COLUMNS))
 
 
 _IDLE_CHANNEL = ChannelSensorState(False, 0.0, False, 0.0, True, False)
@@ -274,8 +283,8 @@ def reading_factor(params: ImuParams, time_s: float, dynamic_pressure_pa: float)
     return 1.0 - params.aoa_axial_drop * s * s
 
 
-def _sample_channel(params: ImuParams, st: ChannelSensorState, c: int, tick: int,
-                    axial_mps2: float, lift_per_mass_mps2: float
+def _sample_channel(params: ImuParams, faults: np.ndarray, st: ChannelSensorState, c: int,
+                    tick: int, axial_mps2: float, lift_per_mass_mps2: float
                     ) -> tuple[ChannelSensorState, float, bool, bool]:
     u = axial_mps2 * params.cos_misalignment[c] + lift_per_mass_mps2 * params.sin_misalignment[c]
     y = u
@@ -287,20 +296,20 @@ def _sample_channel(params: ImuParams, st: ChannelSensorState, c: int, tick: int
     full_scale = params.full_scale_mps2[c]
     ok = c < params.n_channels
     stuck = False
-    for i in range(params.fault_kind.shape[0]):
-        if (params.fault_channels[i] >> c) & 1 == 0:
+    for i in range(faults.shape[0]):
+        if (int(faults[i, 1]) >> c) & 1 == 0:
             continue
-        if not params.fault_start_tick[i] <= tick < params.fault_end_tick[i]:
+        if not faults[i, 2] <= tick < faults[i, 3]:
             continue
-        kind = params.fault_kind[i]
+        kind = int(faults[i, 0])
         if kind == _SIGN:
             x = -x
         elif kind == _BIAS:
-            x += params.fault_value_mps2[i]
+            x += faults[i, 4]
         elif kind == _SPIKE:
-            x = params.fault_value_mps2[i]
+            x = faults[i, 4]
         elif kind == _SATURATION:
-            full_scale = min(full_scale, params.fault_value_mps2[i])
+            full_scale = min(full_scale, faults[i, 4])
         elif kind == _NAN:
             x = math.nan
         elif kind == _GARBAGE:
@@ -331,7 +340,8 @@ def _sample_channel(params: ImuParams, st: ChannelSensorState, c: int, tick: int
     return ChannelSensorState(True, y, False, 0.0, True, False), x, ok, saturated
 
 
-def imu_sample(params: ImuParams, state: ImuState, tick: int, drag_per_mass_mps2: float,
+def imu_sample(params: ImuParams, faults: np.ndarray, state: ImuState, tick: int,
+               drag_per_mass_mps2: float,
                lift_per_mass_mps2: float, dynamic_pressure_pa: float
                ) -> tuple[ImuState, tuple[float, float, float], tuple[bool, bool, bool],
                           tuple[bool, bool, bool]]:
@@ -341,6 +351,8 @@ def imu_sample(params: ImuParams, state: ImuState, tick: int, drag_per_mass_mps2
     ----------
     params : ImuParams
         From :func:`imu_params`.
+    faults : numpy.ndarray, shape (n, len(FAULT_COLUMNS))
+        From :func:`imu_faults`.
     state : ImuState
         From :func:`imu_initial_state` or the previous tick; ``state.next_tick``
         must equal ``tick`` (the damped sensor and stuck holds advance per tick).
@@ -360,9 +372,12 @@ def imu_sample(params: ImuParams, state: ImuState, tick: int, drag_per_mass_mps2
         raise ValueError("IMU ticks must be consecutive")
     t = tick / params.sample_rate_hz
     axial = reading_factor(params, t, dynamic_pressure_pa) * drag_per_mass_mps2
-    s0, x0, v0, f0 = _sample_channel(params, state.channel0, 0, tick, axial, lift_per_mass_mps2)
-    s1, x1, v1, f1 = _sample_channel(params, state.channel1, 1, tick, axial, lift_per_mass_mps2)
-    s2, x2, v2, f2 = _sample_channel(params, state.channel2, 2, tick, axial, lift_per_mass_mps2)
+    s0, x0, v0, f0 = _sample_channel(params, faults, state.channel0, 0, tick, axial,
+                                  lift_per_mass_mps2)
+    s1, x1, v1, f1 = _sample_channel(params, faults, state.channel1, 1, tick, axial,
+                                  lift_per_mass_mps2)
+    s2, x2, v2, f2 = _sample_channel(params, faults, state.channel2, 2, tick, axial,
+                                  lift_per_mass_mps2)
     return ImuState(tick + 1, s0, s1, s2), (x0, x1, x2), (v0, v1, v2), (f0, f1, f2)
 
 
@@ -372,6 +387,7 @@ class ImuReader:
     def __init__(self, model: ImuModel, seed: int, run: int) -> None:
         self.model = model
         self.params = imu_params(model, seed, run)
+        self.faults = imu_faults(model)
         self._state = imu_initial_state()
         self._n = len(model.channels)
 
@@ -392,7 +408,8 @@ class ImuReader:
         if tick != self._state.next_tick:
             raise ValueError(f"IMU ticks must be consecutive: expected {self._state.next_tick}, "
                              f"got {tick}")
-        self._state, x, ok, sat = imu_sample(self.params, self._state, tick, drag_per_mass_mps2,
+        self._state, x, ok, sat = imu_sample(self.params, self.faults, self._state, tick,
+                                             drag_per_mass_mps2,
                                              lift_per_mass_mps2, dynamic_pressure_pa)
         n = self._n
         return x[:n], ok[:n], sat[:n]

@@ -41,7 +41,7 @@ from typing import Any
 import numpy as np
 
 from sim.config import ConfigError
-from sim.dynamics import GRAVITY_INVERSE_SQUARE, DynamicsParams, TrajectoryState
+from sim.dynamics import GRAVITY_INVERSE_SQUARE, DynamicsParams, TrajectoryState, cd_table
 from sim.units import FT_M, LBF_FT2_PA, SLUG_KG
 
 REQUIRED_VERSION = "1.3.3"
@@ -96,7 +96,7 @@ def require_jsbsim() -> Any:
     return jsbsim
 
 
-def check_representable(params: DynamicsParams) -> None:
+def check_representable(params: DynamicsParams, tables: np.ndarray) -> None:
     """Reject what this plant cannot represent, before anything runs."""
     problems = []
     if params.flat_planet:
@@ -104,9 +104,10 @@ def check_representable(params: DynamicsParams) -> None:
                         "representable")
     if params.gravity_model != GRAVITY_INVERSE_SQUARE:
         problems.append("the JSBSim plant has inverse-square gravity only")
-    if params.cd_mach.size > 1 and float(params.cd_mach[0]) != 0.0:
+    cd_mach, cd_values = cd_table(params, tables)
+    if cd_mach.size > 1 and float(cd_mach[0]) != 0.0:
         problems.append("the C_D table must start at Mach 0")
-    if not np.all(np.isfinite(params.cd_values)) or np.any(params.cd_values <= 0):
+    if not np.all(np.isfinite(cd_values)) or np.any(cd_values <= 0):
         problems.append("C_D values must be finite and positive")
     if problems:
         raise JsbsimError(problems)
@@ -154,7 +155,8 @@ def _adaptive_grid(row: Any, top_m: float, step_m: float, tol: float = 1e-9,
     return out
 
 
-def planet_xml(params: DynamicsParams, top_altitude_m: float, table_step_m: float = 25.0
+def planet_xml(params: DynamicsParams, tables: np.ndarray, top_altitude_m: float,
+               table_step_m: float = 25.0
                ) -> str:
     """The planet file: sphere, GM, no rotation, our atmosphere as override functions."""
     from sim.atmosphere import atmosphere_state
@@ -162,13 +164,13 @@ def planet_xml(params: DynamicsParams, top_altitude_m: float, table_step_m: floa
     r_ft = params.planet_radius_m / FT_M
     gm_ft = params.surface_gravity_mps2 * params.planet_radius_m ** 2 / FT_M ** 3
     def row(h: float) -> tuple[float, float, float, float]:
-        rho, p, t, a = atmosphere_state(params.atmosphere, h)
+        rho, p, t, a = atmosphere_state(params.atmosphere, tables, h)
         return math.log(rho), math.log(p), t, a
 
     hs = _adaptive_grid(row, top_altitude_m, table_step_m)
     h_ft, ln_rho, ln_p, t_r, a_fps = [], [], [], [], []
     for h in hs:
-        rho, p, t, a = atmosphere_state(params.atmosphere, float(h))
+        rho, p, t, a = atmosphere_state(params.atmosphere, tables, float(h))
         h_ft.append(h / FT_M)
         ln_rho.append(math.log(rho * params.density_scale / _SLUG_FT3))
         ln_p.append(math.log(p / LBF_FT2_PA))
@@ -190,14 +192,15 @@ def planet_xml(params: DynamicsParams, top_altitude_m: float, table_step_m: floa
             + mach + "\n</planet>\n")
 
 
-def aircraft_xml(params: DynamicsParams) -> str:
+def aircraft_xml(params: DynamicsParams, tables: np.ndarray) -> str:
     """The capsule: 1 ft^2, mass from m/A, drag with our C_D(Mach), lift L/D, no moments."""
     mass_slug = params.mass_over_area_kg_m2 / SLUG_KG * FT_M * FT_M  # per ft^2
-    if params.cd_mach.size == 1:
-        cd = f"<value>{float(params.cd_values[0])!r}</value>"
+    cd_mach, cd_values = cd_table(params, tables)
+    if cd_mach.size == 1:
+        cd = f"<value>{float(cd_values[0])!r}</value>"
     else:
         rows = "\n".join(f"{float(m)!r} {float(c)!r}"
-                         for m, c in zip(params.cd_mach, params.cd_values, strict=True))
+                         for m, c in zip(cd_mach, cd_values, strict=True))
         cd = ('<table><independentVar lookup="row">aero/chute-mach</independentVar>'
               f"<tableData>\n{rows}\n</tableData></table>")
     body = ("<product><property>aero/qbar-psf</property><property>metrics/Sw-sqft</property>"
@@ -242,6 +245,8 @@ class JsbsimPlant:
     ----------
     params : DynamicsParams
         Planet, atmosphere, vehicle (as the 3-DOF uses them).
+    tables : numpy.ndarray
+        Their flat tables.
     initial : TrajectoryState
         Entry state.
     dt_s : float
@@ -251,19 +256,20 @@ class JsbsimPlant:
     """
 
     params: DynamicsParams
+    tables: np.ndarray
     initial: TrajectoryState
     dt_s: float
     top_altitude_m: float
 
     def __post_init__(self) -> None:
-        check_representable(self.params)
+        check_representable(self.params, self.tables)
         jsbsim = require_jsbsim()
         self._dir = tempfile.TemporaryDirectory(prefix="chute-jsbsim-")
         root = Path(self._dir.name)
         (root / "aircraft" / "chute_capsule").mkdir(parents=True)
-        (root / "planet.xml").write_text(planet_xml(self.params, self.top_altitude_m))
+        (root / "planet.xml").write_text(planet_xml(self.params, self.tables, self.top_altitude_m))
         (root / "aircraft" / "chute_capsule" / "chute_capsule.xml").write_text(
-            aircraft_xml(self.params))
+            aircraft_xml(self.params, self.tables))
         with quiet_stdout():
             fdm = jsbsim.FGFDMExec(str(root), None)
             fdm.set_debug_level(0)
@@ -330,7 +336,7 @@ class JsbsimPlant:
         return -f["forces/fwz-aero-lbs"] * LBF_N / (f["inertia/mass-slugs"] * SLUG_KG)
 
 
-def fly_with_jsbsim(setup: Any) -> tuple[Any, np.ndarray]:
+def fly_with_jsbsim(flight: Any) -> tuple[Any, np.ndarray]:
     """:func:`sim.loop.fly` with JSBSim as the plant: the same IMU, trigger, commands,
     canopy and stop rules; the IMU reads JSBSim's aerodynamic force over mass.
 
@@ -368,6 +374,7 @@ def fly_with_jsbsim(setup: Any) -> tuple[Any, np.ndarray]:
         state_is_finite,
     )
 
+    setup, tables, imu_faults, commands = flight
     opts = setup.options
     if opts.sample_jitter_fraction > 0.0:
         raise JsbsimError("sample_jitter_fraction needs the plant between samples; the JSBSim "
@@ -375,10 +382,9 @@ def fly_with_jsbsim(setup: Any) -> tuple[Any, np.ndarray]:
     rate = opts.sample_rate_hz
     n_sub = opts.rk4_substeps
     p = setup.fsw
-    plant = JsbsimPlant(setup.plant, setup.initial, 1.0 / (rate * n_sub),
+    plant = JsbsimPlant(setup.plant, tables, setup.initial, 1.0 / (rate * n_sub),
                         setup.initial.altitude_m)
-    log = np.zeros((opts.max_ticks + 2 + setup.commands.shape[0], len(EVENT_COLUMNS)))
-    commands = setup.commands
+    log = np.zeros((opts.max_ticks + 2 + commands.shape[0], len(EVENT_COLUMNS)))
     fsw = initial_state(p)
     sensor = imu_initial_state()
     fill = 0.0
@@ -397,13 +403,13 @@ def fly_with_jsbsim(setup: Any) -> tuple[Any, np.ndarray]:
                 end_reason = END_NUMERICAL
                 break
             aero = aero_conditions(state, body._replace(
-                parachute_cda_over_mass_m2_kg=fill * opts.canopy_cda_over_mass_m2_kg))
+                parachute_cda_over_mass_m2_kg=fill * opts.canopy_cda_over_mass_m2_kg), tables)
             drag = plant.drag_per_mass_mps2()
             lift = plant.lift_per_mass_mps2()
             if deploy_tick < 0 and drag > true_peak:
                 true_peak = drag
                 true_peak_tick = k
-            sensor, acc, valid, sat = imu_sample(setup.imu, sensor, k, drag, lift,
+            sensor, acc, valid, sat = imu_sample(setup.imu, imu_faults, sensor, k, drag, lift,
                                                  aero.dynamic_pressure_pa)
             if not frame_dropped(k, opts):
                 while ci < commands.shape[0] and commands[ci, 0] <= k:

@@ -12,10 +12,15 @@ runs in parallel. Per tick k (t = k / rate)::
     truth_{k+1} = rk4^n(truth_k, dt)  sim.dynamics.rk4_step, dt = 1 / (rate n), with the
                                       canopy drag the deploy command has produced by then
 
-Everything :func:`fly` reads is a NamedTuple of scalars, tuples and arrays;
-everything it returns is a :class:`FlightOutcome` of scalars plus what it wrote
-into the caller's history and event-log arrays (rows beyond their size are
-counted, not written, so a campaign passes empty arrays).
+What :func:`fly` reads is flat: a :class:`FlightSetup` of scalar NamedTuples,
+and beside it three contiguous arrays (the plant's packed tables, the IMU's
+fault rows, the ground commands), passed as arguments and never held in a
+tuple, because a compiled call on a NamedTuple holding arrays costs ~100x a
+scalar one (docs/campaigns.md). :func:`sim.closed_loop.prepare` returns them
+together as a :class:`PreparedFlight`, so ``fly(*flight, history, log)`` flies it.
+Everything it returns is a :class:`FlightOutcome` of scalars plus what it
+wrote into the caller's history and event-log arrays (rows beyond their size
+are counted, not written, so a campaign passes empty arrays).
 """
 
 from __future__ import annotations
@@ -89,14 +94,33 @@ class FlightOptions(NamedTuple):
 
 
 class FlightSetup(NamedTuple):
-    """Everything one flight needs (built by :func:`sim.closed_loop.prepare`)."""
+    """The scalars of one flight (built by :func:`sim.closed_loop.prepare`)."""
 
     plant: DynamicsParams
     initial: TrajectoryState
     imu: ImuParams
     fsw: Params
     options: FlightOptions
-    #: ground commands, (tick, CommandId) rows sorted by tick, int64
+
+
+class PreparedFlight(NamedTuple):
+    """A prepared flight: its scalars and the arrays :func:`fly` reads beside them.
+
+    Attributes
+    ----------
+    setup : FlightSetup
+        Scalars only.
+    tables : numpy.ndarray
+        The plant's flat float64 tables (:func:`sim.dynamics.plant_tables`).
+    imu_faults : numpy.ndarray
+        Fault rows, shape (n, len(sim.imu.FAULT_COLUMNS)) (:func:`sim.imu.imu_faults`).
+    commands : numpy.ndarray
+        Ground commands, (tick, CommandId) int64 rows sorted by tick.
+    """
+
+    setup: FlightSetup
+    tables: np.ndarray
+    imu_faults: np.ndarray
     commands: np.ndarray
 
 
@@ -178,8 +202,8 @@ def _log_event(log: np.ndarray, n: int, tick: int, mask: int, tel: Telemetry) ->
     return n + 1
 
 
-def sensed_conditions(state: TrajectoryState, plant: DynamicsParams, aero: AeroConditions,
-                      k: int, opts: FlightOptions) -> AeroConditions:
+def sensed_conditions(state: TrajectoryState, plant: DynamicsParams, tables: np.ndarray,
+                      aero: AeroConditions, k: int, opts: FlightOptions) -> AeroConditions:
     """The conditions the IMU samples at tick ``k`` (shared with the HIL simulator).
 
     ``aero`` is the truth at t_k. With jitter the sample is taken at t_k + delta
@@ -187,7 +211,8 @@ def sensed_conditions(state: TrajectoryState, plant: DynamicsParams, aero: AeroC
     but carries tick k.
     """
     if opts.sample_jitter_fraction > 0.0:
-        return aero_conditions(rk4_step(state, sample_offset_s(k, opts), plant), plant)
+        return aero_conditions(rk4_step(state, sample_offset_s(k, opts), plant, tables), plant,
+                               tables)
     return aero
 
 
@@ -248,7 +273,7 @@ def state_is_finite(state: TrajectoryState) -> bool:
 
 
 def advance_tick(state: TrajectoryState, body: DynamicsParams, plant: DynamicsParams,
-                 fill: float, k: int, deploy_tick: int,
+                 tables: np.ndarray, fill: float, k: int, deploy_tick: int,
                  opts: FlightOptions) -> tuple[TrajectoryState, DynamicsParams, float]:
     """truth_{k+1}: RK4 substeps with the canopy the deploy command has opened by k + 1.
 
@@ -264,17 +289,20 @@ def advance_tick(state: TrajectoryState, body: DynamicsParams, plant: DynamicsPa
     n_sub = opts.rk4_substeps
     dt = 1.0 / (rate * n_sub)
     for _ in range(n_sub):
-        state = rk4_step(state, dt, plant)
+        state = rk4_step(state, dt, plant, tables)
     return state, plant, fill
 
 
-def fly(setup: FlightSetup, history: np.ndarray, event_log: np.ndarray) -> FlightOutcome:
+def fly(setup: FlightSetup, tables: np.ndarray, imu_faults: np.ndarray, commands: np.ndarray,
+        history: np.ndarray, event_log: np.ndarray) -> FlightOutcome:
     """Fly one closed-loop run to its stop condition.
 
     Parameters
     ----------
     setup : FlightSetup
-        Plant, entry state, IMU, flight-software parameters, options, commands.
+        Plant, entry state, IMU, flight-software parameters, options.
+    tables, imu_faults, commands : numpy.ndarray
+        The arrays of the :class:`PreparedFlight` (see there).
     history : numpy.ndarray, shape (rows, len(HISTORY_COLUMNS))
         Per-tick record, written for ticks < rows (pass shape (0, 9) for none).
     event_log : numpy.ndarray, shape (rows, len(EVENT_COLUMNS))
@@ -292,7 +320,6 @@ def fly(setup: FlightSetup, history: np.ndarray, event_log: np.ndarray) -> Fligh
     opts = setup.options
     p = setup.fsw
     imu = setup.imu
-    commands = setup.commands
     rate = opts.sample_rate_hz
 
     fsw = initial_state(p)
@@ -312,9 +339,10 @@ def fly(setup: FlightSetup, history: np.ndarray, event_log: np.ndarray) -> Fligh
         if not state_is_finite(state):
             end_reason = END_NUMERICAL
             break
-        aero = aero_conditions(state, plant)
-        sensed = sensed_conditions(state, plant, aero, k, opts)
-        sensor, acc, valid, sat = imu_sample(imu, sensor, k, sensed.drag_per_mass_mps2,
+        aero = aero_conditions(state, plant, tables)
+        sensed = sensed_conditions(state, plant, tables, aero, k, opts)
+        sensor, acc, valid, sat = imu_sample(imu, imu_faults, sensor, k,
+                                             sensed.drag_per_mass_mps2,
                                              sensed.lift_per_mass_mps2,
                                              sensed.dynamic_pressure_pa)
         if deploy_tick < 0 and aero.drag_per_mass_mps2 > true_peak:
@@ -358,7 +386,8 @@ def fly(setup: FlightSetup, history: np.ndarray, event_log: np.ndarray) -> Fligh
         if stop >= 0:
             end_reason = stop
             break
-        state, plant, fill = advance_tick(state, body, plant, fill, k, deploy_tick, opts)
+        state, plant, fill = advance_tick(state, body, plant, tables, fill, k, deploy_tick,
+                                          opts)
         k += 1
     tel = telemetry(fsw, p)
     # `+ 0`: the IntEnum's value (int() of an IntEnum does not compile)

@@ -98,11 +98,11 @@ def paper_case(
 def run_case(case: EntryCase, heating: HeatingReference | None = None,
              dt_s: float = PAPER_DT_S, ratio: float = PAPER_RATIO) -> TrajectoryEvents:
     """Integrate a case to the post-peak crossing and return its events."""
-    params = case.params()
-    traj = integrate_fixed(params, case.initial_state(), dt_s, max_time_s=3600.0,
+    params, tables = case.plant()
+    traj = integrate_fixed(params, tables, case.initial_state(), dt_s, max_time_s=3600.0,
                            stop_altitude_m=case.floor_altitude_m, stop_after_ratio=0.5 * ratio,
                            ceiling_altitude_m=case.atmosphere.max_altitude_m)
-    return find_events(traj, params, ratio, PAPER_SAMPLE_RATE_HZ, heating)
+    return find_events(traj, params, tables, ratio, PAPER_SAMPLE_RATE_HZ, heating)
 
 
 @dataclass(frozen=True)

@@ -77,6 +77,7 @@ class Trajectory:
 
 def integrate_fixed(
     params: DynamicsParams,
+    tables: np.ndarray,
     state0: TrajectoryState,
     dt_s: float,
     max_time_s: float,
@@ -90,6 +91,8 @@ def integrate_fixed(
     ----------
     params : DynamicsParams
         Model.
+    tables : numpy.ndarray
+        Its flat tables (:meth:`sim.entry.EntryCase.plant`).
     state0 : TrajectoryState
         Entry state.
     dt_s : float
@@ -113,13 +116,13 @@ def integrate_fixed(
         raise ValueError(f"dt_s = {dt_s!r} must be finite and > 0")
     n_max = math.ceil(max_time_s / dt_s)
     states = [state0]
-    decel = [sensed_deceleration(state0, params)]
+    decel = [sensed_deceleration(state0, params, tables)]
     running_max = decel[0]
     state = state0
     reason = "time_limit"
     for _ in range(n_max):
-        state = rk4_step(state, dt_s, params)
-        a = sensed_deceleration(state, params)
+        state = rk4_step(state, dt_s, params, tables)
+        a = sensed_deceleration(state, params, tables)
         states.append(state)
         decel.append(a)
         if a > running_max:
@@ -185,11 +188,12 @@ def event_point(
     time_s: float,
     state: TrajectoryState,
     params: DynamicsParams,
+    tables: np.ndarray,
     heating: HeatingReference | None,
     tick: int | None = None,
 ) -> EventPoint:
     """Conditions at a state (see :class:`EventPoint`)."""
-    aero = aero_conditions(state, params)
+    aero = aero_conditions(state, params, tables)
     if heating is None:
         h3 = h35 = math.nan
     else:
@@ -238,6 +242,7 @@ class TrajectoryEvents:
 def find_events(
     trajectory: Trajectory,
     params: DynamicsParams,
+    tables: np.ndarray,
     ratio: float = 0.12,
     sample_rate_hz: float = 100.0,
     heating: HeatingReference | None = None,
@@ -250,6 +255,8 @@ def find_events(
         From :func:`integrate_fixed`.
     params : DynamicsParams
         The model it was integrated with.
+    tables : numpy.ndarray
+        Its flat tables.
     ratio : float
         Fraction of the peak, in (0, 1).
     sample_rate_hz : float
@@ -274,10 +281,10 @@ def find_events(
     n = a.size
 
     def sub(k: int, tau: float) -> TrajectoryState:
-        return rk4_step(trajectory.state(k), tau, params)
+        return rk4_step(trajectory.state(k), tau, params, tables)
 
     def decel_after(k: int) -> Callable[[float], float]:
-        return lambda tau: sensed_deceleration(sub(k, tau), params)
+        return lambda tau: sensed_deceleration(sub(k, tau), params, tables)
 
     k_pk = int(np.argmax(a))
     if 0 < k_pk < n - 1:
@@ -287,11 +294,11 @@ def find_events(
                               options={"xatol": 1e-10 * max(dt, 1e-3)})
         tau_pk = float(res.x)
         t_pk = (k_pk - 1) * dt + tau_pk
-        peak = event_point(t_pk, sub(k_pk - 1, tau_pk), params, heating)
+        peak = event_point(t_pk, sub(k_pk - 1, tau_pk), params, tables, heating)
         if peak.sensed_decel_mps2 < a[k_pk]:  # pragma: no cover - optimizer safety
-            peak = event_point(k_pk * dt, trajectory.state(k_pk), params, heating)
+            peak = event_point(k_pk * dt, trajectory.state(k_pk), params, tables, heating)
     else:
-        peak = event_point(k_pk * dt, trajectory.state(k_pk), params, heating)
+        peak = event_point(k_pk * dt, trajectory.state(k_pk), params, tables, heating)
 
     threshold = ratio * peak.sensed_decel_mps2
     crossing = None
@@ -300,18 +307,20 @@ def find_events(
         j = k_pk + int(after[0])
         g = decel_after(j - 1)
         tau = brentq(lambda t: g(t) - threshold, 0.0, dt, xtol=1e-13, rtol=4 * np.finfo(float).eps)
-        crossing = event_point((j - 1) * dt + tau, sub(j - 1, tau), params, heating)
+        crossing = event_point((j - 1) * dt + tau, sub(j - 1, tau), params, tables, heating)
 
     samples = a[::steps_per_sample]
     s_pk = int(np.argmax(samples))
     peak_sampled = event_point(s_pk * steps_per_sample * dt,
-                               trajectory.state(s_pk * steps_per_sample), params, heating, s_pk)
+                               trajectory.state(s_pk * steps_per_sample), params, tables,
+                               heating, s_pk)
     crossing_sampled = None
     later = np.nonzero(samples[s_pk:] <= ratio * samples[s_pk])[0]
     if later.size:
         s = s_pk + int(later[0])
         crossing_sampled = event_point(s * steps_per_sample * dt,
-                                       trajectory.state(s * steps_per_sample), params, heating, s)
+                                       trajectory.state(s * steps_per_sample), params, tables,
+                                       heating, s)
     return TrajectoryEvents(ratio, peak, crossing, peak_sampled, crossing_sampled, sample_rate_hz)
 
 
@@ -330,11 +339,14 @@ class ReferenceSolution:
         ``solution(t) -> [V, gamma, h, x]`` (scipy OdeSolution).
     params : DynamicsParams
         The model.
+    tables : numpy.ndarray
+        Its flat tables.
     """
 
     t_end_s: float
     solution: Callable[[float], np.ndarray]
     params: DynamicsParams
+    tables: np.ndarray
 
     def state(self, t_s: float) -> TrajectoryState:
         """The interpolated state at time t, s."""
@@ -343,11 +355,12 @@ class ReferenceSolution:
 
     def sensed_decel(self, t_s: float) -> float:
         """D/m at time t, m/s^2."""
-        return sensed_deceleration(self.state(t_s), self.params)
+        return sensed_deceleration(self.state(t_s), self.params, self.tables)
 
 
 def integrate_reference(
     params: DynamicsParams,
+    tables: np.ndarray,
     state0: TrajectoryState,
     max_time_s: float,
     rtol: float = 1e-12,
@@ -359,6 +372,8 @@ def integrate_reference(
     ----------
     params : DynamicsParams
         Model.
+    tables : numpy.ndarray
+        Its flat tables (:meth:`sim.entry.EntryCase.plant`).
     state0 : TrajectoryState
         Entry state.
     max_time_s : float
@@ -370,7 +385,7 @@ def integrate_reference(
     """
 
     def f(_t: float, y: np.ndarray) -> list[float]:
-        d = rhs(TrajectoryState(y[0], y[1], y[2], y[3]), params)
+        d = rhs(TrajectoryState(y[0], y[1], y[2], y[3]), params, tables)
         return [d.velocity_mps, d.flight_path_angle_rad, d.altitude_m, d.downrange_m]
 
     def ground(_t: float, y: np.ndarray) -> float:
@@ -382,7 +397,7 @@ def integrate_reference(
                     dense_output=True, events=ground)
     if sol.status < 0:
         raise RuntimeError(f"DOP853 failed: {sol.message}")
-    return ReferenceSolution(float(sol.t[-1]), sol.sol, params)
+    return ReferenceSolution(float(sol.t[-1]), sol.sol, params, tables)
 
 
 @dataclass(frozen=True)

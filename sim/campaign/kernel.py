@@ -1,74 +1,143 @@
 """The campaign kernel: :func:`sim.loop.fly`, compiled, over a block of runs.
 
-:func:`fly_block` is plain Python over the same :func:`sim.loop.fly` that
-``chute run`` flies; :func:`compiled_block` compiles it with numba, with
-``parallel=True`` (runs spread over all threads with ``numba.prange``) or
-serial (one block per Dask worker thread: numba's default threading layer
-must not be entered from two threads at once). Each run writes only its own
-rows, so the result does not depend on the number of threads.
+A block is structure-of-arrays (:class:`Block`): one float64 and one int64
+row per run (its :class:`sim.loop.FlightSetup`, laid out by
+:class:`sim.rows.RowLayout`), and the block's packed tables, fault rows and
+commands with each run's span into them. :func:`fly_block` is plain Python
+over the same :func:`sim.loop.fly` that ``chute run`` flies; it builds each
+run's setup from its rows inside the compiled loop. :func:`compiled_block`
+compiles it with numba, with ``parallel=True`` (runs spread over all threads
+with ``numba.prange``) or serial (one block per Dask worker thread: numba's
+default threading layer must not be entered from two threads at once). Each
+run writes only its own rows, so the result does not depend on the number of
+threads.
 """
 
 from __future__ import annotations
 
-from typing import Any
+from collections.abc import Sequence
+from typing import Any, NamedTuple
 
 import numpy as np
 from numba import prange
 
+from sim.imu import FAULT_COLUMNS
 from sim.jit import compile_function
-from sim.loop import EVENT_COLUMNS, HISTORY_COLUMNS, FlightOutcome, fly
+from sim.loop import EVENT_COLUMNS, HISTORY_COLUMNS, FlightOutcome, FlightSetup, fly
+from sim.rows import RowLayout, row_writer
 
 #: Columns of the outcome array (the :class:`sim.loop.FlightOutcome` fields).
 OUTCOME_COLUMNS = FlightOutcome._fields
+#: The row layout of a run's setup.
+SETUP_LAYOUT = RowLayout(FlightSetup)
+#: Columns of a block's span array: each run's [start, stop) in the packed arrays.
+SPAN_COLUMNS = ("tables_start", "tables_stop", "faults_start", "faults_stop",
+                "commands_start", "commands_stop")
+
+unpack_setup = SETUP_LAYOUT.unpacker()
+store_outcome = row_writer(FlightOutcome)
 
 
-def _store(row: np.ndarray, out: FlightOutcome) -> None:
-    # ints are exact in float64 below 2^53 (ticks, counters, the fault mask)
-    row[0] = out.deploy_tick
-    row[1] = out.deploy_velocity_mps
-    row[2] = out.deploy_altitude_m
-    row[3] = out.deploy_mach
-    row[4] = out.deploy_dynamic_pressure_pa
-    row[5] = out.deploy_heating_ratio_n3
-    row[6] = out.deploy_heating_ratio_n3_5
-    row[7] = out.deploy_reason
-    row[8] = out.deploy_peak_mps2
-    row[9] = out.true_peak_decel_mps2
-    row[10] = out.true_peak_tick
-    row[11] = out.end_reason
-    row[12] = out.last_tick
-    row[13] = out.final_mode
-    row[14] = out.faults
-    row[15] = out.invalid_samples
-    row[16] = out.saturated_samples
-    row[17] = out.spikes_rejected
-    row[18] = out.frames_rejected
-    row[19] = out.events_logged
+class Block(NamedTuple):
+    """A block of runs as structure-of-arrays (what :func:`fly_block` reads).
+
+    Attributes
+    ----------
+    reals, ints : numpy.ndarray
+        Setup rows, shapes (n, SETUP_LAYOUT.n_real) float64 and (n, SETUP_LAYOUT.n_int) int64.
+    spans : numpy.ndarray
+        (n, len(SPAN_COLUMNS)) int64.
+    tables : numpy.ndarray
+        Every distinct plant table of the block, concatenated (float64).
+    faults : numpy.ndarray
+        (total, len(FAULT_COLUMNS)) float64.
+    commands : numpy.ndarray
+        (total, 2) int64.
+    """
+
+    reals: np.ndarray
+    ints: np.ndarray
+    spans: np.ndarray
+    tables: np.ndarray
+    faults: np.ndarray
+    commands: np.ndarray
 
 
-def fly_block(setups: Any, outcomes: np.ndarray, histories: np.ndarray) -> None:
-    """Fly every setup of a block; outcome i goes to ``outcomes[i]``.
+def pack_block(flights: Sequence[Any]) -> Block:
+    """Lay out prepared flights (:class:`sim.loop.PreparedFlight`) as a :class:`Block`.
+
+    Runs whose tables are equal share one copy (a campaign over four
+    atmospheres packs four tables, whatever its size).
+    """
+    n = len(flights)
+    reals, ints = SETUP_LAYOUT.pack_many([f.setup for f in flights])
+    spans = np.zeros((n, len(SPAN_COLUMNS)), dtype=np.int64)
+    table_parts: list[np.ndarray] = []
+    seen: dict[bytes, tuple[int, int]] = {}
+    n_tables = n_faults = n_commands = 0
+    for i, f in enumerate(flights):
+        key = f.tables.tobytes()
+        if key not in seen:
+            seen[key] = (n_tables, n_tables + f.tables.size)
+            table_parts.append(f.tables)
+            n_tables += f.tables.size
+        a, b = seen[key]
+        nf = f.imu_faults.shape[0]
+        nc = f.commands.shape[0]
+        spans[i] = (a, b, n_faults, n_faults + nf, n_commands, n_commands + nc)
+        n_faults += nf
+        n_commands += nc
+    tables = np.ascontiguousarray(np.concatenate(table_parts) if table_parts else np.zeros(0))
+    faults = np.zeros((0, len(FAULT_COLUMNS)))
+    commands = np.zeros((0, 2), dtype=np.int64)
+    if n_faults:
+        faults = np.ascontiguousarray(np.concatenate([f.imu_faults for f in flights]))
+    if n_commands:
+        commands = np.ascontiguousarray(np.concatenate([f.commands for f in flights]))
+    return Block(reals, ints, spans, tables, faults, commands.astype(np.int64))
+
+
+def fly_block(reals: np.ndarray, ints: np.ndarray, spans: np.ndarray, tables: np.ndarray,
+              faults: np.ndarray, commands: np.ndarray, outcomes: np.ndarray,
+              histories: np.ndarray) -> None:
+    """Fly every run of a block; outcome i goes to ``outcomes[i]``.
 
     Parameters
     ----------
-    setups : sequence of FlightSetup
-        A ``numba.typed.List`` when compiled.
+    reals, ints, spans, tables, faults, commands : numpy.ndarray
+        The fields of a :class:`Block`.
     outcomes : numpy.ndarray, shape (n, len(OUTCOME_COLUMNS))
-        Filled in place (see :func:`_store` for the column order).
+        Filled in place, column j = field j of :class:`sim.loop.FlightOutcome`.
     histories : numpy.ndarray, shape (n_keep, rows, len(HISTORY_COLUMNS))
         Per-tick histories of the block's first ``n_keep`` runs.
     """
-    n = len(setups)
+    n = reals.shape[0]
     n_keep = histories.shape[0]
+    empty = histories[:0, 0] if n_keep else np.zeros((0, histories.shape[2]))
     for j in prange(n):
-        i = np.int64(j)  # prange counts in uint64; typed-list indexing wants int64
-        if i < n_keep:
-            hist = histories[i]
-        else:
-            hist = np.zeros((0, histories.shape[2]))
-        log = np.zeros((0, len(EVENT_COLUMNS)))
-        out = fly(setups[i], hist, log)
-        _store(outcomes[i], out)
+        i = np.int64(j)
+        fly_run(reals[i], ints[i], spans[i], tables, faults, commands, outcomes[i],
+                histories[i] if i < n_keep else empty)
+
+
+def fly_run(reals: np.ndarray, ints: np.ndarray, span: np.ndarray, tables: np.ndarray,
+            faults: np.ndarray, commands: np.ndarray, outcome: np.ndarray,
+            history: np.ndarray) -> None:
+    """Fly run ``i`` of a block (its rows and span) into its outcome row and history."""
+    setup = unpack_setup(reals, ints)
+    # private copies, allocated here and not in the prange body (where numba may hoist
+    # an allocation out of the loop and share it): the compiled loop increfs its arrays
+    # every tick, and a reference count shared by two threads ping-pongs one cache line
+    # between the cores
+    log = np.zeros((0, len(EVENT_COLUMNS)))
+    out = fly(setup, tables[span[0]:span[1]].copy(), faults[span[2]:span[3]].copy(),
+              commands[span[4]:span[5]].copy(), history.copy() if history.shape[0] == 0
+              else history, log)
+    store_outcome(outcome, out)
+
+
+# a separate compiled function: its allocations stay per run (see above)
+fly_run.jit_inline = False  # type: ignore[attr-defined]
 
 
 def compiled_block(parallel: bool = True) -> Any:
@@ -76,24 +145,19 @@ def compiled_block(parallel: bool = True) -> Any:
     return compile_function(fly_block, parallel=parallel)
 
 
-def run_block(setups: list[Any], parallel: bool = True, keep_history: int = 0,
+def run_block(flights: Sequence[Any], parallel: bool = True, keep_history: int = 0,
               history_rows: int = 0) -> tuple[np.ndarray, np.ndarray]:
-    """Fly a block of setups with the compiled kernel.
+    """Fly a block of prepared flights with the compiled kernel.
 
     Returns
     -------
     (outcomes, histories)
-        ``outcomes`` has one row per setup; ``histories`` one (rows, 9) array
+        ``outcomes`` has one row per flight; ``histories`` one (rows, 9) array
         per kept run.
     """
-    from numba.typed import List
-
-    typed = List()
-    for s in setups:
-        typed.append(s)
-    outcomes = np.full((len(setups), len(OUTCOME_COLUMNS)), np.nan)
-    keep = min(keep_history, len(setups))
+    outcomes = np.full((len(flights), len(OUTCOME_COLUMNS)), np.nan)
+    keep = min(keep_history, len(flights))
     histories = np.zeros((keep, history_rows if keep else 0, len(HISTORY_COLUMNS)))
-    if setups:
-        compiled_block(parallel)(typed, outcomes, histories)
+    if flights:
+        compiled_block(parallel)(*pack_block(flights), outcomes, histories)
     return outcomes, histories

@@ -112,7 +112,7 @@ def compute_chunk(spec: CampaignSpec, start: int, stop: int, parallel: bool = Tr
             errors[j] = str(exc)
             scenarios.append(None)
     keep = max(0, min(keep_history, stop) - start)
-    rows_hist = max((su.options.max_ticks + 1 for su in setups), default=0)
+    rows_hist = max((su.setup.options.max_ticks + 1 for su in setups), default=0)
     # kept runs go first in the block so their history slots line up
     order = [j for j in range(stop - start) if j not in errors]
     kept = [j for j in order if j < keep]

@@ -33,7 +33,7 @@ def test_rk4_crossing_matches_dop853(case) -> None:
     the step across the kink loses RK4's order. Tolerance 5e-7 in V, 0.01 m in h."""
     c = paper_case(*case)
     ev = run_case(c)
-    ref = reference_events(integrate_reference(c.params(), c.initial_state(), ev.crossing.time_s
+    ref = reference_events(integrate_reference(*c.plant(), c.initial_state(), ev.crossing.time_s
                                                + 5.0), 0.12)
     assert ev.crossing.velocity_mps == pytest.approx(ref.crossing_state.velocity_mps, rel=5e-7)
     assert ev.crossing.altitude_m == pytest.approx(ref.crossing_state.altitude_m, abs=0.01)

@@ -40,9 +40,10 @@ def run(request):
     v0 = ae.velocity_at_altitude(h0, V_E, RHO0, BETA, MCDA, angle)
     case = EntryCase(exponential_atmosphere(), constant_cd_vehicle(MCDA), v0, angle, h0,
                      gravity_model="none", flat_planet=True)
-    params = case.params()
-    tr = integrate_fixed(params, case.initial_state(), 0.001, 400.0, stop_after_ratio=0.05)
-    return angle, params, tr
+    params, tables = case.plant()
+    tr = integrate_fixed(params, tables, case.initial_state(), 0.001, 400.0,
+                         stop_after_ratio=0.05)
+    return angle, (params, tables), tr
 
 
 def test_eq1_velocity_against_altitude(run) -> None:
@@ -65,8 +66,8 @@ def test_eq3_density_against_velocity(run) -> None:
 
 
 def test_peak_and_eqs_5_6(run) -> None:
-    angle, params, tr = run
-    ev = find_events(tr, params, 0.12, 1000.0)
+    angle, plant, tr = run
+    ev = find_events(tr, *plant, 0.12, 1000.0)
     pk = ae.peak_deceleration(V_E, RHO0, BETA, MCDA, angle)
     assert ev.peak.sensed_decel_mps2 == pytest.approx(pk.deceleration_mps2, rel=TOL)
     assert ev.peak.velocity_mps == pytest.approx(pk.velocity_mps, rel=TOL)
@@ -82,8 +83,8 @@ def test_peak_and_eqs_5_6(run) -> None:
 
 
 def test_eq7_at_the_twelve_percent_crossing(run) -> None:
-    _, params, tr = run
-    ev = find_events(tr, params, 0.12, 1000.0)
+    _, plant, tr = run
+    ev = find_events(tr, *plant, 0.12, 1000.0)
     assert ev.crossing.velocity_mps / V_E == pytest.approx(0.097340418, rel=TOL)
     # the early root is where the same ratio is met before the peak
     pre = np.nonzero(tr.sensed_decel_mps2 >= 0.12 * ev.peak.sensed_decel_mps2)[0][0]

@@ -67,6 +67,7 @@ def test_wrong_jsbsim_version_is_named(monkeypatch: pytest.MonkeyPatch) -> None:
 def test_flat_planet_is_refused_before_running() -> None:
     from sim.jsbsim_plant import check_representable
 
-    p = load_scenario("nominal").case.params()._replace(flat_planet=True)
+    case = load_scenario("nominal").case
+    p = case.params()._replace(flat_planet=True)
     with pytest.raises(ConfigError, match="spherical planet"):
-        check_representable(p)
+        check_representable(p, case.tables())

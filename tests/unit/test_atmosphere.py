@@ -64,8 +64,8 @@ def test_two_layer_gamma_is_the_dry_adiabat(name: str) -> None:
 def test_continuous_at_tropopause(name: str) -> None:
     atm = load_atmosphere(name)
     h = atm.model.tropopause_altitude_m
-    below = atmosphere_state(atm.model, math.nextafter(h, 0.0))
-    above = atmosphere_state(atm.model, h)
+    below = atmosphere_state(atm.model, atm.table, math.nextafter(h, 0.0))
+    above = atmosphere_state(atm.model, atm.table, h)
     for b, a in zip(below, above, strict=True):
         assert a == pytest.approx(b, rel=1e-12)
 

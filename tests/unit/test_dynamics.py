@@ -24,11 +24,15 @@ MARS_R = 11.1e6 * FT_M
 MARS_G = 12.30 * FT_M
 
 
+#: A constant C_D of 1 at Mach 0: the flat tables of a plant without atmosphere rows.
+VACUUM_TABLES = np.array([0.0, 1.0])
+
+
 def vacuum_params(flat: bool = False) -> DynamicsParams:
     # zero density: the drag-free two-body problem
     atm = exponential_model(0.0, 1e-4, 191.0, 1.3, MARS_G)
     return DynamicsParams(MARS_R, MARS_G, GRAVITY_INVERSE_SQUARE, flat, 30.0,
-                          np.zeros(1), np.ones(1), 0.0, atm)
+                          0, 1, 0.0, atm)
 
 
 def test_drag_free_sphere_conserves_energy_and_angular_momentum() -> None:
@@ -43,7 +47,7 @@ def test_drag_free_sphere_conserves_energy_and_angular_momentum() -> None:
 
     e0, h0 = invariants(s)
     for _ in range(3000):  # 3000 s of a sub-orbital arc with a 1 s step
-        s = rk4_step(s, 1.0, p)
+        s = rk4_step(s, 1.0, p, VACUUM_TABLES)
     e1, h1 = invariants(s)
     assert s.altitude_m > 200e3  # it went up and over: a real test of the arc
     assert e1 == pytest.approx(e0, rel=1e-9)
@@ -53,12 +57,12 @@ def test_drag_free_sphere_conserves_energy_and_angular_momentum() -> None:
 def test_rk4_converges_at_fourth_order() -> None:
     atm = load_atmosphere("J-exp")
     case = EntryCase(atm, constant_cd_vehicle(31.4), 7620.0, math.radians(-30), 120e3)
-    params, s0 = case.params(), case.initial_state()
+    (params, tables), s0 = case.plant(), case.initial_state()
     t_end = 60.0
-    ref = integrate_reference(params, s0, t_end + 1, rtol=1e-13).state(t_end)
+    ref = integrate_reference(params, tables, s0, t_end + 1, rtol=1e-13).state(t_end)
     errors = []
     for dt in (0.4, 0.2, 0.1):
-        tr = integrate_fixed(params, s0, dt, t_end)
+        tr = integrate_fixed(params, tables, s0, dt, t_end)
         errors.append(abs(tr.velocity_mps[-1] - ref.velocity_mps))
     assert errors[0] / errors[1] == pytest.approx(16.0, rel=0.1)
     assert errors[1] / errors[2] == pytest.approx(16.0, rel=0.1)
@@ -67,9 +71,9 @@ def test_rk4_converges_at_fourth_order() -> None:
 def test_rk4_agrees_with_dop853_through_the_pulse() -> None:
     case = EntryCase(load_atmosphere("J"), constant_cd_vehicle(31.4), 7620.0,
                      math.radians(-60), 1.089e6 * FT_M)
-    params, s0 = case.params(), case.initial_state()
-    tr = integrate_fixed(params, s0, 0.01, 80.0)
-    ref = integrate_reference(params, s0, 81.0)
+    (params, tables), s0 = case.plant(), case.initial_state()
+    tr = integrate_fixed(params, tables, s0, 0.01, 80.0)
+    ref = integrate_reference(params, tables, s0, 81.0)
     for k in range(0, tr.time_s.size, 500):
         r = ref.state(float(tr.time_s[k]))
         assert tr.velocity_mps[k] == pytest.approx(r.velocity_mps, rel=1e-9)
@@ -79,7 +83,7 @@ def test_rk4_agrees_with_dop853_through_the_pulse() -> None:
 def test_time_is_an_integer_step_count() -> None:
     case = EntryCase(load_atmosphere("J"), constant_cd_vehicle(31.4), 7620.0,
                      math.radians(-60), 1.089e6 * FT_M)
-    tr = integrate_fixed(case.params(), case.initial_state(), 0.01, 10.0)
+    tr = integrate_fixed(*case.plant(), case.initial_state(), 0.01, 10.0)
     assert tr.time_s[-1] == 1000 * 0.01  # k * dt, not a sum of 1000 floats
 
 
@@ -114,13 +118,13 @@ def test_lift_turns_the_path_by_l_over_d_times_drag() -> None:
     from sim.vehicle import Vehicle
 
     atm = load_atmosphere("J")
-    ballistic = EntryCase(atm, constant_cd_vehicle(31.4), 7000.0, -0.6, 3e5).params()
+    ballistic, tables = EntryCase(atm, constant_cd_vehicle(31.4), 7000.0, -0.6, 3e5).plant()
     v = constant_cd_vehicle(31.4)
     lifting = EntryCase(atm, Vehicle("l", v.mass_over_area_kg_m2, v.cd_mach, v.cd_values, 0.25),
                         7000.0, -0.6, 3e5).params()
     s = TrajectoryState(5000.0, -0.4, 40e3, 0.0)
-    a, b = rhs(s, ballistic), rhs(s, lifting)
-    drag = sensed_deceleration(s, ballistic)
+    a, b = rhs(s, ballistic, tables), rhs(s, lifting, tables)
+    drag = sensed_deceleration(s, ballistic, tables)
     assert b.flight_path_angle_rad - a.flight_path_angle_rad == pytest.approx(
         0.25 * drag / 5000.0, rel=1e-12)
     assert (b.velocity_mps, b.altitude_m, b.downrange_m) == (
@@ -135,8 +139,8 @@ def test_flat_planet_and_constant_gravity_terms() -> None:
     assert gravity(p._replace(gravity_model=GRAVITY_CONSTANT), 1e6) == MARS_G
     assert gravity(p._replace(gravity_model=GRAVITY_NONE), 1e6) == 0.0
     s = TrajectoryState(4000.0, -0.3, 1e5, 0.0)
-    flat = rhs(s, vacuum_params(flat=True))
-    sphere = rhs(s, p)
+    flat = rhs(s, vacuum_params(flat=True), VACUUM_TABLES)
+    sphere = rhs(s, p, VACUUM_TABLES)
     r = MARS_R + 1e5
     g = MARS_G * (MARS_R / r) ** 2
     assert flat.flight_path_angle_rad == pytest.approx(-g / 4000.0 * math.cos(-0.3), rel=1e-14)
@@ -157,12 +161,12 @@ def test_integration_stops_at_the_atmosphere_floor_and_ceiling(config_copy) -> N
     atm = load_atmosphere("high")
     down = EntryCase(atm, constant_cd_vehicle(300.0), 3000.0, math.radians(-60), 59e3)
     assert down.floor_altitude_m == 10e3
-    tr = integrate_fixed(down.params(), down.initial_state(), 0.01, 600.0,
+    tr = integrate_fixed(*down.plant(), down.initial_state(), 0.01, 600.0,
                          stop_altitude_m=down.floor_altitude_m,
                          ceiling_altitude_m=atm.max_altitude_m)
     assert tr.end_reason == "ground" and 9e3 < tr.altitude_m[-1] <= 10e3
     up = EntryCase(atm, constant_cd_vehicle(300.0), 3000.0, math.radians(30), 59e3)
-    tr = integrate_fixed(up.params(), up.initial_state(), 0.01, 600.0,
+    tr = integrate_fixed(*up.plant(), up.initial_state(), 0.01, 600.0,
                          ceiling_altitude_m=atm.max_altitude_m)
     assert tr.end_reason == "above_atmosphere" and tr.altitude_m[-1] > 60e3
     assert np.all(tr.altitude_m[:-1] <= 60e3)

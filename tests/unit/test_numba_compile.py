@@ -21,9 +21,9 @@ rhs_c = compile_function(rhs)
 rk4_step_c = compile_function(rk4_step)
 
 
-def integrate_py(state, dt, params, n):
+def integrate_py(state, dt, params, tables, n):
     for _ in range(n):
-        state = rk4_step(state, dt, params)
+        state = rk4_step(state, dt, params, tables)
     return state
 
 
@@ -31,9 +31,9 @@ _step = rk4_step_c
 
 
 @numba.njit
-def integrate_c(state, dt, params, n):
+def integrate_c(state, dt, params, tables, n):
     for _ in range(n):
-        state = _step(state, dt, params)
+        state = _step(state, dt, params, tables)
     return state
 
 
@@ -45,7 +45,8 @@ def test_atmosphere_bit_identical(name: str) -> None:
     atm = load_atmosphere(name)
     rng = np.random.default_rng(1)
     for h in rng.uniform(0.0, min(atm.max_altitude_m, 4e5), 300):
-        assert atmosphere_state_c(atm.model, float(h)) == atmosphere_state(atm.model, float(h))
+        assert (atmosphere_state_c(atm.model, atm.table, float(h))
+                == atmosphere_state(atm.model, atm.table, float(h)))
 
 
 def table_vehicle() -> Vehicle:
@@ -60,21 +61,21 @@ def test_rhs_and_rk4_bit_identical(name: str, vehicle: str) -> None:
     veh = constant_cd_vehicle(31.4) if vehicle == "constant" else table_vehicle()
     top = min(atm.max_altitude_m, 3.3e5)
     case = EntryCase(atm, veh, 7000.0, math.radians(-45), top * 0.99)
-    params = case.params()
+    params, tables = case.plant()
     rng = np.random.default_rng(2)
     for _ in range(200):
         s = TrajectoryState(float(rng.uniform(100, 7600)), float(rng.uniform(-1.5, 0.3)),
                             float(rng.uniform(100, top * 0.99)), float(rng.uniform(0, 1e6)))
-        assert rhs_c(s, params) == rhs(s, params)
-        assert rk4_step_c(s, 0.01, params) == rk4_step(s, 0.01, params)
+        assert rhs_c(s, params, tables) == rhs(s, params, tables)
+        assert rk4_step_c(s, 0.01, params, tables) == rk4_step(s, 0.01, params, tables)
 
 
 def test_trajectory_bit_identical() -> None:
     case = EntryCase(load_atmosphere("G"), constant_cd_vehicle(31.4), 7620.0,
                      math.radians(-40), 1.089e6 * FT_M)
-    p, s0 = case.params(), case.initial_state()
+    (p, tables), s0 = case.plant(), case.initial_state()
     n = 9000  # through the peak and into the troposphere
-    a = integrate_c(s0, 0.01, p, n)
-    b = integrate_py(s0, 0.01, p, n)
+    a = integrate_c(s0, 0.01, p, tables, n)
+    b = integrate_py(s0, 0.01, p, tables, n)
     assert a.altitude_m < case.atmosphere.model.tropopause_altitude_m
     assert tuple(a) == tuple(b)

@@ -30,14 +30,15 @@ def test_cd_table_interpolates(config_copy: Path) -> None:
                        "cd_mach_table = [[0, 0.8], [2, 1.2], [10, 1.6], [60, 1.5]]\n")
     v = load_vehicle("v")
     case = EntryCase(load_atmosphere("J"), v, 6000.0, math.radians(-30), 1e5)
-    p = case.params()
-    assert drag_coefficient(p, 1.0) == pytest.approx(1.0)
-    assert drag_coefficient(p, 6.0) == pytest.approx(1.4)
-    assert drag_coefficient(p, 2.0) == 1.2
+    p, tables = case.plant()
+    assert drag_coefficient(p, tables, 1.0) == pytest.approx(1.0)
+    assert drag_coefficient(p, tables, 6.0) == pytest.approx(1.4)
+    assert drag_coefficient(p, tables, 2.0) == 1.2
     s = TrajectoryState(3000.0, -0.5, 30e3, 0.0)
     rho, _, _, a = load_atmosphere("J").state(30e3)
     cd = np.interp(3000.0 / a, [0, 2, 10, 60], [0.8, 1.2, 1.6, 1.5])
-    assert sensed_deceleration(s, p) == pytest.approx(0.5 * rho * 3000.0**2 * cd / 300, rel=1e-13)
+    expected = 0.5 * rho * 3000.0**2 * cd / 300
+    assert sensed_deceleration(s, p, tables) == pytest.approx(expected, rel=1e-13)
 
 
 def test_cd_table_too_short_for_the_run(config_copy: Path) -> None:
