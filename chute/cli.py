@@ -696,7 +696,8 @@ def _print_campaign_summary(s: dict[str, Any]) -> None:
           f"P(success) = {s['success_probability']:.4f} (95% Wilson [{lo:.4f}, {hi:.4f}])")
     if s.get("runs_per_second"):
         print(f"  kernel {s['runs_per_second']:.1f} runs/s over {s['runs_computed']} runs "
-              f"(compile {s['compile_seconds']:.1f} s, excluded)")
+              f"(compile {s['compile_seconds']:.1f} s, kernel {s.get('compile_cache', '?')}; "
+              "excluded)")
     if s["failures"]:
         print("  failures: " + ", ".join(f"{k} {v}" for k, v in s["failures"].items()))
     groups = [("all", s), *s["per_atmosphere"].items()]

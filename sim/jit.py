@@ -7,11 +7,26 @@ with a globals dict in which every project function it calls is replaced by
 its own compiled clone, recursively, then compiles the clone. The source stays
 plain Python (``flightsw`` keeps importing only the standard library) and the
 interpreted and compiled runs execute the same code.
+
+Compiled code is cached on disk (:func:`cache_key`, :func:`cache_dir`) under
+a key that covers every source file of the packages the call tree lives in
+(``sim/``, ``flightsw/``), numba's and llvmlite's versions, the Python version
+and the CPU (name and features). numba's own cache key covers only the
+function's own file and bytecode, so an edited callee could load stale code;
+here any edit to any file of those packages is a new key, so stale code can
+never load (a conservative key: an edit to a module outside the compiled tree
+also recompiles, once). ``CHUTE_CACHE_DIR`` moves the cache; ``CHUTE_NO_CACHE=1``
+turns it off.
 """
 
 from __future__ import annotations
 
+import hashlib
+import os
+import sys
 import types
+from functools import cache
+from pathlib import Path
 from typing import Any
 
 _PROJECT_PREFIXES = ("sim.", "flightsw.")
@@ -69,5 +84,94 @@ def compile_function(fn: types.FunctionType, _inline: bool = False,
         compiled = numba.njit(clone, inline="always")
     else:
         compiled = numba.njit(clone, parallel=parallel)
+        if caching_enabled():
+            # what Dispatcher.enable_caching sets; the tag keeps parallel and serial apart
+            compiled._cache = _keyed_cache(clone, f"{fn.__module__}.{fn.__qualname__}"
+                                           + (".parallel" if parallel else ""))
     _cache[key] = compiled
     return compiled
+
+
+def caching_enabled() -> bool:
+    """False when ``CHUTE_NO_CACHE`` is set to anything but ``0`` or empty."""
+    return os.environ.get("CHUTE_NO_CACHE", "") in ("", "0")
+
+
+def _package_dirs() -> list[Path]:
+    import flightsw
+    import sim
+
+    return [Path(m.__file__).resolve().parent for m in (sim, flightsw)]
+
+
+@cache
+def cache_key() -> str:
+    """The on-disk cache key: sources, numba, llvmlite, Python and the CPU (hex sha256).
+
+    Every ``*.py`` file under the ``sim`` and ``flightsw`` package directories
+    is hashed with its relative path, in sorted order.
+    """
+    import llvmlite
+    import llvmlite.binding as llvm
+    import numba
+
+    h = hashlib.sha256()
+    for d in _package_dirs():
+        for path in sorted(d.rglob("*.py")):
+            h.update(str(path.relative_to(d.parent)).encode())
+            h.update(b"\0")
+            h.update(path.read_bytes())
+            h.update(b"\0")
+    features = llvm.get_host_cpu_features().flatten()
+    for part in (numba.__version__, llvmlite.__version__, sys.version, llvm.get_host_cpu_name(),
+                 features, os.environ.get("NUMBA_OPT", ""), os.environ.get("NUMBA_CPU_NAME", ""),
+                 os.environ.get("NUMBA_CPU_FEATURES", "")):
+        h.update(part.encode())
+        h.update(b"\0")
+    return h.hexdigest()
+
+
+def cache_dir() -> Path:
+    """Where this key's compiled code lives: ``$CHUTE_CACHE_DIR`` (default
+    ``~/.cache/chute/numba``) / the first 24 hex digits of :func:`cache_key`."""
+    root = os.environ.get("CHUTE_CACHE_DIR") or os.path.join(
+        os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache"),
+        "chute", "numba")
+    return Path(root) / cache_key()[:24]
+
+
+def _keyed_cache(py_func: types.FunctionType, tag: str) -> Any:
+    """A numba FunctionCache whose files live in :func:`cache_dir` and whose index
+    stamp is the full :func:`cache_key` (a different key never loads)."""
+    from numba.core.caching import CompileResultCacheImpl, FunctionCache, _CacheLocator
+
+    class KeyedLocator(_CacheLocator):
+        def __init__(self, func: types.FunctionType) -> None:
+            self._path = str(cache_dir())
+
+        def get_cache_path(self) -> str:
+            return self._path
+
+        def get_source_stamp(self) -> str:
+            return cache_key()
+
+        def get_disambiguator(self) -> str:
+            return hashlib.sha256(tag.encode()).hexdigest()[:12]
+
+        @classmethod
+        def from_function(cls, func: types.FunctionType, py_file: str) -> KeyedLocator:
+            return cls(func)
+
+    class KeyedImpl(CompileResultCacheImpl):
+        _locator_classes = [KeyedLocator]  # noqa: RUF012 - numba's class attribute
+
+    class KeyedCache(FunctionCache):
+        _impl_class = KeyedImpl
+
+    return KeyedCache(py_func)
+
+
+def cache_stats(dispatcher: Any) -> tuple[int, int]:
+    """(hits, misses) of a compiled function's on-disk cache in this process."""
+    st = dispatcher.stats
+    return sum(st.cache_hits.values()), sum(st.cache_misses.values())

@@ -183,7 +183,8 @@ class Progress:
 
 
 def warm_up(parallel: bool = True) -> float:
-    """Compile the kernel (by flying one tiny block); returns the seconds it took."""
+    """Compile the kernel, or load it from the on-disk cache (by flying one tiny
+    block); returns the seconds it took."""
     from sim.scenario import load_scenario
 
     t0 = time.perf_counter()
@@ -191,6 +192,18 @@ def warm_up(parallel: bool = True) -> float:
     s = s.with_overrides(max_time_s=0.05)
     run_block([prepare(s)], parallel=parallel)
     return time.perf_counter() - t0
+
+
+def kernel_cache_state(parallel: bool = True) -> str:
+    """How this process got its kernel: ``"loaded"`` from the on-disk cache,
+    ``"compiled"`` (and stored), or ``"off"`` (``CHUTE_NO_CACHE``)."""
+    from sim.campaign.kernel import compiled_block
+    from sim.jit import cache_stats, caching_enabled
+
+    if not caching_enabled():
+        return "off"
+    hits, misses = cache_stats(compiled_block(parallel))
+    return "loaded" if hits and not misses else "compiled"
 
 
 def run_campaign(spec: CampaignSpec, out: Path, workers: int | None = None,
@@ -207,7 +220,7 @@ def run_campaign(spec: CampaignSpec, out: Path, workers: int | None = None,
     from sim.campaign.results import summarise
 
     store = ResultStore(out)
-    chash = spec.config_hash
+    chash = spec.results_hash(keep_history)
     old = store.open(chash, resume)
     started = old.get("start_time") if old else datetime.now(UTC).isoformat()
     manifest = {
@@ -227,6 +240,7 @@ def run_campaign(spec: CampaignSpec, out: Path, workers: int | None = None,
     bar.update(done)
     compile_s = 0.0
     kernel_s = 0.0
+    cache_state = "none"  # nothing to compute
 
     def finish(a: int, b: int, table: Any, hist: Any) -> None:
         nonlocal done
@@ -245,6 +259,7 @@ def run_campaign(spec: CampaignSpec, out: Path, workers: int | None = None,
         numba.set_num_threads(max(1, min(workers or numba.config.NUMBA_NUM_THREADS,
                                          numba.config.NUMBA_NUM_THREADS)))
         compile_s = warm_up(parallel=True)
+        cache_state = kernel_cache_state(parallel=True)
         for a, b in todo:
             t0 = time.perf_counter()
             table, hist = compute_chunk(spec, a, b, parallel=True, keep_history=keep_history)
@@ -261,6 +276,8 @@ def run_campaign(spec: CampaignSpec, out: Path, workers: int | None = None,
             t_c = time.perf_counter()
             client.run(warm_up, False)  # compile on every worker before timing
             compile_s = time.perf_counter() - t_c
+            states = set(client.run(kernel_cache_state, False).values())
+            cache_state = states.pop() if len(states) == 1 else "mixed"
             t0 = time.perf_counter()
             futures = {client.submit(_remote_chunk, spec, a, b, keep_history, pure=False): (a, b)
                        for a, b in todo}
@@ -284,7 +301,7 @@ def run_campaign(spec: CampaignSpec, out: Path, workers: int | None = None,
         "campaign": spec.name, "root_seed": spec.seed, "config_hash": chash,
         "runs_computed": computed,
         "runs_per_second": computed / kernel_s if kernel_s > 0 else None,
-        "compile_seconds": compile_s, "kernel_seconds": kernel_s,
+        "compile_seconds": compile_s, "compile_cache": cache_state, "kernel_seconds": kernel_s,
         "results": str(store.results_path), "manifest": str(store.manifest_path),
         "summary_path": str(store.summary_path),
         "histories": str(store.histories_path) if store.histories_path.exists() else None,

@@ -129,6 +129,18 @@ class CampaignSpec:
         text = json.dumps(self.document, sort_keys=True, separators=(",", ":"), default=str)
         return hashlib.sha256(text.encode()).hexdigest()
 
+    def results_hash(self, keep_history: int) -> str:
+        """The hash a results directory is keyed by: :attr:`config_hash` with the
+        number of kept histories (which changes what the chunks hold) folded in.
+
+        With no histories kept it is the config hash itself, so directories
+        written before histories entered the key still resume.
+        """
+        if keep_history <= 0:
+            return self.config_hash
+        text = f"{self.config_hash}:keep_history={int(keep_history)}"
+        return hashlib.sha256(text.encode()).hexdigest()
+
 
 def campaign_path(name_or_path: str | Path) -> Path:
     """A campaign file by path or by name in ``configs/campaigns/``."""
