@@ -199,7 +199,8 @@ def _define(name: str, args: str, body: str, names: dict[str, Any], cls: type,
     filename = f"<sim.rows {name} of {cls.__module__}.{cls.__qualname__}>"
     # the compile cache hashes a function's source text: keep the generated text findable
     linecache.cache[filename] = (len(source), None, source.splitlines(True), filename)
-    namespace: dict[str, Any] = dict(names)
+    # __name__: a cached compiled function rebuilds its environment by importing it
+    namespace: dict[str, Any] = {"__name__": __name__, **names}
     exec(compile(source, filename, "exec"), namespace)
     fn = namespace[name]
     fn.__module__ = __name__
