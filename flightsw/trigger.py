@@ -399,9 +399,21 @@ def _put16(buf: tuple[float, ...], i: int, x: float) -> tuple[float, ...]:
     )
 
 
+def _wrap(i: int, length: int) -> int:
+    """``i % length`` (Python's, never negative), without the division in the usual
+    case: ring indices stay within one turn of [0, length)."""
+    if i >= length:
+        i -= length
+    elif i < 0:
+        i += length
+    if 0 <= i < length:
+        return i
+    return i % length  # a length changed under a ring (PARAM_SET while safe)
+
+
 def _recent(buf: tuple[float, ...], pos: int, length: int, back: int) -> float:
     """The sample ``back`` places before the newest in a ring of ``length``."""
-    return buf[(pos - 1 - back) % length]
+    return buf[_wrap(pos - 1 - back, length)]
 
 
 def _window_mean(buf: tuple[float, ...], pos: int, count: int, length: int) -> float:
@@ -630,7 +642,7 @@ def step(state: State, inputs: Inputs, params: Params) -> tuple[State, Outputs]:
         if last_ok_tick < 0 or gap > flen:
             fcount = 0  # after a gap, restart: no decision mixes old and new data
         fbuf = _put16(fbuf, fpos, selected)
-        fpos = (fpos + 1) % flen
+        fpos = _wrap(fpos + 1, flen)
         fcount = min(fcount + 1, flen)
         kind = params.filter_kind
         if kind == FilterKind.BOXCAR:
@@ -686,7 +698,7 @@ def step(state: State, inputs: Inputs, params: Params) -> tuple[State, Outputs]:
             dv = dv + value * since * params.sample_period_s
         if sample_ok:
             pbuf = _put16(pbuf, ppos, filtered)
-            ppos = (ppos + 1) % params.peak_persistence_ticks
+            ppos = _wrap(ppos + 1, params.peak_persistence_ticks)
             pcount = min(pcount + 1, params.peak_persistence_ticks)
             if pcount == params.peak_persistence_ticks:
                 sustained = _window_min(pbuf, ppos, pcount, params.peak_persistence_ticks)

@@ -216,8 +216,8 @@ def simulate(scenario: Scenario, endpoint: Endpoint, options: SimOptions,
         if stop >= 0:
             end_reason = stop
             break
-        state, plant, fill = advance_tick(state, body, plant, tables, fill, k, deploy_tick,
-                                          opts)
+        state, plant, fill = advance_tick(state, aero, body, plant, tables, fill, k,
+                                          deploy_tick, opts)
         k += 1
     stats.ticks = k + 1
     stats.wall_s = time.monotonic() - wall0

@@ -226,7 +226,13 @@ def rhs(state: TrajectoryState, params: DynamicsParams, tables: np.ndarray) -> T
     TrajectoryState
         (dV/dt m/s^2, dgamma/dt rad/s, dh/dt m/s, dx/dt m/s).
     """
-    aero = aero_conditions(state, params, tables)
+    return rhs_from_aero(state, aero_conditions(state, params, tables), params)
+
+
+def rhs_from_aero(state: TrajectoryState, aero: AeroConditions,
+                  params: DynamicsParams) -> TrajectoryState:
+    """:func:`rhs` given the state's :func:`aero_conditions` (a caller that already
+    has them, such as the closed loop at a sample tick, saves an evaluation)."""
     v = state.velocity_mps
     sin_g = math.sin(state.flight_path_angle_rad)
     cos_g = math.cos(state.flight_path_angle_rad)
@@ -275,8 +281,13 @@ def rk4_step(state: TrajectoryState, dt_s: float, params: DynamicsParams,
     TrajectoryState
         State at t + dt.
     """
+    return rk4_step_from(state, rhs(state, params, tables), dt_s, params, tables)
+
+
+def rk4_step_from(state: TrajectoryState, k1: TrajectoryState, dt_s: float,
+                  params: DynamicsParams, tables: np.ndarray) -> TrajectoryState:
+    """:func:`rk4_step` given its first stage, k1 = rhs(state) (bit-identical)."""
     h2 = 0.5 * dt_s
-    k1 = rhs(state, params, tables)
     k2 = rhs(advance(state, k1, h2), params, tables)
     k3 = rhs(advance(state, k2, h2), params, tables)
     k4 = rhs(advance(state, k3, dt_s), params, tables)

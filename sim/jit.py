@@ -40,10 +40,13 @@ def _is_project_function(obj: object) -> bool:
 
 
 #: Callees with more bytecode than this are compiled as separate functions rather
-#: than inlined: inlining ``flightsw.step`` (about 9 kB) into the closed loop
-#: doubled the compile time (23 s -> 40 s) and ran slower (13.5 ms -> 14 ms per
-#: nominal run); the small physics helpers gain from inlining.
-INLINE_MAX_BYTECODE = 2000
+#: than inlined. Everything in the closed loop, ``flightsw.step`` (about 10 kB)
+#: included, is inlined: a call that passes and returns the trigger's State
+#: costs ~60 ns a tick, and with flat plant data inlining ran the kernel at 485
+#: against 595 ns per trajectory-tick, for a cold compile of 107 s against 62 s
+#: that the on-disk cache pays once. Functions marked ``jit_inline = False``
+#: (the loop itself, the kernel's per-run body) always stay separate.
+INLINE_MAX_BYTECODE = 20000
 
 
 def compile_function(fn: types.FunctionType, _inline: bool = False,

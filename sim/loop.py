@@ -46,7 +46,10 @@ from sim.dynamics import (
     DynamicsParams,
     TrajectoryState,
     aero_conditions,
+    rhs,
+    rhs_from_aero,
     rk4_step,
+    rk4_step_from,
     with_canopy,
 )
 from sim.heating import HeatingReference, heating_ratio
@@ -272,23 +275,33 @@ def state_is_finite(state: TrajectoryState) -> bool:
             and math.isfinite(state.altitude_m) and math.isfinite(state.flight_path_angle_rad))
 
 
-def advance_tick(state: TrajectoryState, body: DynamicsParams, plant: DynamicsParams,
-                 tables: np.ndarray, fill: float, k: int, deploy_tick: int,
+def advance_tick(state: TrajectoryState, aero: AeroConditions, body: DynamicsParams,
+                 plant: DynamicsParams, tables: np.ndarray, fill: float, k: int,
+                 deploy_tick: int,
                  opts: FlightOptions) -> tuple[TrajectoryState, DynamicsParams, float]:
     """truth_{k+1}: RK4 substeps with the canopy the deploy command has opened by k + 1.
 
+    ``aero`` is the truth's aerodynamics at t_k under ``plant``; the first RK4
+    stage reuses it unless the canopy changes the plant at this tick.
     Returns the new state, the plant in effect and the canopy's open fraction.
     """
     rate = opts.sample_rate_hz
+    same_plant = True
     if deploy_tick >= 0:
         new_fill = canopy_open_fraction((k + 1 - deploy_tick) / rate, opts.inflation_delay_s,
                                         opts.inflation_time_s)
         if new_fill != fill:
             fill = new_fill
             plant = with_canopy(body, fill * opts.canopy_cda_over_mass_m2_kg)
+            same_plant = False
     n_sub = opts.rk4_substeps
     dt = 1.0 / (rate * n_sub)
-    for _ in range(n_sub):
+    if same_plant:
+        k1 = rhs_from_aero(state, aero, plant)
+    else:
+        k1 = rhs(state, plant, tables)
+    state = rk4_step_from(state, k1, dt, plant, tables)
+    for _ in range(n_sub - 1):
         state = rk4_step(state, dt, plant, tables)
     return state, plant, fill
 
@@ -386,8 +399,8 @@ def fly(setup: FlightSetup, tables: np.ndarray, imu_faults: np.ndarray, commands
         if stop >= 0:
             end_reason = stop
             break
-        state, plant, fill = advance_tick(state, body, plant, tables, fill, k, deploy_tick,
-                                          opts)
+        state, plant, fill = advance_tick(state, aero, body, plant, tables, fill, k,
+                                          deploy_tick, opts)
         k += 1
     tel = telemetry(fsw, p)
     # `+ 0`: the IntEnum's value (int() of an IntEnum does not compile)
