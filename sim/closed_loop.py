@@ -290,14 +290,15 @@ def result_from_outcome(scenario: Scenario, out: FlightOutcome, log: np.ndarray 
     heat = None
     if deployed:
         heat = {"n3": out.deploy_heating_ratio_n3, "n3.5": out.deploy_heating_ratio_n3_5}
-        verdicts += [
-            _verdict("dynamic_pressure_pa", "<=", q.max_dynamic_pressure_pa,
-                     out.deploy_dynamic_pressure_pa),
-            _verdict("mach", "<=", q.max_mach, out.deploy_mach),
-            _verdict(f"heating_ratio_n{q.heating_exponent:g}", "<=", q.max_heating_ratio,
-                     heat[f"n{q.heating_exponent:g}"]),
-            _verdict("altitude_m", ">=", q.min_altitude_m, out.deploy_altitude_m),
-        ]
+        values = {"dynamic_pressure_pa": out.deploy_dynamic_pressure_pa,
+                  "mach": out.deploy_mach, "heating": heat[f"n{q.heating_exponent:g}"],
+                  "altitude_m": out.deploy_altitude_m}
+        for name, op, limit_field in QUALIFICATION_LIMITS:
+            limit = getattr(q, limit_field)
+            value = values[name]
+            verdicts.append({"name": f"heating_ratio_n{q.heating_exponent:g}"
+                             if name == "heating" else name, "limit": limit, "op": op,
+                             "value": value, "passed": bool(within(op, value, limit))})
 
     def when(x: float) -> float | None:
         return float(x) if deployed else None
@@ -329,9 +330,30 @@ def result_from_outcome(scenario: Scenario, out: FlightOutcome, log: np.ndarray 
     )
 
 
-def _verdict(name: str, op: str, limit: float, value: float) -> dict[str, Any]:
-    ok = value <= limit if op == "<=" else value >= limit
-    return {"name": name, "limit": limit, "op": op, "value": value, "passed": bool(ok)}
+#: The qualification box's verdicts after "deployed": (verdict, op, Qualification field).
+QUALIFICATION_LIMITS = (
+    ("dynamic_pressure_pa", "<=", "max_dynamic_pressure_pa"),
+    ("mach", "<=", "max_mach"),
+    ("heating", "<=", "max_heating_ratio"),
+    ("altitude_m", ">=", "min_altitude_m"),
+)
+
+
+def within(op: str, value: Any, limit: Any) -> Any:
+    """``value op limit`` for scalars or numpy arrays (NaN never passes)."""
+    return value <= limit if op == "<=" else value >= limit
+
+
+def qualification_verdicts(deployed: Any, dynamic_pressure_pa: Any, mach: Any, heating: Any,
+                           altitude_m: Any, *limits: Any) -> list[tuple[str, Any]]:
+    """The verdicts of deploys, scalars or arrays: ("deployed", passed), then one
+    (name, passed) per :data:`QUALIFICATION_LIMITS` row, each False where nothing
+    deployed. ``limits`` are the rows' limits in order."""
+    values = (dynamic_pressure_pa, mach, heating, altitude_m)
+    out = [("deployed", deployed)]
+    for (name, op, _), value, limit in zip(QUALIFICATION_LIMITS, values, limits, strict=True):
+        out.append((name, deployed & within(op, value, limit)))
+    return out
 
 
 def write_run_plot(result: RunResult, path: Any) -> None:

@@ -12,7 +12,6 @@ from __future__ import annotations
 import math
 import sys
 import time
-import typing
 from collections.abc import Callable
 from datetime import UTC, datetime
 from pathlib import Path
@@ -20,72 +19,151 @@ from typing import Any
 
 import numpy as np
 
+from flightsw.trigger import DeployReason, Fault, fault_names
 from sim.campaign.kernel import OUTCOME_COLUMNS, run_block
-from sim.campaign.results import CampaignIOError, ResultStore, code_version, rows_to_table
+from sim.campaign.results import CampaignIOError, ResultStore, code_version
 from sim.campaign.spec import CampaignSpec, run_inputs, run_scenario
-from sim.closed_loop import RunResult, prepare, result_from_outcome
+from sim.closed_loop import RunResult, prepare, qualification_verdicts
 from sim.config import ConfigError
-from sim.loop import HISTORY_COLUMNS, FlightOutcome
-
-_OUTCOME_TYPES = typing.get_type_hints(FlightOutcome)
-
-
-def _outcome_from_row(row: np.ndarray) -> FlightOutcome:
-    return FlightOutcome(*(float(v) if _OUTCOME_TYPES[f] is float else int(v)
-                           for f, v in zip(OUTCOME_COLUMNS, row, strict=True)))
+from sim.loop import END_REASONS, HISTORY_COLUMNS
+from sim.scenario import Scenario
 
 
-def result_row(run: int, inputs: dict[str, Any], result: RunResult | None, error: str = ""
-               ) -> dict[str, Any]:
-    """One Parquet row: run index, seed stream, inputs, outcome, verdicts."""
-    row: dict[str, Any] = {"run_index": run, "seed_stream_id": run}
-    row.update(inputs)
-    nan = math.nan
-    r = result
-    deployed = bool(r and r.deployed)
-    verdicts = {v["name"]: bool(v["passed"]) for v in (r.verdicts if r else [])}
-    heat = r.deploy_heating_ratio if r and r.deploy_heating_ratio else {}
-    failure = ""
-    if error:
-        failure = "invalid_input"
-    elif r is not None and not r.passed:
-        failure = (f"no_deploy_{r.end_reason}" if not deployed else
-                   "violates_" + next(k for k, ok in verdicts.items() if not ok))
-    if r is not None and r.end_reason == "numerical_failure":
-        failure = "numerical_failure"
-    row.update({
+def result_columns(runs: np.ndarray, inputs: dict[str, list[Any]], outcomes: np.ndarray,
+                   rates_hz: np.ndarray, qualifications: list[Any],
+                   errors: list[str]) -> dict[str, Any]:
+    """The result columns of a set of runs, computed column by column (no row dicts).
+
+    Parameters
+    ----------
+    runs : numpy.ndarray
+        Run indices.
+    inputs : dict of lists
+        Each input column (:func:`sim.campaign.spec.run_inputs`), one value per run.
+    outcomes : numpy.ndarray, shape (n, len(OUTCOME_COLUMNS))
+        Kernel outcomes (rows of runs with an error are ignored).
+    rates_hz : numpy.ndarray
+        Each run's sample rate (ticks to seconds).
+    qualifications : list
+        Each run's :class:`sim.scenario.Qualification` (None where the run has an error).
+    errors : list of str
+        "" or the message of a run whose inputs the models refused.
+
+    Returns
+    -------
+    dict
+        Column name -> numpy array or list, in the results' schema order.
+    """
+    n = runs.size
+    col = {name: outcomes[:, j] for j, name in enumerate(OUTCOME_COLUMNS)}
+    err = np.array([bool(e) for e in errors], dtype=bool)
+    ok = ~err
+    tick = col["deploy_tick"]
+    deployed = ok & (tick >= 0)
+    nan = np.full(n, np.nan)
+
+    def when(x: np.ndarray) -> np.ndarray:
+        return np.where(deployed, x, np.nan)
+
+    heat3, heat35 = col["deploy_heating_ratio_n3"], col["deploy_heating_ratio_n3_5"]
+    q_max = np.array([q.max_dynamic_pressure_pa if q else np.nan for q in qualifications])
+    m_max = np.array([q.max_mach if q else np.nan for q in qualifications])
+    h_max = np.array([q.max_heating_ratio if q else np.nan for q in qualifications])
+    n_exp = np.array([q.heating_exponent if q else np.nan for q in qualifications])
+    alt_min = np.array([q.min_altitude_m if q else np.nan for q in qualifications])
+    heat = np.where(n_exp == 3.0, heat3, np.where(n_exp == 3.5, heat35, np.nan))
+    verdicts = qualification_verdicts(
+        deployed, col["deploy_dynamic_pressure_pa"], col["deploy_mach"], heat,
+        col["deploy_altitude_m"], q_max, m_max, h_max, alt_min)
+    passed = np.logical_and.reduce([v for _, v in verdicts])
+    end_idx = np.where(ok, col["end_reason"], 0).astype(np.int64)
+    end_names = np.array(END_REASONS, dtype=object)[end_idx]
+    reason_names = np.array([r.name.lower() for r in DeployReason], dtype=object)
+    reason = np.where(deployed, reason_names[np.where(deployed, col["deploy_reason"], 0)
+                                             .astype(np.int64)], "none")
+    heat_name = np.array([f"heating_ratio_n{x:g}" for x in n_exp], dtype=object)
+    failure = np.full(n, "", dtype=object)
+    for name, v in reversed(verdicts[1:]):  # the first failing verdict wins
+        failure = np.where(deployed & ~v,
+                           "violates_" + (heat_name if name == "heating" else name), failure)
+    failure = np.where(ok & ~deployed, "no_deploy_" + end_names.astype(str), failure)
+    failure = np.where(ok & (end_names == "numerical_failure"), "numerical_failure", failure)
+    failure = np.where(err, "invalid_input", failure)
+    masks = np.where(ok, col["faults"], 0).astype(np.int64)
+    names = {int(m): ",".join(fault_names(int(m))) for m in np.unique(masks)}
+    counters = {c: np.where(ok, col[c], -1).astype(np.int64)
+                for c in ("invalid_samples", "saturated_samples", "spikes_rejected")}
+    out: dict[str, Any] = {"run_index": runs.astype(np.int64),
+                           "seed_stream_id": runs.astype(np.int64)}
+    out.update(inputs)
+    out.update({
         "deployed": deployed,
-        "deploy_reason": r.deploy_reason if r else "none",
-        "deploy_tick": r.deploy_tick if deployed else -1,
-        "deploy_time_s": r.deploy_time_s if deployed else nan,
-        "deploy_velocity_mps": r.deploy_velocity_mps if deployed else nan,
-        "deploy_altitude_m": r.deploy_altitude_m if deployed else nan,
-        "deploy_mach": r.deploy_mach if deployed else nan,
-        "deploy_dynamic_pressure_pa": r.deploy_dynamic_pressure_pa if deployed else nan,
-        "deploy_heating_ratio": nan,
-        "deploy_heating_ratio_n3": heat.get("n3", nan),
-        "deploy_heating_ratio_n3_5": heat.get("n3.5", nan),
-        "peak_decel_mps2": r.peak_decel_mps2 if deployed else nan,
-        "true_peak_decel_mps2": r.true_peak_decel_mps2 if r else nan,
-        "true_peak_time_s": r.true_peak_time_s if r else nan,
-        "fault_flags": ",".join(r.faults) if r else "",
-        "invalid_samples": r.counters["invalid_samples"] if r else -1,
-        "saturated_samples": r.counters["saturated_samples"] if r else -1,
-        "spikes_rejected": r.counters["spikes_rejected"] if r else -1,
-        "end_reason": r.end_reason if r else "invalid_input",
-        "end_time_s": r.end_time_s if r else nan,
-        "verdict_dynamic_pressure": verdicts.get("dynamic_pressure_pa", False),
-        "verdict_mach": verdicts.get("mach", False),
-        "verdict_heating": any(ok for k, ok in verdicts.items() if k.startswith("heating")),
-        "verdict_altitude": verdicts.get("altitude_m", False),
-        "success": bool(r is not None and not error and r.passed),
-        "failure_reason": failure,
-        "error": error,
+        "deploy_reason": reason.astype(str).tolist(),
+        "deploy_tick": np.where(deployed, tick, -1).astype(np.int64),
+        "deploy_time_s": when(tick / rates_hz),
+        "deploy_velocity_mps": when(col["deploy_velocity_mps"]),
+        "deploy_altitude_m": when(col["deploy_altitude_m"]),
+        "deploy_mach": when(col["deploy_mach"]),
+        "deploy_dynamic_pressure_pa": when(col["deploy_dynamic_pressure_pa"]),
+        "deploy_heating_ratio": when(heat),
+        "deploy_heating_ratio_n3": np.where(deployed, heat3, nan),
+        "deploy_heating_ratio_n3_5": np.where(deployed, heat35, nan),
+        "peak_decel_mps2": when(col["deploy_peak_mps2"]),
+        "true_peak_decel_mps2": np.where(ok, col["true_peak_decel_mps2"], nan),
+        "true_peak_time_s": np.where(ok, col["true_peak_tick"] / rates_hz, nan),
+        "fault_flags": [names[int(m)] if o else "" for m, o in zip(masks, ok, strict=True)],
+        **counters,
+        "end_reason": np.where(err, "invalid_input", end_names).astype(str).tolist(),
+        "end_time_s": np.where(ok, col["last_tick"] / rates_hz, nan),
+        "verdict_dynamic_pressure": verdicts[1][1],
+        "verdict_mach": verdicts[2][1],
+        "verdict_heating": verdicts[3][1],
+        "verdict_altitude": verdicts[4][1],
+        "success": ok & passed,
+        "failure_reason": failure.astype(str).tolist(),
+        "error": list(errors),
     })
-    if r is not None and deployed:
-        name = next(k for k in verdicts if k.startswith("heating_ratio_n"))
-        row["deploy_heating_ratio"] = heat.get(name[len("heating_ratio_"):], nan)
-    return row
+    return out
+
+
+def result_row(run: int, inputs: dict[str, Any], result: RunResult | None,
+               scenario: Scenario | None = None, error: str = "") -> dict[str, Any]:
+    """One run's row from a ``chute run`` result of ``scenario`` (or its error):
+    :func:`result_columns` for a single run."""
+    outcome = np.full((1, len(OUTCOME_COLUMNS)), np.nan)
+    rate = 1.0
+    qual = None
+    if result is not None:
+        if scenario is None:
+            raise ValueError("result_row needs the scenario of a result")
+        outcome[0] = [_outcome_value(result, c) for c in OUTCOME_COLUMNS]
+        rate = scenario.fsw.sample_rate_hz
+        qual = scenario.qualification
+    cols = result_columns(np.array([run]), {k: [v] for k, v in inputs.items()}, outcome,
+                          np.array([rate]), [qual], [error])
+    return {k: (v[0].item() if isinstance(v, np.ndarray) else v[0]) for k, v in cols.items()}
+
+
+def _outcome_value(r: RunResult, column: str) -> float:
+    deployed = r.deployed
+    heat = r.deploy_heating_ratio or {}
+    values = {
+        "deploy_tick": r.deploy_tick if deployed else -1,
+        "deploy_velocity_mps": r.deploy_velocity_mps, "deploy_altitude_m": r.deploy_altitude_m,
+        "deploy_mach": r.deploy_mach, "deploy_dynamic_pressure_pa": r.deploy_dynamic_pressure_pa,
+        "deploy_heating_ratio_n3": heat.get("n3"), "deploy_heating_ratio_n3_5": heat.get("n3.5"),
+        "deploy_reason": int(DeployReason[r.deploy_reason.upper()]),
+        "deploy_peak_mps2": r.peak_decel_mps2, "true_peak_decel_mps2": r.true_peak_decel_mps2,
+        "true_peak_tick": r.true_peak_tick, "end_reason": END_REASONS.index(r.end_reason),
+        "last_tick": r.counters["ticks"] - 1,
+        "faults": sum(1 << int(Fault[f]) for f in r.faults),
+        "invalid_samples": r.counters["invalid_samples"],
+        "saturated_samples": r.counters["saturated_samples"],
+        "spikes_rejected": r.counters["spikes_rejected"],
+        "frames_rejected": r.counters["frames_rejected"], "final_mode": 0, "events_logged": 0,
+    }
+    v = values[column]
+    return math.nan if v is None else float(v)
 
 
 def compute_chunk(spec: CampaignSpec, start: int, stop: int, parallel: bool = True,
@@ -121,23 +199,30 @@ def compute_chunk(spec: CampaignSpec, start: int, stop: int, parallel: bool = Tr
     block = [by_j[j] for j in kept + rest]
     outcomes, histories = run_block(block, parallel=parallel, keep_history=len(kept),
                                     history_rows=rows_hist)
-    results: dict[int, RunResult] = {}
-    for n, j in enumerate(kept + rest):
-        results[j] = result_from_outcome(scenarios[j], _outcome_from_row(outcomes[n]))
-    rows = [result_row(start + j, inputs[j], results.get(j), errors.get(j, ""))
-            for j in range(stop - start)]
+    n = stop - start
+    by_run = np.full((n, len(OUTCOME_COLUMNS)), np.nan)
+    for row, j in enumerate(kept + rest):
+        by_run[j] = outcomes[row]
+    rates = np.array([s.fsw.sample_rate_hz if s is not None else 1.0 for s in scenarios])
+    columns = {k: [inp[k] for inp in inputs] for k in inputs[0]} if inputs else {}
+    cols = result_columns(np.arange(start, stop), columns, by_run, rates,
+                          [s.qualification if s is not None else None for s in scenarios],
+                          [errors.get(j, "") for j in range(n)])
     hist_table = None
     if kept:
         parts = []
-        for n, j in enumerate(kept):
-            ticks = results[j].counters["ticks"]
-            cols = {"run_index": np.full(ticks, start + j, np.int64),
-                    "tick": np.arange(ticks, dtype=np.int64)}
+        for row, j in enumerate(kept):
+            ticks = int(by_run[j, _LAST_TICK]) + 1
+            hcols = {"run_index": np.full(ticks, start + j, np.int64),
+                     "tick": np.arange(ticks, dtype=np.int64)}
             for c, name in enumerate(HISTORY_COLUMNS):
-                cols[name] = histories[n, :ticks, c]
-            parts.append(pa.table(cols))
+                hcols[name] = histories[row, :ticks, c]
+            parts.append(pa.table(hcols))
         hist_table = pa.concat_tables(parts)
-    return rows_to_table(rows), hist_table
+    return pa.table(cols), hist_table
+
+
+_LAST_TICK = OUTCOME_COLUMNS.index("last_tick")
 
 
 def _remote_chunk(spec: CampaignSpec, start: int, stop: int, keep_history: int

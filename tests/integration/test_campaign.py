@@ -74,8 +74,9 @@ def test_kernel_rows_equal_chute_run_field_by_field(tmp_path: Path, scenario: st
     rows = table.to_pylist()
     for i in range(4):
         inputs = run_inputs(spec, i)
-        ref = run(run_scenario(spec, i, inputs))
-        assert same_row(rows[i], result_row(i, inputs, ref)), (scenario, i)
+        sc = run_scenario(spec, i, inputs)
+        ref = run(sc)
+        assert same_row(rows[i], result_row(i, inputs, ref, sc)), (scenario, i)
         assert rows[i]["run_index"] == i
     # the runs really differ (dispersions drawn) and deploy
     assert len({r["deploy_tick"] for r in rows}) > 1
