@@ -1,49 +1,78 @@
-"""Campaign kernel throughput against a per-trajectory SciPy baseline, in one process.
+"""Campaign engine throughput against its baselines, measured in one run, ratios printed.
 
 The campaign: ``configs/campaigns/kaplan-demo.toml`` (flight software in the
-loop, accelerometer noise, Kaplan G-J, spherical planet, inverse-square
-gravity), each run stopped at its deploy command.
+loop, three noisy accelerometer channels, angle-of-attack dispersions, Kaplan
+G-J, spherical planet, inverse-square gravity), each run stopped at its deploy
+command. Printed, each beside its target (issue 13):
 
+* the machine's own reference costs: a compiled scalar loop of libm calls
+  (ns per iteration per core) and the lean script below;
 * kernel: the compiled :func:`sim.loop.fly` over blocks of runs on all cores
-  (:func:`sim.campaign.kernel.run_block`), compile time excluded; also the
-  whole chunk path (input draws, setup, kernel, result rows).
-* baseline: per trajectory, ``scipy.integrate.solve_ivp`` (DOP853, rtol 1e-8,
-  dense output) of the same right-hand side, integrated in 10 s segments;
-  the IMU model and the trigger are applied to the dense output at the same
-  sample rate until the trigger deploys.
+  (:func:`sim.campaign.kernel.run_block`), compile excluded: runs/s and ns per
+  trajectory-tick per core (target <= 100 ns);
+* the lean per-trajectory script (``benchmarks/lean_scipy.py``: solve_ivp
+  DOP853 to V < 0.08 V_E and the 12% rule on 100 Hz samples, no IMU or flight
+  software), one core: kernel / lean (target >= 20x);
+* the same-work baseline: per trajectory ``solve_ivp`` (DOP853, rtol 1e-8,
+  dense output) of the project's right-hand side with the IMU and the trigger
+  applied to its 100 Hz samples, one core: kernel / same-work (target >= 300x),
+  and the deploy ticks of both compared;
+* a per-tick breakdown: RK4 step, IMU sample and trigger step, each compiled in
+  a loop of its own;
+* with ``--command-runs N``: the whole ``chute campaign kaplan-demo --runs N``
+  in a new process (its wall time, runs/s; target >= 15x the lean rate) and its
+  peak RSS;
+* warm start: a 50-run campaign in a new process once the cache is warm, wall
+  time including interpreter start (target <= 8 s).
 
-Prints both throughputs, the ratio, the kernel's nanoseconds per
-trajectory-tick, an operation count per tick and the fraction of the
-machine's scalar double-precision peak that implies, and checks that both
-ways deploy on the same tick (to within one tick: RK4 at 100 Hz and DOP853
-differ by about 1e-9 relative in the state). Usage::
+Usage::
 
-    python benchmarks/campaign_throughput.py [--runs 400] [--baseline-runs 8]
+    python benchmarks/campaign_throughput.py [--runs 400] [--baseline-runs 4]
+        [--lean-runs 40] [--command-runs 0]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import math
 import os
+import resource
+import subprocess
+import sys
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from flightsw.trigger import Command, Inputs, Mode, handle_command, initial_state, step
+from flightsw.trigger import (
+    Command,
+    CommandId,
+    Inputs,
+    Mode,
+    handle_command,
+    initial_state,
+    step,
+)
 from sim.campaign.kernel import OUTCOME_COLUMNS, run_block
-from sim.campaign.runner import compute_chunk, warm_up
+from sim.campaign.runner import warm_up
 from sim.campaign.spec import load_campaign, run_scenario
 from sim.closed_loop import prepare
-from sim.dynamics import TrajectoryState, aero_conditions, rhs
+from sim.dynamics import TrajectoryState, aero_conditions, rhs, rk4_step
 from sim.imu import imu_initial_state, imu_sample
+from sim.jit import compile_function
 from sim.loop import PreparedFlight
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from lean_scipy import lean_rate  # noqa: E402 - the sibling script
 
 _TICK = OUTCOME_COLUMNS.index("deploy_tick")
 _LAST = OUTCOME_COLUMNS.index("last_tick")
 
 
-def baseline_run(flight: PreparedFlight) -> tuple[int, int]:
+def same_work_run(flight: PreparedFlight) -> tuple[int, int]:
     """(deploy tick, ticks flown) by solve_ivp + the trigger on its dense output."""
     setup, tables, imu_faults, commands = flight
     p = setup.plant
@@ -86,56 +115,133 @@ def baseline_run(flight: PreparedFlight) -> tuple[int, int]:
     return -1, k
 
 
+# ---- per-tick breakdown: each stage compiled alone in a loop of its own -----------------
+
+def _libm_reference(n: int) -> float:
+    x = 0.1
+    for k in range(n):
+        x = math.sin(x) * 1.0000001 + math.exp(-x) * 1e-3 + 0.1
+    return x
+
+
+def _rk4_loop(state: TrajectoryState, params, tables, n: int) -> TrajectoryState:
+    for _ in range(n):
+        state = rk4_step(state, 0.01, params, tables)
+    return state
+
+
+def _imu_loop(p, faults, n: int) -> float:
+    s = imu_initial_state()
+    acc = 0.0
+    for k in range(n):
+        s, x, _, _ = imu_sample(p, faults, s, k, 500.0 + k, 0.0, 3000.0)
+        acc += x[0]
+    return acc
+
+
+def _step_loop(st, p, n: int) -> float:
+    acc = 0.0
+    st, _ = handle_command(st, Command(0, CommandId.ARM), p)
+    for k in range(1, n):
+        x = 1.0 + 0.2 * k if k < n // 2 else 1.0 + 0.2 * (n - k)
+        st, _ = step(st, Inputs(k, (x, x + 0.1, x - 0.1), (True, True, True),
+                                (False, False, False)), p)
+        acc += st.filtered_mps2
+    return acc
+
+
+for _f in (_libm_reference, _rk4_loop, _imu_loop, _step_loop):
+    _f.__module__ = "sim.benchmark"  # compile_function compiles project functions only
+
+
+def _ns_per_iteration(fn, args: tuple, n: int, repeat: int = 5) -> float:
+    compiled = compile_function(fn)
+    compiled(*args[:-1], 10)
+    best = math.inf
+    for _ in range(repeat):
+        t = time.perf_counter()
+        compiled(*args[:-1], n)
+        best = min(best, time.perf_counter() - t)
+    return best / n * 1e9
+
+
+def _campaign_process(runs: int, out: Path, env: dict[str, str]) -> tuple[float, dict, int]:
+    """Wall time, --json summary and peak RSS (kB) of a `chute campaign` process."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    t = time.perf_counter()
+    proc = subprocess.run([sys.executable, "-m", "chute.cli", "campaign", "kaplan-demo",
+                           "--runs", str(runs), "--out", str(out), "--json", "--quiet"],
+                          capture_output=True, text=True, env=env, check=True)
+    wall = time.perf_counter() - t
+    rss = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    return wall, json.loads(proc.stdout), max(rss, before)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=400, help="kernel runs")
-    ap.add_argument("--baseline-runs", type=int, default=8, help="baseline runs")
+    ap.add_argument("--baseline-runs", type=int, default=4, help="same-work baseline runs")
+    ap.add_argument("--lean-runs", type=int, default=40, help="lean script trajectories")
+    ap.add_argument("--command-runs", type=int, default=0,
+                    help="also time a whole `chute campaign --runs N` (0: skip)")
     args = ap.parse_args()
-    spec = load_campaign("kaplan-demo", runs=max(args.runs, args.baseline_runs))
     cores = os.cpu_count() or 1
-    setups = [prepare(run_scenario(spec, i)) for i in range(args.runs)]
+    spec = load_campaign("kaplan-demo", runs=max(args.runs, args.baseline_runs, args.lean_runs))
+    flights = [prepare(run_scenario(spec, i)) for i in range(args.runs)]
 
     compile_s = warm_up(parallel=True)
-    t = time.perf_counter()
-    out, _ = run_block(setups, parallel=True)
-    kernel_s = time.perf_counter() - t
+    libm_ns = _ns_per_iteration(_libm_reference, (1_000_000,), 1_000_000)
+    best = math.inf
+    for _ in range(3):
+        t = time.perf_counter()
+        out, _ = run_block(flights, parallel=True)
+        best = min(best, time.perf_counter() - t)
+    kernel_s = best
     ticks = float(np.sum(out[:, _LAST] + 1))
-    t = time.perf_counter()
-    compute_chunk(spec, 0, args.runs)
-    chunk_s = time.perf_counter() - t
-
-    t = time.perf_counter()
-    base = [baseline_run(setups[i]) for i in range(args.baseline_runs)]
-    base_s = time.perf_counter() - t
-    agree = [abs(b[0] - int(out[i, _TICK])) for i, b in enumerate(base)]
-
     kernel_rate = args.runs / kernel_s
-    chunk_rate = args.runs / chunk_s
-    base_rate = args.baseline_runs / base_s
     ns_tick = kernel_s * cores / ticks * 1e9
-    # operation count per tick (RK4: 4 right-hand sides, each an atmosphere
-    # state (exp or two pow, sqrt), C_D lookup, sin, cos, ~25 flops; plus one
-    # more aero evaluation, the IMU (3 channels: Philox 10 rounds of 2 integer
-    # multiplies, Box-Muller log+sqrt+cos, ~15 flops) and the trigger (~150
-    # compares and flops for 3 channels, mid-value, filter, peak, vote)).
-    # Transcendentals are counted as 20 flop-equivalents each (their latency
-    # on x86-64 glibc).
-    transcendental = 5 * 2 + 4 * 2 + 3 * 3 + 1  # atmosphere, sin/cos, Box-Muller, aoa sin
-    flops = 5 * 30 + 4 * 20 + 3 * 80 + 150 + 20 * transcendental
-    peak = cores * 3.0e9 * 4  # 2 FMA ports x 2 flops, scalar double, ~3 GHz
-    achieved = flops * ticks / kernel_s
-    print(f"campaign kaplan-demo, {cores} cores, compile {compile_s:.1f} s (excluded)")
-    print(f"kernel:   {args.runs} runs in {kernel_s:.2f} s = {kernel_rate:8.1f} runs/s; "
-          f"{ns_tick:.0f} ns per trajectory-tick per core ({ticks / args.runs:.0f} ticks/run)")
-    print(f"chunks:   {args.runs} runs in {chunk_s:.2f} s = {chunk_rate:8.1f} runs/s "
-          "(draws, setup, kernel, result rows)")
-    print(f"baseline: {args.baseline_runs} runs in {base_s:.2f} s = {base_rate:8.2f} runs/s "
-          "(solve_ivp DOP853 rtol 1e-8 + trigger on dense output, one core)")
-    print(f"ratio kernel/baseline: {kernel_rate / base_rate:.0f}x; chunks/baseline: "
-          f"{chunk_rate / base_rate:.0f}x")
-    print(f"deploy tick agreement (|kernel - baseline|, ticks): max {max(agree)}")
-    print(f"~{flops} flop-equivalents per tick -> {achieved / 1e9:.2f} Gflop/s, "
-          f"{100 * achieved / peak:.1f}% of the {peak / 1e9:.0f} Gflop/s scalar peak")
+
+    lean, _ = lean_rate(spec, args.lean_runs)
+    t = time.perf_counter()
+    base = [same_work_run(flights[i]) for i in range(args.baseline_runs)]
+    base_rate = args.baseline_runs / (time.perf_counter() - t)
+    agree = max(abs(b[0] - int(out[i, _TICK])) for i, b in enumerate(base))
+
+    su = flights[0]
+    n = 20_000
+    rk4_ns = _ns_per_iteration(_rk4_loop, (su.setup.initial, su.setup.plant, su.tables, n), n)
+    imu_ns = _ns_per_iteration(_imu_loop, (su.setup.imu, su.imu_faults, n), n)
+    step_ns = _ns_per_iteration(_step_loop, (initial_state(su.setup.fsw), su.setup.fsw, n), n)
+
+    print(f"machine: {cores} cores; reference compiled libm loop (sin + exp) "
+          f"{libm_ns:.1f} ns/iteration/core; lean solve_ivp script {lean:.1f} traj/s/core")
+    print(f"kernel compile {compile_s:.1f} s (excluded; on-disk cache warm if ~0)")
+    print(f"kernel:    {args.runs} runs in {kernel_s:.2f} s = {kernel_rate:8.1f} runs/s; "
+          f"{ns_tick:.0f} ns per trajectory-tick per core ({ticks / args.runs:.0f} ticks/run)"
+          f"  [target <= 100 ns]")
+    print(f"lean:      {lean:8.1f} traj/s (one core)   kernel/lean = "
+          f"{kernel_rate / lean:.1f}x  [target >= 20x]")
+    print(f"same-work: {base_rate:8.2f} runs/s (one core) kernel/same-work = "
+          f"{kernel_rate / base_rate:.0f}x  [target >= 300x]; deploy ticks differ by at most "
+          f"{agree}")
+    print(f"per tick, each stage compiled alone: RK4 step {rk4_ns:.0f} ns, IMU sample "
+          f"(3 channels) {imu_ns:.0f} ns, trigger step {step_ns:.0f} ns; the loop's "
+          f"{ns_tick:.0f} ns leaves {ns_tick - rk4_ns - imu_ns - step_ns:.0f} ns for the rest "
+          "(tick aerodynamics, truth peak, commands, deploy and end checks)")
+    print(f"the kernel costs {ns_tick / libm_ns:.1f} reference libm iterations per tick")
+
+    env = dict(os.environ)
+    with tempfile.TemporaryDirectory(prefix="chute-bench-") as tmp:
+        wall, summary, _ = _campaign_process(50, Path(tmp) / "warm", env)
+        print(f"warm start: 50-run campaign in a new process {wall:.2f} s wall incl. interpreter"
+              f" start (compile {summary['compile_seconds']:.2f} s, kernel "
+              f"{summary['compile_cache']})  [target <= 8 s]")
+        if args.command_runs:
+            wall, summary, rss = _campaign_process(args.command_runs, Path(tmp) / "cmd", env)
+            rate = args.command_runs / wall
+            print(f"command:   chute campaign --runs {args.command_runs}: {wall:.1f} s wall = "
+                  f"{rate:.1f} runs/s = {rate / lean:.1f}x lean  [target >= 15x]; peak RSS "
+                  f"{rss / 1024:.0f} MB; kernel {summary['runs_per_second']:.1f} runs/s")
 
 
 if __name__ == "__main__":

@@ -69,6 +69,8 @@ def reference_peak(scenario: Scenario) -> ReferencePeak:
 
     Integrated with the run's own RK4 step and sampled at the FSW's ticks, so a
     fault timed "at T_pk" lands on the tick the closed loop will see as the peak.
+    The loop runs compiled (bit-identical; ~1 ms where interpreted took ~0.1 s,
+    which a campaign with peak-timed faults paid per run).
     """
     rate = scenario.fsw.sample_rate_hz
     n = scenario.rk4_substeps
@@ -76,7 +78,8 @@ def reference_peak(scenario: Scenario) -> ReferencePeak:
     traj = integrate_fixed(params, scenario.case.tables(), scenario.case.initial_state(),
                            1.0 / (rate * n), scenario.max_time_s,
                            stop_altitude_m=scenario.case.floor_altitude_m, stop_after_ratio=0.05,
-                           ceiling_altitude_m=scenario.case.atmosphere.max_altitude_m)
+                           ceiling_altitude_m=scenario.case.atmosphere.max_altitude_m,
+                           compiled=True)
     decel = traj.sensed_decel_mps2[::n]
     k = int(np.argmax(decel))
     return ReferencePeak(k, k / rate, float(decel[k]))

@@ -112,7 +112,8 @@ def cache_key() -> str:
     """The on-disk cache key: sources, numba, llvmlite, Python and the CPU (hex sha256).
 
     Every ``*.py`` file under the ``sim`` and ``flightsw`` package directories
-    is hashed with its relative path, in sorted order.
+    is hashed with its relative path, in sorted order, and so is every
+    ``NUMBA_*`` environment setting.
     """
     import llvmlite
     import llvmlite.binding as llvm
@@ -126,9 +127,11 @@ def cache_key() -> str:
             h.update(path.read_bytes())
             h.update(b"\0")
     features = llvm.get_host_cpu_features().flatten()
+    # every NUMBA_* setting (optimisation level, CPU name, debug info, ...) can change the code
+    numba_env = ";".join(f"{k}={v}" for k, v in sorted(os.environ.items())
+                         if k.startswith("NUMBA_"))
     for part in (numba.__version__, llvmlite.__version__, sys.version, llvm.get_host_cpu_name(),
-                 features, os.environ.get("NUMBA_OPT", ""), os.environ.get("NUMBA_CPU_NAME", ""),
-                 os.environ.get("NUMBA_CPU_FEATURES", "")):
+                 features, numba_env):
         h.update(part.encode())
         h.update(b"\0")
     return h.hexdigest()
@@ -141,6 +144,25 @@ def cache_dir() -> Path:
         os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache"),
         "chute", "numba")
     return Path(root) / cache_key()[:24]
+
+
+#: Key directories kept beside the current one (older ones are removed).
+KEEP_CACHE_KEYS = 8
+
+
+def prune_cache() -> None:
+    """Remove all but the :data:`KEEP_CACHE_KEYS` most recently used key directories
+    (each edit of the sources makes a new one; a stale one can never load)."""
+    import shutil
+
+    here = cache_dir()
+    root = here.parent
+    if not root.is_dir():
+        return
+    others = sorted((p for p in root.iterdir() if p.is_dir() and p != here),
+                    key=lambda p: p.stat().st_mtime, reverse=True)
+    for old in others[KEEP_CACHE_KEYS:]:
+        shutil.rmtree(old, ignore_errors=True)
 
 
 def _keyed_cache(py_func: types.FunctionType, tag: str) -> Any:
@@ -171,7 +193,13 @@ def _keyed_cache(py_func: types.FunctionType, tag: str) -> Any:
     class KeyedCache(FunctionCache):
         _impl_class = KeyedImpl
 
+    if not _pruned:
+        _pruned.append(True)
+        prune_cache()
     return KeyedCache(py_func)
+
+
+_pruned: list[bool] = []
 
 
 def cache_stats(dispatcher: Any) -> tuple[int, int]:

@@ -36,6 +36,7 @@ from sim.dynamics import (
     sensed_deceleration,
 )
 from sim.heating import HEATING_EXPONENTS, HeatingReference, heating_ratio
+from sim.jit import compile_function
 
 
 @dataclass(frozen=True)
@@ -84,6 +85,7 @@ def integrate_fixed(
     stop_altitude_m: float = 0.0,
     stop_after_ratio: float | None = None,
     ceiling_altitude_m: float = math.inf,
+    compiled: bool = False,
 ) -> Trajectory:
     """Integrate with fixed-step RK4 until the ground, a time limit or a ratio.
 
@@ -107,6 +109,9 @@ def integrate_fixed(
     ceiling_altitude_m : float
         Stop if the vehicle climbs above this altitude (the top of the
         atmosphere model: a skip-out is never run on extrapolated air), m.
+    compiled : bool
+        Run the loop (:func:`integrate_rows`) compiled with numba; the result
+        is bit-identical.
 
     Returns
     -------
@@ -115,39 +120,71 @@ def integrate_fixed(
     if not (dt_s > 0.0 and math.isfinite(dt_s)):
         raise ValueError(f"dt_s = {dt_s!r} must be finite and > 0")
     n_max = math.ceil(max_time_s / dt_s)
-    states = [state0]
-    decel = [sensed_deceleration(state0, params, tables)]
-    running_max = decel[0]
-    state = state0
-    reason = "time_limit"
-    for _ in range(n_max):
-        state = rk4_step(state, dt_s, params, tables)
-        a = sensed_deceleration(state, params, tables)
-        states.append(state)
-        decel.append(a)
-        if a > running_max:
-            running_max = a
-        if state.altitude_m <= stop_altitude_m:
-            reason = "ground"
-            break
-        if state.altitude_m > ceiling_altitude_m:
-            reason = "above_atmosphere"
-            break
-        if stop_after_ratio is not None and a < stop_after_ratio * running_max:
-            reason = "stop_ratio"
-            break
-    arr = np.array(states, dtype=float)
-    k = np.arange(arr.shape[0], dtype=float)
+    out = np.empty((n_max + 1, 5))
+    ratio = -1.0 if stop_after_ratio is None else float(stop_after_ratio)
+    step = compile_function(integrate_rows) if compiled else integrate_rows
+    n, code = step(params, tables, state0, dt_s, n_max, float(stop_altitude_m), ratio,
+                   float(ceiling_altitude_m), out)
+    reason = END_REASONS[code]
+    arr = out[:n]
+    states = arr[:, :4]
+    decel = arr[:, 4]
+    k = np.arange(n, dtype=float)
     return Trajectory(
         dt_s=dt_s,
         time_s=k * dt_s,
-        velocity_mps=arr[:, 0],
-        flight_path_angle_rad=arr[:, 1],
-        altitude_m=arr[:, 2],
-        downrange_m=arr[:, 3],
-        sensed_decel_mps2=np.array(decel),
+        velocity_mps=states[:, 0].copy(),
+        flight_path_angle_rad=states[:, 1].copy(),
+        altitude_m=states[:, 2].copy(),
+        downrange_m=states[:, 3].copy(),
+        sensed_decel_mps2=decel.copy(),
         end_reason=reason,
     )
+
+
+#: How :func:`integrate_rows` stopped (index into this tuple).
+END_REASONS = ("time_limit", "ground", "above_atmosphere", "stop_ratio")
+
+
+def integrate_rows(params: DynamicsParams, tables: np.ndarray, state0: TrajectoryState,
+                   dt_s: float, n_max: int, stop_altitude_m: float, stop_after_ratio: float,
+                   ceiling_altitude_m: float, out: np.ndarray) -> tuple[int, int]:
+    """The loop of :func:`integrate_fixed` (numba-compatible): rows of
+    (V, gamma, h, x, D/m) into ``out`` from the entry state on.
+
+    ``stop_after_ratio`` < 0 means none. Returns (rows written, index into
+    :data:`END_REASONS`).
+    """
+    state = state0
+    a = sensed_deceleration(state0, params, tables)
+    running_max = a
+    n = 0
+    reason = 0
+    while True:
+        row = out[n]
+        row[0] = state.velocity_mps
+        row[1] = state.flight_path_angle_rad
+        row[2] = state.altitude_m
+        row[3] = state.downrange_m
+        row[4] = a
+        n += 1
+        if n > 1:
+            if state.altitude_m <= stop_altitude_m:
+                reason = 1
+                break
+            if state.altitude_m > ceiling_altitude_m:
+                reason = 2
+                break
+            if stop_after_ratio >= 0.0 and a < stop_after_ratio * running_max:
+                reason = 3
+                break
+        if n > n_max:
+            break
+        state = rk4_step(state, dt_s, params, tables)
+        a = sensed_deceleration(state, params, tables)
+        if a > running_max:
+            running_max = a
+    return n, reason
 
 
 @dataclass(frozen=True)
