@@ -37,7 +37,6 @@ import argparse
 import json
 import math
 import os
-import resource
 import subprocess
 import sys
 import tempfile
@@ -166,15 +165,20 @@ def _ns_per_iteration(fn, args: tuple, n: int, repeat: int = 5) -> float:
 
 
 def _campaign_process(runs: int, out: Path, env: dict[str, str]) -> tuple[float, dict, int]:
-    """Wall time, --json summary and peak RSS (kB) of a `chute campaign` process."""
-    before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    """Wall time, --json summary and peak RSS (kB) of one `chute campaign` process."""
     t = time.perf_counter()
-    proc = subprocess.run([sys.executable, "-m", "chute.cli", "campaign", "kaplan-demo",
-                           "--runs", str(runs), "--out", str(out), "--json", "--quiet"],
-                          capture_output=True, text=True, env=env, check=True)
-    wall = time.perf_counter() - t
-    rss = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-    return wall, json.loads(proc.stdout), max(rss, before)
+    with tempfile.TemporaryFile("w+") as stdout:
+        proc = subprocess.Popen([sys.executable, "-m", "chute.cli", "campaign", "kaplan-demo",
+                                 "--runs", str(runs), "--out", str(out), "--json", "--quiet"],
+                                stdout=stdout, stderr=subprocess.DEVNULL, env=env)
+        _, status, usage = os.wait4(proc.pid, 0)  # this child's own rusage
+        proc.returncode = os.waitstatus_to_exitcode(status)
+        wall = time.perf_counter() - t
+        if proc.returncode != 0:
+            raise RuntimeError(f"chute campaign exited {proc.returncode}")
+        stdout.seek(0)
+        summary = json.loads(stdout.read())
+    return wall, summary, usage.ru_maxrss
 
 
 def main() -> None:
