@@ -65,7 +65,7 @@ from sim.jit import compile_function
 from sim.loop import PreparedFlight
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from lean_scipy import lean_rate  # noqa: E402 - the sibling script
+from lean_scipy import lean_rate
 
 _TICK = OUTCOME_COLUMNS.index("deploy_tick")
 _LAST = OUTCOME_COLUMNS.index("last_tick")
@@ -118,7 +118,7 @@ def same_work_run(flight: PreparedFlight) -> tuple[int, int]:
 
 def _libm_reference(n: int) -> float:
     x = 0.1
-    for k in range(n):
+    for _ in range(n):
         x = math.sin(x) * 1.0000001 + math.exp(-x) * 1e-3 + 0.1
     return x
 
