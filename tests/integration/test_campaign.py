@@ -126,6 +126,23 @@ def test_interrupted_campaign_resumes_to_the_same_rows(tmp_path: Path) -> None:
     assert not list((out / "chunks").glob(".*tmp*"))
 
 
+def test_resuming_with_another_keep_history_is_refused(tmp_path: Path) -> None:
+    """Kept histories change what the chunks hold: they are part of the results hash."""
+    path = write_campaign(tmp_path, runs=4, chunk=4)
+    out = tmp_path / "kept"
+    first = run_campaign(load_campaign(path), out, keep_history=2, progress=False)
+    assert first["histories"] is not None
+    for other in (0, 3):
+        with pytest.raises(CampaignIOError, match="another campaign"):
+            run_campaign(load_campaign(path), out, resume=True, keep_history=other,
+                         progress=False)
+    same = run_campaign(load_campaign(path), out, resume=True, keep_history=2, progress=False)
+    assert same["runs_computed"] == 0
+    # no histories kept: the hash is the config hash, as before histories entered it
+    spec = load_campaign(path)
+    assert spec.results_hash(0) == spec.config_hash != spec.results_hash(2)
+
+
 def test_another_campaigns_directory_is_refused(tmp_path: Path,
                                                 capsys: pytest.CaptureFixture[str]) -> None:
     path = write_campaign(tmp_path, runs=3, chunk=3)
