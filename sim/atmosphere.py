@@ -129,52 +129,81 @@ def atmosphere_state(
         density = model.reference_density_kg_m3 * math.exp(-model.beta_per_m * altitude_m)
         pressure = density * r_gas * temperature
     elif kind == 2:
-        r0 = model.geopotential_radius_m
-        geopotential = r0 * altitude_m / (r0 + altitude_m)
-        off = model.table_offset
-        i = 0
-        for j in range(1, model.table_rows):
-            if geopotential >= tables[off + 4 * j]:
-                i = j
-        row = off + 4 * i
-        base_t = float(tables[row + 1])
-        lapse = float(tables[row + 2])
-        dh = geopotential - float(tables[row])
-        temperature = base_t + lapse * dh
-        if lapse == 0.0:
-            pressure = float(tables[row + 3]) * math.exp(
-                -model.gravity_mps2 * dh / (r_gas * base_t)
-            )
-        else:
-            pressure = float(tables[row + 3]) * (base_t / temperature) ** (
-                model.gravity_mps2 / (r_gas * lapse)
-            )
-        density = pressure / (r_gas * temperature)
+        density, pressure, temperature = layered_state(model, tables, altitude_m)
     else:
-        off = model.table_offset
-        lo = 0
-        hi = model.table_rows - 1
-        # bisection: the segment [lo, lo+1] that holds the altitude (end
-        # segments extended outside the table)
-        while hi - lo > 1:
-            mid = (lo + hi) // 2
-            if altitude_m >= tables[off + 4 * mid]:
-                lo = mid
-            else:
-                hi = mid
-        a = off + 4 * lo
-        b = off + 4 * hi
-        h0 = float(tables[a])
-        w = (altitude_m - h0) / (float(tables[b]) - h0)
-        density = math.exp(
-            float(tables[a + 1]) + w * (float(tables[b + 1]) - float(tables[a + 1]))
-        )
-        pressure = math.exp(
-            float(tables[a + 2]) + w * (float(tables[b + 2]) - float(tables[a + 2]))
-        )
-        temperature = float(tables[a + 3]) + w * (float(tables[b + 3]) - float(tables[a + 3]))
+        density, pressure, temperature = tabulated_state(model, tables, altitude_m)
     sound_speed = math.sqrt(model.gamma * r_gas * temperature)
     return density, pressure, temperature, sound_speed
+
+
+def layered_state(model: AtmosphereModel, tables: np.ndarray,
+                  altitude_m: float) -> tuple[float, float, float]:
+    """(density kg/m^3, pressure Pa, temperature K) of a layered model (kind 2).
+
+    Hydrostatic in each linear-temperature layer of geopotential altitude;
+    the last layer extends upward.
+    """
+    r_gas = model.gas_constant_j_kgk
+    r0 = model.geopotential_radius_m
+    geopotential = r0 * altitude_m / (r0 + altitude_m)
+    off = model.table_offset
+    i = 0
+    for j in range(1, model.table_rows):
+        if geopotential >= tables[off + 4 * j]:
+            i = j
+    row = off + 4 * i
+    base_t = float(tables[row + 1])
+    lapse = float(tables[row + 2])
+    dh = geopotential - float(tables[row])
+    temperature = base_t + lapse * dh
+    if lapse == 0.0:
+        pressure = float(tables[row + 3]) * math.exp(
+            -model.gravity_mps2 * dh / (r_gas * base_t)
+        )
+    else:
+        pressure = float(tables[row + 3]) * (base_t / temperature) ** (
+            model.gravity_mps2 / (r_gas * lapse)
+        )
+    density = pressure / (r_gas * temperature)
+    return density, pressure, temperature
+
+
+def tabulated_state(model: AtmosphereModel, tables: np.ndarray,
+                    altitude_m: float) -> tuple[float, float, float]:
+    """(density kg/m^3, pressure Pa, temperature K) of a tabulated model (kind 3):
+    log-linear in density and pressure, linear in temperature, end segments
+    extended."""
+    off = model.table_offset
+    lo = 0
+    hi = model.table_rows - 1
+    # bisection: the segment [lo, lo+1] that holds the altitude (end
+    # segments extended outside the table)
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if altitude_m >= tables[off + 4 * mid]:
+            lo = mid
+        else:
+            hi = mid
+    a = off + 4 * lo
+    b = off + 4 * hi
+    h0 = float(tables[a])
+    w = (altitude_m - h0) / (float(tables[b]) - h0)
+    density = math.exp(
+        float(tables[a + 1]) + w * (float(tables[b + 1]) - float(tables[a + 1]))
+    )
+    pressure = math.exp(
+        float(tables[a + 2]) + w * (float(tables[b + 2]) - float(tables[a + 2]))
+    )
+    temperature = float(tables[a + 3]) + w * (float(tables[b + 3]) - float(tables[a + 3]))
+    return density, pressure, temperature
+
+
+# the two table kinds search their rows in a loop: compiled as calls of their own,
+# so the closed loop's inlined body holds no loop over an array (numba then prunes
+# the reference counting of the tables array, which otherwise costs an atomic
+# increment and decrement per use, per tick; docs/campaigns.md)
+layered_state.jit_inline = False  # type: ignore[attr-defined]
+tabulated_state.jit_inline = False  # type: ignore[attr-defined]
 
 
 @dataclass(frozen=True)

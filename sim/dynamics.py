@@ -121,15 +121,26 @@ def drag_coefficient(params: DynamicsParams, tables: np.ndarray, mach: float) ->
         return float(tables[off + 1])
     if mach >= tables[off + 2 * (n - 1)]:
         return float(tables[off + 2 * (n - 1) + 1])
+    return interpolate_pairs(tables, off, mach)
+
+
+def interpolate_pairs(tables: np.ndarray, offset: int, x: float) -> float:
+    """Linear interpolation in (x, y) pairs from ``offset``, for x strictly inside
+    the first and last x (the caller handles the ends)."""
     i = 0
-    while mach >= tables[off + 2 * (i + 1)]:
+    while x >= tables[offset + 2 * (i + 1)]:
         i += 1
-    x0 = float(tables[off + 2 * i])
-    y0 = float(tables[off + 2 * i + 1])
-    x1 = float(tables[off + 2 * i + 2])
-    y1 = float(tables[off + 2 * i + 3])
-    w = (mach - x0) / (x1 - x0)
+    x0 = float(tables[offset + 2 * i])
+    y0 = float(tables[offset + 2 * i + 1])
+    x1 = float(tables[offset + 2 * i + 2])
+    y1 = float(tables[offset + 2 * i + 3])
+    w = (x - x0) / (x1 - x0)
     return y0 + w * (y1 - y0)
+
+
+# a loop over the array: a call of its own, so the closed loop's inlined body has
+# no loop that keeps numba from pruning the tables' reference counting
+interpolate_pairs.jit_inline = False  # type: ignore[attr-defined]
 
 
 def plant_tables(atmosphere_table: np.ndarray, cd_mach: np.ndarray,

@@ -43,9 +43,12 @@ def _is_project_function(obj: object) -> bool:
 #: than inlined. Everything in the closed loop, ``flightsw.step`` (about 10 kB)
 #: included, is inlined: a call that passes and returns the trigger's State
 #: costs ~60 ns a tick, and with flat plant data inlining ran the kernel at 485
-#: against 595 ns per trajectory-tick, for a cold compile of 107 s against 62 s
-#: that the on-disk cache pays once. Functions marked ``jit_inline = False``
-#: (the loop itself, the kernel's per-run body) always stay separate.
+#: against 595 ns per trajectory-tick. Functions marked ``jit_inline = False``
+#: always stay separate: the loop itself, the kernel's per-run body, and the
+#: helpers that loop over an array (table searches, fault rows, substeps), which
+#: keeps the cold compile of the kernel at about 90 s (250 s with them inlined).
+#: Not inlining the array-taking physics instead (LLVM then does not inline it)
+#: measured 1,020 ns per tick.
 INLINE_MAX_BYTECODE = 20000
 
 

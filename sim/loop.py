@@ -301,9 +301,23 @@ def advance_tick(state: TrajectoryState, aero: AeroConditions, body: DynamicsPar
     else:
         k1 = rhs(state, plant, tables)
     state = rk4_step_from(state, k1, dt, plant, tables)
-    for _ in range(n_sub - 1):
-        state = rk4_step(state, dt, plant, tables)
+    if n_sub > 1:
+        state = rk4_steps(state, n_sub - 1, dt, plant, tables)
     return state, plant, fill
+
+
+def rk4_steps(state: TrajectoryState, n: int, dt_s: float, plant: DynamicsParams,
+              tables: np.ndarray) -> TrajectoryState:
+    """``n`` RK4 steps of ``dt_s`` s."""
+    for _ in range(n):
+        state = rk4_step(state, dt_s, plant, tables)
+    return state
+
+
+# a loop that passes the tables array: a call of its own (made only with substeps), so
+# the closed loop's inlined body has no loop that keeps numba from pruning the array's
+# reference counting
+rk4_steps.jit_inline = False  # type: ignore[attr-defined]
 
 
 def fly(setup: FlightSetup, tables: np.ndarray, imu_faults: np.ndarray, commands: np.ndarray,
