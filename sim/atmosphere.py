@@ -112,26 +112,34 @@ def atmosphere_state(
         (density kg/m^3, pressure Pa, temperature K, speed of sound m/s).
     """
     kind = model.kind
-    r_gas = model.gas_constant_j_kgk
-    if kind == 1:
-        if altitude_m < model.tropopause_altitude_m:
-            temperature = model.surface_temperature_k - model.lapse_rate_k_per_m * altitude_m
-            theta = temperature / model.surface_temperature_k
-            k = model.polytropic_exponent
-            density = model.surface_density_kg_m3 * theta ** (k - 1.0)
-            pressure = model.surface_pressure_pa * theta**k
-        else:
-            temperature = model.isothermal_temperature_k
-            density = model.reference_density_kg_m3 * math.exp(-model.beta_per_m * altitude_m)
-            pressure = density * r_gas * temperature
-    elif kind == 0:
-        temperature = model.isothermal_temperature_k
-        density = model.reference_density_kg_m3 * math.exp(-model.beta_per_m * altitude_m)
-        pressure = density * r_gas * temperature
-    elif kind == 2:
+    if kind <= 1:
+        return analytic_state(model, altitude_m)
+    if kind == 2:
         density, pressure, temperature = layered_state(model, tables, altitude_m)
     else:
         density, pressure, temperature = tabulated_state(model, tables, altitude_m)
+    sound_speed = math.sqrt(model.gamma * model.gas_constant_j_kgk * temperature)
+    return density, pressure, temperature, sound_speed
+
+
+def analytic_state(model: AtmosphereModel,
+                   altitude_m: float) -> tuple[float, float, float, float]:
+    """:func:`atmosphere_state` of the kinds without rows (exponential, two-layer).
+
+    The closed loop calls it directly for those kinds: it takes no array, so the
+    compiled loop does not reference-count the tables for it (docs/campaigns.md).
+    """
+    r_gas = model.gas_constant_j_kgk
+    if model.kind == 1 and altitude_m < model.tropopause_altitude_m:
+        temperature = model.surface_temperature_k - model.lapse_rate_k_per_m * altitude_m
+        theta = temperature / model.surface_temperature_k
+        k = model.polytropic_exponent
+        density = model.surface_density_kg_m3 * theta ** (k - 1.0)
+        pressure = model.surface_pressure_pa * theta**k
+    else:
+        temperature = model.isothermal_temperature_k
+        density = model.reference_density_kg_m3 * math.exp(-model.beta_per_m * altitude_m)
+        pressure = density * r_gas * temperature
     sound_speed = math.sqrt(model.gamma * r_gas * temperature)
     return density, pressure, temperature, sound_speed
 

@@ -28,7 +28,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from sim.atmosphere import AtmosphereModel, atmosphere_state
+from sim.atmosphere import AtmosphereModel, analytic_state, atmosphere_state
 
 #: Gravity models (values are part of the compiled interface).
 GRAVITY_NONE = 0
@@ -70,6 +70,9 @@ class DynamicsParams(NamedTuple):
         L/D.
     atmosphere : AtmosphereModel
         The atmosphere (its rows, if any, also in ``tables``).
+    cd_constant : float
+        C_D of a single-row table (its value, held as a scalar so the closed loop
+        need not read the tables for it); NaN for a C_D(Mach) table.
     density_scale : float
         Multiplies the atmosphere's density (dispersions off the design set);
         temperature and sound speed are unchanged.
@@ -89,6 +92,7 @@ class DynamicsParams(NamedTuple):
     atmosphere: AtmosphereModel
     density_scale: float = 1.0
     parachute_cda_over_mass_m2_kg: float = 0.0
+    cd_constant: float = math.nan
 
 
 def with_canopy(params: DynamicsParams, canopy_cda_over_mass_m2_kg: float) -> DynamicsParams:
@@ -100,7 +104,7 @@ def with_canopy(params: DynamicsParams, canopy_cda_over_mass_m2_kg: float) -> Dy
         params.planet_radius_m, params.surface_gravity_mps2, params.gravity_model,
         params.flat_planet, params.mass_over_area_kg_m2, params.cd_offset, params.cd_rows,
         params.lift_to_drag, params.atmosphere, params.density_scale,
-        canopy_cda_over_mass_m2_kg)
+        canopy_cda_over_mass_m2_kg, params.cd_constant)
 
 
 def drag_coefficient(params: DynamicsParams, tables: np.ndarray, mach: float) -> float:
@@ -203,12 +207,19 @@ def aero_conditions(state: TrajectoryState, params: DynamicsParams,
     tables : numpy.ndarray
         The plant's flat tables (atmosphere rows, C_D table).
     """
-    density, _, _, sound_speed = atmosphere_state(params.atmosphere, tables, state.altitude_m)
+    # the kinds without rows, and a constant C_D, are evaluated without the tables:
+    # every inlined use of the array costs the compiled loop a reference count
+    atm = params.atmosphere
+    if atm.kind <= 1:
+        density, _, _, sound_speed = analytic_state(atm, state.altitude_m)
+    else:
+        density, _, _, sound_speed = atmosphere_state(atm, tables, state.altitude_m)
     density = density * params.density_scale
     v = state.velocity_mps
     q = 0.5 * density * v * v
     mach = v / sound_speed
-    body = q * drag_coefficient(params, tables, mach) / params.mass_over_area_kg_m2
+    cd = params.cd_constant if params.cd_rows == 1 else drag_coefficient(params, tables, mach)
+    body = q * cd / params.mass_over_area_kg_m2
     # lift is the body's (L/D) D; the canopy adds drag only
     drag = body + q * params.parachute_cda_over_mass_m2_kg
     return AeroConditions(drag, params.lift_to_drag * body, mach, q, density, sound_speed)

@@ -106,6 +106,8 @@ class EntryCase:
             cd_rows=int(self.vehicle.cd_mach.size),
             lift_to_drag=self.vehicle.lift_to_drag,
             atmosphere=self.atmosphere.model,
+            cd_constant=(float(self.vehicle.cd_values[0]) if self.vehicle.cd_mach.size == 1
+                         else math.nan),
         )
 
     def initial_state(self) -> TrajectoryState:

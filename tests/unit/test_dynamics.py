@@ -32,7 +32,7 @@ def vacuum_params(flat: bool = False) -> DynamicsParams:
     # zero density: the drag-free two-body problem
     atm = exponential_model(0.0, 1e-4, 191.0, 1.3, MARS_G)
     return DynamicsParams(MARS_R, MARS_G, GRAVITY_INVERSE_SQUARE, flat, 30.0,
-                          0, 1, 0.0, atm)
+                          0, 1, 0.0, atm, cd_constant=1.0)
 
 
 def test_drag_free_sphere_conserves_energy_and_angular_momentum() -> None:
