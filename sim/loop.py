@@ -15,8 +15,8 @@ runs in parallel. Per tick k (t = k / rate)::
 What :func:`fly` reads is flat: a :class:`FlightSetup` of scalar NamedTuples,
 and beside it three contiguous arrays (the plant's packed tables, the IMU's
 fault rows, the ground commands), passed as arguments and never held in a
-tuple, because a compiled call on a NamedTuple holding arrays costs ~100x a
-scalar one (docs/campaigns.md). :func:`sim.closed_loop.prepare` returns them
+tuple, because a compiled RK4 step on a NamedTuple holding ten arrays cost
+about ten times one on scalars (docs/campaigns.md). :func:`sim.closed_loop.prepare` returns them
 together as a :class:`PreparedFlight`, so ``fly(*flight, history, log)`` flies it.
 Everything it returns is a :class:`FlightOutcome` of scalars plus what it
 wrote into the caller's history and event-log arrays (rows beyond their size
