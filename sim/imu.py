@@ -283,12 +283,18 @@ def reading_factor(params: ImuParams, time_s: float, dynamic_pressure_pa: float)
     return 1.0 - params.aoa_axial_drop * s * s
 
 
-def apply_faults(params: ImuParams, faults: np.ndarray, c: int, tick: int, x: float,
-                 full_scale: float, ok: bool) -> tuple[float, float, bool, bool]:
-    """Channel ``c``'s reading after the fault rows active at ``tick``, in row order.
-
-    Returns (reading m/s^2, full scale m/s^2, sensor valid, stuck).
-    """
+def _sample_channel(params: ImuParams, faults: np.ndarray, st: ChannelSensorState, c: int,
+                    tick: int, axial_mps2: float, lift_per_mass_mps2: float
+                    ) -> tuple[ChannelSensorState, float, bool, bool]:
+    u = axial_mps2 * params.cos_misalignment[c] + lift_per_mass_mps2 * params.sin_misalignment[c]
+    y = u
+    if st.primed:
+        y = st.damped_mps2 + params.lowpass_gain * (u - st.damped_mps2)
+    sigma = params.sigma_mps2[c]
+    noise = normal(params.seed, params.run, c, tick) if sigma > 0.0 else 0.0
+    x = params.gain[c] * y + params.bias_mps2[c] + sigma * noise
+    full_scale = params.full_scale_mps2[c]
+    ok = c < params.n_channels
     stuck = False
     for i in range(faults.shape[0]):
         if (int(faults[i, 1]) >> c) & 1 == 0:
@@ -314,30 +320,6 @@ def apply_faults(params: ImuParams, faults: np.ndarray, c: int, tick: int, x: fl
             ok = False
         elif kind == _STUCK:
             stuck = True
-    return x, full_scale, ok, stuck
-
-
-# a loop over the fault array: a call of its own, made only when the run has faults,
-# so the closed loop's inlined body has no loop that keeps numba from pruning the
-# array's reference counting (an atomic increment and decrement a use, a tick)
-apply_faults.jit_inline = False  # type: ignore[attr-defined]
-
-
-def _sample_channel(params: ImuParams, faults: np.ndarray, st: ChannelSensorState, c: int,
-                    tick: int, axial_mps2: float, lift_per_mass_mps2: float
-                    ) -> tuple[ChannelSensorState, float, bool, bool]:
-    u = axial_mps2 * params.cos_misalignment[c] + lift_per_mass_mps2 * params.sin_misalignment[c]
-    y = u
-    if st.primed:
-        y = st.damped_mps2 + params.lowpass_gain * (u - st.damped_mps2)
-    sigma = params.sigma_mps2[c]
-    noise = normal(params.seed, params.run, c, tick) if sigma > 0.0 else 0.0
-    x = params.gain[c] * y + params.bias_mps2[c] + sigma * noise
-    full_scale = params.full_scale_mps2[c]
-    ok = c < params.n_channels
-    stuck = False
-    if faults.shape[0] > 0:
-        x, full_scale, ok, stuck = apply_faults(params, faults, c, tick, x, full_scale, ok)
     saturated = False
     if math.isfinite(x):
         q = params.quantization_mps2[c]
