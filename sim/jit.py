@@ -91,11 +91,23 @@ def compile_function(fn: types.FunctionType, _inline: bool = False,
     else:
         compiled = numba.njit(clone, parallel=parallel)
         if caching_enabled():
-            # what Dispatcher.enable_caching sets; the tag keeps parallel and serial apart
-            compiled._cache = _keyed_cache(clone, f"{fn.__module__}.{fn.__qualname__}"
-                                           + (".parallel" if parallel else ""))
+            try:
+                # what Dispatcher.enable_caching sets; the tag keeps parallel and serial apart
+                compiled._cache = _keyed_cache(clone, f"{fn.__module__}.{fn.__qualname__}"
+                                               + (".parallel" if parallel else ""))
+            except OSError as exc:  # an unusable cache directory: compile in memory
+                if not _cache_problems:
+                    _cache_problems.append(f"compile cache {cache_dir()} unusable: {exc}")
     _cache[key] = compiled
     return compiled
+
+
+_cache_problems: list[str] = []
+
+
+def cache_problem() -> str:
+    """Why this process could not use the on-disk cache ("" if it could)."""
+    return _cache_problems[0] if _cache_problems else ""
 
 
 def caching_enabled() -> bool:
@@ -160,10 +172,11 @@ def prune_cache() -> None:
 
     here = cache_dir()
     root = here.parent
-    if not root.is_dir():
-        return
-    others = sorted((p for p in root.iterdir() if p.is_dir() and p != here),
-                    key=lambda p: p.stat().st_mtime, reverse=True)
+    try:
+        others = sorted((p for p in root.iterdir() if p.is_dir() and p != here),
+                        key=lambda p: p.stat().st_mtime, reverse=True)
+    except OSError:
+        return  # nothing there yet, or not ours to list
     for old in others[KEEP_CACHE_KEYS:]:
         shutil.rmtree(old, ignore_errors=True)
 
@@ -197,6 +210,14 @@ def _keyed_cache(py_func: types.FunctionType, tag: str) -> Any:
         _impl_class = KeyedImpl
 
     if not _pruned:
+        # the directory must be writable before anything compiles: numba would
+        # otherwise fail only when it saves, after the compile
+        import tempfile
+
+        path = cache_dir()
+        path.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=path):
+            pass
         _pruned.append(True)
         prune_cache()
     return KeyedCache(py_func)

@@ -281,12 +281,16 @@ def warm_up(parallel: bool = True) -> float:
 
 def kernel_cache_state(parallel: bool = True) -> str:
     """How this process got its kernel: ``"loaded"`` from the on-disk cache,
-    ``"compiled"`` (and stored), or ``"off"`` (``CHUTE_NO_CACHE``)."""
+    ``"compiled"`` (and stored), ``"off"`` (``CHUTE_NO_CACHE``) or
+    ``"unavailable"`` (the cache directory cannot be used; see
+    :func:`sim.jit.cache_problem`)."""
     from sim.campaign.kernel import compiled_block
-    from sim.jit import cache_stats, caching_enabled
+    from sim.jit import cache_problem, cache_stats, caching_enabled
 
     if not caching_enabled():
         return "off"
+    if cache_problem():
+        return "unavailable"
     hits, misses = cache_stats(compiled_block(parallel))
     return "loaded" if hits and not misses else "compiled"
 

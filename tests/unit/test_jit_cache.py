@@ -25,7 +25,7 @@ import json, sys
 from sim.atmosphere import load_atmosphere
 from sim.dynamics import TrajectoryState, rk4_step
 from sim.entry import EntryCase
-from sim.jit import cache_dir, cache_key, cache_stats, compile_function
+from sim.jit import cache_dir, cache_key, cache_problem, cache_stats, compile_function
 from sim.vehicle import constant_cd_vehicle
 case = EntryCase(load_atmosphere("J"), constant_cd_vehicle(31.4), 7000.0, -0.6, 9.0e4)
 params, tables = case.plant()
@@ -33,7 +33,7 @@ step = compile_function(rk4_step)
 state = step(TrajectoryState(6000.0, -0.6, 60e3, 0.0), 0.01, params, tables)
 hits, misses = cache_stats(step)
 print(json.dumps({"velocity": state.velocity_mps, "hits": hits, "misses": misses,
-                  "key": cache_key(), "dir": str(cache_dir())}))
+                  "key": cache_key(), "dir": str(cache_dir()), "problem": cache_problem()}))
 """
 
 
@@ -95,6 +95,18 @@ def test_a_stamp_that_does_not_match_is_never_loaded(project_copy: Path,
     shutil.copytree(cold["dir"], moved["dir"])
     forged = probe(project_copy, cache)
     assert (forged["hits"], forged["misses"]) == (0, 1)
+
+
+def test_an_unusable_cache_directory_compiles_in_memory(project_copy: Path,
+                                                        tmp_path: Path) -> None:
+    blocker = tmp_path / "a-file"
+    blocker.write_text("not a directory")
+    cold = probe(project_copy, tmp_path / "fresh")
+    out = probe(project_copy, blocker / "cache")  # cannot be created under a file
+    assert out["problem"].startswith("compile cache ") and "unusable" in out["problem"]
+    assert out["hits"] == 0  # compiled in memory, nothing loaded
+    assert out["velocity"] == cold["velocity"]
+    assert cold["problem"] == ""
 
 
 def test_cache_off_by_environment(monkeypatch: pytest.MonkeyPatch) -> None:
