@@ -120,13 +120,24 @@ def integrate_fixed(
     if not (dt_s > 0.0 and math.isfinite(dt_s)):
         raise ValueError(f"dt_s = {dt_s!r} must be finite and > 0")
     n_max = math.ceil(max_time_s / dt_s)
-    out = np.empty((n_max + 1, 5))
     ratio = -1.0 if stop_after_ratio is None else float(stop_after_ratio)
     step = compile_function(integrate_rows) if compiled else integrate_rows
-    n, code = step(params, tables, state0, dt_s, n_max, float(stop_altitude_m), ratio,
-                   float(ceiling_altitude_m), out)
+    # rows in blocks that grow: a run that stops early (the ground, the ratio) never
+    # reserves max_time / dt rows
+    state, a = state0, sensed_deceleration(state0, params, tables)
+    running_max, index, size, parts = a, 0, 4096, []
+    while True:
+        out = np.empty((min(size, n_max + 1 - index), 5))
+        n, code, state, a, running_max, index = step(
+            params, tables, state, a, running_max, index, dt_s, n_max,
+            float(stop_altitude_m), ratio, float(ceiling_altitude_m), out)
+        parts.append(out[:n])
+        if code != BLOCK_FULL:
+            break
+        size *= 2
     reason = END_REASONS[code]
-    arr = out[:n]
+    arr = np.concatenate(parts)
+    n = arr.shape[0]
     states = arr[:, :4]
     decel = arr[:, 4]
     k = np.arange(n, dtype=float)
@@ -142,49 +153,52 @@ def integrate_fixed(
     )
 
 
-#: How :func:`integrate_rows` stopped (index into this tuple).
+#: How :func:`integrate_rows` stopped (index into this tuple), and its code for
+#: "the block is full; call again from the state it returns".
 END_REASONS = ("time_limit", "ground", "above_atmosphere", "stop_ratio")
+BLOCK_FULL = len(END_REASONS)
 
 
-def integrate_rows(params: DynamicsParams, tables: np.ndarray, state0: TrajectoryState,
-                   dt_s: float, n_max: int, stop_altitude_m: float, stop_after_ratio: float,
-                   ceiling_altitude_m: float, out: np.ndarray) -> tuple[int, int]:
-    """The loop of :func:`integrate_fixed` (numba-compatible): rows of
-    (V, gamma, h, x, D/m) into ``out`` from the entry state on.
+def integrate_rows(params: DynamicsParams, tables: np.ndarray, state: TrajectoryState,
+                   decel: float, running_max: float, index: int, dt_s: float, n_max: int,
+                   stop_altitude_m: float, stop_after_ratio: float, ceiling_altitude_m: float,
+                   out: np.ndarray) -> tuple[int, int, TrajectoryState, float, float, int]:
+    """The loop of :func:`integrate_fixed` (numba-compatible), one block of rows.
 
-    ``stop_after_ratio`` < 0 means none. Returns (rows written, index into
-    :data:`END_REASONS`).
+    Writes rows (V, gamma, h, x, D/m) into ``out`` from step ``index`` (whose
+    state and D/m are given) until a stop rule or the block's end.
+    ``stop_after_ratio`` < 0 means none.
+
+    Returns
+    -------
+    (rows written, code, state, D/m, running max, index)
+        ``code`` indexes :data:`END_REASONS`, or is :data:`BLOCK_FULL`: then the
+        state, D/m, running maximum and index are where the next block starts.
     """
-    state = state0
-    a = sensed_deceleration(state0, params, tables)
-    running_max = a
     n = 0
-    reason = 0
-    while True:
+    while n < out.shape[0]:
         row = out[n]
         row[0] = state.velocity_mps
         row[1] = state.flight_path_angle_rad
         row[2] = state.altitude_m
         row[3] = state.downrange_m
-        row[4] = a
+        row[4] = decel
         n += 1
-        if n > 1:
+        if index > 0:
             if state.altitude_m <= stop_altitude_m:
-                reason = 1
-                break
+                return n, 1, state, decel, running_max, index
             if state.altitude_m > ceiling_altitude_m:
-                reason = 2
-                break
-            if stop_after_ratio >= 0.0 and a < stop_after_ratio * running_max:
-                reason = 3
-                break
-        if n > n_max:
-            break
+                return n, 2, state, decel, running_max, index
+            if stop_after_ratio >= 0.0 and decel < stop_after_ratio * running_max:
+                return n, 3, state, decel, running_max, index
+        if index >= n_max:
+            return n, 0, state, decel, running_max, index
         state = rk4_step(state, dt_s, params, tables)
-        a = sensed_deceleration(state, params, tables)
-        if a > running_max:
-            running_max = a
-    return n, reason
+        decel = sensed_deceleration(state, params, tables)
+        if decel > running_max:
+            running_max = decel
+        index += 1
+    return n, BLOCK_FULL, state, decel, running_max, index
 
 
 @dataclass(frozen=True)

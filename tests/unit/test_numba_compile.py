@@ -79,3 +79,26 @@ def test_trajectory_bit_identical() -> None:
     b = integrate_py(s0, 0.01, p, tables, n)
     assert a.altitude_m < case.atmosphere.model.tropopause_altitude_m
     assert tuple(a) == tuple(b)
+
+
+def test_integrate_fixed_compiled_equals_interpreted_across_blocks() -> None:
+    """integrate_fixed writes its rows in growing blocks: 9,001 rows span three of them."""
+    from sim.trajectory import integrate_fixed
+
+    case = EntryCase(load_atmosphere("G"), constant_cd_vehicle(31.4), 7620.0,
+                     math.radians(-40), 1.089e6 * FT_M)
+    plant = case.plant()
+    a = integrate_fixed(*plant, case.initial_state(), 0.01, 90.0)
+    b = integrate_fixed(*plant, case.initial_state(), 0.01, 90.0, compiled=True)
+    assert a.end_reason == b.end_reason == "time_limit"
+    assert a.time_s.size == 9001  # the entry state and 9,000 steps
+    for name in ("velocity_mps", "flight_path_angle_rad", "altitude_m", "downrange_m",
+                 "sensed_decel_mps2"):
+        assert np.array_equal(getattr(a, name), getattr(b, name)), name
+    # the same run stepped by hand: rows are the states, in order, with no gap at a block edge
+    params, tables = plant
+    t = case.initial_state()
+    for k in range(9001):
+        if k in (0, 4095, 4096, 4097, 9000):
+            assert a.state(k) == t, k
+        t = rk4_step(t, 0.01, params, tables)
