@@ -83,9 +83,9 @@ def compile_function(fn: types.FunctionType, _inline: bool = False,
             env[name] = compile_function(obj, _inline=small)
     clone = types.FunctionType(fn.__code__, env, fn.__name__, fn.__defaults__, fn.__closure__)
     clone.__doc__ = fn.__doc__
-    # callees are inlined at numba-IR level: a call boundary would incref and
-    # decref every array in the params NamedTuple, which measured as ~90% of a
-    # compiled RK4 step (benchmarks/rk4_throughput.py)
+    # callees are inlined at numba-IR level (INLINE_MAX_BYTECODE): numba's calls pass
+    # NamedTuples by value and reference-count every array argument, and LLVM did not
+    # inline them itself (docs/campaigns.md)
     if _inline:
         compiled = numba.njit(clone, inline="always")
     else:

@@ -113,7 +113,7 @@ def fly_block(reals: np.ndarray, ints: np.ndarray, spans: np.ndarray, tables: np
     """
     n = reals.shape[0]
     n_keep = histories.shape[0]
-    empty = histories[:0, 0] if n_keep else np.zeros((0, histories.shape[2]))
+    empty = np.zeros((0, histories.shape[2]))
     for j in prange(n):
         i = np.int64(j)
         fly_run(reals[i], ints[i], spans[i], tables, faults, commands, outcomes[i],
@@ -123,7 +123,7 @@ def fly_block(reals: np.ndarray, ints: np.ndarray, spans: np.ndarray, tables: np
 def fly_run(reals: np.ndarray, ints: np.ndarray, span: np.ndarray, tables: np.ndarray,
             faults: np.ndarray, commands: np.ndarray, outcome: np.ndarray,
             history: np.ndarray) -> None:
-    """Fly run ``i`` of a block (its rows and span) into its outcome row and history."""
+    """Fly one run of a block (its setup rows and span) into its outcome row and history."""
     setup = unpack_setup(reals, ints)
     # private copies, allocated here and not in the prange body (where numba may hoist
     # an allocation out of the loop and share it): the compiled loop increfs its arrays

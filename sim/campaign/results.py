@@ -110,16 +110,6 @@ def write_json_atomic(path: Path, data: Any) -> None:
     write_atomic(path, lambda p: p.write_text(text))
 
 
-def rows_to_table(rows: list[dict[str, Any]]) -> Any:
-    """A pyarrow Table from row dicts (columns in first-row order)."""
-    import pyarrow as pa
-
-    if not rows:
-        raise ValueError("no rows")
-    names = list(rows[0])
-    return pa.table({n: [r[n] for r in rows] for n in names})
-
-
 class ResultStore:
     """The output directory of one campaign."""
 

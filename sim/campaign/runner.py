@@ -76,6 +76,7 @@ def result_columns(runs: np.ndarray, inputs: dict[str, list[Any]], outcomes: np.
         deployed, col["deploy_dynamic_pressure_pa"], col["deploy_mach"], heat,
         col["deploy_altitude_m"], q_max, m_max, h_max, alt_min)
     passed = np.logical_and.reduce([v for _, v in verdicts])
+    verdict = dict(verdicts)
     end_idx = np.where(ok, col["end_reason"], 0).astype(np.int64)
     end_names = np.array(END_REASONS, dtype=object)[end_idx]
     reason_names = np.array([r.name.lower() for r in DeployReason], dtype=object)
@@ -115,10 +116,10 @@ def result_columns(runs: np.ndarray, inputs: dict[str, list[Any]], outcomes: np.
         **counters,
         "end_reason": np.where(err, "invalid_input", end_names).astype(str).tolist(),
         "end_time_s": np.where(ok, col["last_tick"] / rates_hz, nan),
-        "verdict_dynamic_pressure": verdicts[1][1],
-        "verdict_mach": verdicts[2][1],
-        "verdict_heating": verdicts[3][1],
-        "verdict_altitude": verdicts[4][1],
+        "verdict_dynamic_pressure": verdict["dynamic_pressure_pa"],
+        "verdict_mach": verdict["mach"],
+        "verdict_heating": verdict["heating"],
+        "verdict_altitude": verdict["altitude_m"],
         "success": ok & passed,
         "failure_reason": failure.astype(str).tolist(),
         "error": list(errors),
