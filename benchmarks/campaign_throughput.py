@@ -7,7 +7,7 @@ command. Printed, each beside its target (issue 13):
 
 * the machine's own reference costs: a compiled scalar loop of libm calls
   (ns per iteration per core) and the lean script below;
-* kernel: the compiled :func:`sim.loop.fly` over blocks of runs on all cores
+* kernel: the compiled :func:`sim.closedloop.loop.fly` over blocks of runs on all cores
   (:func:`sim.campaign.kernel.run_block`), compile excluded: runs/s and ns per
   trajectory-tick per core (target <= 100 ns);
 * the lean per-trajectory script (``benchmarks/lean_scipy.py``: solve_ivp
@@ -58,11 +58,11 @@ from flightsw.trigger import (
 from sim.campaign.kernel import OUTCOME_COLUMNS, run_block
 from sim.campaign.runner import warm_up
 from sim.campaign.spec import load_campaign, run_scenario
-from sim.closed_loop import prepare
-from sim.dynamics import TrajectoryState, aero_conditions, rhs, rk4_step
-from sim.imu import imu_initial_state, imu_sample
+from sim.closedloop.flight import prepare
+from sim.closedloop.loop import PreparedFlight
 from sim.jit import compile_function
-from sim.loop import PreparedFlight
+from sim.physics.dynamics import TrajectoryState, aero_conditions, rhs, rk4_step
+from sim.sensors.imu import imu_initial_state, imu_sample
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from lean_scipy import lean_rate

@@ -3,7 +3,7 @@
 Measured in one process, same scenario (default nominal: 100 Hz, three
 channels, flown to the end of its run after the deploy):
 
-* in-process: ``sim.closed_loop.run`` (interpreted), the baseline;
+* in-process: ``sim.closedloop.flight.run`` (interpreted), the baseline;
 * SIL: ``hil.sil.run_sil`` (``chute fsw`` as a child process, lockstep over
   UDP loopback, the flight computer writing a .tlog); the simulator's lockstep
   loop and the whole command, child start-up and shutdown included;
@@ -28,8 +28,8 @@ from pathlib import Path
 
 from hil.replay import replay_compare
 from hil.sil import SilOptions, run_sil
-from sim.closed_loop import run
-from sim.scenario import load_scenario
+from sim.closedloop.flight import run
+from sim.closedloop.scenario import load_scenario
 
 SIL_TARGET = 50.0
 REPLAY_TARGET = 100.0

@@ -1,6 +1,6 @@
 """RK4 step throughput of the physics core: interpreted against numba-compiled.
 
-The baseline is the interpreted ``sim.dynamics.rk4_step`` measured in the same
+The baseline is the interpreted ``sim.physics.dynamics.rk4_step`` measured in the same
 run; the script prints steps per second for both and their ratio. It also
 checks that both paths end in the bit-identical state. Run:
 
@@ -15,9 +15,9 @@ import time
 
 import numba
 
-from sim.dynamics import rk4_step
 from sim.jit import compile_function
-from sim.paper import paper_case
+from sim.physics.dynamics import rk4_step
+from sim.studies.paper import paper_case
 
 _step = compile_function(rk4_step)
 

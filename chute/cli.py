@@ -7,81 +7,41 @@ problem named, nothing written).
 from __future__ import annotations
 
 import argparse
-import json
 import math
+import os
 import sys
 from pathlib import Path
 from typing import Any
 
+from chute.contract import (
+    EXIT_FAILED,
+    EXIT_INTERRUPTED,
+    EXIT_OK,
+    EXIT_USAGE,
+    Parser,
+    Progress,
+    add_scenario_args,
+    check_out_dir,
+    error,
+    finite,
+    float_list,
+    plot_target,
+    print_json,
+    print_run,
+    scenario_from_args,
+)
+from chute.hil_cli import add_fsw_process_args
 from sim.config import ConfigError
-
-EXIT_OK = 0
-EXIT_FAILED = 1
-EXIT_USAGE = 2
-
-
-class _Parser(argparse.ArgumentParser):
-    """argparse that reports usage errors with exit code 2 and the valid choices."""
-
-    def error(self, message: str) -> None:  # type: ignore[override]
-        self.print_usage(sys.stderr)
-        self.exit(EXIT_USAGE, f"{self.prog}: error: {message}\n")
-
-
-def _finite(name: str):
-    def parse(text: str) -> float:
-        try:
-            x = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} = {text!r} is not a number") from None
-        if not math.isfinite(x):
-            raise argparse.ArgumentTypeError(f"{name} = {text!r} is not finite")
-        return x
-
-    return parse
-
-
-def _float_list(name: str):
-    single = _finite(name)
-
-    def parse(text: str) -> list[float]:
-        return [single(t) for t in text.split(",") if t.strip()]
-
-    return parse
-
-
-def _print_json(obj: Any) -> None:
-    print(json.dumps(obj, indent=2, allow_nan=False))
-
-
-def _check_out_dir(path: Path) -> None:
-    if path.exists() and not path.is_dir():
-        raise ConfigError(f"--out {path}: exists and is not a directory")
-
-
-def _plot_target(path: str | None, problems: list[str]) -> Path | None:
-    """A --plot PNG path, checked (problems appended); None when not asked for."""
-    if path is None:
-        return None
-    p = Path(path)
-    if p.suffix.lower() != ".png":
-        problems.append(f"--plot {p}: the file name must end in .png")
-    elif p.is_dir():
-        problems.append(f"--plot {p}: is a directory")
-    elif not p.parent.is_dir():
-        problems.append(f"--plot {p}: directory {p.parent} does not exist")
-    return p
-
 
 # ------------------------------------------------------------------ paper
 
 
 def _cmd_paper_table2(args: argparse.Namespace) -> int:
-    from sim.paper import table2
+    from sim.studies.paper import table2
 
     rows = table2()
     if args.json:
-        _print_json(rows)
+        print_json(rows)
         return EXIT_OK
     print("Table 2, Kaplan atmospheres: two-layer model (REFERENCE.md §2) vs printed")
     print(f"{'atm':>3} | {'beta 1e-5/ft':>26} | {'surface rho 1e-5 slug/ft3':>26} | "
@@ -100,11 +60,11 @@ def _cmd_paper_table2(args: argparse.Namespace) -> int:
 
 
 def _cmd_paper_table1(args: argparse.Namespace) -> int:
-    from sim.paper import table1
+    from sim.studies.paper import table1
 
     rows = [r.as_dict() for r in table1()]
     if args.json:
-        _print_json(rows)
+        print_json(rows)
         return EXIT_OK
     print("Table 1: velocity and altitude at 12% of peak D/m, after the peak "
           "(REFERENCE.md §4 conditions)")
@@ -122,7 +82,7 @@ def _cmd_paper_table1(args: argparse.Namespace) -> int:
 
 
 def _cmd_paper_eq7(args: argparse.Namespace) -> int:
-    from sim.paper import eq7
+    from sim.studies.paper import eq7
 
     r = args.ratio
     if not (0.0 < r <= 1.0):
@@ -133,7 +93,7 @@ def _cmd_paper_eq7(args: argparse.Namespace) -> int:
         raise ConfigError(f"--entry-velocity-fps = {v:g} fps is out of range; allowed (0, inf)")
     out = eq7(r, v)
     if args.json:
-        _print_json(out)
+        print_json(out)
         return EXIT_OK
     print(f"Eq 7 roots for a/a_max = {r:g}:")
     print(f"  post_peak V/V_E = {out['post_peak']:.6f}   (after the peak: the trigger's root)")
@@ -145,16 +105,16 @@ def _cmd_paper_eq7(args: argparse.Namespace) -> int:
 
 
 def _cmd_paper_fig(args: argparse.Namespace) -> int:
-    from sim.paper import write_fig1, write_fig2
+    from sim.studies.paper import write_fig1, write_fig2
 
     out = Path(args.out)
-    _check_out_dir(out)
+    check_out_dir(out)
     try:
         path = (write_fig1 if args.paper_cmd == "fig1" else write_fig2)(out)
     except OSError as exc:
         raise ConfigError(f"--out {out}: cannot write the figure: {exc.strerror or exc}") from None
     if args.paper_cmd == "fig2" and args.json:
-        _print_json({"figure": str(path), "max_deployment_velocity": _fig2_rows()})
+        print_json({"figure": str(path), "max_deployment_velocity": _fig2_rows()})
         return EXIT_OK
     print(str(path))
     if args.paper_cmd == "fig2":
@@ -168,8 +128,8 @@ def _cmd_paper_fig(args: argparse.Namespace) -> int:
 def _fig2_rows() -> list[dict[str, object]]:
     import numpy as np
 
-    from sim.atmosphere import load_atmosphere
-    from sim.paper import KAPLAN_ATMOSPHERES, fig2_data
+    from sim.physics.atmosphere import load_atmosphere
+    from sim.studies.paper import KAPLAN_ATMOSPHERES, fig2_data
     from sim.units import FT_M
 
     betas = np.array([load_atmosphere(a).model.beta_per_m * FT_M for a in KAPLAN_ATMOSPHERES])
@@ -184,7 +144,7 @@ def _fig2_rows() -> list[dict[str, object]]:
 
 
 def _cmd_atmosphere(args: argparse.Namespace) -> int:
-    from sim.atmosphere import available_atmospheres, load_atmosphere
+    from sim.physics.atmosphere import available_atmospheres, load_atmosphere
     from sim.units import FT_M
 
     if args.list:
@@ -214,7 +174,7 @@ def _cmd_atmosphere(args: argparse.Namespace) -> int:
         rows.append({"altitude_m": h, "density_kg_m3": rho, "pressure_pa": p,
                      "temperature_k": t, "speed_of_sound_mps": a})
     if args.json:
-        _print_json({"atmosphere": atm.name, "levels": rows})
+        print_json({"atmosphere": atm.name, "levels": rows})
         return EXIT_OK
     print(f"atmosphere {atm.name}: {atm.description}")
     print(f"{'h m':>10} {'rho kg/m3':>12} {'p Pa':>12} {'T K':>9} {'a m/s':>9}")
@@ -228,12 +188,12 @@ def _cmd_atmosphere(args: argparse.Namespace) -> int:
 
 
 def _cmd_trajectory(args: argparse.Namespace) -> int:
-    from sim.atmosphere import load_atmosphere
-    from sim.entry import EntryCase
-    from sim.heating import hyperflo_reference
-    from sim.trajectory import find_events, integrate_fixed
+    from sim.physics.atmosphere import load_atmosphere
+    from sim.physics.entry import EntryCase
+    from sim.physics.heating import hyperflo_reference
+    from sim.physics.trajectory import find_events, integrate_fixed
+    from sim.physics.vehicle import constant_cd_vehicle, load_vehicle
     from sim.units import FT_M, G0_MPS2, SLUG_FT2_KG_M2
-    from sim.vehicle import constant_cd_vehicle, load_vehicle
 
     problems: list[str] = []
 
@@ -328,7 +288,7 @@ def _cmd_trajectory(args: argparse.Namespace) -> int:
         "crossing": point(ev.crossing), "crossing_sampled": point(ev.crossing_sampled),
     }
     if args.json:
-        _print_json(out)
+        print_json(out)
     else:
         print(f"entry into {atm.name} at {args.entry_angle_deg:g} deg, "
               f"V_E = {case.entry_velocity_mps:.1f} m/s, h_E = {case.entry_altitude_m:.0f} m; "
@@ -350,58 +310,19 @@ def _cmd_trajectory(args: argparse.Namespace) -> int:
 # -------------------------------------------------------------------- run
 
 
-def _scenario_from_args(args: argparse.Namespace, problems: list[str]) -> Any:
-    """The scenario the ``chute run`` options name (problems appended, None on failure)."""
-    from sim.scenario import load_scenario, read_scenario_table
-
-    if args.seed is not None and not (0 <= args.seed < 2**63):
-        problems.append(f"--seed = {args.seed} is out of range; allowed [0, 2^63)")
-    extra = None
-    if args.fault:
-        try:
-            extra = read_scenario_table(args.fault).get("faults", [])
-            if not extra:
-                problems.append(f"--fault {args.fault}: that scenario injects no faults "
-                                "(see `chute scenario list`)")
-        except ConfigError as exc:
-            problems.extend(exc.problems)
-    scenario = None
-    try:
-        scenario = load_scenario(args.scenario or "nominal", extra_faults=extra)
-        if args.atmosphere or args.entry_angle_deg is not None or (
-                args.entry_velocity_mps is not None):
-            scenario = scenario.with_entry(args.atmosphere, args.entry_angle_deg,
-                                           args.entry_velocity_mps)
-        if args.seed is not None:
-            scenario = scenario.with_overrides(seed=args.seed)
-    except ConfigError as exc:
-        problems.extend(exc.problems)
-    return scenario
-
-
-def _add_scenario_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--scenario", help="scenario TOML (default configs/scenarios/nominal.toml)")
-    p.add_argument("--atmosphere", help="override the atmosphere (G, H, I, J, ...)")
-    p.add_argument("--entry-angle-deg", type=_finite("--entry-angle-deg"))
-    p.add_argument("--entry-velocity-mps", type=_finite("--entry-velocity-mps"))
-    p.add_argument("--fault", help="add the faults of a scenario id (e.g. F2; see "
-                   "`chute scenario list`)")
-    p.add_argument("--seed", type=int)
-
-
 def _cmd_run(args: argparse.Namespace) -> int:
-    from sim.closed_loop import run, write_run_plot
+    from sim.closedloop.flight import run, write_run_plot
 
     problems: list[str] = []
-    plot = _plot_target(args.plot, problems)
+    plot = plot_target(args.plot, problems)
     if args.plant == "jsbsim" and plot is not None:
         problems.append("--plot needs the 3-DOF plant's history; it is not kept with "
                         "--plant jsbsim")
-    scenario = _scenario_from_args(args, problems)
+    scenario = scenario_from_args(args, problems)
     if problems or scenario is None:
         raise ConfigError(problems)
     if args.plant == "jsbsim":
-        from sim.closed_loop import run_jsbsim
+        from sim.jsbsim.plant import run_jsbsim
 
         result = run_jsbsim(scenario)
     else:
@@ -412,17 +333,17 @@ def _cmd_run(args: argparse.Namespace) -> int:
         except OSError as exc:
             raise ConfigError(f"--plot {plot}: cannot write: {exc.strerror or exc}") from None
     if args.json:
-        _print_json(result.as_dict())
+        print_json(result.as_dict())
     else:
-        _print_run(result)
+        print_run(result)
     return EXIT_OK if result.deployed and result.passed else EXIT_FAILED
 
 
 def _cmd_aoa_study(args: argparse.Namespace) -> int:
-    from sim.aoa_study import study, write_plot
+    from sim.studies.aoa_study import study, write_plot
 
     problems: list[str] = []
-    plot = _plot_target(args.plot, problems)
+    plot = plot_target(args.plot, problems)
     for a in args.amplitudes_deg:
         if not 0.0 <= a <= 45.0:
             problems.append(f"--amplitudes-deg {a:g} is out of range; allowed [0, 45] deg")
@@ -434,7 +355,7 @@ def _cmd_aoa_study(args: argparse.Namespace) -> int:
     if plot is not None:
         write_plot(runs, plot)
     if args.json:
-        _print_json(rows)
+        print_json(rows)
         return EXIT_OK
     print("6-DOF (JSBSim) nominal entry, Apollo-like spherical cap (modified Newtonian), "
           "reading = body-axis aerodynamic force / m")
@@ -454,11 +375,11 @@ def _cmd_aoa_study(args: argparse.Namespace) -> int:
 
 
 def _cmd_crosscheck(args: argparse.Namespace) -> int:
-    from sim.crosscheck import LIMITS, compare, default_cases
+    from sim.jsbsim.crosscheck import LIMITS, compare, default_cases
 
     results = [compare(c) for c in default_cases()]
     if args.json:
-        _print_json(results)
+        print_json(results)
     else:
         print("3-DOF RK4 vs JSBSim 1.3.3 (AB4), same planet, atmosphere, vehicle and step; "
               "limits: " + ", ".join(f"{k} {v:g}" for k, v in LIMITS.items()))
@@ -472,50 +393,19 @@ def _cmd_crosscheck(args: argparse.Namespace) -> int:
     return EXIT_OK if all(r["passed"] for r in results) else EXIT_FAILED
 
 
-def _print_run(r: Any) -> None:
-    from sim.units import G0_MPS2
-
-    print(f"scenario {r.scenario} (seed {r.seed}, run {r.run}): ended {r.end_reason} at "
-          f"{r.end_time_s:.2f} s; true peak {r.true_peak_decel_mps2:.1f} m/s^2 at "
-          f"{r.true_peak_time_s:.2f} s")
-    if r.deployed:
-        heat = ", ".join(f"{k} {v:.3f}" for k, v in r.deploy_heating_ratio.items())
-        print(f"  DEPLOY ({r.deploy_reason}) at tick {r.deploy_tick} = {r.deploy_time_s:.2f} s: "
-              f"V = {r.deploy_velocity_mps:.2f} m/s, h = {r.deploy_altitude_m:.0f} m, "
-              f"Mach {r.deploy_mach:.3f}, q = {r.deploy_dynamic_pressure_pa:.0f} Pa, "
-              f"heating ratio {heat}; held peak {r.peak_decel_mps2:.1f} m/s^2 "
-              f"({r.peak_decel_mps2 / G0_MPS2:.1f} g)")
-    else:
-        print("  NO DEPLOY")
-    for v in r.verdicts:
-        mark = "pass" if v["passed"] else "FAIL"
-        if v["name"] == "deployed":
-            print(f"  [{mark}] deployed")
-        else:
-            print(f"  [{mark}] {v['name']} = {v['value']:.6g} {v['op']} {v['limit']:g}")
-    if r.faults:
-        print(f"  faults: {', '.join(r.faults)}")
-    print(f"  events ({len(r.events)}):")
-    for e in r.events[:40]:
-        print(f"    {e['tick']:>7} {e['time_s']:8.2f} s {e['severity']:<7} {e['name']}: "
-              f"{e['message']}")
-    if len(r.events) > 40:
-        print(f"    ... {len(r.events) - 40} more (see --json)")
-
-
 # --------------------------------------------------------------- scenario
 
 
 def _cmd_scenario(args: argparse.Namespace) -> int:
-    from hil.faults import LINK_CASES, run_link_case
-    from sim.faults import FAULT_CASES, run_fault_case
+    from hil.link_faults import LINK_CASES, run_link_case
+    from sim.closedloop.fault_scenarios import FAULT_CASES, run_fault_case
 
     titles = {c.id: c.title for c in FAULT_CASES.values()}
     titles.update({k: t for k, (t, _) in LINK_CASES.items()})
     target = args.id
     if target == "list":
         if args.json:
-            _print_json([{"id": k, "title": t} for k, t in titles.items()])
+            print_json([{"id": k, "title": t} for k, t in titles.items()])
         else:
             for k, t in titles.items():
                 print(f"{k:>8}  {t}")
@@ -531,7 +421,7 @@ def _cmd_scenario(args: argparse.Namespace) -> int:
     results = [run_link_case(i) if i in LINK_CASES else run_fault_case(i, cli_main=main)
                for i in ids]
     if args.json:
-        _print_json(results)
+        print_json(results)
     else:
         for r in results:
             print(f"{r['id']}: {'PASS' if r['passed'] else 'FAIL'}  {r['title']}")
@@ -551,7 +441,7 @@ def _cmd_fsw_params(args: argparse.Namespace) -> int:
     if args.markdown:
         print(parameters_markdown(), end="")
     elif args.json:
-        _print_json([p._asdict() for p in PARAMETERS])
+        print_json([p._asdict() for p in PARAMETERS])
     else:
         for p in PARAMETERS:
             print(f"{p.number:>3} {p.param_id:<16} {p.name:<34} {p.range_text():<28} "
@@ -568,7 +458,7 @@ def _cmd_fsw_design(args: argparse.Namespace) -> int:
     except ValueError as exc:
         raise ConfigError(str(exc)) from None
     if args.json:
-        _print_json(d._asdict())
+        print_json(d._asdict())
         return EXIT_OK
     print(f"deploy_ratio = {d.deploy_ratio:.6f}   aoa_bias = {d.aoa_bias:g}   "
           f"threshold = {d.threshold_factor:.6f} x peak")
@@ -591,9 +481,9 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
     if args.dir is not None:
         raise ConfigError(f"unexpected argument {args.dir!r} (only `chute campaign summary DIR` "
                           "takes a directory)")
-    from sim.campaign.results import CampaignIOError
     from sim.campaign.runner import run_campaign, run_only
     from sim.campaign.spec import load_campaign
+    from sim.files import OutputWriteError
 
     problems: list[str] = []
     if args.workers is not None and args.workers < 1:
@@ -616,7 +506,7 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
     if args.only is not None:
         row = run_only(spec, args.only)
         if args.json:
-            _print_json(row)
+            print_json(row)
         else:
             for k, v in row.items():
                 print(f"{k:>40} {v}")
@@ -625,18 +515,18 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
     try:
         summary = run_campaign(spec, out, workers=args.workers, scheduler=args.scheduler,
                                resume=args.resume, keep_history=args.keep_history,
-                               progress=not args.quiet)
-    except CampaignIOError as exc:
-        print(f"chute: error: {exc}", file=sys.stderr)
+                               on_progress=None if args.quiet else Progress())
+    except OutputWriteError as exc:  # CampaignIOError included
+        error(str(exc))
         return EXIT_USAGE if "--out" in str(exc) or "--scheduler" in str(exc) else EXIT_FAILED
     except KeyboardInterrupt:
         print(f"chute: interrupted; finished chunks are kept: complete with "
               f"`chute campaign {args.target} --out {out} --resume`", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
     if plots is not None:
         summary["plots"] = _campaign_plots(out, spec.baseline, plots)
     if args.json:
-        _print_json(summary)
+        print_json(summary)
     else:
         _print_campaign_summary(summary)
     return EXIT_OK
@@ -654,6 +544,7 @@ def _campaign_plots(out: Path, baseline: Any, plots: Path) -> list[str]:
 
 
 def _campaign_summary(args: argparse.Namespace) -> int:
+    import pyarrow as pa
     import pyarrow.parquet as pq
 
     from sim.campaign.results import ResultStore, summarise
@@ -664,14 +555,14 @@ def _campaign_summary(args: argparse.Namespace) -> int:
     manifest = None
     try:
         manifest = store.read_manifest()
-    except Exception as exc:
+    except OSError as exc:  # CampaignIOError (an unreadable manifest) included
         raise ConfigError(str(exc)) from None
     if manifest is None or not store.results_path.exists():
         raise ConfigError(f"{args.dir}: no complete campaign results (manifest.json and "
                           "results.parquet); run or --resume the campaign first")
     try:
         table = pq.read_table(store.results_path)
-    except Exception as exc:
+    except (OSError, pa.ArrowException) as exc:
         raise ConfigError(f"{store.results_path}: unreadable ({exc})") from None
     summary = summarise(table)
     summary.update({"campaign": manifest.get("campaign"), "root_seed": manifest.get("root_seed"),
@@ -684,7 +575,7 @@ def _campaign_summary(args: argparse.Namespace) -> int:
         spec = load_campaign(manifest["campaign_path"])
         summary["plots"] = _campaign_plots(store.root, spec.baseline, Path(args.plots))
     if args.json:
-        _print_json(summary)
+        print_json(summary)
     else:
         _print_campaign_summary(summary)
     return EXIT_OK
@@ -716,13 +607,12 @@ def _print_campaign_summary(s: dict[str, Any]) -> None:
         print(f"  plot: {p}")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser (exposed for the docs and tests)."""
-    p = _Parser(prog="chute", description="Parachute deployment trigger: simulator and tools.")
-    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+def add_parsers(sub: Any) -> None:
+    """``paper``, ``atmosphere``, ``trajectory``, ``run``, ``scenario``, ``campaign``,
+    ``fsw``, ``aoa-study`` and ``crosscheck`` on the top-level subparsers."""
 
     paper = sub.add_parser("paper", help="reproduce the 1965 note's tables and figures")
-    psub = paper.add_subparsers(dest="paper_cmd", required=True, parser_class=_Parser)
+    psub = paper.add_subparsers(dest="paper_cmd", required=True, parser_class=Parser)
     t2 = psub.add_parser("table2", help="Kaplan atmospheres: model vs printed Table 2")
     t2.add_argument("--json", action="store_true")
     t2.set_defaults(func=_cmd_paper_table2)
@@ -730,9 +620,9 @@ def build_parser() -> argparse.ArgumentParser:
     t1.add_argument("--json", action="store_true")
     t1.set_defaults(func=_cmd_paper_table1)
     e7 = psub.add_parser("eq7", help="both roots of Eq 7")
-    e7.add_argument("--ratio", type=_finite("--ratio"), required=True,
+    e7.add_argument("--ratio", type=finite("--ratio"), required=True,
                     help="a_dep/a_max in (0, 1], e.g. 0.12")
-    e7.add_argument("--entry-velocity-fps", type=_finite("--entry-velocity-fps"))
+    e7.add_argument("--entry-velocity-fps", type=finite("--entry-velocity-fps"))
     e7.add_argument("--json", action="store_true")
     e7.set_defaults(func=_cmd_paper_eq7)
     for name, text in (("fig1", "density-velocity paths with equal-heating lines"),
@@ -747,9 +637,9 @@ def build_parser() -> argparse.ArgumentParser:
     atm = sub.add_parser("atmosphere", help="query an atmosphere model")
     atm.add_argument("name", nargs="?", help="atmosphere name (see --list)")
     atm.add_argument("--list", action="store_true", help="list the atmosphere names")
-    atm.add_argument("--altitude-m", type=_float_list("--altitude-m"),
+    atm.add_argument("--altitude-m", type=float_list("--altitude-m"),
                      help="geometric altitude(s), m, comma-separated")
-    atm.add_argument("--altitude-ft", type=_float_list("--altitude-ft"),
+    atm.add_argument("--altitude-ft", type=float_list("--altitude-ft"),
                      help="geometric altitude(s), ft, comma-separated")
     atm.add_argument("--json", action="store_true")
     atm.set_defaults(func=_cmd_atmosphere)
@@ -757,24 +647,24 @@ def build_parser() -> argparse.ArgumentParser:
     tr = sub.add_parser("trajectory", help="integrate a ballistic entry and report its events")
     tr.add_argument("--atmosphere", default="J")
     tr.add_argument("--vehicle", help="vehicle name in configs/vehicles (default paper_capsule)")
-    tr.add_argument("--m-over-cda-slug-ft2", type=_finite("--m-over-cda-slug-ft2"))
-    tr.add_argument("--entry-angle-deg", type=_finite("--entry-angle-deg"), default=-60.0)
-    tr.add_argument("--entry-velocity-mps", type=_finite("--entry-velocity-mps"))
-    tr.add_argument("--entry-velocity-fps", type=_finite("--entry-velocity-fps"))
-    tr.add_argument("--entry-altitude-m", type=_finite("--entry-altitude-m"))
-    tr.add_argument("--entry-altitude-ft", type=_finite("--entry-altitude-ft"))
+    tr.add_argument("--m-over-cda-slug-ft2", type=finite("--m-over-cda-slug-ft2"))
+    tr.add_argument("--entry-angle-deg", type=finite("--entry-angle-deg"), default=-60.0)
+    tr.add_argument("--entry-velocity-mps", type=finite("--entry-velocity-mps"))
+    tr.add_argument("--entry-velocity-fps", type=finite("--entry-velocity-fps"))
+    tr.add_argument("--entry-altitude-m", type=finite("--entry-altitude-m"))
+    tr.add_argument("--entry-altitude-ft", type=finite("--entry-altitude-ft"))
     tr.add_argument("--gravity", choices=("inverse_square", "constant", "none"),
                     default="inverse_square")
     tr.add_argument("--flat-planet", action="store_true")
-    tr.add_argument("--ratio", type=_finite("--ratio"), default=0.12)
-    tr.add_argument("--dt-s", type=_finite("--dt-s"), default=0.01)
-    tr.add_argument("--sample-rate-hz", type=_finite("--sample-rate-hz"), default=100.0)
-    tr.add_argument("--max-time-s", type=_finite("--max-time-s"), default=3600.0)
+    tr.add_argument("--ratio", type=finite("--ratio"), default=0.12)
+    tr.add_argument("--dt-s", type=finite("--dt-s"), default=0.01)
+    tr.add_argument("--sample-rate-hz", type=finite("--sample-rate-hz"), default=100.0)
+    tr.add_argument("--max-time-s", type=finite("--max-time-s"), default=3600.0)
     tr.add_argument("--json", action="store_true")
     tr.set_defaults(func=_cmd_trajectory)
 
     rn = sub.add_parser("run", help="one closed-loop run: plant, IMU and flight software")
-    _add_scenario_args(rn)
+    add_scenario_args(rn)
     rn.add_argument("--plant", choices=("3dof", "jsbsim"), default="3dof",
                     help="the project's 3-DOF (default) or JSBSim 1.3.3 on the same physics")
     rn.add_argument("--json", action="store_true")
@@ -809,28 +699,25 @@ def build_parser() -> argparse.ArgumentParser:
 
     fsw = sub.add_parser("fsw", help="the flight-computer process (--link URL), or the "
                          "parameter table and deploy-ratio design")
-    from chute.hil_cli import add_fsw_process_args, add_hil_parsers
-
     add_fsw_process_args(fsw)
-    fsub = fsw.add_subparsers(dest="fsw_cmd", required=False, parser_class=_Parser)
+    fsub = fsw.add_subparsers(dest="fsw_cmd", required=False, parser_class=Parser)
     fp = fsub.add_parser("params", help="the parameter table")
     fp.add_argument("--markdown", action="store_true", help="docs/parameters.md")
     fp.add_argument("--json", action="store_true")
     fp.set_defaults(func=_cmd_fsw_params)
     fd = fsub.add_parser("design", help="deploy_ratio from a largest deploy velocity (Eq 7)")
-    fd.add_argument("--max-deploy-velocity-mps", type=_finite("--max-deploy-velocity-mps"),
+    fd.add_argument("--max-deploy-velocity-mps", type=finite("--max-deploy-velocity-mps"),
                     required=True)
-    fd.add_argument("--entry-velocity-mps", type=_finite("--entry-velocity-mps"),
+    fd.add_argument("--entry-velocity-mps", type=finite("--entry-velocity-mps"),
                     default=7620.0)
     fd.add_argument("--entry-velocity-uncertainty",
-                    type=_finite("--entry-velocity-uncertainty"), default=0.0)
-    fd.add_argument("--aoa-bias", type=_finite("--aoa-bias"), default=0.02)
+                    type=finite("--entry-velocity-uncertainty"), default=0.0)
+    fd.add_argument("--aoa-bias", type=finite("--aoa-bias"), default=0.02)
     fd.add_argument("--json", action="store_true")
     fd.set_defaults(func=_cmd_fsw_design)
-    add_hil_parsers(sub, _add_scenario_args)
     ao = sub.add_parser("aoa-study", help="6-DOF (JSBSim): what an axial accelerometer reads "
                         "through an oscillating entry")
-    ao.add_argument("--amplitudes-deg", type=_float_list("--amplitudes-deg"),
+    ao.add_argument("--amplitudes-deg", type=float_list("--amplitudes-deg"),
                     default=[0.0, 10.0, 20.0, 30.0])
     ao.add_argument("--json", action="store_true")
     ao.add_argument("--plot", help="PNG: angle of attack and reading / true drag")
@@ -839,9 +726,17 @@ def build_parser() -> argparse.ArgumentParser:
     xc.add_argument("backend", choices=("jsbsim",))
     xc.add_argument("--json", action="store_true")
     xc.set_defaults(func=_cmd_crosscheck)
-    from chute.gas_cli import add_gas_parsers
 
-    add_gas_parsers(sub)
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser: every command group's ``add_parsers`` (for the docs and tests)."""
+    from chute import gas_cli, hil_cli
+
+    p = Parser(prog="chute", description="Parachute deployment trigger: simulator and tools.")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=Parser)
+    add_parsers(sub)
+    hil_cli.add_parsers(sub)
+    gas_cli.add_parsers(sub)
     return p
 
 
@@ -852,8 +747,14 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return int(args.func(args))
     except ConfigError as exc:
-        print(f"chute: error: {exc}", file=sys.stderr)
+        error(str(exc))
         return EXIT_USAGE
+    except BrokenPipeError:
+        # the reader went away (`chute ... | head`): no traceback; stdout to devnull so the
+        # interpreter's final flush does not raise again
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return EXIT_FAILED
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -3,28 +3,24 @@
 from __future__ import annotations
 
 import argparse
-import json
 import math
 from pathlib import Path
 from typing import Any
 
-from chute.cli import _finite, _float_list, _plot_target
+from chute.contract import EXIT_OK, finite, float_list, plot_target, print_json
 from sim.config import ConfigError
-
-EXIT_OK = 0
-
 
 # ------------------------------------------------------------------ cone
 
 
 def _cmd_cone(args: argparse.Namespace) -> int:
-    from sim.atmosphere import load_atmosphere
     from sim.gas.cone import DetachedShockError, free_stream, perfect_counterpart, solve_cone
     from sim.gas.lighthill import PerfectGas, load_gas
+    from sim.physics.atmosphere import load_atmosphere
     from sim.units import FT_M
 
     problems: list[str] = []
-    plot = _plot_target(args.plot, problems)
+    plot = plot_target(args.plot, problems)
     if args.mach <= 1.0:
         problems.append(f"--mach = {args.mach:g}: the free stream must be supersonic (> 1)")
     if args.gamma is not None and args.gas != "perfect":
@@ -91,9 +87,9 @@ def _cmd_cone(args: argparse.Namespace) -> int:
     if plot is not None:
         _cone_plot(rows, plot, args, where)
     if args.json:
-        print(json.dumps({"gas": args.gas, "mach": args.mach, "velocity_mps": args.mach * c,
-                          "pressure_pa": p_pa, "temperature_k": t_k, "free_stream": where,
-                          "mach_definition": mach_note, "results": rows}, indent=2))
+        print_json({"gas": args.gas, "mach": args.mach, "velocity_mps": args.mach * c,
+                    "pressure_pa": p_pa, "temperature_k": t_k, "free_stream": where,
+                    "mach_definition": mach_note, "results": rows})
         return EXIT_OK
     print(f"cone flow: {args.gas}, M = {args.mach:g} ({mach_note}), V = {args.mach * c:.1f} "
           f"m/s, {where}: p = {p_pa:.2f} Pa, T = {t_k:.3f} K")
@@ -125,7 +121,7 @@ def _cone_plot(rows: list[dict[str, Any]], path: Path, args: argparse.Namespace,
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from sim.paper import save_figure_atomic
+    from sim.studies.paper import save_figure_atomic
 
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 4))
     a = [r["half_angle_deg"] for r in rows]
@@ -157,7 +153,7 @@ def _cmd_mhd(args: argparse.Namespace) -> int:
     from sim.gas import magnetic as mg
 
     problems: list[str] = []
-    plot = _plot_target(args.plot, problems)
+    plot = plot_target(args.plot, problems)
     if not args.eps > 0.0:
         problems.append(f"--eps = {args.eps:g} must be positive (eps = eta / (A delta^2))")
     if not args.times:
@@ -196,8 +192,8 @@ def _cmd_mhd(args: argparse.Namespace) -> int:
     if plot is not None:
         _mhd_plot(prof, args, plot)
     if args.json:
-        print(json.dumps({"profile": args.profile, "eps": args.eps, "clark": args.clark,
-                          "units": "A = delta = h0 = 1", "times": rows, **extra}, indent=2))
+        print_json({"profile": args.profile, "eps": args.eps, "clark": args.clark,
+                    "units": "A = delta = h0 = 1", "times": rows, **extra})
         return EXIT_OK
     case = "Clark's reversed flow (A -> -A)" if args.clark else "stagnation flow"
     print(f"magnetic field, profile {args.profile}, eps = {args.eps:g}, {case}; "
@@ -222,7 +218,7 @@ def _mhd_plot(prof: Any, args: argparse.Namespace, path: Path) -> None:
     import numpy as np
 
     from sim.gas import magnetic as mg
-    from sim.paper import save_figure_atomic
+    from sim.studies.paper import save_figure_atomic
 
     fig, ax = plt.subplots(figsize=(7, 4))
     x = np.linspace(-6, 6, 601)
@@ -242,17 +238,17 @@ def _mhd_plot(prof: Any, args: argparse.Namespace, path: Path) -> None:
         plt.close(fig)
 
 
-def add_gas_parsers(sub: Any) -> None:
+def add_parsers(sub: Any) -> None:
     """``cone`` and ``mhd`` on the top-level subparsers."""
     cn = sub.add_parser("cone", help="equilibrium flow of an ideal dissociating gas over a cone")
     cn.add_argument("--gas", default="oxygen", help="oxygen, nitrogen (configs/gases) or perfect")
-    cn.add_argument("--gamma", type=_finite("--gamma"), help="perfect gas: gamma (default 1.4)")
-    cn.add_argument("--mach", type=_finite("--mach"), default=26.24)
-    cn.add_argument("--altitude-ft", type=_finite("--altitude-ft"),
+    cn.add_argument("--gamma", type=finite("--gamma"), help="perfect gas: gamma (default 1.4)")
+    cn.add_argument("--mach", type=finite("--mach"), default=26.24)
+    cn.add_argument("--altitude-ft", type=finite("--altitude-ft"),
                     help="free stream from US 1962 (default 100,000 ft)")
-    cn.add_argument("--pressure-pa", type=_finite("--pressure-pa"))
-    cn.add_argument("--temperature-k", type=_finite("--temperature-k"))
-    cn.add_argument("--half-angle-deg", type=_float_list("--half-angle-deg"),
+    cn.add_argument("--pressure-pa", type=finite("--pressure-pa"))
+    cn.add_argument("--temperature-k", type=finite("--temperature-k"))
+    cn.add_argument("--half-angle-deg", type=float_list("--half-angle-deg"),
                     default=[10.0, 20.0, 30.0, 40.0, 50.0, 60.0])
     cn.add_argument("--json", action="store_true")
     cn.add_argument("--plot", metavar="FILE.png")
@@ -260,10 +256,10 @@ def add_gas_parsers(sub: Any) -> None:
 
     mh = sub.add_parser("mhd", help="magnetic field in a stagnation-point flow (first note)")
     mh.add_argument("--profile", choices=("gaussian", "odd", "even"), required=True)
-    mh.add_argument("--eps", type=_finite("--eps"), required=True,
+    mh.add_argument("--eps", type=finite("--eps"), required=True,
                     help="eps = eta / (A delta^2)")
-    mh.add_argument("--times", type=_float_list("--times"), required=True)
-    mh.add_argument("--x", type=_float_list("--x"), help="points for H (default 0,0.5,1,2,3)")
+    mh.add_argument("--times", type=float_list("--times"), required=True)
+    mh.add_argument("--x", type=float_list("--x"), help="points for H (default 0,0.5,1,2,3)")
     mh.add_argument("--clark", action="store_true", help="Clark's reversed flow (A -> -A)")
     mh.add_argument("--json", action="store_true")
     mh.add_argument("--plot", metavar="FILE.png")

@@ -8,34 +8,22 @@ parameter (every problem named, nothing half-written).
 from __future__ import annotations
 
 import argparse
-import json
 import sys
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from chute.contract import (
+    EXIT_FAILED,
+    EXIT_OK,
+    add_scenario_args,
+    positive,
+    print_json,
+    print_run,
+    scenario_from_args,
+)
 from sim.config import ConfigError
 
-EXIT_OK = 0
-EXIT_FAILED = 1
 DEFAULT_GCS = "udpout:127.0.0.1:14550"
-
-
-def _print_json(obj: Any) -> None:
-    print(json.dumps(obj, indent=2, allow_nan=True))
-
-
-def _positive(name: str) -> Callable[[str], float]:
-    def parse(text: str) -> float:
-        try:
-            x = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} = {text!r} is not a number") from None
-        if not (x > 0 and x < float("inf")):
-            raise argparse.ArgumentTypeError(f"{name} = {text!r} must be positive and finite")
-        return x
-
-    return parse
 
 
 def _check_link(url: str, option: str, problems: list[str]) -> None:
@@ -85,19 +73,19 @@ def add_fsw_process_args(p: argparse.ArgumentParser) -> None:
                    help="MAVLink 2 signing key (32 raw bytes or 64 hex characters)")
     p.add_argument("--real-time", action="store_true",
                    help="hardware-in-the-loop: step on this computer's monotonic clock")
-    p.add_argument("--speed", type=_positive("--speed"), default=1.0,
+    p.add_argument("--speed", type=positive("--speed"), default=1.0,
                    help="real time: run the clock this many times faster than the wall "
                    "(tests; default 1)")
     p.add_argument("--clock-from-boot", action="store_true",
                    help="real time: start the clock at start-up, not at the first sensor frame "
                    "(the watchdog then also covers a sensor that never speaks)")
-    p.add_argument("--watchdog-s", type=_positive("--watchdog-s"), default=0.2,
+    p.add_argument("--watchdog-s", type=positive("--watchdog-s"), default=0.2,
                    help="real time: sensor watchdog, s (default 0.2)")
     p.add_argument("--system-id", type=int, default=1, help="MAVLink system id (default 1)")
     p.add_argument("--allow-system", type=int, action="append", metavar="ID",
                    help="accept packets from this source system (repeatable; default the "
                    "simulator 200 and the ground 255)")
-    p.add_argument("--max-run-s", type=_positive("--max-run-s"),
+    p.add_argument("--max-run-s", type=positive("--max-run-s"),
                    help="stop after this long (default: until SIGINT or SIGTERM)")
     p.add_argument("--json", action="store_true", help="print the report as JSON at exit")
     p.set_defaults(func=_cmd_fsw_process)
@@ -161,7 +149,7 @@ def _cmd_fsw_process(args: argparse.Namespace) -> int:
         for link in links:
             link.close()
     if args.json:
-        _print_json(report)
+        print_json(report)
     else:
         print(f"chute fsw: {report['counters']['steps']} steps, deploy tick "
               f"{report['deploy_tick']}, {len(report['event_log'])} event rows", file=sys.stderr)
@@ -172,7 +160,6 @@ def _cmd_fsw_process(args: argparse.Namespace) -> int:
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
-    from chute.cli import _scenario_from_args
     from hil.endpoint import Endpoint
     from hil.links import LinkError, open_link
     from hil.mavlink import FC_SYSTEM_ID, SIM_COMPONENT_ID, SIM_SYSTEM_ID, AllowList, Codec
@@ -186,7 +173,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         _check_link(args.gcs, "--gcs", problems)
     key = _key(args.signing_key, problems)
     _check_tlog_target(args.tlog, problems)
-    scenario = _scenario_from_args(args, problems)
+    scenario = scenario_from_args(args, problems)
     if problems or scenario is None:
         raise ConfigError(problems)
     try:
@@ -240,7 +227,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
          "deploy_altitude_m": out.deploy_altitude_m if out.deploy_tick >= 0 else None,
          "ticks": out.last_tick + 1, "simulator": result.stats.as_dict(), "link": result.link}
     if args.json:
-        _print_json(d)
+        print_json(d)
     else:
         print(f"chute simulate: {d['ticks']} ticks, deploy tick {d['deploy_tick']}, "
               f"{result.stats.resends} re-sends, {result.stats.wall_s:.2f} s wall")
@@ -251,7 +238,6 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def _cmd_sil(args: argparse.Namespace) -> int:
-    from chute.cli import _print_run, _scenario_from_args
     from hil.netem import parse_impairment
     from hil.sil import SilError, SilOptions, run_sil
 
@@ -265,7 +251,7 @@ def _cmd_sil(args: argparse.Namespace) -> int:
             faults = parse_impairment(args.telemetry_faults)
         except ValueError as exc:
             problems.append(str(exc))
-    scenario = _scenario_from_args(args, problems)
+    scenario = scenario_from_args(args, problems)
     if problems or scenario is None:
         raise ConfigError(problems)
     opts = SilOptions(gcs_url=args.gcs, tlog=Path(args.tlog) if args.tlog else None,
@@ -279,9 +265,9 @@ def _cmd_sil(args: argparse.Namespace) -> int:
     if args.json:
         d = result.as_dict()
         d["sil"] = record
-        _print_json(d)
+        print_json(d)
     else:
-        _print_run(result)
+        print_run(result)
         s = record["simulator"]
         print(f"  sil: {s['ticks']} ticks in {s['wall_s']:.2f} s wall "
               f"({s['ticks'] / scenario.fsw.sample_rate_hz / max(s['wall_s'], 1e-9):.0f}x real "
@@ -317,7 +303,7 @@ def _cmd_replay(args: argparse.Namespace) -> int:
             finally:
                 link.close()
             if args.json:
-                _print_json(rep.as_dict())
+                print_json(rep.as_dict())
             else:
                 print(f"re-streamed {rep.packets} packets of a {rep.log_duration_s:.2f} s log in "
                       f"{rep.wall_s:.2f} s at {rep.speed:g}x; late by at most "
@@ -329,7 +315,7 @@ def _cmd_replay(args: argparse.Namespace) -> int:
     except TlogError as exc:
         raise ConfigError(str(exc)) from None
     if args.json:
-        _print_json(report.as_dict())
+        print_json(report.as_dict())
     else:
         print(f"replayed {report.inbound} inbound messages of {report.records} records "
               f"({report.mode}); compared {report.outputs_compared} outputs; deploy tick "
@@ -355,7 +341,7 @@ def _cmd_tlog_summary(args: argparse.Namespace) -> int:
     except TlogError as exc:
         raise ConfigError(str(exc)) from None
     if args.json:
-        _print_json(s)
+        print_json(s)
         return EXIT_OK
     print(f"{s['log']}: {s['records']} records over {s['duration_s']:.2f} s from "
           f"{', '.join(s['sources'])}")
@@ -371,8 +357,7 @@ def _cmd_tlog_summary(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def add_hil_parsers(sub: Any, add_scenario_args: Callable[[argparse.ArgumentParser], None]
-                    ) -> None:
+def add_parsers(sub: Any) -> None:
     """``simulate``, ``sil``, ``replay`` and ``tlog`` on the top-level subparsers."""
     sm = sub.add_parser("simulate", help="the simulator process: plant and IMU over MAVLink")
     sm.add_argument("--link", required=True, metavar="URL", help="the flight computer's link")
@@ -383,7 +368,7 @@ def add_hil_parsers(sub: Any, add_scenario_args: Callable[[argparse.ArgumentPars
     sm.add_argument("--signing-key", metavar="FILE")
     sm.add_argument("--real-time", action="store_true",
                     help="HIL: pace frames by the wall clock, do not wait for replies")
-    sm.add_argument("--speed", type=_positive("--speed"), default=1.0,
+    sm.add_argument("--speed", type=positive("--speed"), default=1.0,
                     help="real time: wall-clock multiple (default 1)")
     sm.add_argument("--json", action="store_true")
     sm.set_defaults(func=_cmd_simulate)
@@ -405,7 +390,7 @@ def add_hil_parsers(sub: Any, add_scenario_args: Callable[[argparse.ArgumentPars
                         "--to a ground station)")
     rp.add_argument("log", metavar="LOG.tlog")
     rp.add_argument("--to", metavar="URL", help="re-stream the log to this link")
-    rp.add_argument("--speed", type=_positive("--speed"),
+    rp.add_argument("--speed", type=positive("--speed"),
                     help="multiple of the log's real time (re-stream default 1; compare "
                     "default: as fast as possible)")
     rp.add_argument("--json", action="store_true")

@@ -79,7 +79,7 @@ _P = Parameter
 PARAMETERS: tuple[Parameter, ...] = (
     _P(1, "FSW_RATE_HZ", "sample_rate_hz", "Hz", 1.0, 1000.0, 100.0,
        "accelerometer sample rate; one step() per sample tick", "design card (100 Hz)"),
-    _P(2, "FSW_N_CHAN", "n_channels", "1", 1, 3, 3,
+    _P(2, "FSW_N_CHAN", "n_channels", "1", 1, N_CHANNELS_MAX, 3,
        "accelerometer channels in use (1 single, 2 mean, 3 mid-value select)",
        "redundancy design", kind="int"),
     _P(3, "FSW_VALID_MIN", "valid_min_mps2", "m/s^2", -1.0e4, 0.0, -3000.0,

@@ -18,7 +18,7 @@ a log. Two clocks:
 
 Ground commands (COMMAND_LONG) are checked on arrival and applied before the
 next step, with that step's tick, and acknowledged then: the same place
-``sim.loop.fly`` applies a scripted command.
+``sim.closedloop.loop.fly`` applies a scripted command.
 """
 
 from __future__ import annotations
@@ -351,10 +351,10 @@ class FlightComputer:
                 row += [float(int(h)) for h in v]
             else:
                 row.append(float(v))
-        row[2] = float(tick)  # the event's own tick (as sim.loop records it)
+        row[2] = float(tick)  # the event's own tick (as sim.closedloop.loop records it)
         self.event_log.append(row)
         out: list[tuple[str, Any]] = []
-        frame = tel._replace(tick=tick)  # the event's own tick, as in sim.loop's log
+        frame = tel._replace(tick=tick)  # the event's own tick, as in sim.closedloop.loop's log
         for e in event_ids(mask):
             out += self._statustext(SEVERITY[EVENTS[e].severity], format_event(e, frame))
         return out
@@ -447,7 +447,7 @@ class FlightComputer:
         return out
 
     def _apply_commands(self, tick: int) -> list[tuple[str, Any]]:
-        """The queued commands, applied before the step of ``tick`` (as sim.loop.fly does)."""
+        """The queued commands, applied before the step of ``tick`` (as the closed loop does)."""
         out: list[tuple[str, Any]] = []
         queued, self._queued = self._queued, []
         for msg, fsw_cmd in queued:

@@ -36,9 +36,9 @@ from hil.mavlink import (
 )
 from hil.netem import GroundMonitor, ImpairedRelay, Impairment
 from hil.simulator import SimOptions, simulate
-from sim.closed_loop import RunResult, result_from_outcome
-from sim.loop import EVENT_COLUMNS
-from sim.scenario import Scenario
+from sim.closedloop.flight import RunResult, result_from_outcome
+from sim.closedloop.loop import EVENT_COLUMNS
+from sim.closedloop.scenario import Scenario
 
 #: What the simulator accepts from the flight computer.
 SIM_ACCEPTS = ids_of(("HIL_ACTUATOR_CONTROLS", "COMMAND_ACK", "PARAM_VALUE", "HEARTBEAT",

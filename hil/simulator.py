@@ -1,9 +1,9 @@
 """The simulator process (``chute simulate``): plant and IMU, sensor frames out, deploy in.
 
-The plant side of :func:`sim.loop.fly`, tick for tick, with the flight
-software replaced by a flight computer on a link. Per tick k:
+The closed loop (:func:`sim.closedloop.loop.closed_loop`) with the 3-DOF plant
+and, as its flight computer, :data:`REMOTE`: one on a link. Per tick k:
 
-1. truth and the IMU sample (:func:`sim.loop.sensed_conditions`, ``imu_sample``);
+1. truth and the IMU sample (the skeleton's, as in ``chute run``);
 2. unless the drop rule removes the frame: the scenario's ground commands due
    by k as COMMAND_LONG, then one HIL_SENSOR per channel, in one datagram on
    the sensor link (so the lockstep orders them exactly where ``fly`` applies
@@ -11,7 +11,7 @@ software replaced by a flight computer on a link. Per tick k:
 3. wait for the ACKs and the HIL_ACTUATOR_CONTROLS echoing that time; on a
    timeout everything is re-sent (counted as lost); a reply to an older time is
    a duplicate;
-4. the deploy from the reply acts from tick k + 1 (:func:`sim.loop.advance_tick`).
+4. the deploy from the reply acts from tick k + 1 (the skeleton's canopy fill).
 
 Real-time mode (HIL) paces the frames by the wall clock instead and never
 waits: the deploy is the newest reply's.
@@ -24,25 +24,25 @@ import time
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
+
 from flightsw.trigger import CommandId
 from hil.endpoint import Endpoint
 from hil.mavlink import MAV, UPDATED_XACC, UPDATED_XACC_SATURATED
-from sim.closed_loop import prepare
-from sim.dynamics import aero_conditions
-from sim.imu import imu_initial_state, imu_sample
-from sim.loop import (
-    END_NUMERICAL,
-    END_TIME_LIMIT,
+from sim.closedloop.flight import prepare
+from sim.closedloop.loop import (
+    HISTORY_COLUMNS,
+    Computer,
+    ComputerSummary,
+    FlightOptions,
     FlightOutcome,
-    advance_tick,
-    deploy_conditions,
-    end_check,
-    frame_dropped,
+    Readout,
     sample_offset_s,
-    sensed_conditions,
-    state_is_finite,
+    specialise,
 )
-from sim.scenario import Scenario
+from sim.closedloop.scenario import Scenario
+from sim.closedloop.threedof import THREE_DOF, three_dof_plant
+from sim.physics.dynamics import AeroConditions, TrajectoryState
 
 
 class LockstepError(RuntimeError):
@@ -130,6 +130,99 @@ def truth_messages(k: int, rate: float, velocity_mps: float, altitude_m: float,
     return out
 
 
+@dataclass
+class RemoteComputer:
+    """A flight computer behind a link, as the closed loop sees it."""
+
+    endpoint: Endpoint
+    options: SimOptions
+    stats: SimStats
+    n_channels: int
+    rate_hz: float
+    wall0: float
+    on_clock: Any = None
+    ground: Endpoint | None = None
+    t_us: int = 0
+    deploy_seen: bool = False
+
+
+def computer_tick(fc: RemoteComputer, k: int, state: TrajectoryState, aero: AeroConditions,
+                  opts: FlightOptions) -> RemoteComputer:
+    """The sample's own time (its jitter included; the sensor clock starts at 0) to the
+    log's clock, and the truth to the ground station."""
+    fc.t_us = max(0, round((k / fc.rate_hz + sample_offset_s(k, opts)) * 1e6))
+    if fc.on_clock is not None:
+        fc.on_clock(fc.t_us)
+    if fc.ground is not None:
+        fc.ground.send(truth_messages(k, fc.rate_hz, state.velocity_mps, state.altitude_m,
+                                      aero.drag_per_mass_mps2))
+    return fc
+
+
+def computer_skip(fc: RemoteComputer, k: int) -> RemoteComputer:
+    """A frame the scenario drops is not sent."""
+    fc.stats.dropped_by_scenario += 1
+    return fc
+
+
+def computer_frame(fc: RemoteComputer, k: int, acc: tuple[float, ...], valid: tuple[bool, ...],
+                   sat: tuple[bool, ...], commands: Any, ci: int, event_log: Any,
+                   p: Any) -> tuple[RemoteComputer, int]:
+    """The due commands and the sensor frames out; lockstep: wait for the reply."""
+    due: list[int] = []
+    while ci < commands.shape[0] and commands[ci, 0] <= k:
+        due.append(int(commands[ci, 1]))
+        ci += 1
+    frames = sensor_frames(fc.t_us, acc, valid, sat, fc.n_channels)
+    options, stats = fc.options, fc.stats
+    if options.real_time:
+        _pace(fc.wall0, k, fc.rate_hz, options.speed)
+        fc.endpoint.send([*_command_messages(due, options, 0), *frames])
+        stats.commands_sent += len(due)
+        stats.frames_sent += len(frames)
+        fc.deploy_seen = _drain(fc.endpoint, fc.deploy_seen)
+    else:
+        fc.deploy_seen = _exchange(fc.endpoint, due, frames, fc.t_us, options, stats)
+    return fc, ci
+
+
+def computer_deployed(fc: RemoteComputer) -> bool:
+    """A reply has shown the deploy output."""
+    return fc.deploy_seen
+
+
+def computer_deploy_tick(fc: RemoteComputer, k: int) -> int:
+    """The tick whose reply first showed it."""
+    return k
+
+
+def computer_peak(fc: RemoteComputer, p: Any) -> float:
+    """Not on the sensor link (the telemetry link carries it)."""
+    return math.nan
+
+
+def computer_readout(fc: RemoteComputer, p: Any) -> Readout:
+    """Not on the sensor link."""
+    nan = math.nan
+    return Readout(raw_mps2=nan, filtered_mps2=nan, peak_mps2=nan, threshold_mps2=nan, mode=0)
+
+
+def computer_summary(fc: RemoteComputer, p: Any) -> ComputerSummary:
+    """The flight computer's counters are not on the sensor link: zeros (its telemetry
+    and log carry them)."""
+    return ComputerSummary(deploy_reason=0, final_mode=0, faults=0, invalid_samples=0,
+                           saturated_samples=0, spikes_rejected=0, frames_rejected=0,
+                           events_logged=0)
+
+
+#: A flight computer on a link, as the closed loop's computer.
+REMOTE = Computer(tick=computer_tick, skip=computer_skip, frame=computer_frame,
+                  deployed=computer_deployed, deploy_tick=computer_deploy_tick,
+                  peak=computer_peak, readout=computer_readout, summary=computer_summary)
+#: The closed loop with the 3-DOF plant and a flight computer on a link.
+fly_remote = specialise("fly_remote", THREE_DOF, REMOTE)
+
+
 def simulate(scenario: Scenario, endpoint: Endpoint, options: SimOptions,
              on_clock: Any = None, ground: Endpoint | None = None) -> SimResult:
     """Fly the scenario's plant against a flight computer on ``endpoint``.
@@ -153,78 +246,17 @@ def simulate(scenario: Scenario, endpoint: Endpoint, options: SimOptions,
         No reply after ``max_resends`` re-sends (or none at all at start-up).
     """
     setup, tables, imu_faults, commands = prepare(scenario)
-    opts = setup.options
-    body = setup.plant
-    plant = body
-    imu = setup.imu
-    rate = opts.sample_rate_hz
-    n_ch = setup.fsw.n_channels
+    rate = setup.options.sample_rate_hz
     stats = SimStats()
-    sensor = imu_initial_state()
-    state = setup.initial
-    fill = 0.0
-    ci = 0
-    k = 0
-    end_reason = END_TIME_LIMIT
-    deploy_tick = -1
-    cond = None
-    true_peak = -math.inf
-    true_peak_tick = 0
-    deploy_seen = False
-    handshake(endpoint, options, rate, n_ch, stats)
-    wall0 = time.monotonic()
-    while True:
-        if not state_is_finite(state):
-            end_reason = END_NUMERICAL
-            break
-        aero = aero_conditions(state, plant, tables)
-        sensed = sensed_conditions(state, plant, tables, aero, k, opts)
-        sensor, acc, valid, sat = imu_sample(imu, imu_faults, sensor, k,
-                                             sensed.drag_per_mass_mps2,
-                                             sensed.lift_per_mass_mps2,
-                                             sensed.dynamic_pressure_pa)
-        if deploy_tick < 0 and aero.drag_per_mass_mps2 > true_peak:
-            true_peak = aero.drag_per_mass_mps2
-            true_peak_tick = k
-        # the sample's own time (its jitter included); the sensor clock starts at 0
-        t_us = max(0, round((k / rate + sample_offset_s(k, opts)) * 1e6))
-        if on_clock is not None:
-            on_clock(t_us)
-        if ground is not None:
-            ground.send(truth_messages(k, rate, state.velocity_mps, state.altitude_m,
-                                       aero.drag_per_mass_mps2))
-        if frame_dropped(k, opts):
-            stats.dropped_by_scenario += 1
-        else:
-            due: list[int] = []
-            while ci < commands.shape[0] and commands[ci, 0] <= k:
-                due.append(int(commands[ci, 1]))
-                ci += 1
-            frames = sensor_frames(t_us, acc, valid, sat, n_ch)
-            if options.real_time:
-                _pace(wall0, k, rate, options.speed)
-                endpoint.send([*_command_messages(due, options, 0), *frames])
-                stats.commands_sent += len(due)
-                stats.frames_sent += len(frames)
-                deploy_seen = _drain(endpoint, deploy_seen)
-            else:
-                deploy_seen = _exchange(endpoint, due, frames, t_us, options, stats)
-        if deploy_tick < 0 and deploy_seen:
-            deploy_tick = k
-            cond = deploy_conditions(state, aero, opts)
-        stop = end_check(state, k, deploy_tick, opts)
-        if stop >= 0:
-            end_reason = stop
-            break
-        state, plant, fill = advance_tick(state, aero, body, plant, tables, fill, k,
-                                          deploy_tick, opts)
-        k += 1
-    stats.ticks = k + 1
-    stats.wall_s = time.monotonic() - wall0
-    nan = math.nan
-    outcome = FlightOutcome(
-        deploy_tick, *(cond if cond is not None else (nan,) * 6), 0, nan, true_peak,
-        true_peak_tick, end_reason, k, 0, 0, 0, 0, 0, 0, 0)
+    handshake(endpoint, options, rate, setup.fsw.n_channels, stats)
+    fc = RemoteComputer(endpoint=endpoint, options=options, stats=stats,
+                        n_channels=setup.fsw.n_channels, rate_hz=rate, wall0=time.monotonic(),
+                        on_clock=on_clock, ground=ground)
+    outcome = fly_remote(three_dof_plant(setup.plant, setup.initial), fc, setup, tables,
+                         imu_faults, commands, np.zeros((0, len(HISTORY_COLUMNS))),
+                         np.zeros((0, 1)))
+    stats.ticks = outcome.last_tick + 1
+    stats.wall_s = time.monotonic() - fc.wall0
     return SimResult(outcome, stats, endpoint.stats.as_dict())
 
 

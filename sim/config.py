@@ -292,7 +292,8 @@ def _convert_table(
 
 
 def configs_dir(kind: str = "") -> Path:
-    """The configs folder (``$CHUTE_CONFIGS`` or the repository's ``configs/``).
+    """The configs folder: ``$CHUTE_CONFIGS``, else the checkout's top-level ``configs/``,
+    else the copy installed inside the package (``sim/configs``, importlib.resources).
 
     Parameters
     ----------
@@ -300,5 +301,17 @@ def configs_dir(kind: str = "") -> Path:
         Sub-folder (``"atmospheres"``, ``"planets"``, ``"vehicles"``), or empty.
     """
     env = os.environ.get("CHUTE_CONFIGS")
-    root = Path(env) if env else Path(__file__).resolve().parents[1] / "configs"
+    if env:
+        root = Path(env)
+    else:
+        checkout = Path(__file__).resolve().parents[1] / "configs"
+        root = checkout if checkout.is_dir() else installed_configs()
     return root / kind if kind else root
+
+
+def installed_configs() -> Path:
+    """The configs shipped in the wheel (``sim/configs``; setup.py puts them there)."""
+    from importlib.resources import files
+
+    # a wheel installs as plain files, so the resource is a real directory
+    return Path(str(files("sim").joinpath("configs")))

@@ -59,7 +59,7 @@ def compile_function(fn: types.FunctionType, _inline: bool = False,
     Parameters
     ----------
     fn : function
-        A numba-compatible project function (e.g. :func:`sim.dynamics.rk4_step`).
+        A numba-compatible project function (e.g. :func:`sim.physics.dynamics.rk4_step`).
     parallel : bool
         Compile ``fn`` itself with ``parallel=True`` (its ``numba.prange`` loops
         run on all threads); callees are compiled serial.

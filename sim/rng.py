@@ -40,8 +40,6 @@ _INV_2_53 = 1.0 / 9007199254740992.0
 STREAM_TIMING = 1000
 #: First stream id of the campaign dispersions (dispersion j uses this + j).
 STREAM_DISPERSION = 2000
-#: Largest run index and tick a counter word holds.
-MAX_WORD = _M32
 
 
 def philox4x32(c0: int, c1: int, c2: int, c3: int, k0: int, k1: int

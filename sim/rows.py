@@ -2,7 +2,7 @@
 
 A campaign block is structure-of-arrays: one float64 row and one int64 row
 per run (:class:`RowLayout`), so the compiled kernel reads contiguous
-arrays and builds each run's :class:`sim.loop.FlightSetup` itself, where a
+arrays and builds each run's :class:`sim.closedloop.loop.FlightSetup` itself, where a
 NamedTuple of scalars costs nothing, instead of unboxing a typed list of
 Python objects (about 5 ms a run). The layout is derived once from the
 NamedTuple classes' annotations, so a field added to any of them needs no
@@ -175,21 +175,58 @@ class RowLayout:
                        self.cls, f"The float and int leaves of a {self.cls.__name__}.")
 
 
-def row_writer(cls: type) -> Callable[[np.ndarray, Any], None]:
-    """``store(row, value)``: a flat NamedTuple of scalars into one float64 row.
+def row_writer(cls: type, offset: int = 0) -> Callable[[np.ndarray, Any], None]:
+    """``store(row, value)``: a NamedTuple of scalars (and fixed tuples of them) into one
+    float64 row.
 
-    Column j is field j of ``cls`` (ints are exact in float64 below 2^53: ticks,
-    counters, bit masks). Plain Python that numba compiles; generated from the
-    class, so the column order is never written twice.
+    Leaf j of ``cls`` (its fields in order, a fixed tuple's items in order) goes to
+    column ``offset + j`` (ints are exact in float64 below 2^53: ticks, counters,
+    bit masks; an IntEnum leaf is stored as its value). Plain Python that numba
+    compiles; generated from the class, so the column order is never written twice.
     """
-    hints = typing.get_type_hints(cls)
-    for name in cls._fields:  # type: ignore[attr-defined]
-        if hints[name] not in (float, int, bool):
-            raise TypeError(f"{cls.__name__}.{name}: a writer row holds scalars only")
-    lines = "\n    ".join(f"row[{j}] = value.{name}"
-                          for j, name in enumerate(cls._fields))  # type: ignore[attr-defined]
-    return _define(f"store_{cls.__name__}", "row, value", lines, {}, cls,
-                   f"Write a {cls.__name__} into a float64 row, field j at column j.")
+    found: list[tuple[tuple, Any]] = []
+    _walk(cls, (), found)
+    lines = []
+    for j, (path, kind) in enumerate(found):
+        ref = "value" + "".join(f"[{p}]" if isinstance(p, int) else f".{p}" for p in path)
+        # `+ 0`: an IntEnum's value (int() of an IntEnum does not compile); int leaves too,
+        # since a field annotated int may hold IntEnum members (Telemetry.channel_health)
+        tail = " + 0" if kind is int or (isinstance(kind, type)
+                                         and issubclass(kind, enum.IntEnum)) else ""
+        lines.append(f"row[{offset + j}] = {ref}{tail}")
+    return _define(f"store_{cls.__name__}", "row, value", "\n    ".join(lines), {}, cls,
+                   f"Write a {cls.__name__} into a float64 row, leaf j at column {offset} + j.")
+
+
+def row_reader(cls: type, offset: int = 0) -> Callable[[Any], Any]:
+    """``read(row) -> cls``: the inverse of :func:`row_writer` (plain Python, not compiled).
+
+    Leaves are converted back to their annotated kind (float, bool, int or the
+    IntEnum class).
+    """
+    def build(kind: Any, values: Any) -> Any:
+        if _is_namedtuple(kind):
+            hints = typing.get_type_hints(kind)
+            return kind(*(build(hints[f], values) for f in kind._fields))
+        if typing.get_origin(kind) is tuple:
+            return tuple(build(a, values) for a in typing.get_args(kind))
+        v = next(values)
+        if kind is float:
+            return float(v)
+        if kind is bool:
+            return bool(v)
+        return kind(int(v))
+
+    _walk(cls, (), [])  # refuse a class that cannot live in a row, now rather than per row
+    return lambda row: build(cls, iter(list(row)[offset:]))
+
+
+def row_columns(cls: type) -> tuple[str, ...]:
+    """The column names of :func:`row_writer`'s leaves: a field's name, and a fixed
+    tuple's items as the field's name with the item's index appended."""
+    found: list[tuple[tuple, Any]] = []
+    _walk(cls, (), found)
+    return tuple("".join(str(p) for p in path) for path, _ in found)
 
 
 def _define(name: str, args: str, body: str, names: dict[str, Any], cls: type,

@@ -1,10 +1,10 @@
-"""The campaign kernel: :func:`sim.loop.fly`, compiled, over a block of runs.
+"""The campaign kernel: :func:`sim.closedloop.loop.fly`, compiled, over a block of runs.
 
 A block is structure-of-arrays (:class:`Block`): one float64 and one int64
-row per run (its :class:`sim.loop.FlightSetup`, laid out by
+row per run (its :class:`sim.closedloop.loop.FlightSetup`, laid out by
 :class:`sim.rows.RowLayout`), and the block's packed tables, fault rows and
 commands with each run's span into them. :func:`fly_block` is plain Python
-over the same :func:`sim.loop.fly` that ``chute run`` flies; it builds each
+over the same :func:`sim.closedloop.loop.fly` that ``chute run`` flies; it builds each
 run's setup from its rows inside the compiled loop. :func:`compiled_block`
 compiles it with numba, with ``parallel=True`` (runs spread over all threads
 with ``numba.prange``) or serial (one block per Dask worker thread: numba's
@@ -21,12 +21,13 @@ from typing import Any, NamedTuple
 import numpy as np
 from numba import prange
 
-from sim.imu import FAULT_COLUMNS
+from sim.closedloop.flight import fly
+from sim.closedloop.loop import EVENT_COLUMNS, HISTORY_COLUMNS, FlightOutcome, FlightSetup
 from sim.jit import compile_function
-from sim.loop import EVENT_COLUMNS, HISTORY_COLUMNS, FlightOutcome, FlightSetup, fly
 from sim.rows import RowLayout, row_writer
+from sim.sensors.imu import FAULT_COLUMNS
 
-#: Columns of the outcome array (the :class:`sim.loop.FlightOutcome` fields).
+#: Columns of the outcome array (the :class:`sim.closedloop.loop.FlightOutcome` fields).
 OUTCOME_COLUMNS = FlightOutcome._fields
 #: The row layout of a run's setup.
 SETUP_LAYOUT = RowLayout(FlightSetup)
@@ -64,7 +65,7 @@ class Block(NamedTuple):
 
 
 def pack_block(flights: Sequence[Any]) -> Block:
-    """Lay out prepared flights (:class:`sim.loop.PreparedFlight`) as a :class:`Block`.
+    """Lay out prepared flights (:class:`sim.closedloop.loop.PreparedFlight`) as a :class:`Block`.
 
     Runs whose tables are equal share one copy (a campaign over four
     atmospheres packs four tables, whatever its size).
@@ -107,7 +108,7 @@ def fly_block(reals: np.ndarray, ints: np.ndarray, spans: np.ndarray, tables: np
     reals, ints, spans, tables, faults, commands : numpy.ndarray
         The fields of a :class:`Block`.
     outcomes : numpy.ndarray, shape (n, len(OUTCOME_COLUMNS))
-        Filled in place, column j = field j of :class:`sim.loop.FlightOutcome`.
+        Filled in place, column j = field j of :class:`sim.closedloop.loop.FlightOutcome`.
     histories : numpy.ndarray, shape (n_keep, rows, len(HISTORY_COLUMNS))
         Per-tick histories of the block's first ``n_keep`` runs.
     """

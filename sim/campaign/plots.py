@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 
 from sim.campaign.results import DEPLOY_QUANTITIES
-from sim.scenario import Scenario
+from sim.closedloop.scenario import Scenario
 
 _LABELS = {"deploy_velocity_mps": "deploy velocity, m/s", "deploy_altitude_m": "deploy altitude, m",
            "deploy_mach": "deploy Mach", "deploy_dynamic_pressure_pa": "deploy q, Pa",
@@ -35,9 +35,9 @@ def write_plots(table: Any, baseline: Scenario, out_dir: Path) -> list[str]:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from sim.atmosphere import load_atmosphere
-    from sim.heating import hyperflo_reference
-    from sim.paper import save_figure_atomic
+    from sim.files import save_figure_atomic
+    from sim.physics.atmosphere import load_atmosphere
+    from sim.physics.heating import hyperflo_reference
 
     out_dir.mkdir(parents=True, exist_ok=True)
     c = _columns(table)

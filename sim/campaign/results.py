@@ -21,13 +21,15 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import os
 import subprocess
 from collections.abc import Iterable
+from functools import partial
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from sim.files import OutputWriteError, write_atomic, write_json_atomic
 
 #: Percentiles of the summary (3-sigma, 1%, 5%, median and their mirrors).
 PERCENTILES = (0.135, 1.0, 5.0, 50.0, 95.0, 99.0, 99.865)
@@ -37,8 +39,14 @@ DEPLOY_QUANTITIES = ("deploy_velocity_mps", "deploy_altitude_m", "deploy_mach",
 SCHEMA_VERSION = 1
 
 
-class CampaignIOError(RuntimeError):
+class CampaignIOError(OutputWriteError):
     """An output directory problem (refused, unreadable, disk full)."""
+
+
+#: :func:`sim.files.write_atomic` and :func:`sim.files.write_json_atomic` raising
+#: :class:`CampaignIOError`, the campaign's error.
+write_file = partial(write_atomic, error=CampaignIOError)
+write_json = partial(write_json_atomic, error=CampaignIOError)
 
 
 def code_version() -> str:
@@ -68,46 +76,6 @@ def sha256_file(path: Path) -> str:
         for block in iter(lambda: fh.read(1 << 20), b""):
             h.update(block)
     return h.hexdigest()
-
-
-def _fsync_dir(path: Path) -> None:
-    try:
-        fd = os.open(path, os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
-
-
-def write_atomic(path: Path, write: Any) -> None:
-    """Call ``write(tmp_path)``, fsync, then rename onto ``path`` (no half files).
-
-    Raises
-    ------
-    CampaignIOError
-        If writing fails (e.g. the disk is full); the temporary file is removed.
-    """
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    try:
-        write(tmp)
-        with tmp.open("rb+") as fh:
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-        _fsync_dir(path.parent)
-    except OSError as exc:
-        tmp.unlink(missing_ok=True)
-        raise CampaignIOError(f"cannot write {path}: {exc.strerror or exc}") from exc
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-
-
-def write_json_atomic(path: Path, data: Any) -> None:
-    """Write JSON atomically."""
-    text = json.dumps(data, indent=2, sort_keys=True, default=str) + "\n"
-    write_atomic(path, lambda p: p.write_text(text))
 
 
 class ResultStore:
@@ -163,7 +131,7 @@ class ResultStore:
     def write_manifest(self, manifest: dict[str, Any]) -> None:
         """Write the manifest atomically."""
         self.root.mkdir(parents=True, exist_ok=True)
-        write_json_atomic(self.manifest_path, manifest)
+        write_json(self.manifest_path, manifest)
 
     # -------------------------------------------------------------- chunks
     def chunk_paths(self, start: int) -> tuple[Path, Path]:
@@ -194,8 +162,8 @@ class ResultStore:
         self.chunks.mkdir(parents=True, exist_ok=True)
         data, side = self.chunk_paths(start)
         side.unlink(missing_ok=True)  # a stale sidecar must never vouch for a new file
-        write_atomic(data, lambda p: pq.write_table(table, p))
-        write_json_atomic(side, {"start": start, "stop": stop, "rows": stop - start,
+        write_file(data, lambda p: pq.write_table(table, p))
+        write_json(side, {"start": start, "stop": stop, "rows": stop - start,
                                  "sha256": sha256_file(data), "config_hash": config_hash})
 
     def write_histories(self, start: int, table: Any) -> None:
@@ -203,18 +171,18 @@ class ResultStore:
         import pyarrow.parquet as pq
 
         self.chunks.mkdir(parents=True, exist_ok=True)
-        write_atomic(self.chunks / f"history-{start:09d}.parquet",
+        write_file(self.chunks / f"history-{start:09d}.parquet",
                      lambda p: pq.write_table(table, p))
 
     def combine(self, starts: Iterable[int]) -> str:
         """Stream the chunks into results.parquet in run order; returns its sha256."""
         starts = list(starts)
 
-        write_atomic(self.results_path,
+        write_file(self.results_path,
                      lambda p: _concatenate([self.chunk_paths(s)[0] for s in starts], p))
         hist = sorted(self.chunks.glob("history-*.parquet"))
         if hist:
-            write_atomic(self.histories_path, lambda p: _concatenate(hist, p))
+            write_file(self.histories_path, lambda p: _concatenate(hist, p))
         return sha256_file(self.results_path)
 
 

@@ -1,8 +1,8 @@
 """Run a campaign: chunks through the compiled kernel, locally or on Dask, resumable.
 
 Run i's row depends only on (campaign, root seed, i): its inputs come from
-:func:`sim.campaign.spec.run_inputs`, its flight from :func:`sim.loop.fly`
-(compiled), its outcome fields from :func:`sim.closed_loop.result_from_outcome`
+:func:`sim.campaign.spec.run_inputs`, its flight from :func:`sim.closedloop.loop.fly`
+(compiled), its outcome fields from :func:`sim.closedloop.flight.result_from_outcome`
 (the same function ``chute run`` reports through). Chunks are independent, so
 chunk size, thread count and cluster placement cannot change a row.
 """
@@ -10,7 +10,6 @@ chunk size, thread count and cluster placement cannot change a row.
 from __future__ import annotations
 
 import math
-import sys
 import time
 from collections.abc import Callable
 from datetime import UTC, datetime
@@ -21,12 +20,12 @@ import numpy as np
 
 from flightsw.trigger import DeployReason, Fault, fault_names
 from sim.campaign.kernel import OUTCOME_COLUMNS, run_block
-from sim.campaign.results import CampaignIOError, ResultStore, code_version
+from sim.campaign.results import SCHEMA_VERSION, CampaignIOError, ResultStore, code_version
 from sim.campaign.spec import CampaignSpec, run_inputs, run_scenario
-from sim.closed_loop import RunResult, prepare, qualification_verdicts
+from sim.closedloop.flight import RunResult, prepare, qualification_verdicts
+from sim.closedloop.loop import END_REASONS, HISTORY_COLUMNS
+from sim.closedloop.scenario import Scenario
 from sim.config import ConfigError
-from sim.loop import END_REASONS, HISTORY_COLUMNS
-from sim.scenario import Scenario
 
 
 def result_columns(runs: np.ndarray, inputs: dict[str, list[Any]], outcomes: np.ndarray,
@@ -45,7 +44,7 @@ def result_columns(runs: np.ndarray, inputs: dict[str, list[Any]], outcomes: np.
     rates_hz : numpy.ndarray
         Each run's sample rate (ticks to seconds).
     qualifications : list
-        Each run's :class:`sim.scenario.Qualification` (None where the run has an error).
+        Each run's :class:`sim.closedloop.scenario.Qualification` (None where the run has an error).
     errors : list of str
         "" or the message of a run whose inputs the models refused.
 
@@ -232,46 +231,10 @@ def _remote_chunk(spec: CampaignSpec, start: int, stop: int, keep_history: int
     return compute_chunk(spec, start, stop, parallel=False, keep_history=keep_history)
 
 
-class Progress:
-    """Progress on stderr: a bar with rate and ETA on a terminal, plain lines otherwise."""
-
-    def __init__(self, total: int, enabled: bool = True, interval_s: float = 10.0) -> None:
-        self.total = total
-        self.enabled = enabled
-        self.tty = sys.stderr.isatty()
-        self.t0 = time.monotonic()
-        self.last = -math.inf
-        self.interval = interval_s
-
-    def update(self, done: int, final: bool = False) -> None:
-        """Report ``done`` runs out of the total."""
-        if not self.enabled:
-            return
-        now = time.monotonic()
-        if not final and not self.tty and now - self.last < self.interval:
-            return
-        self.last = now
-        el = max(now - self.t0, 1e-9)
-        rate = done / el
-        eta = (self.total - done) / rate if rate > 0 else math.inf
-        eta_s = f"{eta:6.0f} s" if math.isfinite(eta) else "     ? s"
-        if self.tty:
-            width = 30
-            fill = int(width * done / max(self.total, 1))
-            sys.stderr.write(f"\r[{'#' * fill}{'.' * (width - fill)}] {done}/{self.total} "
-                             f"{rate:7.1f} runs/s ETA {eta_s}")
-            if final:
-                sys.stderr.write("\n")
-        else:
-            sys.stderr.write(f"campaign: {done}/{self.total} runs, {rate:.1f} runs/s, "
-                             f"ETA {eta_s.strip()}\n")
-        sys.stderr.flush()
-
-
 def warm_up(parallel: bool = True) -> float:
     """Compile the kernel, or load it from the on-disk cache (by flying one tiny
     block); returns the seconds it took."""
-    from sim.scenario import load_scenario
+    from sim.closedloop.scenario import load_scenario
 
     t0 = time.perf_counter()
     s = load_scenario("nominal")
@@ -298,9 +261,14 @@ def kernel_cache_state(parallel: bool = True) -> str:
 
 def run_campaign(spec: CampaignSpec, out: Path, workers: int | None = None,
                  scheduler: str | None = None, resume: bool = False, keep_history: int = 0,
-                 progress: bool = True,
+                 on_progress: Callable[[int, int, bool], None] | None = None,
                  on_chunk: Callable[[int, int], None] | None = None) -> dict[str, Any]:
     """Run (or complete) a campaign into ``out``; returns the summary with timings.
+
+    ``on_progress(done, total, final)`` is called with the runs done before the
+    first chunk, after each chunk and once at the end (``final`` True); the CLI
+    passes :class:`chute.contract.Progress`. ``on_chunk(start, stop)`` is called
+    after each chunk is committed.
 
     Raises
     ------
@@ -314,7 +282,7 @@ def run_campaign(spec: CampaignSpec, out: Path, workers: int | None = None,
     old = store.open(chash, resume)
     started = old.get("start_time") if old else datetime.now(UTC).isoformat()
     manifest = {
-        "schema_version": 1, "campaign": spec.name, "campaign_path": spec.path,
+        "schema_version": SCHEMA_VERSION, "campaign": spec.name, "campaign_path": spec.path,
         "description": spec.description, "scenario": spec.scenario_name, "runs": spec.runs,
         "root_seed": spec.seed, "chunk_size": spec.chunk_size, "config_hash": chash,
         "config": spec.document, "code_version": code_version(), "start_time": started,
@@ -325,9 +293,13 @@ def run_campaign(spec: CampaignSpec, out: Path, workers: int | None = None,
     chunks = [(s, min(s + spec.chunk_size, spec.runs))
               for s in range(0, spec.runs, spec.chunk_size)]
     todo = [(a, b) for a, b in chunks if not store.chunk_done(a, b, chash)]
-    bar = Progress(spec.runs, progress)
     done = spec.runs - sum(b - a for a, b in todo)
-    bar.update(done)
+
+    def report(final: bool = False) -> None:
+        if on_progress is not None:
+            on_progress(done, spec.runs, final)
+
+    report()
     compile_s = 0.0
     kernel_s = 0.0
     cache_state = "none"  # nothing to compute
@@ -339,7 +311,7 @@ def run_campaign(spec: CampaignSpec, out: Path, workers: int | None = None,
             store.write_histories(a, hist)
         store.write_chunk(a, b, table, chash)
         done += b - a
-        bar.update(done)
+        report()
         if on_chunk:
             on_chunk(a, b)
 
@@ -378,7 +350,7 @@ def run_campaign(spec: CampaignSpec, out: Path, workers: int | None = None,
             kernel_s = time.perf_counter() - t0
         finally:
             client.close()
-    bar.update(done, final=True)
+    report(final=True)
     for a, b in chunks:
         if not store.chunk_done(a, b, chash):
             raise CampaignIOError(f"chunk {a}..{b - 1} failed its checksum after writing")
@@ -396,9 +368,9 @@ def run_campaign(spec: CampaignSpec, out: Path, workers: int | None = None,
         "summary_path": str(store.summary_path),
         "histories": str(store.histories_path) if store.histories_path.exists() else None,
     })
-    from sim.campaign.results import write_json_atomic
+    from sim.campaign.results import write_json
 
-    write_json_atomic(store.summary_path, summary)
+    write_json(store.summary_path, summary)
     manifest.update({"end_time": datetime.now(UTC).isoformat(), "status": "complete",
                      "results_sha256": digest, "chunks": len(chunks)})
     store.write_manifest(manifest)

@@ -47,11 +47,11 @@ from pathlib import Path
 from typing import Any
 
 from flightsw.parameters import PARAMETERS, ParameterError, build_params
-from sim.atmosphere import Atmosphere, available_atmospheres, load_atmosphere
+from sim.closedloop.scenario import Scenario, read_scenario_table, scenario_from_table
 from sim.config import ConfigError, configs_dir, load_toml
-from sim.entry import EntryCase
+from sim.physics.atmosphere import Atmosphere, available_atmospheres, load_atmosphere
+from sim.physics.entry import EntryCase
 from sim.rng import uniform
-from sim.scenario import Scenario, read_scenario_table, scenario_from_table
 from sim.units import UNIT_FAMILIES
 
 #: Dispersable quantities: name -> (unit family, canonical column unit suffix,

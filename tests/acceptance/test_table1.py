@@ -8,14 +8,14 @@ import math
 
 import pytest
 
-from sim.paper import (
+from sim.physics.trajectory import integrate_reference, reference_events
+from sim.studies.paper import (
     PAPER_ENTRY_VELOCITY_MPS,
     TABLE1_CASES,
     paper_case,
     run_case,
     table1,
 )
-from sim.trajectory import integrate_reference, reference_events
 
 pytestmark = pytest.mark.slow
 

@@ -10,7 +10,7 @@ import pytest
 
 from sim.config import ConfigError
 from sim.gas.cone import cone_drag_table
-from sim.vehicle import load_vehicle
+from sim.physics.vehicle import load_vehicle
 
 BASE = '''description = "test cone"
 drag = "cone"

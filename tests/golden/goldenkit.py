@@ -116,8 +116,8 @@ def trigger_digests(step_fn, cmd_fn, n: int = N_SEQUENCES) -> list[str]:
 
 def scenario_digests() -> dict[str, str]:
     """sha256 of each scenario file's outcome, event log and history (interpreted run)."""
-    from sim.closed_loop import run
-    from sim.scenario import available_scenarios, load_scenario
+    from sim.closedloop.flight import run
+    from sim.closedloop.scenario import available_scenarios, load_scenario
 
     out = {}
     for name in available_scenarios():
@@ -141,8 +141,8 @@ JSBSIM_SCENARIOS = ("F1", "F5")
 
 def jsbsim_digests() -> dict[str, str]:
     """:func:`result_digest` of :data:`JSBSIM_SCENARIOS` flown on JSBSim."""
-    from sim.closed_loop import run_jsbsim
-    from sim.scenario import load_scenario
+    from sim.closedloop.scenario import load_scenario
+    from sim.jsbsim.plant import run_jsbsim
 
     return {name: result_digest(run_jsbsim(load_scenario(name))) for name in JSBSIM_SCENARIOS}
 

@@ -36,8 +36,8 @@ def test_all_random_sequences_match_the_recording() -> None:
 @pytest.mark.slow
 def test_every_scenario_file_matches_the_recording() -> None:
     # compiled (bit-identical to the interpreted loop, tests/integration/test_closed_loop.py)
-    from sim.closed_loop import run
-    from sim.scenario import available_scenarios, load_scenario
+    from sim.closedloop.flight import run
+    from sim.closedloop.scenario import available_scenarios, load_scenario
 
     assert sorted(available_scenarios()) == sorted(RECORD["scenarios"])
     bad = [name for name in available_scenarios()
@@ -48,8 +48,8 @@ def test_every_scenario_file_matches_the_recording() -> None:
 
 @pytest.mark.slow
 def test_jsbsim_flights_match_the_recording() -> None:
-    from sim.closed_loop import run_jsbsim
-    from sim.scenario import load_scenario
+    from sim.closedloop.scenario import load_scenario
+    from sim.jsbsim.plant import run_jsbsim
 
     for name in JSBSIM_SCENARIOS:
         assert result_digest(run_jsbsim(load_scenario(name))) == RECORD["jsbsim"][name], name

@@ -27,8 +27,8 @@ from hil.links import open_link
 from hil.mavlink import FC_SYSTEM_ID, AllowList, Codec
 from hil.sil import SIM_ACCEPTS
 from hil.simulator import SimOptions, simulate
-from sim.closed_loop import run
-from sim.scenario import load_scenario
+from sim.closedloop.flight import run
+from sim.closedloop.scenario import load_scenario
 
 REPO = Path(__file__).resolve().parents[2]
 

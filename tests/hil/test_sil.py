@@ -19,14 +19,14 @@ from hilkit import FcThread
 
 from chute.cli import main
 from hil.endpoint import Endpoint
-from hil.faults import flip_one_deploy_output
+from hil.link_faults import flip_one_deploy_output
 from hil.links import open_link
 from hil.mavlink import MAV, Codec
 from hil.sil import SIM_ACCEPTS
 from hil.simulator import SimOptions, simulate
 from hil.tlog import read_tlog
-from sim.closed_loop import run
-from sim.scenario import load_scenario
+from sim.closedloop.flight import run
+from sim.closedloop.scenario import load_scenario
 
 
 def cli_json(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, Any]:

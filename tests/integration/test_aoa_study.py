@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from chute.cli import main
-from sim.aoa_study import (
+from sim.studies.aoa_study import (
     CP_MAX_HYPERSONIC,
     cap_half_angle_rad,
     newtonian_coefficients,

@@ -10,10 +10,10 @@ import pyarrow.parquet as pq
 import pytest
 
 from chute.cli import main
-from sim.campaign.results import CampaignIOError, wilson_interval
+from sim.campaign.results import SCHEMA_VERSION, CampaignIOError, wilson_interval
 from sim.campaign.runner import compute_chunk, result_row, run_campaign, run_only
 from sim.campaign.spec import load_campaign, run_inputs, run_scenario
-from sim.closed_loop import run
+from sim.closedloop.flight import run
 from sim.config import ConfigError
 
 SMALL = """
@@ -85,9 +85,9 @@ def test_kernel_rows_equal_chute_run_field_by_field(tmp_path: Path, scenario: st
 
 def test_results_do_not_depend_on_chunks_or_workers(tmp_path: Path) -> None:
     a = run_campaign(load_campaign(write_campaign(tmp_path, "a", chunk=12)), tmp_path / "a",
-                     workers=1, progress=False)
+                     workers=1)
     b = run_campaign(load_campaign(write_campaign(tmp_path, "b", chunk=5)), tmp_path / "b",
-                     workers=2, progress=False)
+                     workers=2)
     ta = pq.read_table(a["results"])
     tb = pq.read_table(b["results"])
     assert same_table(ta, tb)
@@ -97,11 +97,12 @@ def test_results_do_not_depend_on_chunks_or_workers(tmp_path: Path) -> None:
     m = json.loads((tmp_path / "a" / "manifest.json").read_text())
     assert m["status"] == "complete" and m["root_seed"] == 77 and len(m["config_hash"]) == 64
     assert m["code_version"] and m["start_time"] and m["end_time"]
+    assert m["schema_version"] == SCHEMA_VERSION
 
 
 def test_interrupted_campaign_resumes_to_the_same_rows(tmp_path: Path) -> None:
     path = write_campaign(tmp_path, runs=15, chunk=4)
-    full = run_campaign(load_campaign(path), tmp_path / "full", progress=False)
+    full = run_campaign(load_campaign(path), tmp_path / "full")
     out = tmp_path / "cut"
 
     def stop_after_two(start: int, stop: int) -> None:
@@ -109,19 +110,19 @@ def test_interrupted_campaign_resumes_to_the_same_rows(tmp_path: Path) -> None:
             raise KeyboardInterrupt
 
     with pytest.raises(KeyboardInterrupt):
-        run_campaign(load_campaign(path), out, progress=False, on_chunk=stop_after_two)
+        run_campaign(load_campaign(path), out, on_chunk=stop_after_two)
     assert not (out / "results.parquet").exists()
     assert json.loads((out / "manifest.json").read_text())["status"] == "running"
     # a corrupt chunk (half written by a crash) must be recomputed, not trusted
     chunk0 = out / "chunks" / "chunk-000000000.parquet"
     chunk0.write_bytes(chunk0.read_bytes()[:100])
     with pytest.raises(CampaignIOError, match="pass --resume"):
-        run_campaign(load_campaign(path), out, progress=False)
-    resumed = run_campaign(load_campaign(path), out, resume=True, progress=False)
+        run_campaign(load_campaign(path), out)
+    resumed = run_campaign(load_campaign(path), out, resume=True)
     # chunks 0 (corrupt), 8 and 12 (never written) are recomputed; chunk 4 is kept
     assert resumed["runs_computed"] == 4 + 4 + 3
     assert same_table(pq.read_table(resumed["results"]), pq.read_table(full["results"]))
-    again = run_campaign(load_campaign(path), out, resume=True, progress=False)
+    again = run_campaign(load_campaign(path), out, resume=True)
     assert again["runs_computed"] == 0
     assert not list((out / "chunks").glob(".*tmp*"))
 
@@ -130,13 +131,12 @@ def test_resuming_with_another_keep_history_is_refused(tmp_path: Path) -> None:
     """Kept histories change what the chunks hold: they are part of the results hash."""
     path = write_campaign(tmp_path, runs=4, chunk=4)
     out = tmp_path / "kept"
-    first = run_campaign(load_campaign(path), out, keep_history=2, progress=False)
+    first = run_campaign(load_campaign(path), out, keep_history=2)
     assert first["histories"] is not None
     for other in (0, 3):
         with pytest.raises(CampaignIOError, match="another campaign"):
-            run_campaign(load_campaign(path), out, resume=True, keep_history=other,
-                         progress=False)
-    same = run_campaign(load_campaign(path), out, resume=True, keep_history=2, progress=False)
+            run_campaign(load_campaign(path), out, resume=True, keep_history=other)
+    same = run_campaign(load_campaign(path), out, resume=True, keep_history=2)
     assert same["runs_computed"] == 0
     # no histories kept: the hash is the config hash, as before histories entered it
     spec = load_campaign(path)
@@ -226,12 +226,12 @@ def test_dask_cluster_gives_the_same_rows(tmp_path: Path) -> None:
     from distributed import LocalCluster
 
     path = write_campaign(tmp_path, runs=10, chunk=3)
-    local = run_campaign(load_campaign(path), tmp_path / "local", progress=False)
+    local = run_campaign(load_campaign(path), tmp_path / "local")
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=False, protocol="tcp://",
                       dashboard_address=None) as cluster:
         assert cluster.scheduler_address.startswith("tcp://")
         dist = run_campaign(load_campaign(path), tmp_path / "dask",
-                            scheduler=cluster.scheduler_address, progress=False)
+                            scheduler=cluster.scheduler_address)
     assert same_table(pq.read_table(dist["results"]), pq.read_table(local["results"]))
 
 
@@ -240,7 +240,7 @@ def test_keep_history_stores_the_first_runs_only(tmp_path: Path) -> None:
 
     path = write_campaign(tmp_path, runs=5, chunk=2)
     spec = load_campaign(path)
-    s = run_campaign(spec, tmp_path / "h", keep_history=3, progress=False)
+    s = run_campaign(spec, tmp_path / "h", keep_history=3)
     h = pq.read_table(s["histories"])
     assert sorted(set(h.column("run_index").to_pylist())) == [0, 1, 2]
     ref = run(run_scenario(spec, 2), history=True).history
@@ -257,7 +257,7 @@ def test_full_disk_leaves_no_half_file_and_resumes(tmp_path: Path,
     import pyarrow.parquet as real_pq
 
     path = write_campaign(tmp_path, runs=6, chunk=3)
-    full = run_campaign(load_campaign(path), tmp_path / "full", progress=False)
+    full = run_campaign(load_campaign(path), tmp_path / "full")
     original = real_pq.write_table
     calls = {"n": 0}
 
@@ -271,10 +271,10 @@ def test_full_disk_leaves_no_half_file_and_resumes(tmp_path: Path,
     monkeypatch.setattr(real_pq, "write_table", disk_full_on_second)
     out = tmp_path / "disk"
     with pytest.raises(CampaignIOError, match="No space left"):
-        run_campaign(load_campaign(path), out, progress=False)
+        run_campaign(load_campaign(path), out)
     monkeypatch.setattr(real_pq, "write_table", original)
     names = sorted(p.name for p in (out / "chunks").iterdir())
     assert names == ["chunk-000000000.json", "chunk-000000000.parquet"]  # nothing half-written
-    resumed = run_campaign(load_campaign(path), out, resume=True, progress=False)
+    resumed = run_campaign(load_campaign(path), out, resume=True)
     assert resumed["runs_computed"] == 3
     assert same_table(pq.read_table(resumed["results"]), pq.read_table(full["results"]))

@@ -12,12 +12,12 @@ import math
 import numpy as np
 import pytest
 
-from sim import allen_eggers as ae
-from sim.atmosphere import Atmosphere, exponential_model, load_atmosphere
-from sim.entry import EntryCase
-from sim.trajectory import find_events, integrate_fixed
+from sim.physics import allen_eggers as ae
+from sim.physics.atmosphere import Atmosphere, exponential_model, load_atmosphere
+from sim.physics.entry import EntryCase
+from sim.physics.trajectory import find_events, integrate_fixed
+from sim.physics.vehicle import constant_cd_vehicle
 from sim.units import FT_M, SLUG_FT2_KG_M2
-from sim.vehicle import constant_cd_vehicle
 
 TOL = 1e-5
 V_E = 25_000 * FT_M

@@ -10,12 +10,12 @@ import numpy as np
 import pytest
 
 from flightsw import build_params
-from sim.allen_eggers import velocity_ratios
-from sim.atmosphere import load_atmosphere
-from sim.closed_loop import run
-from sim.entry import EntryCase
-from sim.faults import FAULT_CASES, run_fault_case
-from sim.scenario import load_scenario
+from sim.closedloop.fault_scenarios import FAULT_CASES, run_fault_case
+from sim.closedloop.flight import run
+from sim.closedloop.scenario import load_scenario
+from sim.physics.allen_eggers import velocity_ratios
+from sim.physics.atmosphere import load_atmosphere
+from sim.physics.entry import EntryCase
 
 
 def expected_deploy_tick(truth: np.ndarray, p) -> int:

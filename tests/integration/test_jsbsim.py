@@ -7,10 +7,11 @@ import json
 import pytest
 
 from chute.cli import main
-from sim.closed_loop import run, run_jsbsim
+from sim.closedloop.flight import run
+from sim.closedloop.scenario import load_scenario
 from sim.config import ConfigError
-from sim.crosscheck import LIMITS, CrossCase, compare, default_cases
-from sim.scenario import load_scenario
+from sim.jsbsim.crosscheck import LIMITS, CrossCase, compare, default_cases
+from sim.jsbsim.plant import run_jsbsim
 
 
 @pytest.mark.parametrize("case", [CrossCase("J", -60.0, 100.0), CrossCase("G", -60.0, 1000.0),
@@ -57,7 +58,7 @@ def test_jitter_is_not_representable(capfd: pytest.CaptureFixture[str]) -> None:
 def test_wrong_jsbsim_version_is_named(monkeypatch: pytest.MonkeyPatch) -> None:
     import jsbsim
 
-    from sim.jsbsim_plant import require_jsbsim
+    from sim.jsbsim.plant import require_jsbsim
 
     monkeypatch.setattr(jsbsim, "__version__", "1.2.0")
     with pytest.raises(ConfigError, match=r"jsbsim==1\.3\.3; found 1\.2\.0"):
@@ -65,7 +66,7 @@ def test_wrong_jsbsim_version_is_named(monkeypatch: pytest.MonkeyPatch) -> None:
 
 
 def test_flat_planet_is_refused_before_running() -> None:
-    from sim.jsbsim_plant import check_representable
+    from sim.jsbsim.plant import check_representable
 
     case = load_scenario("nominal").case
     p = case.params()._replace(flat_planet=True)

@@ -7,8 +7,8 @@ import math
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from sim import allen_eggers as ae
-from sim.atmosphere import available_atmospheres, load_atmosphere
+from sim.physics import allen_eggers as ae
+from sim.physics.atmosphere import available_atmospheres, load_atmosphere
 
 ATMOSPHERES = {n: load_atmosphere(n) for n in available_atmospheres()}
 ratios = st.floats(min_value=1e-6, max_value=1.0 - 1e-9, allow_nan=False)

@@ -8,14 +8,14 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from sim import allen_eggers as ae
-from sim.heating import (
+from sim.physics import allen_eggers as ae
+from sim.physics.heating import (
     equal_heating_density,
     heating_ratio,
     hyperflo_reference,
     max_deployment_velocity,
 )
-from sim.paper import fig2_data
+from sim.studies.paper import fig2_data
 from sim.units import FT_M, SLUG_FT2_KG_M2
 
 

@@ -17,14 +17,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sim.atmosphere import (
+from sim.config import ConfigError
+from sim.physics.atmosphere import (
     AtmosphereKind,
     atmosphere_state,
     available_atmospheres,
     load_atmosphere,
     read_profile_csv,
 )
-from sim.config import ConfigError
 from sim.units import FT_M, SLUG_FT3_KG_M3
 
 KAPLAN = ("G", "H", "I", "J")

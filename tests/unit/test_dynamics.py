@@ -7,18 +7,18 @@ import math
 import numpy as np
 import pytest
 
-from sim.atmosphere import exponential_model, load_atmosphere
 from sim.config import ConfigError
-from sim.dynamics import (
+from sim.physics.atmosphere import exponential_model, load_atmosphere
+from sim.physics.dynamics import (
     GRAVITY_INVERSE_SQUARE,
     DynamicsParams,
     TrajectoryState,
     rk4_step,
 )
-from sim.entry import EntryCase
-from sim.trajectory import integrate_fixed, integrate_reference
+from sim.physics.entry import EntryCase
+from sim.physics.trajectory import integrate_fixed, integrate_reference
+from sim.physics.vehicle import constant_cd_vehicle
 from sim.units import FT_M
-from sim.vehicle import constant_cd_vehicle
 
 MARS_R = 11.1e6 * FT_M
 MARS_G = 12.30 * FT_M
@@ -114,8 +114,8 @@ def test_negative_ballistic_parameter_rejected() -> None:
 
 def test_lift_turns_the_path_by_l_over_d_times_drag() -> None:
     """dgamma/dt gains exactly (L/D)(D/m)/V; nothing else changes."""
-    from sim.dynamics import rhs, sensed_deceleration
-    from sim.vehicle import Vehicle
+    from sim.physics.dynamics import rhs, sensed_deceleration
+    from sim.physics.vehicle import Vehicle
 
     atm = load_atmosphere("J")
     ballistic, tables = EntryCase(atm, constant_cd_vehicle(31.4), 7000.0, -0.6, 3e5).plant()
@@ -132,7 +132,7 @@ def test_lift_turns_the_path_by_l_over_d_times_drag() -> None:
 
 
 def test_flat_planet_and_constant_gravity_terms() -> None:
-    from sim.dynamics import GRAVITY_CONSTANT, GRAVITY_NONE, gravity, rhs
+    from sim.physics.dynamics import GRAVITY_CONSTANT, GRAVITY_NONE, gravity, rhs
 
     p = vacuum_params()
     assert gravity(p, 1e6) == pytest.approx(MARS_G * (MARS_R / (MARS_R + 1e6)) ** 2)

@@ -8,8 +8,8 @@ import pytest
 
 from flightsw import PARAMETERS, ParameterError, build_params, default_values, set_parameter
 from flightsw.design import deceleration_ratio, design_deploy_ratio, post_peak_velocity_ratio
-from sim.allen_eggers import velocity_ratios
 from sim.fsw_config import parameters_markdown
+from sim.physics.allen_eggers import velocity_ratios
 
 REPO = Path(__file__).resolve().parents[2]
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy.special import j0
 
-from sim.imu import AoaModel, ChannelModel, FaultInjection, ImuModel
+from sim.sensors.imu import AoaModel, ChannelModel, FaultInjection, ImuModel
 
 
 def model(*faults: FaultInjection, **ch: float) -> ImuModel:

@@ -19,14 +19,14 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 
-# rk4_step's call tree spans files: sim/dynamics.py calls sim/atmosphere.py (inlined)
+# rk4_step's call tree spans files: physics/dynamics.py calls physics/atmosphere.py (inlined)
 PROBE = """
 import json, sys
-from sim.atmosphere import load_atmosphere
-from sim.dynamics import TrajectoryState, rk4_step
-from sim.entry import EntryCase
+from sim.physics.atmosphere import load_atmosphere
+from sim.physics.dynamics import TrajectoryState, rk4_step
+from sim.physics.entry import EntryCase
 from sim.jit import cache_dir, cache_key, cache_problem, cache_stats, compile_function
-from sim.vehicle import constant_cd_vehicle
+from sim.physics.vehicle import constant_cd_vehicle
 case = EntryCase(load_atmosphere("J"), constant_cd_vehicle(31.4), 7000.0, -0.6, 9.0e4)
 params, tables = case.plant()
 step = compile_function(rk4_step)
@@ -66,7 +66,7 @@ def test_second_process_loads_and_an_edited_callee_never_loads_stale(
 
     # edit a callee in another file than the compiled function's: the speed of
     # sound doubles, so Mach halves and the C_D lookup, drag and V all change
-    atm = project_copy / "sim" / "atmosphere.py"
+    atm = project_copy / "sim" / "physics" / "atmosphere.py"
     text = atm.read_text()
     line = "    sound_speed = math.sqrt(model.gamma * r_gas * temperature)\n"
     assert line in text
@@ -85,7 +85,7 @@ def test_a_stamp_that_does_not_match_is_never_loaded(project_copy: Path,
     cache = tmp_path / "cache"
     cold = probe(project_copy, cache)
     # a comment-only edit changes the key: a new directory, the old one left alone
-    dyn = project_copy / "sim" / "dynamics.py"
+    dyn = project_copy / "sim" / "physics" / "dynamics.py"
     dyn.write_text(dyn.read_text() + "\n# edited\n")
     moved = probe(project_copy, cache)
     assert moved["dir"] != cold["dir"] and (moved["hits"], moved["misses"]) == (0, 1)

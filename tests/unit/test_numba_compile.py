@@ -9,12 +9,12 @@ import numba
 import numpy as np
 import pytest
 
-from sim.atmosphere import atmosphere_state, load_atmosphere
-from sim.dynamics import TrajectoryState, rhs, rk4_step
-from sim.entry import EntryCase
 from sim.jit import compile_function
+from sim.physics.atmosphere import atmosphere_state, load_atmosphere
+from sim.physics.dynamics import TrajectoryState, rhs, rk4_step
+from sim.physics.entry import EntryCase
+from sim.physics.vehicle import Vehicle, constant_cd_vehicle
 from sim.units import FT_M
-from sim.vehicle import Vehicle, constant_cd_vehicle
 
 atmosphere_state_c = compile_function(atmosphere_state)
 rhs_c = compile_function(rhs)
@@ -83,7 +83,7 @@ def test_trajectory_bit_identical() -> None:
 
 def test_integrate_fixed_compiled_equals_interpreted_across_blocks() -> None:
     """integrate_fixed writes its rows in growing blocks: 9,001 rows span three of them."""
-    from sim.trajectory import integrate_fixed
+    from sim.physics.trajectory import integrate_fixed
 
     case = EntryCase(load_atmosphere("G"), constant_cd_vehicle(31.4), 7620.0,
                      math.radians(-40), 1.089e6 * FT_M)

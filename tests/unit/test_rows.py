@@ -11,10 +11,10 @@ import pytest
 
 from flightsw.parameters import FilterKind
 from sim.campaign.kernel import SETUP_LAYOUT, SPAN_COLUMNS, pack_block, unpack_setup
-from sim.closed_loop import prepare
+from sim.closedloop.flight import prepare
+from sim.closedloop.scenario import available_scenarios, load_scenario
 from sim.jit import compile_function
 from sim.rows import RowLayout
-from sim.scenario import available_scenarios, load_scenario
 
 SCENARIOS = sorted(available_scenarios())
 

@@ -8,12 +8,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sim.atmosphere import load_atmosphere
 from sim.config import ConfigError
-from sim.dynamics import TrajectoryState, drag_coefficient, sensed_deceleration
-from sim.entry import EntryCase
+from sim.physics.atmosphere import load_atmosphere
+from sim.physics.dynamics import TrajectoryState, drag_coefficient, sensed_deceleration
+from sim.physics.entry import EntryCase
+from sim.physics.vehicle import load_vehicle
 from sim.units import SLUG_FT2_KG_M2
-from sim.vehicle import load_vehicle
 
 
 def test_paper_capsule() -> None:

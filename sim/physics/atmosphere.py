@@ -37,7 +37,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from sim.config import ConfigError, Field, configs_dir, load_toml, parse_table
-from sim.planet import Planet, load_planet
+from sim.physics.planet import Planet, load_planet
 from sim.units import UNIT_FAMILIES, UNIVERSAL_GAS_CONSTANT_J_KMOLK
 
 

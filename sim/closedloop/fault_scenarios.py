@@ -20,9 +20,9 @@ from typing import Any
 import numpy as np
 
 from flightsw.design import post_peak_velocity_ratio
-from sim.closed_loop import RunResult, build_imu, reference_peak, run
+from sim.closedloop.flight import RunResult, build_imu, reference_peak, run
+from sim.closedloop.scenario import Scenario, load_scenario
 from sim.config import configs_dir
-from sim.scenario import Scenario, load_scenario
 
 _DEPLOY_EVENTS = {"DEPLOY_RATIO", "DEPLOY_BACKUP_TIMER", "DEPLOY_ARM_TIMEOUT", "DEPLOY_FORCED"}
 _MODE_EVENTS = _DEPLOY_EVENTS | {"ARMED", "DISARMED", "ENTRY_DETECTED", "PEAK_PASSED"}

@@ -15,7 +15,7 @@ from typing import NamedTuple
 
 from scipy.optimize import brentq
 
-from sim.allen_eggers import density_from_velocity
+from sim.physics.allen_eggers import density_from_velocity
 from sim.units import ft_to_m
 
 #: Hyperflo demonstration point (Cook Electric Company; second note, ref 3).
@@ -34,7 +34,9 @@ class HeatingReference(NamedTuple):
 
 def hyperflo_reference() -> HeatingReference:
     """The Hyperflo point from the project's US 1962 atmosphere (computed, not typed in)."""
-    from sim.atmosphere import load_atmosphere  # deferred: only callers that need it load configs
+    from sim.physics.atmosphere import (
+        load_atmosphere,  # deferred: only callers that need it load configs
+    )
 
     us62 = load_atmosphere("us1962")
     rho, _, _, sound = us62.state(HYPERFLO_ALTITUDE_M)

@@ -1,8 +1,8 @@
 """The fault scenarios of FAULTS.md that need the links: F11 over a real link, F14, F15.
 
 Each oracle runs the real processes (``chute fsw`` as a child, loopback UDP or
-a pty pair) and returns :class:`sim.faults.Check` rows, as the in-process
-scenarios of :mod:`sim.faults` do; ``chute scenario`` lists and runs both.
+a pty pair) and returns :class:`sim.closedloop.fault_scenarios.Check` rows, as the in-process
+scenarios of :mod:`sim.closedloop.fault_scenarios` do; ``chute scenario`` lists and runs both.
 """
 
 from __future__ import annotations
@@ -27,9 +27,9 @@ from hil.replay import replay_compare
 from hil.sil import SIM_ACCEPTS, SilOptions, run_sil
 from hil.simulator import SimOptions, simulate
 from hil.tlog import read_tlog
-from sim.closed_loop import run
-from sim.faults import Check
-from sim.scenario import load_scenario
+from sim.closedloop.fault_scenarios import Check
+from sim.closedloop.flight import run
+from sim.closedloop.scenario import load_scenario
 
 
 def _check(name: str, expected: str, got: Any, passed: bool) -> Check:

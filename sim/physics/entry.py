@@ -1,8 +1,8 @@
 """An entry case: atmosphere, vehicle, planet options and entry state, validated.
 
-This is the small, checked front door to :mod:`sim.dynamics`: it turns names
-and paper-unit values into :class:`~sim.dynamics.DynamicsParams` and an
-initial :class:`~sim.dynamics.TrajectoryState`, rejecting bad values with a
+This is the small, checked front door to :mod:`sim.physics.dynamics`: it turns names
+and paper-unit values into :class:`~sim.physics.dynamics.DynamicsParams` and an
+initial :class:`~sim.physics.dynamics.TrajectoryState`, rejecting bad values with a
 :class:`~sim.config.ConfigError` that names key, value, unit and range.
 """
 
@@ -13,10 +13,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sim.atmosphere import Atmosphere, atmosphere_state
 from sim.config import ConfigError
-from sim.dynamics import GRAVITY_MODELS, DynamicsParams, TrajectoryState, plant_tables
-from sim.vehicle import Vehicle
+from sim.physics.atmosphere import Atmosphere, atmosphere_state
+from sim.physics.dynamics import GRAVITY_MODELS, DynamicsParams, TrajectoryState, plant_tables
+from sim.physics.vehicle import Vehicle
 
 
 @dataclass(frozen=True)

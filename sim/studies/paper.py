@@ -15,19 +15,20 @@ from pathlib import Path
 
 import numpy as np
 
-from sim import allen_eggers
-from sim.atmosphere import Atmosphere, load_atmosphere
-from sim.entry import EntryCase
-from sim.heating import (
+from sim.files import save_figure_atomic
+from sim.physics import allen_eggers
+from sim.physics.atmosphere import Atmosphere, load_atmosphere
+from sim.physics.entry import EntryCase
+from sim.physics.heating import (
     HEATING_EXPONENTS,
     HeatingReference,
     equal_heating_density,
     hyperflo_reference,
     max_deployment_velocity,
 )
-from sim.trajectory import TrajectoryEvents, find_events, integrate_fixed
+from sim.physics.trajectory import TrajectoryEvents, find_events, integrate_fixed
+from sim.physics.vehicle import constant_cd_vehicle
 from sim.units import FT_M, G0_MPS2, LBF_FT2_PA, SLUG_FT2_KG_M2, SLUG_FT3_KG_M3
-from sim.vehicle import constant_cd_vehicle
 
 #: Table 1's cases (atmosphere, entry angle in degrees).
 TABLE1_CASES: tuple[tuple[str, float], ...] = (
@@ -282,13 +283,3 @@ def write_fig2(out_dir: Path) -> Path:
     return path
 
 
-def save_figure_atomic(fig, path: Path) -> None:
-    """Save a figure as PNG by writing a temporary file beside it and renaming."""
-    # write beside the target and rename, so an interrupted run leaves no half PNG
-    tmp = path.with_name(path.name + ".tmp")
-    try:
-        fig.savefig(tmp, dpi=120, format="png", bbox_inches="tight")
-        tmp.replace(path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()

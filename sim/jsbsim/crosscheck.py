@@ -1,7 +1,7 @@
 """The 3-DOF simulator against JSBSim on identical physics (issue 7's cross-check).
 
 Each case flies the same entry twice at the same step: the project's RK4
-(:func:`sim.trajectory.integrate_fixed`) and JSBSim (:mod:`sim.jsbsim_plant`,
+(:func:`sim.physics.trajectory.integrate_fixed`) and JSBSim (:mod:`sim.jsbsim.plant`,
 Adams-Bashforth 4), both to Mach 1.5 or the ground, and compares, sample by
 sample: the peak of the sensed D/m (relative) and its time, the velocity at the
 post-peak 12% crossing, the time of Mach 2, and the largest differences in
@@ -16,11 +16,11 @@ from typing import Any
 
 import numpy as np
 
-from sim.atmosphere import load_atmosphere
-from sim.dynamics import TrajectoryState, aero_conditions, rk4_step
-from sim.entry import EntryCase
-from sim.jsbsim_plant import JsbsimPlant
-from sim.vehicle import load_vehicle
+from sim.jsbsim.plant import JsbsimPlant
+from sim.physics.atmosphere import load_atmosphere
+from sim.physics.dynamics import TrajectoryState, aero_conditions, rk4_step
+from sim.physics.entry import EntryCase
+from sim.physics.vehicle import load_vehicle
 
 LIMITS = {"peak_rel": 1e-4, "peak_time_s": 0.01, "velocity_at_12pct_mps": 0.15,
           "mach2_time_s": 0.01, "velocity_rel": 1e-4, "altitude_m": 1.5}

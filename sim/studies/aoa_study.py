@@ -9,7 +9,7 @@ and normal force C_A(alpha), C_N(alpha). The cap's pressure forces pass
 through the sphere centre, so about a CG at ``cg_from_nose`` D behind the nose
 the pitching moment is C_m = -C_N (R_n - x_cg) / D (statically stable), and
 pitch damping C_mq q D / (2V) is added. JSBSim's 6-DOF flies it, on our planet
-and atmosphere (:mod:`sim.jsbsim_plant`), and gives the oscillation and its
+and atmosphere (:mod:`sim.jsbsim.plant`), and gives the oscillation and its
 growth or decay with dynamic pressure.
 
 Measured per initial amplitude: the body-axis reading (aerodynamic force
@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from sim.jsbsim_plant import (
+from sim.jsbsim.plant import (
     LBF_N,
     JsbsimError,
     planet_xml,
@@ -177,7 +177,7 @@ class AoaRun:
 def fly(amplitude_deg: float, cap: Capsule | None = None, rate_hz: float = 100.0,
         substeps: int = 10) -> AoaRun:
     """JSBSim 6-DOF of the nominal entry with an initial angle of attack."""
-    from sim.scenario import load_scenario
+    from sim.closedloop.scenario import load_scenario
 
     cap = cap or Capsule()
     jsbsim = require_jsbsim()
@@ -340,7 +340,7 @@ def write_plot(runs: dict[float, AoaRun], path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from sim.paper import save_figure_atomic
+    from sim.files import save_figure_atomic
 
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
     for a, r in sorted(runs.items()):

@@ -1,7 +1,7 @@
 """The closed loop of ARCHITECTURE.md: plant, IMU and flight software, tick by tick.
 
     for tick k (t = k / rate):
-        sample_k = imu(truth_k, k)                          sim.imu
+        sample_k = imu(truth_k, k)                          sim.sensors.imu
         unless frame k is dropped:
             commands due by k -> flightsw.handle_command
             state, out_k = flightsw.step(state, sample_k, params)
@@ -9,7 +9,7 @@
                       drag the deploy command has produced by then (inflation delay,
                       then a linear fill), so the chute acts from tick k+1
 
-The loop itself is :func:`sim.loop.fly` (one source for single runs and the
+The loop itself is :func:`sim.closedloop.loop.fly` (one source for single runs and the
 campaign kernel); this module prepares its inputs from a scenario and turns
 its outcome into a :class:`RunResult`. The deploy conditions are the true
 state at the tick the command is issued.
@@ -21,7 +21,6 @@ in the history.
 from __future__ import annotations
 
 import math
-import typing
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from typing import Any
@@ -37,11 +36,7 @@ from flightsw.trigger import (
     fault_names,
     format_event,
 )
-from sim.dynamics import DynamicsParams
-from sim.heating import HeatingReference, hyperflo_reference
-from sim.imu import FaultInjection, ImuModel, imu_faults, imu_params
-from sim.jit import compile_function
-from sim.loop import (
+from sim.closedloop.loop import (
     END_REASONS,
     EVENT_COLUMNS,
     HISTORY_COLUMNS,
@@ -49,10 +44,17 @@ from sim.loop import (
     FlightOutcome,
     FlightSetup,
     PreparedFlight,
-    fly,
+    specialise,
 )
-from sim.scenario import Scenario
-from sim.trajectory import integrate_fixed
+from sim.closedloop.onboard import ONBOARD, onboard_computer
+from sim.closedloop.scenario import Scenario
+from sim.closedloop.threedof import THREE_DOF, three_dof_plant
+from sim.jit import compile_function
+from sim.physics.dynamics import DynamicsParams
+from sim.physics.heating import HeatingReference, hyperflo_reference
+from sim.physics.trajectory import integrate_fixed
+from sim.rows import row_reader
+from sim.sensors.imu import FaultInjection, ImuModel, imu_faults, imu_params
 
 
 @dataclass(frozen=True)
@@ -168,7 +170,7 @@ class RunResult:
 
 
 def prepare(scenario: Scenario, ref: ReferencePeak | None = None) -> PreparedFlight:
-    """Everything :func:`sim.loop.fly` needs for a scenario (the reference peak is
+    """Everything :func:`sim.closedloop.loop.fly` needs for a scenario (the reference peak is
     computed here if the scenario needs it and none is given)."""
     if ref is None and needs_reference(scenario):
         ref = reference_peak(scenario)
@@ -199,6 +201,28 @@ def prepare(scenario: Scenario, ref: ReferencePeak | None = None) -> PreparedFli
                   np.array(commands, dtype=np.int64).reshape(len(commands), 2))
 
 
+#: The closed loop with the 3-DOF plant and the on-board trigger.
+fly_three_dof = specialise("fly_three_dof", THREE_DOF, ONBOARD)
+
+
+def fly(setup: FlightSetup, tables: np.ndarray, imu_faults: np.ndarray, commands: np.ndarray,
+        history: np.ndarray, event_log: np.ndarray) -> FlightOutcome:
+    """Fly a prepared flight on the 3-DOF plant with the on-board trigger.
+
+    ``fly(*prepare(scenario), history, event_log)``; see
+    :func:`sim.closedloop.loop.closed_loop` for the arguments and the loop. One
+    source for single runs (interpreted or :func:`compiled_fly`) and the
+    campaign kernel.
+    """
+    return fly_three_dof(three_dof_plant(setup.plant, setup.initial), onboard_computer(setup.fsw),
+                         setup, tables, imu_faults, commands, history, event_log)
+
+
+# the campaign kernel's prange body calls fly: inlined there, numba's parallel array
+# analysis fails on its NamedTuple unpacking ("Dimension mismatch"), so fly stays its
+# own compiled function (the loop is inlined into it)
+fly.jit_inline = False  # type: ignore[attr-defined]
+
 _HEAT_REF: list[HeatingReference] = []
 
 
@@ -209,16 +233,8 @@ def _heating_reference() -> HeatingReference:
 
 
 def compiled_fly() -> Callable[..., FlightOutcome]:
-    """:func:`sim.loop.fly` compiled with numba (the whole loop; compiled once per process)."""
+    """:func:`sim.closedloop.loop.fly` compiled with numba (once per process)."""
     return compile_function(fly)
-
-
-def run_jsbsim(scenario: Scenario) -> RunResult:
-    """One closed-loop run with JSBSim as the plant (:func:`sim.jsbsim_plant.fly_with_jsbsim`)."""
-    from sim.jsbsim_plant import fly_with_jsbsim
-
-    out, log = fly_with_jsbsim(prepare(scenario))
-    return result_from_outcome(scenario, out, log)
 
 
 def run(scenario: Scenario, history: bool = False, compiled: bool = False) -> RunResult:
@@ -227,7 +243,7 @@ def run(scenario: Scenario, history: bool = False, compiled: bool = False) -> Ru
     Parameters
     ----------
     scenario : Scenario
-        From :func:`sim.scenario.load_scenario`.
+        From :func:`sim.closedloop.scenario.load_scenario`.
     history : bool
         Keep per-tick arrays (time, truth, readings, filter, peak, threshold, mode).
     compiled : bool
@@ -248,33 +264,21 @@ def run(scenario: Scenario, history: bool = False, compiled: bool = False) -> Ru
     return result_from_outcome(scenario, out, log, hist if history else None)
 
 
-_TELEMETRY_TYPES = typing.get_type_hints(Telemetry)
-
-
 def events_from_log(log: np.ndarray, count: int, rate_hz: float) -> list[dict[str, Any]]:
-    """The event dictionaries of a flight's event log (see :data:`sim.loop.EVENT_COLUMNS`)."""
+    """The event dictionaries of a flight's event log (:data:`.loop.EVENT_COLUMNS`)."""
     events: list[dict[str, Any]] = []
-    names = Telemetry._fields
     for row in log[:count]:
-        vals = row[2:].tolist()
-        fields: dict[str, Any] = {}
-        i = 0
-        for name in names:
-            if name == "channel_health":
-                fields[name] = (int(vals[i]), int(vals[i + 1]), int(vals[i + 2]))
-                i += 3
-                continue
-            kind = _TELEMETRY_TYPES[name]
-            v = vals[i]
-            fields[name] = float(v) if kind is float else bool(v) if kind is bool else int(v)
-            i += 1
-        frame = Telemetry(**fields)
+        frame = read_telemetry(row)
         tick = int(row[0])
         for e in event_ids(int(row[1])):
             events.append({"tick": tick, "time_s": tick / rate_hz, "id": int(e), "name": e.name,
                            "severity": EVENTS[e].severity.name,
                            "message": format_event(e, frame)})
     return events
+
+
+#: An event-log row's telemetry frame (columns 2.. of :data:`.loop.EVENT_COLUMNS`).
+read_telemetry = row_reader(Telemetry, offset=2)
 
 
 def result_from_outcome(scenario: Scenario, out: FlightOutcome, log: np.ndarray | None = None,
@@ -366,7 +370,7 @@ def write_run_plot(result: RunResult, path: Any) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from sim.paper import save_figure_atomic
+    from sim.files import save_figure_atomic
 
     h = result.history
     if h is None:

@@ -3,7 +3,7 @@ the crossing of a fraction of it after the peak.
 
 Two integrators:
 
-* :func:`integrate_fixed`: the fixed-step RK4 of :mod:`sim.dynamics`, time as
+* :func:`integrate_fixed`: the fixed-step RK4 of :mod:`sim.physics.dynamics`, time as
   an integer step count (t = k dt, never accumulated), the one the closed loop
   and the campaigns use;
 * :func:`integrate_reference`: scipy's adaptive DOP853 at tight tolerances with
@@ -27,7 +27,8 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq, minimize_scalar
 
-from sim.dynamics import (
+from sim.jit import compile_function
+from sim.physics.dynamics import (
     DynamicsParams,
     TrajectoryState,
     aero_conditions,
@@ -35,8 +36,7 @@ from sim.dynamics import (
     rk4_step,
     sensed_deceleration,
 )
-from sim.heating import HEATING_EXPONENTS, HeatingReference, heating_ratio
-from sim.jit import compile_function
+from sim.physics.heating import HEATING_EXPONENTS, HeatingReference, heating_ratio
 
 
 @dataclass(frozen=True)
@@ -94,7 +94,7 @@ def integrate_fixed(
     params : DynamicsParams
         Model.
     tables : numpy.ndarray
-        Its flat tables (:meth:`sim.entry.EntryCase.plant`).
+        Its flat tables (:meth:`sim.physics.entry.EntryCase.plant`).
     state0 : TrajectoryState
         Entry state.
     dt_s : float
@@ -424,7 +424,7 @@ def integrate_reference(
     params : DynamicsParams
         Model.
     tables : numpy.ndarray
-        Its flat tables (:meth:`sim.entry.EntryCase.plant`).
+        Its flat tables (:meth:`sim.physics.entry.EntryCase.plant`).
     state0 : TrajectoryState
         Entry state.
     max_time_s : float

@@ -40,8 +40,27 @@ from typing import Any
 
 import numpy as np
 
+from sim.closedloop.flight import RunResult, prepare, result_from_outcome
+from sim.closedloop.loop import (
+    EVENT_COLUMNS,
+    HISTORY_COLUMNS,
+    FlightOptions,
+    FlightOutcome,
+    Plant,
+    PreparedFlight,
+    specialise,
+)
+from sim.closedloop.onboard import ONBOARD, onboard_computer
+from sim.closedloop.scenario import Scenario
 from sim.config import ConfigError
-from sim.dynamics import GRAVITY_INVERSE_SQUARE, DynamicsParams, TrajectoryState, cd_table
+from sim.physics.dynamics import (
+    GRAVITY_INVERSE_SQUARE,
+    AeroConditions,
+    DynamicsParams,
+    TrajectoryState,
+    aero_conditions,
+    cd_table,
+)
 from sim.units import FT_M, LBF_FT2_PA, SLUG_KG
 
 REQUIRED_VERSION = "1.3.3"
@@ -159,7 +178,7 @@ def planet_xml(params: DynamicsParams, tables: np.ndarray, top_altitude_m: float
                table_step_m: float = 25.0
                ) -> str:
     """The planet file: sphere, GM, no rotation, our atmosphere as override functions."""
-    from sim.atmosphere import atmosphere_state
+    from sim.physics.atmosphere import atmosphere_state
 
     r_ft = params.planet_radius_m / FT_M
     gm_ft = params.surface_gravity_mps2 * params.planet_radius_m ** 2 / FT_M ** 3
@@ -336,9 +355,59 @@ class JsbsimPlant:
         return -f["forces/fwz-aero-lbs"] * LBF_N / (f["inertia/mass-slugs"] * SLUG_KG)
 
 
-def fly_with_jsbsim(flight: Any) -> tuple[Any, np.ndarray]:
-    """:func:`sim.loop.fly` with JSBSim as the plant: the same IMU, trigger, commands,
-    canopy and stop rules; the IMU reads JSBSim's aerodynamic force over mass.
+class JsbsimFlight:
+    """The JSBSim plant's state in the closed loop: the running FDM, the vehicle alone,
+    the canopy's (C_D A)/m acting now, and the JSBSim steps per tick."""
+
+    def __init__(self, fdm: JsbsimPlant, body: DynamicsParams, substeps: int) -> None:
+        self.fdm = fdm
+        self.body = body
+        self.canopy_cda_over_mass_m2_kg = 0.0
+        self.substeps = substeps
+
+
+def plant_state(plant: JsbsimFlight) -> TrajectoryState:
+    """JSBSim's state at t_k."""
+    return plant.fdm.state()
+
+
+def plant_aero(plant: JsbsimFlight, state: TrajectoryState, tables: np.ndarray) -> AeroConditions:
+    """Our atmosphere's conditions at JSBSim's state, with JSBSim's aerodynamic drag and
+    lift over mass (what the IMU reads and the true peak is taken from)."""
+    ours = aero_conditions(state, plant.body._replace(
+        parachute_cda_over_mass_m2_kg=plant.canopy_cda_over_mass_m2_kg), tables)
+    return ours._replace(drag_per_mass_mps2=plant.fdm.drag_per_mass_mps2(),
+                         lift_per_mass_mps2=plant.fdm.lift_per_mass_mps2())
+
+
+def plant_sensed(plant: JsbsimFlight, state: TrajectoryState, aero: AeroConditions,
+                 tables: np.ndarray, k: int, opts: FlightOptions) -> AeroConditions:
+    """The IMU samples at t_k (no jitter: :func:`fly_with_jsbsim` refuses it)."""
+    return aero
+
+
+def plant_advance(plant: JsbsimFlight, state: TrajectoryState, aero: AeroConditions,
+                  tables: np.ndarray, canopy_changed: bool, canopy_cda_over_mass_m2_kg: float,
+                  opts: FlightOptions) -> JsbsimFlight:
+    """``substeps`` JSBSim steps, the canopy set first if it changed."""
+    if canopy_changed:
+        plant.canopy_cda_over_mass_m2_kg = canopy_cda_over_mass_m2_kg
+        plant.fdm.set_canopy(canopy_cda_over_mass_m2_kg)
+    for _ in range(plant.substeps):
+        plant.fdm.step()
+    return plant
+
+
+#: JSBSim's hooks for the closed loop.
+JSBSIM = Plant(state=plant_state, aero=plant_aero, sensed=plant_sensed, advance=plant_advance)
+#: The closed loop with JSBSim as the plant and the on-board trigger.
+fly_jsbsim = specialise("fly_jsbsim", JSBSIM, ONBOARD)
+
+
+def fly_with_jsbsim(flight: PreparedFlight) -> tuple[FlightOutcome, np.ndarray]:
+    """The closed loop (:func:`sim.closedloop.loop.closed_loop`) with JSBSim as the plant:
+    the same IMU, trigger, commands, canopy and stop rules; the IMU reads JSBSim's
+    aerodynamic force over mass.
 
     Returns
     -------
@@ -350,100 +419,25 @@ def fly_with_jsbsim(flight: Any) -> tuple[Any, np.ndarray]:
         Sample jitter (it needs the plant between samples), or a config JSBSim
         cannot represent.
     """
-    from flightsw.trigger import (
-        Command,
-        Inputs,
-        Mode,
-        handle_command,
-        initial_state,
-        step,
-        telemetry,
-    )
-    from sim.dynamics import aero_conditions
-    from sim.imu import imu_initial_state, imu_sample
-    from sim.loop import (
-        END_NUMERICAL,
-        END_TIME_LIMIT,
-        EVENT_COLUMNS,
-        FlightOutcome,
-        _log_event,
-        canopy_open_fraction,
-        deploy_conditions,
-        end_check,
-        frame_dropped,
-        state_is_finite,
-    )
-
     setup, tables, imu_faults, commands = flight
     opts = setup.options
     if opts.sample_jitter_fraction > 0.0:
         raise JsbsimError("sample_jitter_fraction needs the plant between samples; the JSBSim "
                           "plant cannot represent it")
-    rate = opts.sample_rate_hz
     n_sub = opts.rk4_substeps
-    p = setup.fsw
-    plant = JsbsimPlant(setup.plant, tables, setup.initial, 1.0 / (rate * n_sub),
-                        setup.initial.altitude_m)
+    fdm = JsbsimPlant(setup.plant, tables, setup.initial, 1.0 / (opts.sample_rate_hz * n_sub),
+                      setup.initial.altitude_m)
     log = np.zeros((opts.max_ticks + 2 + commands.shape[0], len(EVENT_COLUMNS)))
-    fsw = initial_state(p)
-    sensor = imu_initial_state()
-    fill = 0.0
-    ci = n_events = k = 0
-    end_reason = END_TIME_LIMIT
-    deploy_tick = -1
-    cond = None
-    deploy_peak = math.nan
-    true_peak = -math.inf
-    true_peak_tick = 0
-    body = setup.plant
     try:
-        while True:
-            state = plant.state()
-            if not state_is_finite(state):
-                end_reason = END_NUMERICAL
-                break
-            aero = aero_conditions(state, body._replace(
-                parachute_cda_over_mass_m2_kg=fill * opts.canopy_cda_over_mass_m2_kg), tables)
-            drag = plant.drag_per_mass_mps2()
-            lift = plant.lift_per_mass_mps2()
-            if deploy_tick < 0 and drag > true_peak:
-                true_peak = drag
-                true_peak_tick = k
-            sensor, acc, valid, sat = imu_sample(setup.imu, imu_faults, sensor, k, drag, lift,
-                                                 aero.dynamic_pressure_pa)
-            if not frame_dropped(k, opts):
-                while ci < commands.shape[0] and commands[ci, 0] <= k:
-                    fsw, resp = handle_command(fsw, Command(k, int(commands[ci, 1])), p)
-                    if resp.events:
-                        n_events = _log_event(log, n_events, k, resp.events, telemetry(fsw, p))
-                    ci += 1
-                fsw, out = step(fsw, Inputs(k, acc, valid, sat), p)
-                if out.events:
-                    n_events = _log_event(log, n_events, k, out.events, telemetry(fsw, p))
-            if deploy_tick < 0 and fsw.mode == Mode.DEPLOY_COMMANDED:
-                deploy_tick = fsw.deploy_tick
-                cond = deploy_conditions(state, aero, opts)
-                deploy_peak = telemetry(fsw, p).peak_mps2
-            stop = end_check(state, k, deploy_tick, opts)
-            if stop >= 0:
-                end_reason = stop
-                break
-            if deploy_tick >= 0:
-                new_fill = canopy_open_fraction((k + 1 - deploy_tick) / rate,
-                                                opts.inflation_delay_s, opts.inflation_time_s)
-                if new_fill != fill:
-                    fill = new_fill
-                    plant.set_canopy(fill * opts.canopy_cda_over_mass_m2_kg)
-            for _ in range(n_sub):
-                plant.step()
-            k += 1
+        outcome = fly_jsbsim(JsbsimFlight(fdm, setup.plant, n_sub), onboard_computer(setup.fsw),
+                             setup, tables, imu_faults, commands,
+                             np.zeros((0, len(HISTORY_COLUMNS))), log)
     finally:
-        plant.close()
-    tel = telemetry(fsw, p)
-    nan6 = (math.nan,) * 6
-    outcome = FlightOutcome(
-        deploy_tick, *(cond if cond is not None else nan6), int(fsw.deploy_reason),
-        deploy_peak, true_peak, true_peak_tick, end_reason, k, int(fsw.mode), fsw.faults,
-        tel.invalid_samples, tel.saturated_samples, tel.spikes_rejected, tel.frames_rejected,
-        n_events)
+        fdm.close()
     return outcome, log
+
+
+def run_jsbsim(scenario: Scenario) -> RunResult:
+    """One closed-loop run of a scenario with JSBSim as the plant (:func:`fly_with_jsbsim`)."""
+    out, log = fly_with_jsbsim(prepare(scenario))
+    return result_from_outcome(scenario, out, log)

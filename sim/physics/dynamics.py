@@ -28,7 +28,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from sim.atmosphere import AtmosphereModel, analytic_state, atmosphere_state
+from sim.physics.atmosphere import AtmosphereModel, analytic_state, atmosphere_state
 
 #: Gravity models (values are part of the compiled interface).
 GRAVITY_NONE = 0

@@ -24,13 +24,13 @@ from typing import Any
 
 from flightsw.parameters import Params
 from flightsw.trigger import CommandId
-from sim.atmosphere import load_atmosphere
 from sim.config import ConfigError, Field, configs_dir, load_toml, parse_table
-from sim.entry import EntryCase
 from sim.fsw_config import check_fsw_values, load_fsw_values
-from sim.imu import FAULT_KINDS, AoaModel, ChannelModel
+from sim.physics.atmosphere import load_atmosphere
+from sim.physics.entry import EntryCase
+from sim.physics.vehicle import Vehicle, load_vehicle
+from sim.sensors.imu import FAULT_KINDS, AoaModel, ChannelModel
 from sim.units import UNIT_FAMILIES
-from sim.vehicle import Vehicle, load_vehicle
 
 _TOP = [
     Field("description", "text", required=False, default=""),
@@ -137,13 +137,6 @@ class Parachute:
     canopy_cd_area_m2: float
     inflation_delay_s: float
     inflation_time_s: float
-
-    def open_fraction(self, time_since_command_s: float) -> float:
-        """Fraction of the canopy's C_D A acting, linear through inflation."""
-        from sim.loop import canopy_open_fraction  # deferred: sim.loop imports this module's users
-
-        return canopy_open_fraction(time_since_command_s, self.inflation_delay_s,
-                                    self.inflation_time_s)
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,226 @@
+"""The command line's contract, in one place: exit codes, the shared option parsers,
+the one JSON printer, the run printer and campaign progress.
+
+Every command group (:mod:`chute.cli`, :mod:`chute.hil_cli`, :mod:`chute.gas_cli`)
+exposes ``add_parsers(sub)`` and takes everything shared from here.
+
+Exit codes: :data:`EXIT_OK` 0 ok, :data:`EXIT_FAILED` 1 a check or run failed,
+:data:`EXIT_USAGE` 2 bad usage or bad config (every problem named, nothing
+written), 130 interrupted.
+
+``--json`` output is strict JSON (RFC 8259) everywhere: a NaN or an infinity,
+which JSON cannot spell, is printed as ``null`` (:func:`json_safe`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from sim.config import ConfigError
+
+EXIT_OK = 0
+EXIT_FAILED = 1
+EXIT_USAGE = 2
+EXIT_INTERRUPTED = 130
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse that reports usage errors with exit code 2 and the valid choices."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.print_usage(sys.stderr)
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {message}\n")
+
+
+def finite(name: str) -> Callable[[str], float]:
+    """An argparse type: a finite float (the error names the option)."""
+    def parse(text: str) -> float:
+        try:
+            x = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} = {text!r} is not a number") from None
+        if not math.isfinite(x):
+            raise argparse.ArgumentTypeError(f"{name} = {text!r} is not finite")
+        return x
+
+    return parse
+
+
+def positive(name: str) -> Callable[[str], float]:
+    """An argparse type: a positive, finite float."""
+    single = finite(name)
+
+    def parse(text: str) -> float:
+        x = single(text)
+        if not x > 0:
+            raise argparse.ArgumentTypeError(f"{name} = {text!r} must be positive and finite")
+        return x
+
+    return parse
+
+
+def float_list(name: str) -> Callable[[str], list[float]]:
+    """An argparse type: comma-separated finite floats."""
+    single = finite(name)
+
+    def parse(text: str) -> list[float]:
+        return [single(t) for t in text.split(",") if t.strip()]
+
+    return parse
+
+
+def json_safe(obj: Any) -> Any:
+    """``obj`` with every non-finite float replaced by None and numpy scalars and arrays
+    made plain (what :func:`print_json` prints)."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [json_safe(v) for v in obj]
+    if hasattr(obj, "tolist") and hasattr(obj, "dtype"):  # numpy scalar or array
+        return json_safe(obj.tolist())
+    return obj
+
+
+def print_json(obj: Any) -> None:
+    """Print ``obj`` as strict, indented JSON on stdout (NaN and infinities as null)."""
+    print(json.dumps(json_safe(obj), indent=2, allow_nan=False))
+
+
+def error(message: str) -> None:
+    """A one-line error on stderr, as every command prints it."""
+    print(f"chute: error: {message}", file=sys.stderr)
+
+
+def check_out_dir(path: Path) -> None:
+    """An ``--out`` directory must be a directory if it exists."""
+    if path.exists() and not path.is_dir():
+        raise ConfigError(f"--out {path}: exists and is not a directory")
+
+
+def plot_target(path: str | None, problems: list[str], option: str = "--plot") -> Path | None:
+    """A PNG path, checked (problems appended); None when not asked for."""
+    if path is None:
+        return None
+    p = Path(path)
+    if p.suffix.lower() != ".png":
+        problems.append(f"{option} {p}: the file name must end in .png")
+    elif p.is_dir():
+        problems.append(f"{option} {p}: is a directory")
+    elif not p.parent.is_dir():
+        problems.append(f"{option} {p}: directory {p.parent} does not exist")
+    return p
+
+
+def add_scenario_args(p: argparse.ArgumentParser) -> None:
+    """The options that name a closed-loop scenario (``run``, ``simulate``, ``sil``)."""
+    p.add_argument("--scenario", help="scenario TOML (default configs/scenarios/nominal.toml)")
+    p.add_argument("--atmosphere", help="override the atmosphere (G, H, I, J, ...)")
+    p.add_argument("--entry-angle-deg", type=finite("--entry-angle-deg"))
+    p.add_argument("--entry-velocity-mps", type=finite("--entry-velocity-mps"))
+    p.add_argument("--fault", help="add the faults of a scenario id (e.g. F2; see "
+                   "`chute scenario list`)")
+    p.add_argument("--seed", type=int)
+
+
+def scenario_from_args(args: argparse.Namespace, problems: list[str]) -> Any:
+    """The scenario :func:`add_scenario_args`' options name (problems appended, None on
+    failure)."""
+    from sim.closedloop.scenario import load_scenario, read_scenario_table
+
+    if args.seed is not None and not (0 <= args.seed < 2**63):
+        problems.append(f"--seed = {args.seed} is out of range; allowed [0, 2^63)")
+    extra = None
+    if args.fault:
+        try:
+            extra = read_scenario_table(args.fault).get("faults", [])
+            if not extra:
+                problems.append(f"--fault {args.fault}: that scenario injects no faults "
+                                "(see `chute scenario list`)")
+        except ConfigError as exc:
+            problems.extend(exc.problems)
+    scenario = None
+    try:
+        scenario = load_scenario(args.scenario or "nominal", extra_faults=extra)
+        if args.atmosphere or args.entry_angle_deg is not None or (
+                args.entry_velocity_mps is not None):
+            scenario = scenario.with_entry(args.atmosphere, args.entry_angle_deg,
+                                           args.entry_velocity_mps)
+        if args.seed is not None:
+            scenario = scenario.with_overrides(seed=args.seed)
+    except ConfigError as exc:
+        problems.extend(exc.problems)
+    return scenario
+
+
+def print_run(r: Any) -> None:
+    """One closed-loop run's result (a ``RunResult``) for a reader."""
+    from sim.units import G0_MPS2
+
+    print(f"scenario {r.scenario} (seed {r.seed}, run {r.run}): ended {r.end_reason} at "
+          f"{r.end_time_s:.2f} s; true peak {r.true_peak_decel_mps2:.1f} m/s^2 at "
+          f"{r.true_peak_time_s:.2f} s")
+    if r.deployed:
+        heat = ", ".join(f"{k} {v:.3f}" for k, v in r.deploy_heating_ratio.items())
+        print(f"  DEPLOY ({r.deploy_reason}) at tick {r.deploy_tick} = {r.deploy_time_s:.2f} s: "
+              f"V = {r.deploy_velocity_mps:.2f} m/s, h = {r.deploy_altitude_m:.0f} m, "
+              f"Mach {r.deploy_mach:.3f}, q = {r.deploy_dynamic_pressure_pa:.0f} Pa, "
+              f"heating ratio {heat}; held peak {r.peak_decel_mps2:.1f} m/s^2 "
+              f"({r.peak_decel_mps2 / G0_MPS2:.1f} g)")
+    else:
+        print("  NO DEPLOY")
+    for v in r.verdicts:
+        mark = "pass" if v["passed"] else "FAIL"
+        if v["name"] == "deployed":
+            print(f"  [{mark}] deployed")
+        else:
+            print(f"  [{mark}] {v['name']} = {v['value']:.6g} {v['op']} {v['limit']:g}")
+    if r.faults:
+        print(f"  faults: {', '.join(r.faults)}")
+    print(f"  events ({len(r.events)}):")
+    for e in r.events[:40]:
+        print(f"    {e['tick']:>7} {e['time_s']:8.2f} s {e['severity']:<7} {e['name']}: "
+              f"{e['message']}")
+    if len(r.events) > 40:
+        print(f"    ... {len(r.events) - 40} more (see --json)")
+
+
+class Progress:
+    """Campaign progress on stderr, for the runner's ``on_progress`` hook: a tqdm bar
+    on a terminal, a plain line every ``interval_s`` (and at the end) otherwise."""
+
+    def __init__(self, interval_s: float = 10.0) -> None:
+        self.interval_s = interval_s
+        self.bar: Any = None
+        self.t0 = time.monotonic()
+        self.last = -math.inf
+
+    def __call__(self, done: int, total: int, final: bool) -> None:
+        """Report ``done`` of ``total`` runs (``final`` once, at the end)."""
+        if sys.stderr.isatty():
+            if self.bar is None:
+                from tqdm import tqdm
+
+                self.bar = tqdm(total=total, initial=done, unit="run", file=sys.stderr,
+                                dynamic_ncols=True)
+            self.bar.update(done - self.bar.n)
+            if final:
+                self.bar.close()
+            return
+        now = time.monotonic()
+        if not final and now - self.last < self.interval_s:
+            return
+        self.last = now
+        rate = done / max(now - self.t0, 1e-9)
+        eta = (total - done) / rate if rate > 0 else math.inf
+        eta_s = f"{eta:.0f} s" if math.isfinite(eta) else "? s"
+        print(f"campaign: {done}/{total} runs, {rate:.1f} runs/s, ETA {eta_s}", file=sys.stderr,
+              flush=True)

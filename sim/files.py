@@ -1,0 +1,65 @@
+"""Output files written whole or not at all: every file the project writes goes
+through :func:`write_atomic` (a temporary file beside the target, fsync, rename,
+fsync of the directory), so an interrupted or failed run leaves no half file."""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+
+class OutputWriteError(OSError):
+    """An output file could not be written (the message names the file and why)."""
+
+
+def fsync_dir(path: Path) -> None:
+    """fsync a directory so a rename in it survives a crash (best effort)."""
+    try:
+        fd = os.open(path, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def write_atomic(path: Path, write: Callable[[Path], Any],
+                 error: type[OutputWriteError] = OutputWriteError) -> None:
+    """Call ``write(tmp_path)``, fsync, then rename onto ``path`` (no half files).
+
+    Raises
+    ------
+    OutputWriteError
+        (or the given subclass ``error``) If writing fails (e.g. the disk is
+        full); the temporary file is removed.
+    """
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+    try:
+        write(tmp)
+        with tmp.open("rb+") as fh:
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+        fsync_dir(path.parent)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise error(f"cannot write {path}: {exc.strerror or exc}") from exc
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def write_json_atomic(path: Path, data: Any,
+                      error: type[OutputWriteError] = OutputWriteError) -> None:
+    """Write ``data`` as indented, key-sorted JSON atomically (:func:`write_atomic`)."""
+    text = json.dumps(data, indent=2, sort_keys=True, default=str) + "\n"
+    write_atomic(path, lambda p: p.write_text(text), error)
+
+
+def save_figure_atomic(fig: Any, path: Path, dpi: int = 120) -> None:
+    """Save a matplotlib figure as PNG atomically (:func:`write_atomic`)."""
+    write_atomic(path, lambda p: fig.savefig(p, dpi=dpi, format="png", bbox_inches="tight"))

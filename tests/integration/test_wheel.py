@@ -1,0 +1,59 @@
+"""The package works installed from a wheel, with no checkout: the wheel built from
+this tree, installed into a fresh venv with the locked dependencies, runs
+``chute paper table2``, ``chute run``, ``chute cone`` and a small campaign from a
+directory outside the repository, finding its configs inside the package."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def sh(args: list[str], cwd: Path, env: dict[str, str], timeout: float = 900) -> str:
+    r = subprocess.run(args, cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout)
+    assert r.returncode == 0, f"{args}: exit {r.returncode}\n{r.stdout[-2000:]}\n{r.stderr[-4000:]}"
+    return r.stdout
+
+
+@pytest.mark.slow
+def test_wheel_installed_in_a_fresh_venv_runs_outside_the_repository(tmp_path: Path) -> None:
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("PYTHONPATH", "CHUTE_CONFIGS", "VIRTUAL_ENV")}
+    dist = tmp_path / "dist"
+    sh([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "--no-build-isolation",
+        "-w", str(dist), str(REPO)], tmp_path, env)
+    (wheel,) = dist.glob("chute-*.whl")
+    venv = tmp_path / "venv"
+    sh([sys.executable, "-m", "venv", str(venv)], tmp_path, env)
+    py = venv / "bin" / "python"
+    sh([str(py), "-m", "pip", "install", "-q", "--disable-pip-version-check", "-r",
+        str(REPO / "requirements.lock")], tmp_path, env)
+    sh([str(py), "-m", "pip", "install", "-q", "--disable-pip-version-check", "--no-deps",
+        str(wheel)], tmp_path, env)
+    work = tmp_path / "elsewhere"
+    work.mkdir()
+    chute = str(venv / "bin" / "chute")
+
+    where = json.loads(sh([str(py), "-c", "import json, sim, sim.config as c; print(json.dumps("
+                           "[sim.__file__, str(c.configs_dir())]))"], work, env))
+    assert all(str(venv) in p for p in where), where  # the installed copy, not the checkout
+
+    table2 = json.loads(sh([chute, "paper", "table2", "--json"], work, env))
+    here = json.loads(sh([sys.executable, "-m", "chute", "paper", "table2", "--json"], REPO,
+                         env))
+    assert table2 == here
+    run = json.loads(sh([chute, "run", "--json"], work, env))
+    assert run["deployed"] and run["passed"]
+    cone = json.loads(sh([chute, "cone", "--json"], work, env))
+    assert cone["results"]
+    summary = json.loads(sh([chute, "campaign", "kaplan-demo", "--runs", "8", "--out",
+                             str(work / "camp"), "--quiet", "--json"], work, env, timeout=1800))
+    assert summary["runs"] == 8
+    assert (work / "camp" / "results.parquet").is_file()
