@@ -145,7 +145,7 @@ def _step_loop(st, p, n: int) -> float:
         x = 1.0 + 0.2 * k if k < n // 2 else 1.0 + 0.2 * (n - k)
         st, _ = step(st, Inputs(k, (x, x + 0.1, x - 0.1), (True, True, True),
                                 (False, False, False)), p)
-        acc += st.filtered_mps2
+        acc += st.filter.filtered_mps2
     return acc
 
 

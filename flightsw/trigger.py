@@ -289,7 +289,7 @@ class CommandResponse(NamedTuple):
 
 
 class ChannelState(NamedTuple):
-    """Per-channel bookkeeping."""
+    """Channel checks and the vote: per-channel bookkeeping."""
 
     last_mps2: tuple[float, float, float]
     same_ticks: tuple[int, int, int]
@@ -301,8 +301,58 @@ class ChannelState(NamedTuple):
     pair_disagree_ticks: int
 
 
+class QualityState(NamedTuple):
+    """Data quality after selection: the last reading and its flags, the counters."""
+
+    raw_mps2: float
+    sample_ok: bool
+    saturated: bool
+    last_ok_tick: int
+    last_data_tick: int
+    invalid_samples: int
+    saturated_samples: int
+
+
+class FilterState(NamedTuple):
+    """The filter's ring of selected samples and its output."""
+
+    filtered_mps2: float
+    buf: tuple[float, ...]
+    pos: int
+    count: int
+
+
+class PeakState(NamedTuple):
+    """Peak tracking from entry detection: the persistence ring, the held peak, the
+    saturation floor, the sensed velocity loss and the spike counter."""
+
+    buf: tuple[float, ...]
+    pos: int
+    count: int
+    held_peak_mps2: float
+    peak_tick: int
+    sat_floor_mps2: float
+    sat_run: int
+    sat_run_min_mps2: float
+    entry_level_mps2: float
+    rise_seen: bool
+    excursion_count: int
+    velocity_loss_mps: float
+    peak_velocity_loss_mps: float
+    spikes_rejected: int
+
+
+class LogicState(NamedTuple):
+    """The mode logic's persistence counters and the deploy vote."""
+
+    onset_count: int
+    sign_count: int
+    fall_count: int
+    vote_bits: int
+
+
 class State(NamedTuple):
-    """The whole trigger state (everything ``step`` reads or writes)."""
+    """The whole trigger state: the mode and its latches, then one record per stage."""
 
     mode: Mode
     tick: int
@@ -311,63 +361,57 @@ class State(NamedTuple):
     deploy_tick: int
     arm_tick: int
     entry_tick: int
-    channels: ChannelState
-    raw_mps2: float
-    filtered_mps2: float
-    sample_ok: bool
-    saturated: bool
-    last_ok_tick: int
-    last_data_tick: int
-    filter_buf: tuple[float, ...]
-    filter_pos: int
-    filter_count: int
-    onset_count: int
-    sign_count: int
-    peak_buf: tuple[float, ...]
-    peak_pos: int
-    peak_count: int
-    held_peak_mps2: float
-    peak_tick: int
-    sat_floor_mps2: float
-    sat_run: int
-    sat_run_min_mps2: float
-    entry_level_mps2: float
-    rise_seen: bool
-    fall_count: int
-    vote_bits: int
-    excursion_count: int
-    velocity_loss_mps: float
-    peak_velocity_loss_mps: float
     faults: int
-    invalid_samples: int
-    saturated_samples: int
-    spikes_rejected: int
     frames_rejected: int
+    channels: ChannelState
+    quality: QualityState
+    filter: FilterState
+    peak: PeakState
+    logic: LogicState
 
 
 _ZEROS16 = (0.0,) * 16
+
+
+def initial_channels(params: Params) -> ChannelState:
+    """Channels at power-on or arming: in service up to ``n_channels``, nothing counted."""
+    return ChannelState(
+        last_mps2=(0.0, 0.0, 0.0), same_ticks=(0, 0, 0), disagree_ticks=(0, 0, 0),
+        in_service=(params.n_channels > 0, params.n_channels > 1, params.n_channels > 2),
+        stale=(False, False, False),
+        health=(_unused(0, params), _unused(1, params), _unused(2, params)),
+        invalid_count=(0, 0, 0), pair_disagree_ticks=0,
+    )
+
+
+def initial_filter() -> FilterState:
+    """An empty filter."""
+    return FilterState(filtered_mps2=0.0, buf=_ZEROS16, pos=0, count=0)
+
+
+def initial_peak(spikes_rejected: int) -> PeakState:
+    """Nothing held, nothing tracked; the spike counter (a sensor fact) carried over."""
+    return PeakState(
+        buf=_ZEROS16, pos=0, count=0, held_peak_mps2=0.0, peak_tick=-1,
+        sat_floor_mps2=0.0, sat_run=0, sat_run_min_mps2=0.0, entry_level_mps2=0.0,
+        rise_seen=False, excursion_count=0, velocity_loss_mps=0.0, peak_velocity_loss_mps=0.0,
+        spikes_rejected=spikes_rejected)
+
+
+def initial_logic() -> LogicState:
+    """No counts, no votes."""
+    return LogicState(onset_count=0, sign_count=0, fall_count=0, vote_bits=0)
 
 
 def initial_state(params: Params) -> State:
     """The power-on state: safe, nothing held."""
     return State(
         mode=Mode.SAFE, tick=-1, inhibited=False, deploy_reason=DeployReason.NONE,
-        deploy_tick=-1, arm_tick=-1, entry_tick=-1,
-        channels=ChannelState(
-            last_mps2=(0.0, 0.0, 0.0), same_ticks=(0, 0, 0), disagree_ticks=(0, 0, 0),
-            in_service=(params.n_channels > 0, params.n_channels > 1, params.n_channels > 2),
-            stale=(False, False, False),
-            health=(_unused(0, params), _unused(1, params), _unused(2, params)),
-            invalid_count=(0, 0, 0), pair_disagree_ticks=0,
-        ),
-        raw_mps2=0.0, filtered_mps2=0.0, sample_ok=False, saturated=False, last_ok_tick=-1,
-        last_data_tick=-1, filter_buf=_ZEROS16, filter_pos=0, filter_count=0, onset_count=0,
-        sign_count=0,
-        peak_buf=_ZEROS16, peak_pos=0, peak_count=0, held_peak_mps2=0.0, peak_tick=-1,
-        sat_floor_mps2=0.0, sat_run=0, sat_run_min_mps2=0.0, entry_level_mps2=0.0,
-        rise_seen=False, fall_count=0, vote_bits=0, excursion_count=0, velocity_loss_mps=0.0,
-        peak_velocity_loss_mps=0.0, faults=0, invalid_samples=0, saturated_samples=0,
-        spikes_rejected=0, frames_rejected=0,
+        deploy_tick=-1, arm_tick=-1, entry_tick=-1, faults=0, frames_rejected=0,
+        channels=initial_channels(params),
+        quality=QualityState(raw_mps2=0.0, sample_ok=False, saturated=False, last_ok_tick=-1,
+                             last_data_tick=-1, invalid_samples=0, saturated_samples=0),
+        filter=initial_filter(), peak=initial_peak(0), logic=initial_logic(),
     )
 
 
@@ -470,47 +514,39 @@ def _sample_usable(x: float, valid: bool, params: Params) -> bool:
     return valid and math.isfinite(x) and params.valid_min_mps2 <= x <= params.valid_max_mps2
 
 
-def step(state: State, inputs: Inputs, params: Params) -> tuple[State, Outputs]:
-    """Advance the trigger by one sample tick.
+def persistence(count: int, active: bool, reset: bool = True) -> int:
+    """A persistence counter (PX4's hysteresis idea): consecutive ticks ``active`` has held.
 
-    Parameters
-    ----------
-    state : State
-        State after the previous tick.
-    inputs : Inputs
-        This tick's samples (m/s^2, positive decelerating) and sensor flags.
-    params : Params
-        From :func:`flightsw.parameters.build_params`.
+    An inactive tick resets the count when ``reset`` and holds it otherwise (a
+    tick without data neither confirms nor breaks a run).
+    """
+    if active:
+        return count + 1
+    if reset:
+        return 0
+    return count
 
-    Returns
-    -------
-    (State, Outputs)
-        Bad samples never raise: they become flags, counters and events. A
-        frame whose tick does not increase is ignored (counted, one event).
+
+class ChannelCheck(NamedTuple):
+    """What the channel checks found in one tick's samples (channel i in item i)."""
+
+    ok: tuple[bool, bool, bool]
+    saturated: tuple[bool, bool, bool]
+    same_ticks: tuple[int, int, int]
+    last_mps2: tuple[float, float, float]
+    stale: tuple[bool, bool, bool]
+    use: tuple[bool, bool, bool]
+    n_use: int
+    any_saturated: bool
+
+
+def check_channels(ch: ChannelState, inputs: Inputs, faults: int,
+                   params: Params) -> tuple[ChannelCheck, int, int]:
+    """Stage 1, channel checks: usable, saturated, repeating, stale; which to use.
+
+    Returns the check, this stage's event bits and the fault mask.
     """
     ev = 0
-    if inputs.tick <= state.tick:
-        new = State(
-            state.mode, state.tick, state.inhibited, state.deploy_reason, state.deploy_tick,
-            state.arm_tick, state.entry_tick, state.channels, state.raw_mps2,
-            state.filtered_mps2, state.sample_ok, state.saturated, state.last_ok_tick,
-            state.last_data_tick, state.filter_buf, state.filter_pos, state.filter_count,
-            state.onset_count, state.sign_count, state.peak_buf, state.peak_pos,
-            state.peak_count, state.held_peak_mps2, state.peak_tick, state.sat_floor_mps2,
-            state.sat_run, state.sat_run_min_mps2, state.entry_level_mps2, state.rise_seen,
-            state.fall_count, state.vote_bits, state.excursion_count, state.velocity_loss_mps,
-            state.peak_velocity_loss_mps, state.faults, state.invalid_samples,
-            state.saturated_samples, state.spikes_rejected, state.frames_rejected + 1,
-        )
-        return new, Outputs(state.mode == Mode.DEPLOY_COMMANDED, state.deploy_reason,
-                            state.mode, _bit(EventId.FRAME_OUT_OF_ORDER))
-    tick = inputs.tick
-    mode = state.mode
-    deployed = mode == Mode.DEPLOY_COMMANDED
-    ch = state.channels
-    faults = state.faults
-
-    # ---- per-channel checks -------------------------------------------------
     x0, x1, x2 = inputs.accel_mps2
     ok0 = _sample_usable(x0, inputs.valid[0], params)
     ok1 = _sample_usable(x1, inputs.valid[1], params)
@@ -519,9 +555,9 @@ def step(state: State, inputs: Inputs, params: Params) -> tuple[State, Outputs]:
     sat1 = ok1 and inputs.saturated[1]
     sat2 = ok2 and inputs.saturated[2]
     # a repeated value counts toward "stuck"; an invalid sample leaves the count alone
-    same0 = (ch.same_ticks[0] + 1 if x0 == ch.last_mps2[0] else 0) if ok0 else ch.same_ticks[0]
-    same1 = (ch.same_ticks[1] + 1 if x1 == ch.last_mps2[1] else 0) if ok1 else ch.same_ticks[1]
-    same2 = (ch.same_ticks[2] + 1 if x2 == ch.last_mps2[2] else 0) if ok2 else ch.same_ticks[2]
+    same0 = persistence(ch.same_ticks[0], ok0 and x0 == ch.last_mps2[0], ok0)
+    same1 = persistence(ch.same_ticks[1], ok1 and x1 == ch.last_mps2[1], ok1)
+    same2 = persistence(ch.same_ticks[2], ok2 and x2 == ch.last_mps2[2], ok2)
     last0 = x0 if ok0 else ch.last_mps2[0]
     last1 = x1 if ok1 else ch.last_mps2[1]
     last2 = x2 if ok2 else ch.last_mps2[2]
@@ -546,8 +582,25 @@ def step(state: State, inputs: Inputs, params: Params) -> tuple[State, Outputs]:
     use2 = srv2 and ok2 and not sat2 and not stale2
     n_use = int(use0) + int(use1) + int(use2)
     any_sat = (srv0 and sat0) or (srv1 and sat1) or (srv2 and sat2)
+    check = ChannelCheck(
+        ok=(ok0, ok1, ok2), saturated=(sat0, sat1, sat2), same_ticks=(same0, same1, same2),
+        last_mps2=(last0, last1, last2), stale=(stale0, stale1, stale2),
+        use=(use0, use1, use2), n_use=n_use, any_saturated=any_sat)
+    return check, ev, faults
 
-    # ---- selection: mid-value of three, mean of two, or the one ------------
+
+def select_and_vote(ch: ChannelState, check: ChannelCheck, inputs: Inputs, deployed: bool,
+                    faults: int, params: Params) -> tuple[ChannelState, float, int, int]:
+    """Stage 2, selection and vote: mid-value of three, mean of two, or the one; vote
+    out a channel that disagrees for ``disagree_ticks`` (latched until arming, frozen
+    once deployed).
+
+    Returns the channels, the selected value (m/s^2), event bits and the fault mask.
+    """
+    ev = 0
+    x0, x1, x2 = inputs.accel_mps2
+    use0, use1, _ = check.use
+    n_use = check.n_use
     selected = 0.0
     if n_use == 3:
         selected = _mid_value(x0, x1, x2)
@@ -560,22 +613,21 @@ def step(state: State, inputs: Inputs, params: Params) -> tuple[State, Outputs]:
             selected = 0.5 * (x1 + x2)
     elif n_use == 1:
         selected = x0 if use0 else (x1 if use1 else x2)
-    sample_ok = n_use > 0 and not any_sat
 
-    # ---- disagreement vote-out (latched until arming; frozen once deployed) -
     dis0, dis1, dis2 = ch.disagree_ticks
     pair = ch.pair_disagree_ticks
+    srv0, srv1, srv2 = ch.in_service
     if not deployed:
         tol = max(params.disagree_abs_mps2, params.disagree_fraction * abs(selected))
         if n_use == 3:
-            dis0 = dis0 + 1 if abs(x0 - selected) > tol else 0
-            dis1 = dis1 + 1 if abs(x1 - selected) > tol else 0
-            dis2 = dis2 + 1 if abs(x2 - selected) > tol else 0
+            dis0 = persistence(dis0, abs(x0 - selected) > tol)
+            dis1 = persistence(dis1, abs(x1 - selected) > tol)
+            dis2 = persistence(dis2, abs(x2 - selected) > tol)
             pair = 0
         elif n_use == 2:
             a = x0 if use0 else x1
             b = x2 if not (use0 and use1) else x1
-            pair = pair + 1 if abs(a - b) > tol else 0
+            pair = persistence(pair, abs(a - b) > tol)
             if pair == params.disagree_ticks:
                 ev |= _bit(EventId.CHANNEL_PAIR_DISAGREE)
                 faults |= _bit(Fault.PAIR_DISAGREE)
@@ -589,38 +641,58 @@ def step(state: State, inputs: Inputs, params: Params) -> tuple[State, Outputs]:
         srv1 = srv1 and not out1
         srv2 = srv2 and not out2
 
+    ok0, ok1, ok2 = check.ok
+    sat0, sat1, sat2 = check.saturated
+    stale0, stale1, stale2 = check.stale
     health0 = _health(0, params, srv0, ok0, sat0, stale0)
     health1 = _health(1, params, srv1, ok1, sat1, stale1)
     health2 = _health(2, params, srv2, ok2, sat2, stale2)
+    invalid0 = ch.invalid_count[0] + int(not ok0 and 0 < params.n_channels)
+    invalid1 = ch.invalid_count[1] + int(not ok1 and 1 < params.n_channels)
+    invalid2 = ch.invalid_count[2] + int(not ok2 and 2 < params.n_channels)
     channels = ChannelState(
-        (last0, last1, last2), (same0, same1, same2), (dis0, dis1, dis2), (srv0, srv1, srv2),
-        (stale0, stale1, stale2), (health0, health1, health2),
-        (ch.invalid_count[0] + int(not ok0 and 0 < params.n_channels),
-         ch.invalid_count[1] + int(not ok1 and 1 < params.n_channels),
-         ch.invalid_count[2] + int(not ok2 and 2 < params.n_channels)),
-        pair,
-    )
+        last_mps2=check.last_mps2, same_ticks=check.same_ticks,
+        disagree_ticks=(dis0, dis1, dis2), in_service=(srv0, srv1, srv2),
+        stale=check.stale, health=(health0, health1, health2),
+        invalid_count=(invalid0, invalid1, invalid2), pair_disagree_ticks=pair)
+    return channels, selected, ev, faults
 
-    # ---- data-quality counters and edges ------------------------------------
+
+def assess_quality(q: QualityState, prev_tick: int, tick: int, check: ChannelCheck,
+                   channels: ChannelState, inputs: Inputs, selected: float, faults: int,
+                   params: Params) -> tuple[QualityState, float, int, int]:
+    """Stage 3, data quality: the tick's reading, its counters and their edges, and the
+    saturation lower bound (the smallest full-scale reading of a saturated channel in
+    service).
+
+    Returns the quality record, that bound (m/s^2; 0 unless saturated), event bits
+    and the fault mask.
+    """
+    ev = 0
+    n_use = check.n_use
+    any_sat = check.any_saturated
+    sample_ok = n_use > 0 and not any_sat
     no_data = n_use == 0 and not any_sat
-    had_data = state.sample_ok or state.saturated
-    invalid_samples = state.invalid_samples + int(no_data)
-    saturated_samples = state.saturated_samples + int(any_sat)
-    if no_data and (had_data or state.tick < 0):
+    had_data = q.sample_ok or q.saturated
+    invalid_samples = q.invalid_samples + int(no_data)
+    saturated_samples = q.saturated_samples + int(any_sat)
+    if no_data and (had_data or prev_tick < 0):
         ev |= _bit(EventId.DATA_INVALID)
         faults |= _bit(Fault.INVALID_DATA)
-    if not no_data and not had_data and state.tick >= 0:
+    if not no_data and not had_data and prev_tick >= 0:
         ev |= _bit(EventId.DATA_RESUMED)
-    if any_sat and not state.saturated:
+    if any_sat and not q.saturated:
         ev |= _bit(EventId.SATURATION_START)
         faults |= _bit(Fault.SATURATION)
-    if state.saturated and not any_sat:
+    if q.saturated and not any_sat:
         ev |= _bit(EventId.SATURATION_END)
 
-    raw = selected if sample_ok else state.raw_mps2
-    # lower bound of the true deceleration while saturated: the smallest full-scale reading
+    raw = selected if sample_ok else q.raw_mps2
     sat_value = 0.0
     if any_sat:
+        x0, x1, x2 = inputs.accel_mps2
+        srv0, srv1, srv2 = channels.in_service
+        sat0, sat1, sat2 = check.saturated
         sat_value = params.valid_max_mps2
         if srv0 and sat0:
             sat_value = min(sat_value, x0)
@@ -628,19 +700,30 @@ def step(state: State, inputs: Inputs, params: Params) -> tuple[State, Outputs]:
             sat_value = min(sat_value, x1)
         if srv2 and sat2:
             sat_value = min(sat_value, x2)
+    last_ok_tick = tick if sample_ok else q.last_ok_tick
+    last_data_tick = tick if sample_ok or any_sat else q.last_data_tick
+    quality = QualityState(
+        raw_mps2=raw, sample_ok=sample_ok, saturated=any_sat, last_ok_tick=last_ok_tick,
+        last_data_tick=last_data_tick, invalid_samples=invalid_samples,
+        saturated_samples=saturated_samples)
+    return quality, sat_value, ev, faults
 
-    # ---- filter (armed modes only: pre-arm history never enters it) --------
-    active = mode == Mode.ARMED or mode == Mode.ENTRY_DETECTED or mode == Mode.PEAK_PASSED
-    filtered = state.filtered_mps2
-    fbuf = state.filter_buf
-    fpos = state.filter_pos
-    fcount = state.filter_count
-    last_ok_tick = state.last_ok_tick
-    gap = tick - last_ok_tick
+
+def run_filter(f: FilterState, active: bool, sample_ok: bool, selected: float, tick: int,
+               last_ok_tick: int, params: Params) -> FilterState:
+    """Stage 4, the filter (armed modes only: pre-arm history never enters it).
+
+    ``last_ok_tick`` is the previous tick with a usable sample; after a gap longer
+    than the window the filter restarts, so no decision mixes old and new data.
+    """
+    filtered = f.filtered_mps2
+    fbuf = f.buf
+    fpos = f.pos
+    fcount = f.count
     if active and sample_ok:
         flen = params.filter_length
-        if last_ok_tick < 0 or gap > flen:
-            fcount = 0  # after a gap, restart: no decision mixes old and new data
+        if last_ok_tick < 0 or tick - last_ok_tick > flen:
+            fcount = 0
         fbuf = _put16(fbuf, fpos, selected)
         fpos = _wrap(fpos + 1, flen)
         fcount = min(fcount + 1, flen)
@@ -656,45 +739,45 @@ def step(state: State, inputs: Inputs, params: Params) -> tuple[State, Outputs]:
                 filtered = filtered + params.filter_alpha * (selected - filtered)
         else:
             filtered = selected
+    return FilterState(filtered_mps2=filtered, buf=fbuf, pos=fpos, count=fcount)
 
-    # ---- mode logic ---------------------------------------------------------
-    onset_count = state.onset_count
-    sign_count = state.sign_count
-    pbuf = state.peak_buf
-    ppos = state.peak_pos
-    pcount = state.peak_count
-    held = state.held_peak_mps2
-    peak_tick = state.peak_tick
-    sat_floor = state.sat_floor_mps2
+
+def track_peak(pk: PeakState, mode: Mode, tick: int, entry_tick: int, last_data_tick: int,
+               selected: float, filtered: float, sample_ok: bool, any_sat: bool,
+               sat_value: float, faults: int, params: Params) -> tuple[PeakState, int, int]:
+    """Stage 5, peak tracking (entry detected and peak passed): the sensed velocity loss,
+    the held peak (running maximum of the minimum over the persistence window), spikes
+    above it, and the saturation floor.
+
+    ``last_data_tick`` is the previous tick with data. Returns the peak record,
+    event bits and the fault mask.
+    """
+    ev = 0
+    pbuf = pk.buf
+    ppos = pk.pos
+    pcount = pk.count
+    held = pk.held_peak_mps2
+    peak_tick = pk.peak_tick
+    sat_floor = pk.sat_floor_mps2
     # only a valid unsaturated sample ends a saturation run; a gap in the data does not
-    sat_run = state.sat_run + 1 if any_sat else (0 if sample_ok else state.sat_run)
-    sat_run_min = state.sat_run_min_mps2
+    sat_run = persistence(pk.sat_run, any_sat, sample_ok)
+    sat_run_min = pk.sat_run_min_mps2
     if any_sat:
-        sat_run_min = min(sat_run_min, sat_value) if state.sat_run > 0 else sat_value
+        sat_run_min = min(sat_run_min, sat_value) if pk.sat_run > 0 else sat_value
     elif sample_ok:
         sat_run_min = 0.0
-    entry_tick = state.entry_tick
-    entry_level = state.entry_level_mps2
-    rise_seen = state.rise_seen
-    fall_count = state.fall_count
-    vote_bits = state.vote_bits
-    excursion = state.excursion_count
-    dv = state.velocity_loss_mps
-    dv_peak = state.peak_velocity_loss_mps
-    spikes = state.spikes_rejected
-    deploy_tick = state.deploy_tick
-    reason = state.deploy_reason
-    new_mode = mode
-    event = 0
-    automatic_ok = not state.inhibited and not any_sat
-
+    rise_seen = pk.rise_seen
+    excursion = pk.excursion_count
+    dv = pk.velocity_loss_mps
+    dv_peak = pk.peak_velocity_loss_mps
+    spikes = pk.spikes_rejected
     tracking = mode == Mode.ENTRY_DETECTED or mode == Mode.PEAK_PASSED
     if tracking:
         # sensed velocity loss since entry detection (a saturated tick adds its lower
         # bound); each sample covers the ticks since the last one that had data
         if sample_ok or any_sat:
             value = selected if sample_ok else sat_value
-            since = tick - max(state.last_data_tick, entry_tick)
+            since = tick - max(last_data_tick, entry_tick)
             dv = dv + value * since * params.sample_period_s
         if sample_ok:
             pbuf = _put16(pbuf, ppos, filtered)
@@ -709,15 +792,12 @@ def step(state: State, inputs: Inputs, params: Params) -> tuple[State, Outputs]:
             # a raw excursion above the held peak that ends before the persistence
             # window (the filter may hide a short one; the event should not)
             if mode == Mode.PEAK_PASSED:
-                peak_before = max(held, sat_floor)
-                if selected > peak_before * (1.0 + params.peak_hysteresis_fraction):
-                    excursion += 1
-                else:
-                    if 0 < excursion < params.peak_persistence_ticks:
-                        ev |= _bit(EventId.SPIKE_REJECTED)
-                        faults |= _bit(Fault.SPIKE)
-                        spikes += 1
-                    excursion = 0
+                above = selected > max(held, sat_floor) * (1.0 + params.peak_hysteresis_fraction)
+                if not above and 0 < excursion < params.peak_persistence_ticks:
+                    ev |= _bit(EventId.SPIKE_REJECTED)
+                    faults |= _bit(Fault.SPIKE)
+                    spikes += 1
+                excursion = persistence(excursion, above)
         elif any_sat:
             pcount = 0  # the persistence window restarts after saturation
         if any_sat and sat_run >= params.peak_persistence_ticks and sat_run_min > sat_floor:
@@ -725,18 +805,57 @@ def step(state: State, inputs: Inputs, params: Params) -> tuple[State, Outputs]:
             if sat_floor > held and (faults & _bit(Fault.SATURATED_PEAK)) == 0:
                 ev |= _bit(EventId.PEAK_FROM_SATURATION)
                 faults |= _bit(Fault.SATURATED_PEAK)
-    peak = max(held, sat_floor)
-    if tracking and peak > entry_level * (1.0 + params.rise_margin_fraction):
+    if tracking and max(held, sat_floor) > pk.entry_level_mps2 * (
+            1.0 + params.rise_margin_fraction):
         rise_seen = True
+    peak = PeakState(
+        buf=pbuf, pos=ppos, count=pcount, held_peak_mps2=held, peak_tick=peak_tick,
+        sat_floor_mps2=sat_floor, sat_run=sat_run, sat_run_min_mps2=sat_run_min,
+        entry_level_mps2=pk.entry_level_mps2, rise_seen=rise_seen, excursion_count=excursion,
+        velocity_loss_mps=dv, peak_velocity_loss_mps=dv_peak, spikes_rejected=spikes)
+    return peak, ev, faults
 
+
+class ModeDecision(NamedTuple):
+    """What the mode logic decided this tick."""
+
+    mode: Mode
+    event: int
+    deploy_reason: DeployReason
+    entry_tick: int
+
+
+def decide_mode(state: State, tick: int, logic: LogicState, pk: PeakState, filtered: float,
+                sample_ok: bool, any_sat: bool, faults: int,
+                params: Params) -> tuple[ModeDecision, LogicState, PeakState, int, int]:
+    """Stage 6, mode logic: arm timeout, entry detection (which restarts peak tracking),
+    backup timer, peak passed with its plausibility and window checks, and the M-of-N
+    ratio vote.
+
+    Returns the decision, the logic and peak records, event bits (the transition's
+    own event is in the decision) and the fault mask.
+    """
+    ev = 0
+    mode = state.mode
+    onset_count = logic.onset_count
+    sign_count = logic.sign_count
+    fall_count = logic.fall_count
+    vote_bits = logic.vote_bits
+    entry_tick = state.entry_tick
+    reason = state.deploy_reason
+    new_mode = mode
+    event = 0
+    automatic_ok = not state.inhibited and not any_sat
+    tracking = mode == Mode.ENTRY_DETECTED or mode == Mode.PEAK_PASSED
+    peak = max(pk.held_peak_mps2, pk.sat_floor_mps2)
     if mode == Mode.ARMED:
         if automatic_ok and tick - state.arm_tick >= params.arm_timeout_ticks:
             new_mode = Mode.DEPLOY_COMMANDED
             event = EventId.DEPLOY_ARM_TIMEOUT
             reason = DeployReason.ARM_TIMEOUT
         elif sample_ok:
-            onset_count = onset_count + 1 if filtered > params.onset_threshold_mps2 else 0
-            sign_count = sign_count + 1 if filtered < -params.onset_threshold_mps2 else 0
+            onset_count = persistence(onset_count, filtered > params.onset_threshold_mps2)
+            sign_count = persistence(sign_count, filtered < -params.onset_threshold_mps2)
             if sign_count >= params.onset_ticks and (faults & _bit(Fault.SIGN)) == 0:
                 ev |= _bit(EventId.SIGN_FAULT)
                 faults |= _bit(Fault.SIGN)
@@ -744,37 +863,36 @@ def step(state: State, inputs: Inputs, params: Params) -> tuple[State, Outputs]:
                 new_mode = Mode.ENTRY_DETECTED
                 event = EventId.ENTRY_DETECTED
                 entry_tick = tick
-                entry_level = filtered
-                pcount = 0
-                ppos = 0
-                held = 0.0
-                sat_floor = 0.0
-                dv = 0.0
-                dv_peak = 0.0
-                peak_tick = tick
-                rise_seen = False
+                # peak tracking restarts at entry (its ring's old values are past count)
+                pk = PeakState(
+                    buf=pk.buf, pos=0, count=0, held_peak_mps2=0.0, peak_tick=tick,
+                    sat_floor_mps2=0.0, sat_run=pk.sat_run, sat_run_min_mps2=pk.sat_run_min_mps2,
+                    entry_level_mps2=filtered, rise_seen=False,
+                    excursion_count=pk.excursion_count, velocity_loss_mps=0.0,
+                    peak_velocity_loss_mps=0.0, spikes_rejected=pk.spikes_rejected)
     elif tracking and automatic_ok and tick - entry_tick >= params.backup_delay_ticks:
         new_mode = Mode.DEPLOY_COMMANDED
         event = EventId.DEPLOY_BACKUP_TIMER
         reason = DeployReason.BACKUP_TIMER
     elif mode == Mode.ENTRY_DETECTED and sample_ok:
-        fall_count = fall_count + 1 if filtered < peak * (1.0 - params.peak_hysteresis_fraction
-                                                          ) else 0
+        fall_count = persistence(fall_count,
+                                 filtered < peak * (1.0 - params.peak_hysteresis_fraction))
         if fall_count >= params.peak_confirm_ticks:
             if peak >= params.min_peak_mps2:
                 new_mode = Mode.PEAK_PASSED
                 event = EventId.PEAK_PASSED
                 fall_count = 0
                 vote_bits = 0
-                after = peak_tick - entry_tick
+                after = pk.peak_tick - entry_tick
                 if after < params.peak_window_min_ticks or after > params.peak_window_max_ticks:
                     ev |= _bit(EventId.PEAK_OUTSIDE_TIME_WINDOW)
                     faults |= _bit(Fault.TIME_WINDOW)
+                dv_peak = pk.peak_velocity_loss_mps
                 if (dv_peak < params.peak_velocity_loss_min_mps
                         or dv_peak > params.peak_velocity_loss_max_mps):
                     ev |= _bit(EventId.PEAK_OUTSIDE_VELOCITY_WINDOW)
                     faults |= _bit(Fault.VELOCITY_WINDOW)
-                if not rise_seen:
+                if not pk.rise_seen:
                     ev |= _bit(EventId.LATE_ARM_NO_RISE)
                     faults |= _bit(Fault.NO_RISE)
             elif (faults & _bit(Fault.PEAK_IMPLAUSIBLE)) == 0:
@@ -784,29 +902,83 @@ def step(state: State, inputs: Inputs, params: Params) -> tuple[State, Outputs]:
         below = filtered <= params.deploy_threshold_factor * peak
         mask = (1 << params.deploy_vote_n) - 1
         vote_bits = ((vote_bits << 1) | int(below)) & mask
-        if (automatic_ok and rise_seen and _popcount(vote_bits) >= params.deploy_vote_m):
+        if (automatic_ok and pk.rise_seen and _popcount(vote_bits) >= params.deploy_vote_m):
             new_mode = Mode.DEPLOY_COMMANDED
             event = EventId.DEPLOY_RATIO
             reason = DeployReason.RATIO
+    decision = ModeDecision(mode=new_mode, event=event, deploy_reason=reason,
+                            entry_tick=entry_tick)
+    logic = LogicState(onset_count=onset_count, sign_count=sign_count, fall_count=fall_count,
+                       vote_bits=vote_bits)
+    return decision, logic, pk, ev, faults
 
-    if event != 0:
-        _check_transition(mode, new_mode, event)
-        ev |= _bit(event)
+
+def step(state: State, inputs: Inputs, params: Params) -> tuple[State, Outputs]:
+    """Advance the trigger by one sample tick: the six stages in order.
+
+    1. :func:`check_channels`, 2. :func:`select_and_vote`, 3. :func:`assess_quality`,
+    4. :func:`run_filter`, 5. :func:`track_peak`, 6. :func:`decide_mode`; each
+    reads its own record of ``state`` and returns the new one with its event bits
+    and the fault mask.
+
+    Parameters
+    ----------
+    state : State
+        State after the previous tick.
+    inputs : Inputs
+        This tick's samples (m/s^2, positive decelerating) and sensor flags.
+    params : Params
+        From :func:`flightsw.parameters.build_params`.
+
+    Returns
+    -------
+    (State, Outputs)
+        Bad samples never raise: they become flags, counters and events. A
+        frame whose tick does not increase is ignored (counted, one event).
+    """
+    if inputs.tick <= state.tick:
+        rejected = state.frames_rejected + 1
+        same = State(
+            mode=state.mode, tick=state.tick, inhibited=state.inhibited,
+            deploy_reason=state.deploy_reason, deploy_tick=state.deploy_tick,
+            arm_tick=state.arm_tick, entry_tick=state.entry_tick, faults=state.faults,
+            frames_rejected=rejected, channels=state.channels, quality=state.quality,
+            filter=state.filter, peak=state.peak, logic=state.logic)
+        return same, Outputs(state.mode == Mode.DEPLOY_COMMANDED, state.deploy_reason,
+                             state.mode, _bit(EventId.FRAME_OUT_OF_ORDER))
+    tick = inputs.tick
+    mode = state.mode
+    deployed = mode == Mode.DEPLOY_COMMANDED
+    check, ev1, faults = check_channels(state.channels, inputs, state.faults, params)
+    channels, selected, ev2, faults = select_and_vote(state.channels, check, inputs, deployed,
+                                                      faults, params)
+    quality, sat_value, ev3, faults = assess_quality(state.quality, state.tick, tick, check,
+                                                     channels, inputs, selected, faults, params)
+    sample_ok = quality.sample_ok
+    any_sat = quality.saturated
+    active = mode == Mode.ARMED or mode == Mode.ENTRY_DETECTED or mode == Mode.PEAK_PASSED
+    filt = run_filter(state.filter, active, sample_ok, selected, tick,
+                      state.quality.last_ok_tick, params)
+    peak, ev5, faults = track_peak(state.peak, mode, tick, state.entry_tick,
+                                   state.quality.last_data_tick, selected, filt.filtered_mps2,
+                                   sample_ok, any_sat, sat_value, faults, params)
+    decision, logic, peak, ev6, faults = decide_mode(state, tick, state.logic, peak,
+                                                     filt.filtered_mps2, sample_ok, any_sat,
+                                                     faults, params)
+    ev = ev1 | ev2 | ev3 | ev5 | ev6
+    new_mode = decision.mode
+    deploy_tick = state.deploy_tick
+    if decision.event != 0:
+        _check_transition(mode, new_mode, decision.event)
+        ev |= _bit(decision.event)
         if new_mode == Mode.DEPLOY_COMMANDED:
             deploy_tick = tick
-
-    if sample_ok:
-        last_ok_tick = tick
-    last_data_tick = tick if sample_ok or any_sat else state.last_data_tick
     new = State(
-        new_mode, tick, state.inhibited, reason, deploy_tick, state.arm_tick, entry_tick,
-        channels, raw, filtered, sample_ok, any_sat, last_ok_tick, last_data_tick, fbuf, fpos,
-        fcount,
-        onset_count, sign_count, pbuf, ppos, pcount, held, peak_tick, sat_floor, sat_run,
-        sat_run_min, entry_level, rise_seen, fall_count, vote_bits, excursion, dv, dv_peak,
-        faults, invalid_samples, saturated_samples, spikes, state.frames_rejected,
-    )
-    return new, Outputs(new_mode == Mode.DEPLOY_COMMANDED, reason, new_mode, ev)
+        mode=new_mode, tick=tick, inhibited=state.inhibited,
+        deploy_reason=decision.deploy_reason, deploy_tick=deploy_tick, arm_tick=state.arm_tick,
+        entry_tick=decision.entry_tick, faults=faults, frames_rejected=state.frames_rejected,
+        channels=channels, quality=quality, filter=filt, peak=peak, logic=logic)
+    return new, Outputs(new_mode == Mode.DEPLOY_COMMANDED, decision.deploy_reason, new_mode, ev)
 
 
 def _health(i: int, params: Params, in_service: bool, ok: bool, sat: bool,
@@ -899,36 +1071,35 @@ def handle_command(state: State, command: Command,
         events = _bit(EventId.INHIBIT_RELEASED)
 
     if new_mode == Mode.ARMED:
-        fresh = initial_state(params)
+        # sensor facts (last value, repeat counts, invalid counters; whether the last tick
+        # had data) survive arming; decisions and latches (votes, filter, peak, faults)
+        # do not
         ch = state.channels
-        # sensor facts (last value, repeat counts, invalid counters) survive arming;
-        # decisions and latches (votes, filter, peak, faults) do not; whether the last
-        # tick had data is a sensor fact too
-        channels = ChannelState(ch.last_mps2, ch.same_ticks, (0, 0, 0),
-                                fresh.channels.in_service, (False, False, False),
-                                fresh.channels.health, ch.invalid_count, 0)
-        new = State(
-            Mode.ARMED, state.tick, inhibited, DeployReason.NONE, -1, command.tick, -1,
-            channels, 0.0, 0.0, state.sample_ok, state.saturated, -1, -1, _ZEROS16, 0, 0, 0, 0,
-            _ZEROS16, 0, 0, 0.0, -1, 0.0, 0, 0.0, 0.0, False, 0, 0, 0, 0.0, 0.0, 0,
-            state.invalid_samples,
-            state.saturated_samples, state.spikes_rejected, state.frames_rejected,
-        )
-        return new, CommandResponse(cmd, True, result, events)
-    reason = DeployReason.FORCED if new_mode == Mode.DEPLOY_COMMANDED else state.deploy_reason
-    deploy_tick = command.tick if new_mode == Mode.DEPLOY_COMMANDED else state.deploy_tick
+        fresh = initial_channels(params)
+        channels = ChannelState(
+            last_mps2=ch.last_mps2, same_ticks=ch.same_ticks, disagree_ticks=(0, 0, 0),
+            in_service=fresh.in_service, stale=(False, False, False), health=fresh.health,
+            invalid_count=ch.invalid_count, pair_disagree_ticks=0)
+        q = state.quality
+        quality = QualityState(
+            raw_mps2=0.0, sample_ok=q.sample_ok, saturated=q.saturated, last_ok_tick=-1,
+            last_data_tick=-1, invalid_samples=q.invalid_samples,
+            saturated_samples=q.saturated_samples)
+        armed = State(
+            mode=Mode.ARMED, tick=state.tick, inhibited=inhibited,
+            deploy_reason=DeployReason.NONE, deploy_tick=-1, arm_tick=command.tick,
+            entry_tick=-1, faults=0, frames_rejected=state.frames_rejected, channels=channels,
+            quality=quality, filter=initial_filter(),
+            peak=initial_peak(state.peak.spikes_rejected), logic=initial_logic())
+        return armed, CommandResponse(cmd, True, result, events)
+    forced = new_mode == Mode.DEPLOY_COMMANDED
+    reason = DeployReason.FORCED if forced else state.deploy_reason
+    deploy_tick = command.tick if forced else state.deploy_tick
     new = State(
-        new_mode, state.tick, inhibited, reason, deploy_tick, state.arm_tick, state.entry_tick,
-        state.channels, state.raw_mps2, state.filtered_mps2, state.sample_ok, state.saturated,
-        state.last_ok_tick, state.last_data_tick, state.filter_buf, state.filter_pos,
-        state.filter_count, state.onset_count, state.sign_count, state.peak_buf,
-        state.peak_pos, state.peak_count,
-        state.held_peak_mps2, state.peak_tick, state.sat_floor_mps2, state.sat_run,
-        state.sat_run_min_mps2, state.entry_level_mps2, state.rise_seen, state.fall_count,
-        state.vote_bits, state.excursion_count, state.velocity_loss_mps,
-        state.peak_velocity_loss_mps, state.faults, state.invalid_samples,
-        state.saturated_samples, state.spikes_rejected, state.frames_rejected,
-    )
+        mode=new_mode, tick=state.tick, inhibited=inhibited, deploy_reason=reason,
+        deploy_tick=deploy_tick, arm_tick=state.arm_tick, entry_tick=state.entry_tick,
+        faults=state.faults, frames_rejected=state.frames_rejected, channels=state.channels,
+        quality=state.quality, filter=state.filter, peak=state.peak, logic=state.logic)
     return new, CommandResponse(cmd, True, result, events)
 
 
@@ -970,21 +1141,25 @@ def telemetry(state: State, params: Params) -> Telemetry:
     """The telemetry frame of a state."""
     # positional construction with precomputed values: numba compiles neither
     # keyword calls holding conditional expressions nor NamedTuple._replace
-    peak = max(state.held_peak_mps2, state.sat_floor_mps2)
+    pk = state.peak
+    peak = max(pk.held_peak_mps2, pk.sat_floor_mps2)
     entered = state.entry_tick >= 0
-    ratio = state.filtered_mps2 / peak if peak > 0.0 else 0.0
+    filtered = state.filter.filtered_mps2
+    ratio = filtered / peak if peak > 0.0 else 0.0
     in_service = int(state.channels.in_service[0]) + int(state.channels.in_service[1]) + int(
         state.channels.in_service[2])
     since_entry = state.tick - state.entry_tick if entered else -1
-    peak_after_entry = state.peak_tick - state.entry_tick if entered else -1
+    peak_after_entry = pk.peak_tick - state.entry_tick if entered else -1
+    q = state.quality
+    logic = state.logic
     return Telemetry(
         state.tick, _code(state.mode), state.mode == Mode.DEPLOY_COMMANDED,
-        _code(state.deploy_reason), state.inhibited, state.raw_mps2, state.filtered_mps2,
-        peak, state.peak_tick, ratio, params.deploy_threshold_factor * peak,
-        _popcount(state.vote_bits), state.fall_count, state.onset_count,
-        state.channels.health, in_service, state.invalid_samples, state.saturated_samples,
-        state.spikes_rejected, state.frames_rejected, since_entry, peak_after_entry,
-        state.peak_velocity_loss_mps, state.faults,
+        _code(state.deploy_reason), state.inhibited, q.raw_mps2, filtered,
+        peak, pk.peak_tick, ratio, params.deploy_threshold_factor * peak,
+        _popcount(logic.vote_bits), logic.fall_count, logic.onset_count,
+        state.channels.health, in_service, q.invalid_samples, q.saturated_samples,
+        pk.spikes_rejected, state.frames_rejected, since_entry, peak_after_entry,
+        pk.peak_velocity_loss_mps, state.faults,
     )
 
 

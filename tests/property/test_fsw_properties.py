@@ -72,14 +72,17 @@ def test_invalid_samples_change_only_counters(data) -> None:
     before = d.state
     after, out = step(before, Inputs(d.tick + 1, (math.nan, 1.0, 2.0), (True, False, False),
                                      (False, False, False)), d.params)
-    counters = {"tick", "invalid_samples", "sample_ok", "saturated", "faults", "channels"}
+    counters = {"tick", "faults", "channels", "quality"}
     for name in before._fields:
         if name not in counters:
             assert repr(getattr(after, name)) == repr(getattr(before, name)), name
+    for name in before.quality._fields:  # of data quality, only its counters and flags move
+        if name not in ("invalid_samples", "sample_ok", "saturated"):
+            assert repr(getattr(after.quality, name)) == repr(getattr(before.quality, name)), name
     for name in ("last_mps2", "same_ticks", "disagree_ticks", "in_service", "stale",
                  "pair_disagree_ticks"):
         assert getattr(after.channels, name) == getattr(before.channels, name), name
-    assert after.invalid_samples == before.invalid_samples + 1
+    assert after.quality.invalid_samples == before.quality.invalid_samples + 1
     assert out.mode == before.mode
 
 
@@ -95,8 +98,8 @@ def test_held_peak_never_decreases_while_tracking(data) -> None:
     for i in inputs:
         d.feed_inputs([i])
         if d.state.mode in (Mode.ENTRY_DETECTED, Mode.PEAK_PASSED):
-            assert d.state.held_peak_mps2 >= last
-            last = d.state.held_peak_mps2
+            assert d.state.peak.held_peak_mps2 >= last
+            last = d.state.peak.held_peak_mps2
 
 
 @settings(max_examples=100)
@@ -120,4 +123,4 @@ def test_noise_below_the_onset_threshold_never_detects_entry(noise, kind) -> Non
 
 def test_initial_state_is_safe_and_empty() -> None:
     s = initial_state(small_params())
-    assert s.mode == Mode.SAFE and s.held_peak_mps2 == 0.0 and s.tick == -1
+    assert s.mode == Mode.SAFE and s.peak.held_peak_mps2 == 0.0 and s.tick == -1

@@ -58,22 +58,22 @@ def test_all_channels_repeating_is_not_stuck() -> None:
 def test_median_filter_removes_a_short_spike() -> None:
     d = Driver(small_params(filter_kind="median", filter_length=5))
     d.feed([0.0, 0.0, 0.0, 500.0, 500.0, 0.0, 0.0, 0.0])
-    assert d.state.mode == Mode.ARMED and d.state.filtered_mps2 == 0.0
+    assert d.state.mode == Mode.ARMED and d.state.filter.filtered_mps2 == 0.0
 
 
 @pytest.mark.parametrize("kind,length", [("boxcar", 4), ("median", 3), ("first_order", 1)])
 def test_filters_track_a_constant(kind: str, length: int) -> None:
     d = Driver(small_params(filter_kind=kind, filter_length=length, filter_time_constant_s=0.2))
     d.feed([5.0] * 40)
-    assert d.state.filtered_mps2 == pytest.approx(5.0, rel=1e-9)
+    assert d.state.filter.filtered_mps2 == pytest.approx(5.0, rel=1e-9)
 
 
 def test_saturated_samples_never_become_a_trusted_peak() -> None:
     d = Driver(small_params(peak_persistence_s=0.3))
     d.feed([20.0, 20.0, 20.0, 60.0, 60.0, 60.0])  # entry, then 60 held for the 3-tick window
     d.feed([80.0] * 5, saturated=(True, True, True))  # full scale at 80
-    assert d.state.held_peak_mps2 == 60.0  # the trusted peak is from valid samples only
-    assert d.state.sat_floor_mps2 == 80.0  # saturation is a lower bound of the true peak
+    assert d.state.peak.held_peak_mps2 == 60.0  # the trusted peak is from valid samples only
+    assert d.state.peak.sat_floor_mps2 == 80.0  # saturation is a lower bound of the true peak
     assert d.ticks_of(EventId.SATURATION_START) and d.ticks_of(EventId.PEAK_FROM_SATURATION)
 
 
@@ -91,7 +91,7 @@ def test_invalid_samples_are_counted_not_raised() -> None:
     d = Driver(small_params())
     d.feed_inputs(frames(0, [(math.nan, math.inf, 1e9)] * 4))
     d.feed_inputs(frames(4, [(1.0, 1.0, 1.0)] * 4, valid=(False, False, False)))
-    assert d.state.invalid_samples == 8
+    assert d.state.quality.invalid_samples == 8
     assert d.ticks_of(EventId.DATA_INVALID) == [0]
 
 
@@ -128,8 +128,8 @@ def test_velocity_loss_integrates_each_sample_over_its_own_ticks() -> None:
     d = Driver(small_params())  # 10 Hz: each sample covers 0.1 s
     d.feed([20.0, 20.0, 20.0])  # entry detected at tick 2
     d.feed([60.0, 60.0])
-    assert d.state.velocity_loss_mps == pytest.approx(2 * 60.0 * 0.1)
+    assert d.state.peak.velocity_loss_mps == pytest.approx(2 * 60.0 * 0.1)
     d.feed([80.0] * 10, saturated=(True, True, True))  # lower bound 80 per saturated tick
-    assert d.state.velocity_loss_mps == pytest.approx(12.0 + 10 * 80.0 * 0.1)
+    assert d.state.peak.velocity_loss_mps == pytest.approx(12.0 + 10 * 80.0 * 0.1)
     d.feed_inputs(frames(d.tick + 3, [(50.0, 50.0, 50.0)]))  # two frames missing
-    assert d.state.velocity_loss_mps == pytest.approx(92.0 + 3 * 50.0 * 0.1)
+    assert d.state.peak.velocity_loss_mps == pytest.approx(92.0 + 3 * 50.0 * 0.1)

@@ -71,7 +71,7 @@ def test_onset_persistence_restarts_on_a_contrary_sample() -> None:
 def test_peak_passed_at_the_hysteresis_boundary() -> None:
     d = entered()
     d.feed([60.0, 100.0, 100.0])  # held peak 100 (1-tick persistence)
-    assert d.state.held_peak_mps2 == 100.0
+    assert d.state.peak.held_peak_mps2 == 100.0
     d.feed([90.0] * 5)  # exactly peak (1 - 0.1): not below
     assert d.state.mode == Mode.ENTRY_DETECTED
     d.feed([89.999])  # one of the two confirm ticks
