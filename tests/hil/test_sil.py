@@ -32,7 +32,15 @@ from sim.closedloop.scenario import load_scenario
 def cli_json(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, Any]:
     code = main(list(argv))
     out = capsys.readouterr().out
-    return code, json.loads(out) if out.strip().startswith("{") else out
+    return code, strict_json(out) if out.strip().startswith("{") else out
+
+
+def strict_json(text: str) -> Any:
+    """RFC 8259 JSON: NaN and Infinity (which json.loads accepts) fail the test."""
+    def refuse(constant: str) -> Any:
+        raise AssertionError(f"--json printed {constant}, which is not JSON")
+
+    return json.loads(text, parse_constant=refuse)
 
 
 @pytest.mark.parametrize("scenario", ["nominal", "F2", "F6", "F11", "F12"])

@@ -1,0 +1,59 @@
+"""The CLI contract (chute.contract): strict JSON everywhere, progress through the
+runner's hook, one set of exit codes, and every command group behind add_parsers."""
+
+from __future__ import annotations
+
+import io
+import json
+import math
+
+import numpy as np
+import pytest
+
+from chute import cli, contract, gas_cli, hil_cli
+
+
+def test_print_json_is_strict_json_with_nan_and_inf_as_null(capsys) -> None:
+    contract.print_json({"a": math.nan, "b": [1.0, math.inf, -math.inf],
+                         "c": np.float64("nan"), "d": np.array([1.5, np.nan]),
+                         "e": (np.int64(3), True, None, "x")})
+    text = capsys.readouterr().out
+    # json.loads accepts NaN by default; a strict parser must accept it too
+    assert json.loads(text, parse_constant=lambda c: pytest.fail(f"non-JSON constant {c}")) \
+        == {"a": None, "b": [1.0, None, None], "c": None, "d": [1.5, None],
+            "e": [3, True, None, "x"]}
+
+
+def test_progress_on_a_pipe_prints_plain_lines_at_its_interval_and_at_the_end(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    err = io.StringIO()
+    monkeypatch.setattr("sys.stderr", err)
+    p = contract.Progress(interval_s=3600.0)
+    p(0, 10, False)
+    p(5, 10, False)  # within the interval: nothing
+    p(10, 10, True)
+    lines = err.getvalue().splitlines()
+    assert len(lines) == 2 and lines[0].startswith("campaign: 0/10 runs")
+    assert lines[1].startswith("campaign: 10/10 runs")
+
+
+def test_progress_on_a_terminal_is_a_tqdm_bar(monkeypatch: pytest.MonkeyPatch) -> None:
+    class Tty(io.StringIO):
+        def isatty(self) -> bool:
+            return True
+
+    err = Tty()
+    monkeypatch.setattr("sys.stderr", err)
+    p = contract.Progress()
+    p(0, 4, False)
+    p(4, 4, True)
+    assert p.bar is not None and p.bar.n == 4 and "4/4" in err.getvalue()
+
+
+def test_every_command_group_adds_its_parsers_and_shares_the_exit_codes() -> None:
+    for group in (cli, gas_cli, hil_cli):
+        assert callable(group.add_parsers)
+    assert (contract.EXIT_OK, contract.EXIT_FAILED, contract.EXIT_USAGE) == (0, 1, 2)
+    assert cli.EXIT_USAGE is contract.EXIT_USAGE and hil_cli.EXIT_FAILED is contract.EXIT_FAILED
+    names = set(cli.build_parser()._subparsers._group_actions[0].choices)
+    assert {"run", "campaign", "sil", "simulate", "replay", "cone", "mhd", "fsw"} <= names
