@@ -304,8 +304,12 @@ def configs_dir(kind: str = "") -> Path:
     if env:
         root = Path(env)
     else:
-        checkout = Path(__file__).resolve().parents[1] / "configs"
-        root = checkout if checkout.is_dir() else installed_configs()
+        # a checkout: configs/ beside the project file (site-packages/configs, which
+        # another distribution could install, is not ours)
+        top = Path(__file__).resolve().parents[1]
+        checkout = top / "configs"
+        ours = checkout.is_dir() and (top / "pyproject.toml").is_file()
+        root = checkout if ours else installed_configs()
     return root / kind if kind else root
 
 

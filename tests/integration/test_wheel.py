@@ -16,10 +16,36 @@ import pytest
 REPO = Path(__file__).resolve().parents[2]
 
 
+def clean_tree(dest: Path) -> Path:
+    """A copy of the sources without build leftovers (a stale *.egg-info/SOURCES.txt would
+    put files in the wheel that the packaging rules alone would leave out)."""
+    import shutil
+
+    ignore = shutil.ignore_patterns(".git", ".venv", "*.egg-info", "build", "dist", "out",
+                                    "__pycache__", ".pytest_cache", ".ruff_cache",
+                                    ".hypothesis")
+    return Path(shutil.copytree(REPO, dest / "src", ignore=ignore))
+
+
 def sh(args: list[str], cwd: Path, env: dict[str, str], timeout: float = 900) -> str:
     r = subprocess.run(args, cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout)
     assert r.returncode == 0, f"{args}: exit {r.returncode}\n{r.stdout[-2000:]}\n{r.stderr[-4000:]}"
     return r.stdout
+
+
+def test_wheel_holds_every_package_module_and_every_config(tmp_path: Path) -> None:
+    import zipfile
+
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    sh([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "--no-build-isolation",
+        "-w", str(tmp_path), str(clean_tree(tmp_path))], tmp_path, env)
+    (wheel,) = tmp_path.glob("chute-*.whl")
+    names = set(zipfile.ZipFile(wheel).namelist())
+    want = {str(p.relative_to(REPO)) for d in ("chute", "flightsw", "sim", "hil")
+            for p in (REPO / d).rglob("*.py")}
+    want |= {"sim/configs/" + str(p.relative_to(REPO / "configs"))
+             for p in (REPO / "configs").rglob("*") if p.is_file()}
+    assert want - names == set()
 
 
 @pytest.mark.slow
@@ -28,7 +54,7 @@ def test_wheel_installed_in_a_fresh_venv_runs_outside_the_repository(tmp_path: P
            if k not in ("PYTHONPATH", "CHUTE_CONFIGS", "VIRTUAL_ENV")}
     dist = tmp_path / "dist"
     sh([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "--no-build-isolation",
-        "-w", str(dist), str(REPO)], tmp_path, env)
+        "-w", str(dist), str(clean_tree(tmp_path))], tmp_path, env)
     (wheel,) = dist.glob("chute-*.whl")
     venv = tmp_path / "venv"
     sh([sys.executable, "-m", "venv", str(venv)], tmp_path, env)
