@@ -4,6 +4,13 @@
     state, out        = step(state, inputs, params)        # once per sample tick
     state, response   = handle_command(state, command, params)   # ground commands
 
+``step`` runs six stages, each a pure function over its own record of the
+:class:`State`: :func:`check_channels` and :func:`select_and_vote`
+(:class:`ChannelState`), :func:`assess_quality` (:class:`QualityState`),
+:func:`run_filter` (:class:`FilterState`), :func:`track_peak`
+(:class:`PeakState`) and :func:`decide_mode` (:class:`LogicState`); every run
+of consecutive ticks is one :func:`persistence` counter.
+
 Modes (``Mode``) advance safe -> armed -> entry detected -> peak passed ->
 deploy commanded; the deploy is latched. Every transition is a row of
 :data:`TRANSITIONS` and emits exactly one :class:`EventId`. Events of a tick are
