@@ -7,7 +7,7 @@ command. Printed, each beside its target (issue 13):
 
 * the machine's own reference costs: a compiled scalar loop of libm calls
   (ns per iteration per core) and the lean script below;
-* kernel: the compiled :func:`sim.closedloop.loop.fly` over blocks of runs on all cores
+* kernel: the compiled :func:`sim.closedloop.flight.fly` over blocks of runs on all cores
   (:func:`sim.campaign.kernel.run_block`), compile excluded: runs/s and ns per
   trajectory-tick per core (target <= 100 ns);
 * the lean per-trajectory script (``benchmarks/lean_scipy.py``: solve_ivp

@@ -18,7 +18,7 @@ a log. Two clocks:
 
 Ground commands (COMMAND_LONG) are checked on arrival and applied before the
 next step, with that step's tick, and acknowledged then: the same place
-``sim.closedloop.loop.fly`` applies a scripted command.
+``sim.closedloop.flight.fly`` applies a scripted command.
 """
 
 from __future__ import annotations

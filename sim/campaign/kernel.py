@@ -1,10 +1,10 @@
-"""The campaign kernel: :func:`sim.closedloop.loop.fly`, compiled, over a block of runs.
+"""The campaign kernel: :func:`sim.closedloop.flight.fly`, compiled, over a block of runs.
 
 A block is structure-of-arrays (:class:`Block`): one float64 and one int64
 row per run (its :class:`sim.closedloop.loop.FlightSetup`, laid out by
 :class:`sim.rows.RowLayout`), and the block's packed tables, fault rows and
 commands with each run's span into them. :func:`fly_block` is plain Python
-over the same :func:`sim.closedloop.loop.fly` that ``chute run`` flies; it builds each
+over the same :func:`sim.closedloop.flight.fly` that ``chute run`` flies; it builds each
 run's setup from its rows inside the compiled loop. :func:`compiled_block`
 compiles it with numba, with ``parallel=True`` (runs spread over all threads
 with ``numba.prange``) or serial (one block per Dask worker thread: numba's

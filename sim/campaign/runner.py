@@ -1,7 +1,7 @@
 """Run a campaign: chunks through the compiled kernel, locally or on Dask, resumable.
 
 Run i's row depends only on (campaign, root seed, i): its inputs come from
-:func:`sim.campaign.spec.run_inputs`, its flight from :func:`sim.closedloop.loop.fly`
+:func:`sim.campaign.spec.run_inputs`, its flight from :func:`sim.closedloop.flight.fly`
 (compiled), its outcome fields from :func:`sim.closedloop.flight.result_from_outcome`
 (the same function ``chute run`` reports through). Chunks are independent, so
 chunk size, thread count and cluster placement cannot change a row.

@@ -9,8 +9,9 @@
                       drag the deploy command has produced by then (inflation delay,
                       then a linear fill), so the chute acts from tick k+1
 
-The loop itself is :func:`sim.closedloop.loop.fly` (one source for single runs and the
-campaign kernel); this module prepares its inputs from a scenario and turns
+The loop is :func:`sim.closedloop.loop.closed_loop`; :func:`fly` here is it with the
+3-DOF plant and the on-board trigger (one source for single runs and the campaign
+kernel). This module prepares its inputs from a scenario and turns
 its outcome into a :class:`RunResult`. The deploy conditions are the true
 state at the tick the command is issued.
 A run continues after the deploy to a stop condition (``stop_after_deploy_s``,
@@ -170,7 +171,7 @@ class RunResult:
 
 
 def prepare(scenario: Scenario, ref: ReferencePeak | None = None) -> PreparedFlight:
-    """Everything :func:`sim.closedloop.loop.fly` needs for a scenario (the reference peak is
+    """Everything :func:`fly` needs for a scenario (the reference peak is
     computed here if the scenario needs it and none is given)."""
     if ref is None and needs_reference(scenario):
         ref = reference_peak(scenario)
@@ -233,7 +234,7 @@ def _heating_reference() -> HeatingReference:
 
 
 def compiled_fly() -> Callable[..., FlightOutcome]:
-    """:func:`sim.closedloop.loop.fly` compiled with numba (once per process)."""
+    """:func:`fly` compiled with numba (once per process)."""
     return compile_function(fly)
 
 
