@@ -497,7 +497,7 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
     if plots is not None and plots.exists() and not plots.is_dir():
         problems.append(f"--plots {plots}: exists and is not a directory")
     try:
-        spec = load_campaign(args.target, runs=args.runs, seed=args.seed)
+        spec = load_campaign(args.target, runs=args.runs, seed=args.seed, fsw=args.fsw)
     except ConfigError as exc:
         problems.extend(exc.problems)
         spec = None
@@ -683,6 +683,9 @@ def add_parsers(sub: Any) -> None:
                     help="with `summary`: the campaign's output directory")
     cp.add_argument("--runs", type=int, help="number of runs (overrides the file)")
     cp.add_argument("--seed", type=int, help="root seed (overrides the file)")
+    cp.add_argument("--fsw", metavar="FILE", help="fly this flight-software parameter file "
+                    "(configs/fsw format, or a name there) instead of the baseline scenario's; "
+                    "the manifest and summary record it and its hash")
     wg = cp.add_mutually_exclusive_group()
     wg.add_argument("--workers", type=int, help="local threads (default: all cores)")
     wg.add_argument("--scheduler", metavar="URL", help="Dask scheduler, tcp://HOST:PORT")

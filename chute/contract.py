@@ -129,6 +129,8 @@ def add_scenario_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--fault", help="add the faults of a scenario id (e.g. F2; see "
                    "`chute scenario list`)")
     p.add_argument("--seed", type=int)
+    p.add_argument("--fsw", metavar="FILE", help="fly this flight-software parameter file "
+                   "(configs/fsw format, or a name there) instead of the scenario's")
 
 
 def scenario_from_args(args: argparse.Namespace, problems: list[str]) -> Any:
@@ -149,7 +151,7 @@ def scenario_from_args(args: argparse.Namespace, problems: list[str]) -> Any:
             problems.extend(exc.problems)
     scenario = None
     try:
-        scenario = load_scenario(args.scenario or "nominal", extra_faults=extra)
+        scenario = load_scenario(args.scenario or "nominal", extra_faults=extra, fsw=args.fsw)
         if args.atmosphere or args.entry_angle_deg is not None or (
                 args.entry_velocity_mps is not None):
             scenario = scenario.with_entry(args.atmosphere, args.entry_angle_deg,

@@ -43,6 +43,15 @@ def load_fsw_values(name_or_path: str | Path) -> dict[str, Any]:
     return raw
 
 
+def fsw_hash(values: dict[str, Any]) -> str:
+    """sha256 (hex) of a parameter set's values, key-sorted JSON: what a campaign's
+    manifest records, so results name the exact parameters they flew."""
+    import hashlib
+    import json
+
+    return hashlib.sha256(json.dumps(values, sort_keys=True).encode()).hexdigest()
+
+
 def check_fsw_values(values: dict[str, Any], context: str) -> Params:
     """Validate parameter values; :class:`ConfigError` names every problem."""
     try:

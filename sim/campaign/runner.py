@@ -26,6 +26,7 @@ from sim.closedloop.flight import RunResult, prepare, qualification_verdicts
 from sim.closedloop.loop import END_REASONS, HISTORY_COLUMNS
 from sim.closedloop.scenario import Scenario
 from sim.config import ConfigError
+from sim.fsw_config import fsw_hash
 
 
 def result_columns(runs: np.ndarray, inputs: dict[str, list[Any]], outcomes: np.ndarray,
@@ -288,6 +289,7 @@ def run_campaign(spec: CampaignSpec, out: Path, workers: int | None = None,
         "config": spec.document, "code_version": code_version(), "start_time": started,
         "end_time": None, "status": "running", "keep_history": keep_history,
         "seed_streams": "Philox4x32-10, key = root seed; counter = (tick, stream, run index)",
+        "fsw": spec.baseline.fsw_name, "fsw_hash": fsw_hash(spec.baseline.fsw_values),
     }
     store.write_manifest(manifest)
     chunks = [(s, min(s + spec.chunk_size, spec.runs))
@@ -361,6 +363,7 @@ def run_campaign(spec: CampaignSpec, out: Path, workers: int | None = None,
     computed = sum(b - a for a, b in todo)
     summary.update({
         "campaign": spec.name, "root_seed": spec.seed, "config_hash": chash,
+        "fsw": spec.baseline.fsw_name, "fsw_hash": fsw_hash(spec.baseline.fsw_values),
         "runs_computed": computed,
         "runs_per_second": computed / kernel_s if kernel_s > 0 else None,
         "compile_seconds": compile_s, "compile_cache": cache_state, "kernel_seconds": kernel_s,

@@ -298,7 +298,7 @@ def _draw(d: Dispersion, seed: int, run: int, channel: int) -> Any:
 
 
 def load_campaign(name_or_path: str | Path, runs: int | None = None,
-                  seed: int | None = None) -> CampaignSpec:
+                  seed: int | None = None, fsw: str | Path | None = None) -> CampaignSpec:
     """Read and validate a campaign file (every problem reported at once).
 
     Parameters
@@ -307,6 +307,10 @@ def load_campaign(name_or_path: str | Path, runs: int | None = None,
         File, or name in ``configs/campaigns/``.
     runs, seed : int, optional
         Command-line overrides of ``runs`` and ``seed``.
+    fsw : str or Path, optional
+        A flight-software parameter file or name flown instead of the baseline
+        scenario's (``--fsw``). Its values, resolved, are part of the campaign's
+        document and so of its hash, whichever way they were given.
 
     Raises
     ------
@@ -396,6 +400,8 @@ def load_campaign(name_or_path: str | Path, runs: int | None = None,
             scen_table = read_scenario_table(scen_name)
             merged = dict(scen_table)
             merged["run"] = {**scen_table.get("run", {}), **run_over}
+            if fsw is not None:
+                merged["fsw"] = str(fsw)
             baseline = scenario_from_table(merged, Path(scen_name).stem, scen_name)
         except ConfigError as exc:
             problems.extend(f"scenario {scen_name}: {p}" for p in exc.problems)
@@ -406,8 +412,11 @@ def load_campaign(name_or_path: str | Path, runs: int | None = None,
     assert baseline is not None and isinstance(n_runs, int) and isinstance(root, int)
     if axes and "runs" not in raw and runs is None:
         n_runs = math.prod(len(a.values) for a in axes) * repeats
+    # the parameter values themselves, not only the file's name: an edited parameter
+    # file is another campaign
     document = {"campaign": raw, "scenario": scen_table, "runs": n_runs, "seed": root,
-                "chunk_size": chunk}
+                "chunk_size": chunk,
+                "fsw": {"source": baseline.fsw_name, "values": baseline.fsw_values}}
     return CampaignSpec(
         name=path.stem, path=str(path), description=str(raw.get("description", "")),
         scenario_name=scen_name, baseline=baseline, runs=n_runs, seed=root, chunk_size=chunk,

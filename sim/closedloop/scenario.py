@@ -273,8 +273,8 @@ def read_scenario_table(name_or_path: str | Path, _seen: tuple[str, ...] = ()) -
     return raw
 
 
-def load_scenario(name_or_path: str | Path, extra_faults: list[dict[str, Any]] | None = None
-                  ) -> Scenario:
+def load_scenario(name_or_path: str | Path, extra_faults: list[dict[str, Any]] | None = None,
+                  fsw: str | Path | None = None) -> Scenario:
     """Load and validate a scenario.
 
     Parameters
@@ -283,6 +283,9 @@ def load_scenario(name_or_path: str | Path, extra_faults: list[dict[str, Any]] |
         Registry name (``configs/scenarios/NAME.toml``) or a TOML path.
     extra_faults : list of dict, optional
         Fault tables appended to the scenario's own (``chute run --fault``).
+    fsw : str or Path, optional
+        A flight-software parameter file (``configs/fsw`` format) or name flown
+        instead of the scenario's own ``fsw`` (``--fsw``).
 
     Raises
     ------
@@ -295,6 +298,8 @@ def load_scenario(name_or_path: str | Path, extra_faults: list[dict[str, Any]] |
     if extra_faults:
         raw = dict(raw)
         raw["faults"] = list(raw.get("faults", [])) + list(extra_faults)
+    if fsw is not None:
+        raw = {**raw, "fsw": str(fsw)}
     return scenario_from_table(raw, path.stem, f"scenario '{path.stem}' ({path})")
 
 
