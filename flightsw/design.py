@@ -85,7 +85,11 @@ def design_deploy_ratio(max_deploy_velocity_mps: float, entry_velocity_mps: floa
         Fractional uncertainty u of V_E (0.02 = +-2%).
     aoa_bias : float
         Largest fractional low reading at deploy from angle-of-attack
-        oscillation (the note: 0.02 at 20 deg).
+        oscillation (the note: 0.02 at 20 deg). A margin, so never negative:
+        a body that reads high deploys later (slower), inside the bound
+        already; the flight parameter ``aoa_bias`` may be negative to correct
+        a known high reading, but then the bound holds only if the reading is
+        as high as assumed.
 
     Returns
     -------
@@ -112,7 +116,8 @@ def design_deploy_ratio(max_deploy_velocity_mps: float, entry_velocity_mps: floa
     if not (0.0 <= u < 0.5):
         problems.append(f"entry_velocity_uncertainty = {u!r} must lie in [0, 0.5)")
     if not (0.0 <= b < 0.5):
-        problems.append(f"aoa_bias = {b!r} must lie in [0, 0.5)")
+        problems.append(f"aoa_bias = {b!r} must lie in [0, 0.5) (a margin for a low reading; "
+                        "a body that reads high needs none here)")
     if problems:
         raise ValueError("; ".join(problems))
     x = v_max / ((1.0 + u) * v_e)

@@ -129,9 +129,12 @@ PARAMETERS: tuple[Parameter, ...] = (
     _P(19, "FSW_RATIO", "deploy_ratio", "1", 0.0, 1.0, 0.12,
        "a/a_max at which to deploy, after the peak", "second note Eq 7 (12%)",
        open_minimum=True, open_maximum=True),
-    _P(20, "FSW_AOA_BIAS", "aoa_bias", "1", 0.0, 0.5, 0.02,
+    _P(20, "FSW_AOA_BIAS", "aoa_bias", "1", -0.5, 0.5, 0.02,
        "ratio bias for a body axis oscillating in angle of attack: deploy at "
-       "ratio * (1 - aoa_bias) * peak", "second note (20 deg reads ~2% low)"),
+       "ratio * (1 - aoa_bias) * peak; positive where the reading after the peak is low "
+       "(a slender body), negative where it is high (a blunt capsule whose axial "
+       "accelerometer reads the axial force; docs/validation.md's 6-DOF study)",
+       "second note (20 deg reads ~2% low); the default is the note's slender body"),
     _P(21, "FSW_VOTE_M", "deploy_vote_m", "1", 1, VOTE_MAX, 3,
        "deploy when M of the last N filtered samples are at or below the threshold",
        "FAULTS F6", kind="int"),
@@ -356,8 +359,12 @@ def _cross_check(v: dict[str, object], problems: list[str]) -> None:
             f"'peak_velocity_loss_min_fraction' = {f['peak_velocity_loss_min_fraction']:g} must "
             f"be below 'peak_velocity_loss_max_fraction' = "
             f"{f['peak_velocity_loss_max_fraction']:g}")
-    if f["aoa_bias"] >= 1.0:
-        problems.append("'aoa_bias' must be below 1")
+    factor = f["deploy_ratio"] * (1.0 - f["aoa_bias"])
+    if not factor < 1.0:
+        problems.append(
+            f"'deploy_ratio' * (1 - 'aoa_bias') = {f['deploy_ratio']:g} * (1 - "
+            f"{f['aoa_bias']:g}) = {factor:g} must be below 1 (the deploy threshold is that "
+            "fraction of the held peak)")
 
 
 def set_parameter(values: Mapping[str, object], name: str, value: object,

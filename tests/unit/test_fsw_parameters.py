@@ -79,3 +79,12 @@ def test_design_recovers_12_percent_and_bounds_the_velocity() -> None:
     assert d.deploy_velocity_min_mps < d.deploy_velocity_nominal_mps < v12
     with pytest.raises(ValueError, match="no post-peak root"):
         design_deploy_ratio(0.7 * ve, ve)
+
+
+def test_design_bias_is_a_margin_and_never_negative() -> None:
+    # a negative bias raises the threshold: read unbiased, the deploy would come faster
+    # than V_max, so the bound-keeping design refuses it (the flight parameter takes it)
+    ve = 7620.0
+    v12 = velocity_ratios(0.12).post_peak * ve
+    with pytest.raises(ValueError, match="needs none here"):
+        design_deploy_ratio(v12, ve, aoa_bias=-0.05)

@@ -110,6 +110,24 @@ def test_aoa_bias_lowers_the_threshold() -> None:
     assert d.state.mode == Mode.DEPLOY_COMMANDED
 
 
+def test_a_negative_aoa_bias_raises_the_threshold() -> None:
+    d = peaked(aoa_bias=-0.1)  # a body that reads high: threshold 0.5 * 1.1 * 100 = 55
+    d.feed([55.001] * 5)
+    assert d.state.mode == Mode.PEAK_PASSED
+    d.feed([55.0, 55.0])
+    assert d.state.mode == Mode.DEPLOY_COMMANDED
+
+
+def test_the_threshold_factor_must_stay_below_one() -> None:
+    from flightsw import ParameterError, build_params
+
+    build_params({"deploy_ratio": 0.6, "aoa_bias": -0.5})  # 0.9: allowed
+    with pytest.raises(ParameterError, match=r"'deploy_ratio' \* \(1 - 'aoa_bias'\) = 0.8 "):
+        build_params({"deploy_ratio": 0.8, "aoa_bias": -0.25})
+    with pytest.raises(ParameterError, match=r"aoa_bias.*out of range"):
+        build_params({"aoa_bias": -0.6})
+
+
 @pytest.mark.parametrize("after_peak", [False, True])
 def test_backup_timer_from_entry_detection(after_peak: bool) -> None:
     d = peaked(backup_delay_s=2.0) if after_peak else entered(backup_delay_s=2.0)
