@@ -51,9 +51,19 @@ def test_progress_on_a_terminal_is_a_tqdm_bar(monkeypatch: pytest.MonkeyPatch) -
 
 
 def test_every_command_group_adds_its_parsers_and_shares_the_exit_codes() -> None:
+    import ast
+    import inspect
+
+    assert (contract.EXIT_OK, contract.EXIT_FAILED, contract.EXIT_USAGE) == (0, 1, 2)
     for group in (cli, gas_cli, hil_cli):
         assert callable(group.add_parsers)
-    assert (contract.EXIT_OK, contract.EXIT_FAILED, contract.EXIT_USAGE) == (0, 1, 2)
-    assert cli.EXIT_USAGE is contract.EXIT_USAGE and hil_cli.EXIT_FAILED is contract.EXIT_FAILED
+        tree = ast.parse(inspect.getsource(group))
+        # exit codes and JSON printing live in chute.contract alone
+        own = {t.id for n in ast.walk(tree) if isinstance(n, ast.Assign)
+               for t in n.targets if isinstance(t, ast.Name)}
+        assert not {n for n in own if n.startswith("EXIT_")}, group.__name__
+        dumps = [n for n in ast.walk(tree) if isinstance(n, ast.Attribute)
+                 and n.attr == "dumps" and isinstance(n.value, ast.Name) and n.value.id == "json"]
+        assert not dumps, f"{group.__name__} prints JSON itself"
     names = set(cli.build_parser()._subparsers._group_actions[0].choices)
     assert {"run", "campaign", "sil", "simulate", "replay", "cone", "mhd", "fsw"} <= names
