@@ -285,8 +285,8 @@ def build_params(values: Mapping[str, object] | None = None) -> Params:
         got = _check_value(p, values.get(p.name, p.default), problems)
         if got is not None:
             v[p.name] = got
-    if len(v) == len(PARAMETERS):
-        _cross_check(v, problems)
+    # every cross-check whose parameters are individually valid runs, whatever else failed
+    _cross_check(v, problems)
     if problems:
         raise ParameterError(problems)
     rate = float(v["sample_rate_hz"])  # type: ignore[arg-type]
@@ -332,39 +332,51 @@ def build_params(values: Mapping[str, object] | None = None) -> Params:
 
 
 def _cross_check(v: dict[str, object], problems: list[str]) -> None:
+    """The checks between parameters; each runs when all its parameters are in ``v``
+    (individually valid), so a bad key elsewhere never hides one."""
     f = {k: (float(x) if not isinstance(x, str) else 0.0) for k, x in v.items()}
-    rate = f["sample_rate_hz"]
-    if not f["valid_min_mps2"] < f["onset_threshold_mps2"] < f["valid_max_mps2"]:
+
+    def have(*names: str) -> bool:
+        return all(n in f for n in names)
+
+    if have("valid_min_mps2", "onset_threshold_mps2", "valid_max_mps2") and not (
+            f["valid_min_mps2"] < f["onset_threshold_mps2"] < f["valid_max_mps2"]):
         problems.append(
             f"'onset_threshold_mps2' = {f['onset_threshold_mps2']:g} m/s^2 must lie inside the "
             f"valid range ({f['valid_min_mps2']:g}, {f['valid_max_mps2']:g}) m/s^2")
-    if not f["onset_threshold_mps2"] < f["min_peak_mps2"]:
+    if have("onset_threshold_mps2", "min_peak_mps2") and not (
+            f["onset_threshold_mps2"] < f["min_peak_mps2"]):
         problems.append(
             f"'min_peak_mps2' = {f['min_peak_mps2']:g} m/s^2 must exceed 'onset_threshold_mps2' "
             f"= {f['onset_threshold_mps2']:g} m/s^2")
-    if f["deploy_vote_m"] > f["deploy_vote_n"]:
+    if have("deploy_vote_m", "deploy_vote_n") and f["deploy_vote_m"] > f["deploy_vote_n"]:
         problems.append(f"'deploy_vote_m' = {f['deploy_vote_m']:g} must not exceed "
                         f"'deploy_vote_n' = {f['deploy_vote_n']:g}")
-    pers = _ticks(f["peak_persistence_s"], rate)
-    if pers > PERSISTENCE_MAX:
-        problems.append(
-            f"'peak_persistence_s' = {f['peak_persistence_s']:g} s is {pers} ticks at "
-            f"{rate:g} Hz; at most {PERSISTENCE_MAX} ticks ({PERSISTENCE_MAX / rate:g} s)")
-    if not f["peak_window_min_s"] < f["peak_window_max_s"]:
+    if have("peak_persistence_s", "sample_rate_hz"):
+        rate = f["sample_rate_hz"]
+        pers = _ticks(f["peak_persistence_s"], rate)
+        if pers > PERSISTENCE_MAX:
+            problems.append(
+                f"'peak_persistence_s' = {f['peak_persistence_s']:g} s is {pers} ticks at "
+                f"{rate:g} Hz; at most {PERSISTENCE_MAX} ticks ({PERSISTENCE_MAX / rate:g} s)")
+    if have("peak_window_min_s", "peak_window_max_s") and not (
+            f["peak_window_min_s"] < f["peak_window_max_s"]):
         problems.append(
             f"'peak_window_min_s' = {f['peak_window_min_s']:g} s must be below "
             f"'peak_window_max_s' = {f['peak_window_max_s']:g} s")
-    if not f["peak_velocity_loss_min_fraction"] < f["peak_velocity_loss_max_fraction"]:
+    if have("peak_velocity_loss_min_fraction", "peak_velocity_loss_max_fraction") and not (
+            f["peak_velocity_loss_min_fraction"] < f["peak_velocity_loss_max_fraction"]):
         problems.append(
             f"'peak_velocity_loss_min_fraction' = {f['peak_velocity_loss_min_fraction']:g} must "
             f"be below 'peak_velocity_loss_max_fraction' = "
             f"{f['peak_velocity_loss_max_fraction']:g}")
-    factor = f["deploy_ratio"] * (1.0 - f["aoa_bias"])
-    if not factor < 1.0:
-        problems.append(
-            f"'deploy_ratio' * (1 - 'aoa_bias') = {f['deploy_ratio']:g} * (1 - "
-            f"{f['aoa_bias']:g}) = {factor:g} must be below 1 (the deploy threshold is that "
-            "fraction of the held peak)")
+    if have("deploy_ratio", "aoa_bias"):
+        factor = f["deploy_ratio"] * (1.0 - f["aoa_bias"])
+        if not factor < 1.0:
+            problems.append(
+                f"'deploy_ratio' * (1 - 'aoa_bias') = {f['deploy_ratio']:g} * (1 - "
+                f"{f['aoa_bias']:g}) = {factor:g} must be below 1 (the deploy threshold is that "
+                "fraction of the held peak)")
 
 
 def set_parameter(values: Mapping[str, object], name: str, value: object,

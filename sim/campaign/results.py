@@ -36,7 +36,8 @@ PERCENTILES = (0.135, 1.0, 5.0, 50.0, 95.0, 99.0, 99.865)
 #: Deploy quantities summarised and plotted.
 DEPLOY_QUANTITIES = ("deploy_velocity_mps", "deploy_altitude_m", "deploy_mach",
                      "deploy_dynamic_pressure_pa", "deploy_heating_ratio")
-SCHEMA_VERSION = 1
+#: 2: the ``verdict_min_dynamic_pressure`` column (a canopy's inflation floor).
+SCHEMA_VERSION = 2
 
 
 class CampaignIOError(OutputWriteError):
@@ -95,10 +96,15 @@ class ResultStore:
         if not self.manifest_path.exists():
             return None
         try:
-            return json.loads(self.manifest_path.read_text())
-        except (OSError, json.JSONDecodeError) as exc:
+            manifest = json.loads(self.manifest_path.read_text())
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
             raise CampaignIOError(f"{self.manifest_path}: unreadable manifest ({exc}); "
                                   "move the directory aside") from None
+        if not isinstance(manifest, dict):
+            raise CampaignIOError(f"{self.manifest_path}: malformed manifest (a JSON "
+                                  f"{type(manifest).__name__}, not an object); move the "
+                                  "directory aside")
+        return manifest
 
     def open(self, config_hash: str, resume: bool) -> dict[str, Any] | None:
         """Check the directory may take this campaign; returns the old manifest if resuming.
@@ -122,6 +128,11 @@ class ResultStore:
                 f"--out {self.root}: holds results of another campaign (config hash "
                 f"{str(old.get('config_hash'))[:12]}..., this one {config_hash[:12]}...); "
                 "choose another directory")
+        if old.get("schema_version") != SCHEMA_VERSION:
+            raise CampaignIOError(
+                f"--out {self.root}: holds results of schema {old.get('schema_version')!r}; "
+                f"this version writes schema {SCHEMA_VERSION} (other columns), so they cannot "
+                "be resumed; choose another directory")
         if not resume:
             raise CampaignIOError(f"--out {self.root}: already holds this campaign's results "
                                   f"(status {old.get('status')}); pass --resume to complete "
@@ -129,9 +140,55 @@ class ResultStore:
         return old
 
     def write_manifest(self, manifest: dict[str, Any]) -> None:
-        """Write the manifest atomically."""
-        self.root.mkdir(parents=True, exist_ok=True)
+        """Write the manifest atomically (the directory is created first)."""
+        try:
+            self.root.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise CampaignIOError(f"--out {self.root}: cannot create the directory: "
+                                  f"{exc.strerror or exc}") from None
         write_json(self.manifest_path, manifest)
+
+    def verified_results(self) -> dict[str, Any]:
+        """The manifest of a complete campaign whose ``results.parquet`` matches its sha256.
+
+        Raises
+        ------
+        CampaignIOError
+            No manifest, a manifest that is not a complete campaign's, a missing
+            results file, or one whose bytes differ from the recorded digest
+            (the message names the file).
+        """
+        manifest = self.read_manifest()
+        if manifest is None:
+            raise CampaignIOError(f"{self.root}: no campaign manifest (manifest.json); run "
+                                  "the campaign first")
+        problems = []
+        if manifest.get("status") != "complete":
+            problems.append(f"status is {manifest.get('status')!r}, not 'complete' (finish it "
+                            "with --resume)")
+        digest = manifest.get("results_sha256")
+        if not (isinstance(digest, str) and len(digest) == 64):
+            problems.append("results_sha256 is missing or not a sha256 digest")
+        for key in ("campaign", "campaign_path", "root_seed", "config_hash"):
+            if key not in manifest:
+                problems.append(f"{key} is missing")
+        if problems:
+            raise CampaignIOError(f"{self.manifest_path}: not a complete campaign's manifest: "
+                                  + "; ".join(problems))
+        if not self.results_path.is_file():
+            raise CampaignIOError(f"{self.results_path}: missing; the manifest records a "
+                                  "complete campaign")
+        try:
+            got = sha256_file(self.results_path)
+        except OSError as exc:
+            raise CampaignIOError(f"{self.results_path}: unreadable ({exc.strerror or exc})"
+                                  ) from None
+        if got != digest:
+            raise CampaignIOError(
+                f"{self.results_path}: corrupt: its sha256 {got[:16]}... differs from the "
+                f"manifest's {str(digest)[:16]}...; the same campaign command with --resume "
+                "rebuilds it from its checksummed chunks")
+        return manifest
 
     # -------------------------------------------------------------- chunks
     def chunk_paths(self, start: int) -> tuple[Path, Path]:

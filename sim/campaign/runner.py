@@ -22,7 +22,12 @@ from flightsw.trigger import DeployReason, Fault, fault_names
 from sim.campaign.kernel import OUTCOME_COLUMNS, run_block
 from sim.campaign.results import SCHEMA_VERSION, CampaignIOError, ResultStore, code_version
 from sim.campaign.spec import CampaignSpec, run_inputs, run_scenario
-from sim.closedloop.flight import RunResult, prepare, qualification_verdicts
+from sim.closedloop.flight import (
+    QUALIFICATION_LIMITS,
+    RunResult,
+    prepare,
+    qualification_verdicts,
+)
 from sim.closedloop.loop import END_REASONS, HISTORY_COLUMNS
 from sim.closedloop.scenario import Scenario
 from sim.config import ConfigError
@@ -66,15 +71,14 @@ def result_columns(runs: np.ndarray, inputs: dict[str, list[Any]], outcomes: np.
         return np.where(deployed, x, np.nan)
 
     heat3, heat35 = col["deploy_heating_ratio_n3"], col["deploy_heating_ratio_n3_5"]
-    q_max = np.array([q.max_dynamic_pressure_pa if q else np.nan for q in qualifications])
-    m_max = np.array([q.max_mach if q else np.nan for q in qualifications])
-    h_max = np.array([q.max_heating_ratio if q else np.nan for q in qualifications])
+    limits = {field: np.array([getattr(q, field) if q else np.nan for q in qualifications])
+              for *_, field in QUALIFICATION_LIMITS}
     n_exp = np.array([q.heating_exponent if q else np.nan for q in qualifications])
-    alt_min = np.array([q.min_altitude_m if q else np.nan for q in qualifications])
     heat = np.where(n_exp == 3.0, heat3, np.where(n_exp == 3.5, heat35, np.nan))
     verdicts = qualification_verdicts(
-        deployed, col["deploy_dynamic_pressure_pa"], col["deploy_mach"], heat,
-        col["deploy_altitude_m"], q_max, m_max, h_max, alt_min)
+        deployed, {"dynamic_pressure_pa": col["deploy_dynamic_pressure_pa"],
+                   "mach": col["deploy_mach"], "heating": heat,
+                   "altitude_m": col["deploy_altitude_m"]}, limits)
     passed = np.logical_and.reduce([v for _, v in verdicts])
     verdict = dict(verdicts)
     end_idx = np.where(ok, col["end_reason"], 0).astype(np.int64)
@@ -120,6 +124,7 @@ def result_columns(runs: np.ndarray, inputs: dict[str, list[Any]], outcomes: np.
         "verdict_mach": verdict["mach"],
         "verdict_heating": verdict["heating"],
         "verdict_altitude": verdict["altitude_m"],
+        "verdict_min_dynamic_pressure": verdict["min_dynamic_pressure_pa"],
         "success": ok & passed,
         "failure_reason": failure.astype(str).tolist(),
         "error": list(errors),
@@ -291,7 +296,13 @@ def run_campaign(spec: CampaignSpec, out: Path, workers: int | None = None,
         "seed_streams": "Philox4x32-10, key = root seed; counter = (tick, stream, run index)",
         "fsw": spec.baseline.fsw_name, "fsw_hash": fsw_hash(spec.baseline.fsw_values),
     }
-    store.write_manifest(manifest)
+    try:
+        store.write_manifest(manifest)
+    except CampaignIOError as exc:
+        # before any run: the directory cannot take the campaign (usage, exit 2)
+        text = str(exc)
+        raise CampaignIOError(text if text.startswith("--out") else f"--out {out}: {text}"
+                              ) from None
     chunks = [(s, min(s + spec.chunk_size, spec.runs))
               for s in range(0, spec.runs, spec.chunk_size)]
     todo = [(a, b) for a, b in chunks if not store.chunk_done(a, b, chash)]

@@ -366,8 +366,53 @@ def _parse_dispersion(key: str, value: Any, problems: list[str]) -> Dispersion |
     return Dispersion(key, column, quantity, per_channel, dist, params, _stream(key))
 
 
+def truncated_normal_ppf(u: float, mean: float, std: float, low: float, high: float) -> float:
+    """The inverse CDF of a normal truncated to [low, high], sound in either tail.
+
+    Parameters
+    ----------
+    u : float
+        Probability, in [0, 1].
+    mean, std : float
+        The untruncated normal (std > 0).
+    low, high : float
+        Truncation bounds, low < high.
+
+    Returns
+    -------
+    float
+        x in [low, high] with P(X <= x | low <= X <= high) = u.
+
+    Notes
+    -----
+    The naive ``ndtri(Phi(a) + u (Phi(b) - Phi(a)))`` loses every digit when both
+    bounds lie far in the upper tail (Phi(a) and Phi(b) both round to 1, so every
+    draw lands on the far bound). Here an interval in the upper tail is reflected
+    into the lower one, where the CDF is computed in logs: with z = (x - mean)/std,
+    log Phi(z) = log Phi(b) + log(r + u (1 - r)), r = Phi(a)/Phi(b) =
+    exp(log_ndtr(a) - log_ndtr(b)), and z = ndtri_exp of that. ``log_ndtr`` is
+    accurate to z ~ -1e150 and ``ndtri_exp`` inverts it, so neither tail loses
+    precision (checked against ``scipy.stats.truncnorm.ppf`` in the tests).
+    """
+    from scipy.special import log_ndtr, ndtri_exp
+
+    if u <= 0.0 or u >= 1.0:
+        return low if u <= 0.0 else high
+    a = (low - mean) / std
+    b = (high - mean) / std
+    upper = a > 0.0  # both bounds above the mean: reflect z -> -z (and u -> 1 - u)
+    if upper:
+        a, b, u = -b, -a, 1.0 - u
+    la, lb = float(log_ndtr(a)), float(log_ndtr(b))
+    r = math.exp(la - lb)
+    z = float(ndtri_exp(lb + math.log(r + u * (1.0 - r)))) if r + u * (1.0 - r) > 0.0 else a
+    x = mean + std * (-z if upper else z)
+    # the last ulp of the inverse can step outside the interval
+    return min(max(x, low), high)
+
+
 def _draw(d: Dispersion, seed: int, run: int, channel: int) -> Any:
-    from scipy.special import ndtr, ndtri  # deferred: scipy import is slow
+    from scipy.special import ndtri  # deferred: scipy import is slow
 
     p = d.params
     if d.distribution == "fixed":
@@ -381,11 +426,7 @@ def _draw(d: Dispersion, seed: int, run: int, channel: int) -> Any:
     if d.distribution == "normal":
         return p["mean"] + p["std"] * float(ndtri(u))
     if d.distribution == "truncated_normal":
-        a = float(ndtr((p["low"] - p["mean"]) / p["std"]))
-        b = float(ndtr((p["high"] - p["mean"]) / p["std"]))
-        x = p["mean"] + p["std"] * float(ndtri(a + u * (b - a)))
-        # the inverse CDF can round a hair outside at extreme truncations
-        return min(max(x, p["low"]), p["high"])
+        return truncated_normal_ppf(u, p["mean"], p["std"], p["low"], p["high"])
     acc = 0.0
     for v, w in zip(p["values"], p["weights"], strict=True):
         acc += w
@@ -515,10 +556,74 @@ def load_campaign(name_or_path: str | Path, runs: int | None = None,
     document = {"campaign": raw, "scenario": scen_table, "runs": n_runs, "seed": root,
                 "chunk_size": chunk,
                 "fsw": {"source": baseline.fsw_name, "values": baseline.fsw_values}}
-    return CampaignSpec(
+    spec = CampaignSpec(
         name=path.stem, path=str(path), description=str(raw.get("description", "")),
         scenario_name=scen_name, baseline=baseline, runs=n_runs, seed=root, chunk_size=chunk,
         dispersions=tuple(dispersions), sweep=tuple(axes), repeats=repeats, document=document)
+    _check_support(spec, problems)
+    if problems:
+        raise ConfigError(problems, str(path))
+    return spec
+
+
+#: Probabilities at which a dispersion's distribution is probed for a value the models
+#: accept (with its bounds, where it has them).
+SUPPORT_PROBES = (1e-12, 1e-6, 1e-3, 0.02, 0.1, 0.25, 0.5, 0.75, 0.9, 0.98, 1 - 1e-3,
+                  1 - 1e-6, 1 - 1e-12)
+
+
+def support_values(d: Dispersion) -> list[Any]:
+    """Values spanning a dispersion's distribution: its bounds (if any) and the
+    quantiles :data:`SUPPORT_PROBES` (every value of a fixed or choice distribution)."""
+    from scipy.special import ndtri
+
+    p = d.params
+    if d.distribution == "fixed":
+        return [p["value"]]
+    if d.distribution == "choice":
+        return list(p["values"])
+    if d.distribution == "uniform":
+        return [p["low"], p["high"], *(p["low"] + u * (p["high"] - p["low"])
+                                       for u in SUPPORT_PROBES)]
+    if d.distribution == "normal":
+        return [p["mean"] + p["std"] * float(ndtri(u)) for u in SUPPORT_PROBES]
+    if d.distribution == "truncated_normal":
+        return [p["low"], p["high"], *(truncated_normal_ppf(u, p["mean"], p["std"], p["low"],
+                                                            p["high"]) for u in SUPPORT_PROBES)]
+    return []
+
+
+def _check_support(spec: CampaignSpec, problems: list[str]) -> None:
+    """A dispersion or sweep axis none of whose values the models accept would only
+    give invalid rows: refuse it before any run. Each is probed alone, every other
+    input at the baseline's value; one accepted value is enough (a distribution
+    partly outside is allowed: those runs are recorded as ``invalid_input``)."""
+    quiet = replace(spec, dispersions=(), sweep=())
+    base = run_inputs(quiet, 0)
+    for column in fsw_columns(spec):
+        name = column[4:]
+        base[column] = spec.baseline.fsw_values.get(name, _PARAM_BY_NAME[name].default)
+    n_ch = len(spec.baseline.imu_channels)
+    probes = [(f"[dispersions] {d.key}", d.column, d.per_channel, support_values(d))
+              for d in spec.dispersions if d.distribution != "gaussian_process"]
+    probes += [(f"[sweep] {a.key}", a.column, False, list(a.values)) for a in spec.sweep]
+    for where, column, per_channel, values in probes:
+        refusal = ""
+        for v in values:
+            inputs = dict(base)
+            for c in (f"{column}_ch{c}" for c in range(n_ch)) if per_channel else (column,):
+                inputs[c] = v
+            try:
+                run_scenario(spec, 0, inputs)
+                break
+            except (ConfigError, ValueError) as exc:
+                refusal = refusal or str(exc)
+        else:
+            if values:
+                shown = [v for v in values if not isinstance(v, str)]
+                span = (f" ({min(shown):.6g} to {max(shown):.6g})" if shown else "")
+                problems.append(f"{where}: lies wholly outside what the models accept: every "
+                                f"value probed across it{span} is refused, e.g. {refusal}")
 
 
 def _with_reference_altitude(d: Dispersion, base: Scenario, problems: list[str]

@@ -325,9 +325,9 @@ def result_from_outcome(scenario: Scenario, out: FlightOutcome, log: np.ndarray 
         values = {"dynamic_pressure_pa": out.deploy_dynamic_pressure_pa,
                   "mach": out.deploy_mach, "heating": heat[f"n{q.heating_exponent:g}"],
                   "altitude_m": out.deploy_altitude_m}
-        for name, op, limit_field in QUALIFICATION_LIMITS:
+        for name, value_name, op, limit_field in QUALIFICATION_LIMITS:
             limit = getattr(q, limit_field)
-            value = values[name]
+            value = values[value_name]
             verdicts.append({"name": f"heating_ratio_n{q.heating_exponent:g}"
                              if name == "heating" else name, "limit": limit, "op": op,
                              "value": value, "passed": bool(within(op, value, limit))})
@@ -362,12 +362,15 @@ def result_from_outcome(scenario: Scenario, out: FlightOutcome, log: np.ndarray 
     )
 
 
-#: The qualification box's verdicts after "deployed": (verdict, op, Qualification field).
+#: The qualification box's verdicts after "deployed": (verdict, deploy value it tests,
+#: op, Qualification field). The last is the floor a canopy inflates in: without it a
+#: deploy in vacuum (q ~ 1e-11 Pa) would pass every ceiling.
 QUALIFICATION_LIMITS = (
-    ("dynamic_pressure_pa", "<=", "max_dynamic_pressure_pa"),
-    ("mach", "<=", "max_mach"),
-    ("heating", "<=", "max_heating_ratio"),
-    ("altitude_m", ">=", "min_altitude_m"),
+    ("dynamic_pressure_pa", "dynamic_pressure_pa", "<=", "max_dynamic_pressure_pa"),
+    ("mach", "mach", "<=", "max_mach"),
+    ("heating", "heating", "<=", "max_heating_ratio"),
+    ("altitude_m", "altitude_m", ">=", "min_altitude_m"),
+    ("min_dynamic_pressure_pa", "dynamic_pressure_pa", ">=", "min_dynamic_pressure_pa"),
 )
 
 
@@ -376,15 +379,15 @@ def within(op: str, value: Any, limit: Any) -> Any:
     return value <= limit if op == "<=" else value >= limit
 
 
-def qualification_verdicts(deployed: Any, dynamic_pressure_pa: Any, mach: Any, heating: Any,
-                           altitude_m: Any, *limits: Any) -> list[tuple[str, Any]]:
+def qualification_verdicts(deployed: Any, values: dict[str, Any],
+                           limits: dict[str, Any]) -> list[tuple[str, Any]]:
     """The verdicts of deploys, scalars or arrays: ("deployed", passed), then one
     (name, passed) per :data:`QUALIFICATION_LIMITS` row, each False where nothing
-    deployed. ``limits`` are the rows' limits in order."""
-    values = (dynamic_pressure_pa, mach, heating, altitude_m)
+    deployed. ``values`` maps the rows' deploy values (``dynamic_pressure_pa``, ``mach``,
+    ``heating``, ``altitude_m``) and ``limits`` their Qualification fields."""
     out = [("deployed", deployed)]
-    for (name, op, _), value, limit in zip(QUALIFICATION_LIMITS, values, limits, strict=True):
-        out.append((name, deployed & within(op, value, limit)))
+    for name, value_name, op, limit_field in QUALIFICATION_LIMITS:
+        out.append((name, deployed & within(op, values[value_name], limits[limit_field])))
     return out
 
 

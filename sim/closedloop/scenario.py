@@ -27,11 +27,18 @@ from flightsw.trigger import CommandId
 from sim.config import ConfigError, Field, configs_dir, load_toml, parse_table
 from sim.fsw_config import check_fsw_values, load_fsw_values
 from sim.physics.atmosphere import load_atmosphere
-from sim.physics.entry import EntryCase
+from sim.physics.entry import EntryCase, entry_state_problems
 from sim.physics.perturbation import DensityPerturbation
 from sim.physics.vehicle import Vehicle, load_vehicle
 from sim.sensors.imu import AOA_LAWS, FAULT_KINDS, AoaModel, ChannelModel
 from sim.units import UNIT_FAMILIES
+
+#: Default least dynamic pressure a deploy may happen in, Pa. Mission-specific: flown Mars
+#: disk-gap-band deploys were in the 250-750 Pa class (Viking, MER, MSL), so 100 Pa is
+#: well below any qualified inflation and far above the near vacuum of a deploy before
+#: entry (about 1e-11 Pa at 318 km). A mission puts its canopy's own floor in
+#: ``[qualification] min_dynamic_pressure_pa``.
+MIN_DYNAMIC_PRESSURE_PA = 100.0
 
 _TOP = [
     Field("description", "text", required=False, default=""),
@@ -113,6 +120,9 @@ _QUAL = [
           open_minimum=True, description="Eq 4 heating over the Hyperflo point"),
     Field("heating_exponent", "dimensionless", 3.0, 3.5, required=False, default=3.5),
     Field("min_altitude", "length", 0.0, 1.0e6, required=False, default=5000.0),
+    Field("min_dynamic_pressure", "pressure", 0.0, 1.0e7, required=False,
+          default=MIN_DYNAMIC_PRESSURE_PA,
+          description="the canopy cannot inflate below this (a deploy in near vacuum fails)"),
 ]
 _COMMAND = [
     Field("time", "time", 0.0, 1.0e5),
@@ -149,6 +159,8 @@ class Qualification:
     max_heating_ratio: float
     heating_exponent: float
     min_altitude_m: float
+    #: the least dynamic pressure the canopy inflates in, Pa (:data:`MIN_DYNAMIC_PRESSURE_PA`)
+    min_dynamic_pressure_pa: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -199,16 +211,24 @@ class Scenario:
 
     def with_entry(self, atmosphere: str | None = None, entry_angle_deg: float | None = None,
                    entry_velocity_mps: float | None = None) -> Scenario:
-        """A copy with another atmosphere, entry angle or entry velocity (validated)."""
+        """A copy with another atmosphere, entry angle or entry velocity (validated;
+        every problem named at once)."""
         c = self.case
+        velocity = entry_velocity_mps if entry_velocity_mps is not None else c.entry_velocity_mps
+        angle = (math.radians(entry_angle_deg) if entry_angle_deg is not None
+                 else c.entry_flight_path_angle_rad)
+        atm = c.atmosphere
+        if atmosphere:
+            try:
+                atm = load_atmosphere(atmosphere)
+            except ConfigError as exc:
+                raise ConfigError([*exc.problems, *entry_state_problems(velocity, angle)]
+                                  ) from None
         case = EntryCase(
-            atmosphere=load_atmosphere(atmosphere) if atmosphere else c.atmosphere,
+            atmosphere=atm,
             vehicle=c.vehicle,
-            entry_velocity_mps=(entry_velocity_mps if entry_velocity_mps is not None
-                                else c.entry_velocity_mps),
-            entry_flight_path_angle_rad=(math.radians(entry_angle_deg)
-                                         if entry_angle_deg is not None
-                                         else c.entry_flight_path_angle_rad),
+            entry_velocity_mps=velocity,
+            entry_flight_path_angle_rad=angle,
             entry_altitude_m=c.entry_altitude_m,
             gravity_model=c.gravity_model,
             flat_planet=c.flat_planet,
@@ -474,7 +494,7 @@ def scenario_from_table(raw: dict[str, Any], name: str, context: str) -> Scenari
                             chute["inflation_time"]),
         qualification=Qualification(qual["max_dynamic_pressure"], qual["max_mach"],
                                     qual["max_heating_ratio"], qual["heating_exponent"],
-                                    qual["min_altitude"]),
+                                    qual["min_altitude"], qual["min_dynamic_pressure"]),
         commands=tuple(sorted(commands, key=lambda c: c[0])), seed=seed, run=run_index,
         rk4_substeps=substeps, max_time_s=run["max_time"],
         stop_after_deploy_s=run["stop_after_deploy"], stop_altitude_m=run["stop_altitude"],

@@ -219,7 +219,8 @@ class PerfectGas(GasModel):
 
     def __post_init__(self) -> None:
         if not (1.0 < self.gamma <= 5.0 / 3.0 + 1e-12):
-            raise ValueError(f"gamma = {self.gamma!r} is out of range; allowed (1, 5/3]")
+            # ConfigError (a ValueError): the CLI reports it beside its other problems
+            raise ConfigError(f"gamma = {self.gamma!r} is out of range; allowed (1, 5/3]")
 
     def alpha(self, sigma: float, t: float) -> float:
         """No dissociation."""

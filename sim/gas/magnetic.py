@@ -44,11 +44,22 @@ class Profile(Enum):
 _DEGREE = {Profile.GAUSSIAN: 0, Profile.ODD: 1, Profile.EVEN: 2}
 
 
+#: The latest time the closed forms are evaluated at, units 1/A. They hold e^{+-2At},
+#: which leaves double precision past t = ln(DBL_MAX)/2 = 354.9, and the even profile's
+#: growth threshold (a root where two terms of size e^{-3At} x^2 balance) stops being
+#: resolvable in doubles past t ~ 140 at eps <= 1: 100 keeps a margin for every output.
+MAX_TIME = 100.0
+#: The largest eps the closed forms take (lambda ~ eps: the thresholds stay finite).
+MAX_EPS = 1.0e20
+
+
 def _check(eps: float, t: float | None = None) -> None:
-    if not (math.isfinite(eps) and eps > 0.0):
-        raise ValueError(f"eps = {eps!r} must be positive (eps = eta / (A delta^2))")
-    if t is not None and not (math.isfinite(t) and t >= 0.0):
-        raise ValueError(f"time t = {t!r} must be finite and >= 0 (units 1/A)")
+    if not (math.isfinite(eps) and 0.0 < eps <= MAX_EPS):
+        raise ValueError(f"eps = {eps!r} is out of range; allowed (0, {MAX_EPS:g}] "
+                         "(eps = eta / (A delta^2))")
+    if t is not None and not (math.isfinite(t) and 0.0 <= t <= MAX_TIME):
+        raise ValueError(f"time t = {t!r} is out of range; allowed [0, {MAX_TIME:g}] "
+                         "(units 1/A: past it the closed forms leave double precision)")
 
 
 def _signed(reversed_flow: bool) -> float:
@@ -170,7 +181,7 @@ def growth_threshold_x(profile: Profile, t: float, eps: float) -> float:
     hi = 1.0
     while growth_rate(profile, hi, t, eps) < 0.0:
         hi *= 2.0
-        if hi > 1e6:
+        if hi > 1e150:  # pragma: no cover - the threshold ~ sqrt(lambda) e^{At} < 1e150
             raise ValueError("no growth region found")
     lo = hi / 2.0 if hi > 1.0 else 1e-9
     while growth_rate(profile, lo, t, eps) > 0.0 and lo > 1e-9:

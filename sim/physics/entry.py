@@ -19,6 +19,22 @@ from sim.physics.dynamics import GRAVITY_MODELS, DynamicsParams, TrajectoryState
 from sim.physics.vehicle import Vehicle
 
 
+def entry_state_problems(velocity_mps: float, flight_path_angle_rad: float) -> list[str]:
+    """What is wrong with an entry velocity and flight-path angle on their own (no
+    atmosphere needed, so a caller can name them beside a bad atmosphere or vehicle)."""
+    problems: list[str] = []
+    v = velocity_mps
+    if not (math.isfinite(v) and 0.0 < v <= 2.0e4):
+        problems.append(f"entry_velocity = {v!r} m/s is out of range; allowed (0, 20000] m/s")
+    g = flight_path_angle_rad
+    if not (math.isfinite(g) and abs(g) <= math.pi / 2):
+        problems.append(
+            f"entry_flight_path_angle = {math.degrees(g) if math.isfinite(g) else g!r} deg "
+            "is out of range; allowed [-90, 90] deg"
+        )
+    return problems
+
+
 @dataclass(frozen=True)
 class EntryCase:
     """A ballistic (or lifting) entry to integrate.
@@ -50,16 +66,9 @@ class EntryCase:
     flat_planet: bool = False
 
     def __post_init__(self) -> None:
-        problems: list[str] = []
+        problems = entry_state_problems(self.entry_velocity_mps,
+                                        self.entry_flight_path_angle_rad)
         v = self.entry_velocity_mps
-        if not (math.isfinite(v) and 0.0 < v <= 2.0e4):
-            problems.append(f"entry_velocity = {v!r} m/s is out of range; allowed (0, 20000] m/s")
-        g = self.entry_flight_path_angle_rad
-        if not (math.isfinite(g) and abs(g) <= math.pi / 2):
-            problems.append(
-                f"entry_flight_path_angle = {math.degrees(g) if math.isfinite(g) else g!r} deg "
-                "is out of range; allowed [-90, 90] deg"
-            )
         h = self.entry_altitude_m
         a = self.atmosphere
         if not (math.isfinite(h) and max(0.0, a.min_altitude_m) < h <= a.max_altitude_m):

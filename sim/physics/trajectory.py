@@ -275,7 +275,9 @@ class TrajectoryEvents:
         The deploy fraction of the peak.
     peak, crossing : EventPoint
         Continuous (interpolated) events; ``crossing`` is None if the
-        trajectory ended first.
+        trajectory ended first, or left the atmosphere (a skip-out: the
+        deceleration falls while the capsule climbs away, which is no deploy
+        point).
     peak_sampled, crossing_sampled : EventPoint
         The same on the sample grid.
     sample_rate_hz : float
@@ -288,6 +290,8 @@ class TrajectoryEvents:
     peak_sampled: EventPoint
     crossing_sampled: EventPoint | None
     sample_rate_hz: float
+    #: the trajectory ended above the atmosphere (it skipped out)
+    skipped_out: bool = False
 
 
 def find_events(
@@ -372,6 +376,9 @@ def find_events(
         crossing_sampled = event_point(s * steps_per_sample * dt,
                                        trajectory.state(s * steps_per_sample), params, tables,
                                        heating, s)
+    if trajectory.end_reason == "above_atmosphere":
+        return TrajectoryEvents(ratio, peak, None, peak_sampled, None, sample_rate_hz,
+                                skipped_out=True)
     return TrajectoryEvents(ratio, peak, crossing, peak_sampled, crossing_sampled, sample_rate_hz)
 
 

@@ -135,10 +135,18 @@ def scenario_digests() -> dict[str, str]:
     return out
 
 
+#: Verdicts added after the recording (issue 16: the canopy's inflation floor): new
+#: checks of the same flight, left out of the digest so every recorded bit still counts.
+VERDICTS_ADDED_SINCE = frozenset({"min_dynamic_pressure_pa"})
+
+
 def result_digest(r) -> str:
-    """sha256 of a RunResult's JSON fields and its history arrays."""
+    """sha256 of a RunResult's JSON fields (less :data:`VERDICTS_ADDED_SINCE`) and its
+    history arrays."""
     h = hashlib.sha256()
-    h.update(json.dumps(r.as_dict(), sort_keys=True, default=repr).encode())
+    d = r.as_dict()
+    d["verdicts"] = [v for v in d["verdicts"] if v["name"] not in VERDICTS_ADDED_SINCE]
+    h.update(json.dumps(d, sort_keys=True, default=repr).encode())
     for key in sorted(r.history or {}):
         h.update(key.encode())
         h.update(np.ascontiguousarray(r.history[key]).tobytes())
