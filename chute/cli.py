@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import shlex
 import sys
 from pathlib import Path
 from typing import Any
@@ -29,6 +30,7 @@ from chute.contract import (
     print_json,
     print_run,
     scenario_from_args,
+    writable_dir_problem,
 )
 from chute.hil_cli import add_fsw_process_args
 from sim.config import ConfigError
@@ -187,9 +189,15 @@ def _cmd_atmosphere(args: argparse.Namespace) -> int:
 # ------------------------------------------------------------- trajectory
 
 
+#: The most RK4 steps ``chute trajectory`` may be asked for (--max-time-s / --dt-s): at
+#: about 20 us and 130 bytes a step, interpreted, the bound keeps one command under a
+#: minute and a third of a gigabyte.
+TRAJECTORY_MAX_STEPS = 2_000_000
+
+
 def _cmd_trajectory(args: argparse.Namespace) -> int:
     from sim.physics.atmosphere import load_atmosphere
-    from sim.physics.entry import EntryCase
+    from sim.physics.entry import EntryCase, entry_state_problems
     from sim.physics.heating import hyperflo_reference
     from sim.physics.trajectory import find_events, integrate_fixed
     from sim.physics.vehicle import constant_cd_vehicle, load_vehicle
@@ -219,6 +227,11 @@ def _cmd_trajectory(args: argparse.Namespace) -> int:
                         "allowed (0, 100000] s")
     if not (0.0 < args.dt_s <= 1.0):
         problems.append(f"--dt-s = {args.dt_s:g} s is out of range; allowed (0, 1] s")
+    elif 0.0 < args.max_time_s and args.max_time_s / args.dt_s > TRAJECTORY_MAX_STEPS:
+        problems.append(
+            f"--max-time-s {args.max_time_s:g} / --dt-s {args.dt_s:g} = "
+            f"{args.max_time_s / args.dt_s:.3g} steps; at most {TRAJECTORY_MAX_STEPS:,} "
+            "(about 40 s and 0.3 GB); raise --dt-s or lower --max-time-s")
     if not (0.0 < args.sample_rate_hz <= 1e5):
         problems.append(f"--sample-rate-hz = {args.sample_rate_hz:g} Hz is out of range; "
                         "allowed (0, 100000] Hz")
@@ -253,6 +266,12 @@ def _cmd_trajectory(args: argparse.Namespace) -> int:
             )
         except ConfigError as exc:
             problems.extend(exc.problems)
+    if case is None:
+        # the entry state's own problems, named beside a bad atmosphere or vehicle
+        for p in entry_state_problems(v if v is not None else 25_000.0 * FT_M,
+                                      math.radians(args.entry_angle_deg)):
+            if p not in problems:
+                problems.append(p)
     if problems or case is None or atm is None or vehicle is None:
         raise ConfigError(problems)
     params, tables = case.plant()
@@ -286,6 +305,7 @@ def _cmd_trajectory(args: argparse.Namespace) -> int:
         "end_time_s": float(traj.time_s[-1]),
         "peak": point(ev.peak), "peak_sampled": point(ev.peak_sampled),
         "crossing": point(ev.crossing), "crossing_sampled": point(ev.crossing_sampled),
+        "skipped_out": ev.skipped_out,
     }
     if args.json:
         print_json(out)
@@ -298,7 +318,9 @@ def _cmd_trajectory(args: argparse.Namespace) -> int:
                            (f"{args.ratio:g} x peak (sampled)", "crossing_sampled")):
             p = out[key]
             if p is None:
-                print(f"  {label:>22}: not reached")
+                print(f"  {label:>22}: " + ("none: the capsule skipped out of the atmosphere"
+                                            if ev.skipped_out and "x peak" in label
+                                            else "not reached"))
                 continue
             print(f"  {label:>22}: t = {p['time_s']:9.3f} s  V = {p['velocity_mps']:9.2f} m/s  "
                   f"h = {p['altitude_m']:9.1f} m  D/m = {p['sensed_decel_g']:7.3f} g  "
@@ -608,8 +630,11 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
                                                                        "inproc://")):
         problems.append(f"--scheduler {args.scheduler!r}: expected tcp://HOST:PORT")
     plots = Path(args.plots) if args.plots else None
-    if plots is not None and plots.exists() and not plots.is_dir():
-        problems.append(f"--plots {plots}: exists and is not a directory")
+    if plots is not None and (problem := writable_dir_problem(plots)):
+        problems.append(f"--plots {plots}: {problem}")
+    if args.out is not None and args.only is None and (
+            problem := writable_dir_problem(Path(args.out))):
+        problems.append(f"--out {args.out}: {problem}")
     try:
         spec = load_campaign(args.target, runs=args.runs, seed=args.seed, fsw=args.fsw)
     except ConfigError as exc:
@@ -635,7 +660,7 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
         return EXIT_USAGE if "--out" in str(exc) or "--scheduler" in str(exc) else EXIT_FAILED
     except KeyboardInterrupt:
         print(f"chute: interrupted; finished chunks are kept: complete with "
-              f"`chute campaign {args.target} --out {out} --resume`", file=sys.stderr)
+              f"`{resume_command(args.argv, out)}`", file=sys.stderr)
         return EXIT_INTERRUPTED
     if plots is not None:
         summary["plots"] = _campaign_plots(out, spec.baseline, plots)
@@ -644,6 +669,19 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
     else:
         _print_campaign_summary(summary)
     return EXIT_OK
+
+
+def resume_command(argv: list[str], out: Path) -> str:
+    """The command that completes an interrupted campaign: the one typed, with
+    ``--resume`` and the output directory made explicit (every option that shaped
+    the campaign, ``--runs``, ``--seed``, ``--fsw``, ``--keep-history``, kept as given,
+    so the resumed directory's hash matches), shell-quoted."""
+    words = list(argv)
+    if not any(w == "--out" or w.startswith("--out=") for w in words):
+        words += ["--out", str(out)]
+    if "--resume" not in words:
+        words.append("--resume")
+    return shlex.join(["chute", *words])
 
 
 def _campaign_plots(out: Path, baseline: Any, plots: Path) -> list[str]:
@@ -666,14 +704,11 @@ def _campaign_summary(args: argparse.Namespace) -> int:
     if args.dir is None:
         raise ConfigError("campaign summary: give the campaign's output directory")
     store = ResultStore(Path(args.dir))
-    manifest = None
     try:
-        manifest = store.read_manifest()
-    except OSError as exc:  # CampaignIOError (an unreadable manifest) included
+        # the results are the manifest's: same bytes (sha256) or refused, naming the file
+        manifest = store.verified_results()
+    except OSError as exc:  # CampaignIOError: missing, malformed, incomplete or corrupt
         raise ConfigError(str(exc)) from None
-    if manifest is None or not store.results_path.exists():
-        raise ConfigError(f"{args.dir}: no complete campaign results (manifest.json and "
-                          "results.parquet); run or --resume the campaign first")
     try:
         table = pq.read_table(store.results_path)
     except (OSError, pa.ArrowException) as exc:
@@ -894,6 +929,8 @@ def main(argv: list[str] | None = None) -> int:
     """Run the CLI; returns the exit code."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    # the command as typed, for the hints that repeat it (a campaign's resume)
+    args.argv = list(sys.argv[1:] if argv is None else argv)
     try:
         return int(args.func(args))
     except ConfigError as exc:

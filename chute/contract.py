@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 import time
 from collections.abc import Callable
@@ -32,11 +33,30 @@ EXIT_INTERRUPTED = 130
 
 
 class Parser(argparse.ArgumentParser):
-    """argparse that reports usage errors with exit code 2 and the valid choices."""
+    """argparse that reports usage errors with exit code 2 and the valid choices.
+
+    A text option or argument given as an empty (or blank) string is a usage error:
+    ``--out ""`` would otherwise write into the working directory and ``--fault ""``
+    silently add nothing. Every such option is named at once. An option whose
+    ``const`` is ``""`` (a bare flag meaning "the defaults") may be empty.
+    """
 
     def error(self, message: str) -> None:  # type: ignore[override]
         self.print_usage(sys.stderr)
         self.exit(EXIT_USAGE, f"{self.prog}: error: {message}\n")
+
+    def parse_known_args(self, args: Any = None, namespace: Any = None) -> Any:
+        ns, extra = super().parse_known_args(args, namespace)
+        empty = []
+        for a in self._actions:
+            value = getattr(ns, a.dest, None)
+            if (a.type is None and isinstance(value, str) and not value.strip()
+                    and value != a.default and a.const != ""):
+                empty.append(a.option_strings[0] if a.option_strings else (a.metavar or a.dest))
+        if empty:
+            self.error(", ".join(empty) + (" is" if len(empty) == 1 else " are")
+                       + " empty; give a value")
+        return ns, extra
 
 
 def finite(name: str) -> Callable[[str], float]:
@@ -66,12 +86,31 @@ def positive(name: str) -> Callable[[str], float]:
     return parse
 
 
+def bounded(name: str, low: float, high: float, unit: str = "") -> Callable[[str], float]:
+    """An argparse type: a finite float in [low, high] (the error names the option, the
+    range and the unit)."""
+    single = finite(name)
+    suffix = f" {unit}" if unit else ""
+
+    def parse(text: str) -> float:
+        x = single(text)
+        if not low <= x <= high:
+            raise argparse.ArgumentTypeError(
+                f"{name} = {text!r}{suffix} is out of range; allowed [{low:g}, {high:g}]{suffix}")
+        return x
+
+    return parse
+
+
 def float_list(name: str) -> Callable[[str], list[float]]:
     """An argparse type: comma-separated finite floats."""
     single = finite(name)
 
     def parse(text: str) -> list[float]:
-        return [single(t) for t in text.split(",") if t.strip()]
+        values = [single(t) for t in text.split(",") if t.strip()]
+        if not values:
+            raise argparse.ArgumentTypeError(f"{name} = {text!r}: give at least one number")
+        return values
 
     return parse
 
@@ -101,9 +140,48 @@ def error(message: str) -> None:
 
 
 def check_out_dir(path: Path) -> None:
-    """An ``--out`` directory must be a directory if it exists."""
-    if path.exists() and not path.is_dir():
-        raise ConfigError(f"--out {path}: exists and is not a directory")
+    """An ``--out`` directory must be a directory (if it exists) that can be written."""
+    if problem := writable_dir_problem(path):
+        raise ConfigError(f"--out {path}: {problem}")
+
+
+def writable_file_problem(path: Path) -> str:
+    """Why ``path`` cannot be written ("" if it can), found by trying: an existing file is
+    opened for appending (its bytes untouched), a new one created and removed. Permission
+    bits alone do not tell (root ignores them; /proc and read-only mounts refuse anyway)."""
+    try:
+        if path.exists():
+            with open(path, "ab"):
+                pass
+        else:
+            with open(path, "xb"):
+                pass
+            path.unlink()
+    except OSError as exc:
+        return exc.strerror or str(exc)
+    return ""
+
+
+def writable_dir_problem(path: Path) -> str:
+    """Why files cannot be made in directory ``path`` ("" if they can): it, or the
+    nearest ancestor that exists (``--out`` makes the rest), must be a directory where a
+    probe file can be created and removed."""
+    import tempfile
+
+    p = path
+    while not p.exists():
+        if p.parent == p:
+            break
+        p = p.parent
+    if not p.is_dir():
+        return (f"{p} is not a directory" if p != path else "exists and is not a directory")
+    try:
+        fd, probe = tempfile.mkstemp(dir=p, prefix=".chute-probe-")
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        return f"cannot write in {p}: {exc.strerror or exc}"
+    return ""
 
 
 def plot_target(path: str | None, problems: list[str], option: str = "--plot") -> Path | None:
@@ -117,6 +195,8 @@ def plot_target(path: str | None, problems: list[str], option: str = "--plot") -
         problems.append(f"{option} {p}: is a directory")
     elif not p.parent.is_dir():
         problems.append(f"{option} {p}: directory {p.parent} does not exist")
+    elif problem := writable_file_problem(p):
+        problems.append(f"{option} {p}: cannot write: {problem}")
     return p
 
 

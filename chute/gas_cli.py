@@ -25,8 +25,6 @@ def _cmd_cone(args: argparse.Namespace) -> int:
         problems.append(f"--mach = {args.mach:g}: the free stream must be supersonic (> 1)")
     if args.gamma is not None and args.gas != "perfect":
         problems.append("--gamma applies to --gas perfect only")
-    if args.gamma is not None and not (1.0 < args.gamma <= 5.0 / 3.0):
-        problems.append(f"--gamma = {args.gamma:g} is out of range; allowed (1, 5/3]")
     given = (args.pressure_pa is not None, args.temperature_k is not None)
     if args.altitude_ft is not None and any(given):
         problems.append("give --altitude-ft or --pressure-pa with --temperature-k, not both")
@@ -44,8 +42,8 @@ def _cmd_cone(args: argparse.Namespace) -> int:
     try:
         gas = (PerfectGas("perfect", args.gamma or 1.4, 287.05) if args.gas == "perfect"
                else load_gas(args.gas))
-    except ConfigError as exc:
-        problems.extend(exc.problems)
+    except ConfigError as exc:  # a gamma outside (1, 5/3] included
+        problems.extend(f"--{p}" if p.startswith("gamma") else p for p in exc.problems)
     if all(given):
         p_pa, t_k, where = args.pressure_pa, args.temperature_k, "given p and T"
     else:
@@ -154,13 +152,15 @@ def _cmd_mhd(args: argparse.Namespace) -> int:
 
     problems: list[str] = []
     plot = plot_target(args.plot, problems)
-    if not args.eps > 0.0:
-        problems.append(f"--eps = {args.eps:g} must be positive (eps = eta / (A delta^2))")
+    if not 0.0 < args.eps <= mg.MAX_EPS:
+        problems.append(f"--eps = {args.eps:g} must be positive and at most {mg.MAX_EPS:g} "
+                        "(eps = eta / (A delta^2))")
     if not args.times:
         problems.append("--times: give at least one time")
     for t in args.times:
-        if t < 0.0:
-            problems.append(f"--times {t:g}: times must be >= 0 (units 1/A)")
+        if not 0.0 <= t <= mg.MAX_TIME:
+            problems.append(f"--times {t:g}: times must be >= 0 and at most {mg.MAX_TIME:g} "
+                            "(units 1/A: past it the closed forms leave double precision)")
     if args.clark and args.profile != "odd":
         problems.append("--clark is Clark's case: the odd profile (Eq 7) with the flow reversed; "
                         "use --profile odd")

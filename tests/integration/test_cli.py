@@ -164,4 +164,4 @@ def test_fig2_json_lists_each_atmosphere(capsys, tmp_path: Path) -> None:
 
 def test_unwritable_out_exit_2(capsys) -> None:
     code, out, err = run(capsys, "paper", "fig1", "--out", "/proc/no/such/dir")
-    assert code == 2 and out == "" and "cannot write the figure" in err
+    assert code == 2 and out == "" and "cannot write" in err
