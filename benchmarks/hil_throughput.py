@@ -13,7 +13,21 @@ channels, flown to the end of its run after the deploy):
 Prints each as a multiple of real time (flight seconds per wall second) and
 as a ratio to the in-process run, the targets (SIL >= 50x real time, replay
 >= 100x), and the serial bandwidth the stream needs at 100 Hz from the bytes
-actually sent. Median of ``--repeats``. Usage::
+actually sent. Median of ``--repeats``.
+
+Beside them, the machine's own reference costs, measured in the same run (a
+result means little without them: the same code ran 89x on one machine and
+20x on another where a loopback round trip costs 90 us):
+
+* the bare round trip: one datagram of a tick's size to an echo process and
+  back on UDP loopback (select, sendto, recvfrom on each side), the floor of
+  any lockstep exchange;
+* the in-process tick: the closed loop above per tick (plant, IMU, trigger);
+* the SIL overhead per tick beyond those two, and its parts measured alone:
+  the MAVLink encodes and decodes of one tick's messages (three HIL_SENSOR
+  out, their decode, the reply's encode and decode), the flight computer's
+  core around the trigger (frame assembly, the reply, telemetry), and the
+  rest (system calls, select, the loops), by difference. Usage::
 
     python benchmarks/hil_throughput.py [--scenario nominal] [--repeats 3]
 """
@@ -21,10 +35,16 @@ actually sent. Median of ``--repeats``. Usage::
 from __future__ import annotations
 
 import argparse
+import math
+import select
+import socket
 import statistics
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 from hil.replay import replay_compare
 from hil.sil import SilOptions, run_sil
@@ -33,6 +53,121 @@ from sim.closedloop.scenario import load_scenario
 
 SIL_TARGET = 50.0
 REPLAY_TARGET = 100.0
+
+
+_ECHO = r"""
+import select, socket, sys
+s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+s.bind(("127.0.0.1", 0))
+s.setblocking(False)
+print(s.getsockname()[1], flush=True)
+reply = b"r" * int(sys.argv[1])
+while True:
+    select.select([s], [], [], 10.0)
+    try:
+        data, addr = s.recvfrom(65536)
+    except BlockingIOError:
+        continue
+    if data == b"stop":
+        break
+    s.sendto(reply, addr)
+"""
+
+
+def bare_round_trip_us(down_bytes: int, up_bytes: int, n: int = 3000) -> float:
+    """Median loopback UDP round trip to an echo process, us: the lockstep floor."""
+    child = subprocess.Popen([sys.executable, "-c", _ECHO, str(up_bytes)],
+                             stdout=subprocess.PIPE, text=True)
+    try:
+        assert child.stdout is not None
+        port = int(child.stdout.readline())
+        sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        sock.setblocking(False)
+        payload = b"d" * down_bytes
+        times = []
+        for _ in range(n):
+            t = time.perf_counter()
+            sock.sendto(payload, ("127.0.0.1", port))
+            select.select([sock], [], [], 1.0)
+            sock.recvfrom(65536)
+            times.append(time.perf_counter() - t)
+        sock.sendto(b"stop", ("127.0.0.1", port))
+        sock.close()
+    finally:
+        child.wait(timeout=10)
+    return statistics.median(times[n // 10:]) * 1e6
+
+
+def per_tick_parts_us(log: Path, n_channels: int) -> dict[str, float]:
+    """One tick's parts measured alone from a SIL log's frames, us: the codec work of
+    both sides and the flight computer's core (with and without the trigger step)."""
+    from flightsw.trigger import Inputs, initial_state, step
+    from hil.flight_computer import FlightComputer
+    from hil.mavlink import (
+        FC_COMPONENT_ID,
+        FC_SYSTEM_ID,
+        SIM_COMPONENT_ID,
+        SIM_SYSTEM_ID,
+        Codec,
+        Framer,
+        LinkStats,
+    )
+    from hil.simulator import sensor_frames
+    from hil.tlog import read_tlog
+
+    records = list(read_tlog(log))
+    fc = (FC_SYSTEM_ID, FC_COMPONENT_ID)
+    sensors = [r for r in records if r.source != fc and r.message.get_type() == "HIL_SENSOR"]
+    ticks = len(sensors) // n_channels
+    datagrams = [b"".join(r.packet for r in sensors[k * n_channels:(k + 1) * n_channels])
+                 for k in range(ticks)]
+    sim_codec = Codec(SIM_SYSTEM_ID, SIM_COMPONENT_ID)
+    fc_codec = Codec(FC_SYSTEM_ID, FC_COMPONENT_ID)
+
+    def timed(f: Any) -> float:
+        # the least of three passes: the part's own cost, not the machine's hiccups
+        best = math.inf
+        for _ in range(3):
+            t = time.perf_counter()
+            f()
+            best = min(best, time.perf_counter() - t)
+        return best / ticks * 1e6
+
+    msgs = [r.message for r in sensors]
+    firsts = msgs[::n_channels]
+    out: dict[str, float] = {}
+    out["encode the tick's sensor frames"] = timed(lambda: [
+        [sim_codec.pack(m) for m in sensor_frames(m0.time_usec, (m0.xacc,) * n_channels,
+                                                  (True,) * n_channels, (False,) * n_channels,
+                                                  n_channels)] for m0 in firsts])
+    framer = Framer(fc_codec, LinkStats())
+    out["decode them (framer)"] = timed(lambda: [framer.feed(d, end_of_datagram=True)
+                                                 for d in datagrams])
+    decoded = [framer.feed(d, end_of_datagram=True) for d in datagrams]
+
+    def handle_all() -> list[Any]:
+        core = FlightComputer({})
+        return [msg for frames in decoded for m in frames
+                for dest, msg in core.handle(m) if dest == "sim"]
+
+    out["flight-computer core (incl. trigger)"] = timed(handle_all)
+    replies = handle_all()
+    params = FlightComputer({}).params
+    inputs = [Inputs(k, tuple(m.xacc for m in fr) + (0.0,) * (3 - len(fr)),
+                     (True,) * 3, (False,) * 3) for k, fr in enumerate(decoded)]
+
+    def steps() -> None:
+        st = initial_state(params)
+        for i in inputs:
+            st, _ = step(st, i, params)
+
+    out["  of which the trigger step"] = timed(steps)
+    out["encode the reply"] = timed(lambda: [fc_codec.pack(r) for r in replies])
+    packed = [fc_codec.pack(r) for r in replies]
+    back = Framer(sim_codec, LinkStats())
+    out["decode the reply (framer)"] = timed(lambda: [back.feed(p, end_of_datagram=True)
+                                                      for p in packed])
+    return out
 
 
 def main() -> int:
@@ -45,6 +180,7 @@ def main() -> int:
     inproc, sil_loop, sil_total, replay = [], [], [], []
     record = None
     ticks = 0
+    parts: dict[str, float] = {}
     with tempfile.TemporaryDirectory() as tmp:
         for i in range(args.repeats):
             t = time.perf_counter()
@@ -66,6 +202,7 @@ def main() -> int:
             if not rep.identical:
                 print(f"FAIL: replay differs: {rep.first_difference}")
                 return 1
+        parts = per_tick_parts_us(Path(tmp) / "run0.tlog", sc.fsw.n_channels)
     flight_s = ticks / rate
     med = statistics.median
     base = med(inproc)
@@ -89,6 +226,24 @@ def main() -> int:
     fc_link = record["flight_computer_links"]["sim"]
     down = sim_link["bytes_out"] / ticks
     up = fc_link["bytes_out"] / ticks
+    rtt = bare_round_trip_us(round(down), round(up))
+    tick_in = base / ticks * 1e6
+    tick_sil = med(sil_loop) / ticks * 1e6
+    tick_replay = med(replay) / ticks * 1e6
+    print(f"  this machine: bare UDP loopback round trip {rtt:.1f} us (a tick's {down:.0f} B "
+          f"out, {up:.0f} B back, echo process); in-process tick {tick_in:.1f} us")
+    print(f"  SIL tick {tick_sil:.1f} us = round trip {rtt:.1f} + in-process tick {tick_in:.1f} "
+          f"+ overhead {tick_sil - rtt - tick_in:.1f} us; parts measured alone:")
+    codec = sum(v for k, v in parts.items() if k.startswith(("encode", "decode")))
+    core_extra = parts["flight-computer core (incl. trigger)"] - parts[
+        "  of which the trigger step"]
+    for k, v in parts.items():
+        print(f"    {k:<40} {v:7.1f} us")
+    print(f"    {'codec total':<40} {codec:7.1f} us;  core beyond the trigger "
+          f"{core_extra:.1f} us;  rest (system calls, select, loops) "
+          f"{tick_sil - rtt - tick_in - codec - core_extra:.1f} us")
+    print(f"  replay tick {tick_replay:.1f} us (decode the inbound frames, the core, encode "
+          "and compare each output)")
     # 8N1: ten bits on the line per byte
     print(f"  serial stream at {rate:g} Hz: simulator -> flight computer {down:.1f} B/tick = "
           f"{down * rate * 10 / 1000:.1f} kbit/s; back {up:.1f} B/tick = "

@@ -16,14 +16,21 @@ from chute.contract import (
     EXIT_FAILED,
     EXIT_OK,
     add_scenario_args,
+    bounded,
     positive,
     print_json,
     print_run,
     scenario_from_args,
+    writable_file_problem,
 )
 from sim.config import ConfigError
 
 DEFAULT_GCS = "udpout:127.0.0.1:14550"
+#: --speed of a real-time clock (fsw, simulate): a 100 Hz loop at 1000x is 10 us a tick,
+#: already beyond what a Python process keeps; below 0.01x a run outlasts any test.
+CLOCK_SPEEDS = (0.01, 1000.0)
+#: --speed of a replay: up to a million times the log's real time (a 1 h log in 4 ms).
+REPLAY_SPEEDS = (0.01, 1.0e6)
 
 
 def _check_link(url: str, option: str, problems: list[str]) -> None:
@@ -55,6 +62,10 @@ def _check_tlog_target(path: str | None, problems: list[str]) -> None:
         problems.append(f"--tlog {p}: is a directory")
     elif not p.parent.is_dir():
         problems.append(f"--tlog {p}: directory {p.parent} does not exist")
+    else:
+        problem = writable_file_problem(p)
+        if problem:
+            problems.append(f"--tlog {p}: cannot write: {problem}")
 
 
 # ------------------------------------------------------------------ fsw
@@ -73,14 +84,18 @@ def add_fsw_process_args(p: argparse.ArgumentParser) -> None:
                    help="MAVLink 2 signing key (32 raw bytes or 64 hex characters)")
     p.add_argument("--real-time", action="store_true",
                    help="hardware-in-the-loop: step on this computer's monotonic clock")
-    p.add_argument("--speed", type=positive("--speed"), default=1.0,
+    p.add_argument("--speed", type=bounded("--speed", *CLOCK_SPEEDS), default=1.0,
                    help="real time: run the clock this many times faster than the wall "
-                   "(tests; default 1)")
+                   f"(tests; default 1; allowed [{CLOCK_SPEEDS[0]:g}, {CLOCK_SPEEDS[1]:g}])")
     p.add_argument("--clock-from-boot", action="store_true",
                    help="real time: start the clock at start-up, not at the first sensor frame "
                    "(the watchdog then also covers a sensor that never speaks)")
-    p.add_argument("--watchdog-s", type=positive("--watchdog-s"), default=0.2,
-                   help="real time: sensor watchdog, s (default 0.2)")
+    p.add_argument("--watchdog-s", type=bounded("--watchdog-s", 0.001, 3600.0, "s"),
+                   default=0.2, help="real time: sensor watchdog, s (default 0.2)")
+    p.add_argument("--max-advance-s", type=bounded("--max-advance-s", 0.001, 3600.0, "s"),
+                   help="lockstep: the most one sensor frame may advance the clock; a frame "
+                   "stamped further ahead is refused (CLOCK_JUMP event, counted) "
+                   "(default 1 s: hil.flight_computer.DEFAULT_MAX_ADVANCE_S)")
     p.add_argument("--system-id", type=int, default=1, help="MAVLink system id (default 1)")
     p.add_argument("--allow-system", type=int, action="append", metavar="ID",
                    help="accept packets from this source system (repeatable; default the "
@@ -122,7 +137,9 @@ def _cmd_fsw_process(args: argparse.Namespace) -> int:
     if not problems:
         try:
             core = FlightComputer(values, lockstep=not args.real_time,
-                                  system_id=args.system_id, watchdog_s=args.watchdog_s)
+                                  system_id=args.system_id, watchdog_s=args.watchdog_s,
+                                  **({} if args.max_advance_s is None else
+                                     {"max_advance_s": args.max_advance_s}))
         except ParameterError as exc:
             problems.extend(exc.problems)
     if problems or core is None:
@@ -368,7 +385,7 @@ def add_parsers(sub: Any) -> None:
     sm.add_argument("--signing-key", metavar="FILE")
     sm.add_argument("--real-time", action="store_true",
                     help="HIL: pace frames by the wall clock, do not wait for replies")
-    sm.add_argument("--speed", type=positive("--speed"), default=1.0,
+    sm.add_argument("--speed", type=bounded("--speed", *CLOCK_SPEEDS), default=1.0,
                     help="real time: wall-clock multiple (default 1)")
     sm.add_argument("--json", action="store_true")
     sm.set_defaults(func=_cmd_simulate)
@@ -390,7 +407,7 @@ def add_parsers(sub: Any) -> None:
                         "--to a ground station)")
     rp.add_argument("log", metavar="LOG.tlog")
     rp.add_argument("--to", metavar="URL", help="re-stream the log to this link")
-    rp.add_argument("--speed", type=positive("--speed"),
+    rp.add_argument("--speed", type=bounded("--speed", *REPLAY_SPEEDS),
                     help="multiple of the log's real time (re-stream default 1; compare "
                     "default: as fast as possible)")
     rp.add_argument("--json", action="store_true")

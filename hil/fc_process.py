@@ -2,7 +2,7 @@
 
 Lockstep: wait on both links; each HIL_SENSOR set is stepped as it completes,
 and the log's stamps are the lockstep clock (the time of the last sensor
-frame, on a base of the wall time at start). Before the first frame a
+frame since the first, on a base of the wall time at start). Before the first frame a
 HEARTBEAT goes to the ground once a wall-clock second, so a ground station
 sees the flight computer while the simulator starts.
 
@@ -17,6 +17,7 @@ report (``--json``) printed.
 
 from __future__ import annotations
 
+import contextlib
 import select
 import signal
 import time
@@ -81,6 +82,8 @@ def run_flight_computer(core: FlightComputer, sim_link: Link, gcs_link: Link | N
     clock = {"us": 0}
 
     def lockstep_stamp() -> int:
+        # the sensor clock's time since its first stepped sample, on the wall base: a
+        # sensor clock of any uint64 (a UNIX-epoch stamp) keeps the stamp in range
         return base_us + clock["us"]
 
     def wall_stamp() -> int:
@@ -112,6 +115,7 @@ def run_flight_computer(core: FlightComputer, sim_link: Link, gcs_link: Link | N
         if gcs is not None:
             gcs.send_packets(to_gcs)
 
+    batch = tlog.batch if tlog is not None else contextlib.nullcontext
     dispatch(sim, [(TO_GCS, m) for _, m in core.boot_messages()])
     started = time.monotonic()
     last_idle_hb = -1.0
@@ -138,29 +142,33 @@ def run_flight_computer(core: FlightComputer, sim_link: Link, gcs_link: Link | N
             ready, _, _ = select.select(fds, [], [], timeout)
         except InterruptedError:  # pragma: no cover - signals restart select on 3.11
             continue
-        for fd in ready:
-            ep = by_fd[fd]
-            if ep.link.awaiting_peer():
-                ep.link.recv(0.0)  # accept the connection
-                continue
-            data = ep.link.recv_nowait()
-            if data is None:
-                continue
-            for msg in ep.accept(data):
-                if msg.get_type() == "HIL_SENSOR":
-                    seen_sensor = True
-                    if t0 is None and options.real_time:
-                        t0 = time.monotonic()
-                out = core.handle(msg)
-                if not options.real_time:
-                    clock["us"] = max(clock["us"], core.clock_time_usec)
+        with batch():  # one tick's log records in one write
+            for fd in ready:
+                ep = by_fd[fd]
+                if ep.link.awaiting_peer():
+                    ep.link.recv(0.0)  # accept the connection
+                    continue
+                data = ep.link.recv_nowait()
+                if data is None:
+                    continue
+                out: list[tuple[str, Any]] = []
+                for msg in ep.accept(data):
+                    if msg.get_type() == "HIL_SENSOR":
+                        seen_sensor = True
+                        if t0 is None and options.real_time:
+                            t0 = time.monotonic()
+                    out += core.handle(msg)
+                    if not options.real_time and core.first_time_usec >= 0:
+                        clock["us"] = max(clock["us"],
+                                          core.clock_time_usec - core.first_time_usec)
+                # a datagram's answers (one tick's reply and telemetry) leave together
                 dispatch(ep, out)
-        if options.real_time and t0 is not None:
-            now = time.monotonic()
-            if now >= t0 + next_tick / rate:
-                tick = int((now - t0) * rate)
-                dispatch(sim, core.clock_step(tick))
-                next_tick = tick + 1
+            if options.real_time and t0 is not None:
+                now = time.monotonic()
+                if now >= t0 + next_tick / rate:
+                    tick = int((now - t0) * rate)
+                    dispatch(sim, core.clock_step(tick))
+                    next_tick = tick + 1
     report = core.report()
     report["links"] = {"sim": sim.stats.as_dict(), **(
         {"gcs": gcs.stats.as_dict()} if gcs is not None else {})}

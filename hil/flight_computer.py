@@ -5,10 +5,14 @@ returns the messages to send; the process loop in :mod:`hil.processes` owns
 the links and the log, and replay (:mod:`hil.replay`) drives a fresh core from
 a log. Two clocks:
 
-* **lockstep** (software-in-the-loop): the only clock is ``HIL_SENSOR.time_usec``;
-  tick = round(time_usec * rate / 1e6). The step runs when every channel
-  ``0 .. n_channels-1`` of one time has arrived; a repeated frame of the last
-  stepped time gets the same reply again (the simulator re-sends on a timeout).
+* **lockstep** (software-in-the-loop): the only clock is ``HIL_SENSOR.time_usec``
+  (any uint64); tick = round(time_usec * rate / 1e6). The step runs when every
+  channel ``0 .. n_channels-1`` of one time has arrived; a repeated frame of the
+  last stepped time gets the same reply again (the simulator re-sends on a
+  timeout). After the first step, a frame stamped more than ``max_advance_s``
+  ahead of the last stepped sample is refused (counted, one CLOCK_JUMP event until
+  the next good step): a glitched or forged stamp must not fast-forward the
+  trigger's timers (an arm timeout would deploy before entry).
 * **real time** (hardware-in-the-loop): the core steps at the ticks of the
   flight computer's own monotonic clock (:meth:`FlightComputer.clock_step`),
   with the newest frame of each channel received since the previous step; a
@@ -26,6 +30,7 @@ from __future__ import annotations
 import math
 import struct
 from dataclasses import dataclass, field
+from fractions import Fraction
 from typing import Any
 
 from flightsw.parameters import (
@@ -78,12 +83,26 @@ FC_EVENTS = {
                    "{tick}"),
     "LATE_FRAME": (MAV.MAV_SEVERITY_WARNING, "late sensor frame on channel {channel} at tick "
                    "{tick} (superseded before use)"),
+    "CLOCK_JUMP": (MAV.MAV_SEVERITY_CRITICAL, "sensor frame {ticks} ticks ahead of tick {tick} "
+                   "refused (at most {limit} per frame): the clock does not jump"),
 }
+#: time_boot_ms (NAMED_VALUE_FLOAT) is the sensor clock's milliseconds modulo 2^32: a
+#: uint32 that wraps, as MAVLink's boot time does after 49.7 days.
+TIME_BOOT_MS_MODULUS = 2**32
+#: Below this many microseconds a float holds a stamp exactly (2^53).
+_EXACT_FLOAT_US = 2**53
 #: NAMED_VALUE_FLOAT names (at most 10 characters) and their telemetry fields.
 NAMED_VALUES = (("FILT_DECEL", "filtered_mps2"), ("PEAK", "peak_mps2"), ("RATIO", "ratio"),
                 ("THRESHOLD", "threshold_mps2"), ("MODE", "mode"), ("VOTES", "vote_count"),
                 ("FALLS", "fall_count"), ("ONSETS", "onset_count"))
 STATUSTEXT_LEN = 50
+#: HIL_ACTUATOR_CONTROLS.controls: channel 0 is the deploy output.
+_CONTROLS_SAFE = (0.0,) * 16
+_CONTROLS_DEPLOY = (1.0,) + (0.0,) * 15
+#: Lockstep: the most one sensor frame may advance the flight computer's clock, s.
+DEFAULT_MAX_ADVANCE_S = 1.0
+#: Its allowed range, s: at least one tick at 1 Hz is never needed; an hour bounds it.
+MAX_ADVANCE_RANGE_S = (0.0, 3600.0)
 
 
 def single_precision_value(x: float) -> float:
@@ -132,6 +151,7 @@ class Counters:
     commands_not_for_us: int = 0
     params_set: int = 0
     params_refused: int = 0
+    clock_jumps_refused: int = 0
 
     def as_dict(self) -> dict[str, int]:
         """JSON-ready."""
@@ -152,6 +172,11 @@ class FlightComputer:
         This flight computer's MAVLink identity.
     watchdog_s : float
         Real time: raise SENSOR_WATCHDOG after this long without a valid sample.
+    max_advance_s : float
+        Lockstep: the most one sensor frame may advance the clock, s; a frame
+        stamped further ahead is refused (CLOCK_JUMP). The simulator advances one
+        tick a frame (two across a dropped frame), so the default, 1 s, is 100
+        ticks at 100 Hz.
     """
 
     values: dict[str, Any] = field(default_factory=dict)
@@ -159,8 +184,13 @@ class FlightComputer:
     system_id: int = FC_SYSTEM_ID
     component_id: int = FC_COMPONENT_ID
     watchdog_s: float = 0.2
+    max_advance_s: float = DEFAULT_MAX_ADVANCE_S
 
     def __post_init__(self) -> None:
+        lo, hi = MAX_ADVANCE_RANGE_S
+        if not (math.isfinite(self.max_advance_s) and lo < self.max_advance_s <= hi):
+            raise ParameterError([f"max_advance_s = {self.max_advance_s!r} s is out of range; "
+                                  f"allowed ({lo:g}, {hi:g}] s"])
         self.params = build_params(self.values)  # ParameterError names every problem
         self.values = dict(self.values)
         self.state = initial_state(self.params)
@@ -171,6 +201,8 @@ class FlightComputer:
         self.deploy_tick: int | None = None
         self._pending: dict[int, dict[int, tuple[float, bool, bool]]] = {}
         self._last_time_usec = -1
+        self._first_time_usec = -1
+        self._jump_reported = False
         self._last_reply: Any = None
         self._latest: dict[int, tuple[int, float, bool, bool]] = {}
         self._last_seen_sensor: dict[int, int] = {}
@@ -194,9 +226,20 @@ class FlightComputer:
         """The sample rate, Hz."""
         return self.params.sample_rate_hz
 
+    @property
+    def first_time_usec(self) -> int:
+        """The time of the first stepped sample, us (-1 before it)."""
+        return self._first_time_usec
+
     def tick_of(self, time_usec: int) -> int:
-        """The sample tick of a sensor time, us."""
-        return round(time_usec * self.rate_hz / 1e6)
+        """The sample tick of a sensor time, us (any uint64).
+
+        In floats below 2^53 us (where a float holds the stamp exactly), exactly in
+        rationals above, where the float product would round to several ticks.
+        """
+        if time_usec < _EXACT_FLOAT_US:
+            return round(time_usec * self.rate_hz / 1e6)
+        return round(Fraction(time_usec) * Fraction(self.rate_hz) / 1_000_000)
 
     def time_usec_of(self, tick: int) -> int:
         """The time of a tick, us."""
@@ -251,9 +294,18 @@ class FlightComputer:
         if t_us == self._last_time_usec:
             c.duplicate_frames += 1
             return [(TO_SIM, self._last_reply)] if self._last_reply is not None else []
-        if t_us < self._last_time_usec or self.tick_of(t_us) <= self.state.tick:
+        tick = self.tick_of(t_us)
+        if t_us < self._last_time_usec or tick <= self.state.tick:
             c.stale_frames += 1
             return []
+        if self._last_time_usec >= 0 and tick - self.state.tick > self._max_advance_ticks:
+            c.clock_jumps_refused += 1
+            if self._jump_reported:
+                return []
+            self._jump_reported = True
+            return self._fc_event("CLOCK_JUMP", int(self.state.tick),
+                                  ticks=tick - int(self.state.tick),
+                                  limit=self._max_advance_ticks)
         frames = self._pending.setdefault(t_us, {})
         frames[channel] = sample
         if len(frames) < self.params.n_channels:
@@ -261,7 +313,8 @@ class FlightComputer:
         del self._pending[t_us]
         for old in [t for t in self._pending if t < t_us]:
             del self._pending[old]
-        return self._step(self.tick_of(t_us), t_us, frames)
+        self._jump_reported = False
+        return self._step(tick, t_us, frames)
 
     def clock_step(self, tick: int) -> list[tuple[str, Any]]:
         """Real time: step at the flight computer's tick with the frames received since the last.
@@ -300,25 +353,29 @@ class FlightComputer:
                                                      (sat[0], sat[1], sat[2])), p)
         self.counters.steps += 1
         self._last_time_usec = time_usec
+        if self._first_time_usec < 0:
+            self._first_time_usec = time_usec
         deploy = self.state.mode == Mode.DEPLOY_COMMANDED
-        tel = telemetry(self.state, p)
+        rate = p.sample_rate_hz
+        slot = math.floor(tick * 10 / rate)
+        # the telemetry frame is built only on the ticks that send it (10 Hz, events,
+        # the deploy): most ticks need none
+        tel = (telemetry(self.state, p) if result.events or slot != self._tel_slot or (
+            deploy and self.deploy_tick is None) else None)
         if deploy and self.deploy_tick is None:
             self.deploy_tick = int(self.state.deploy_tick)
-            self.deploy_peak_mps2 = float(tel.peak_mps2)
+            self.deploy_peak_mps2 = float(tel.peak_mps2)  # type: ignore[union-attr]
         flags = MAV.HIL_ACTUATOR_CONTROLS_FLAGS_LOCKSTEP if self.lockstep else 0
-        controls = [1.0 if deploy else 0.0] + [0.0] * 15
-        reply = MAV.MAVLink_hil_actuator_controls_message(time_usec, controls,
-                                                          self._base_mode(), flags)
+        reply = MAV.MAVLink_hil_actuator_controls_message(
+            time_usec, _CONTROLS_DEPLOY if deploy else _CONTROLS_SAFE, self._base_mode(), flags)
         self._last_reply = reply
         out.append((TO_SIM, reply))
         if result.events:
-            out += self._events(tick, result.events, tel)
+            out += self._events(tick, result.events, tel)  # type: ignore[arg-type]
         out += self._watchdog(tick, any(ok))
-        rate = p.sample_rate_hz
-        slot = math.floor(tick * 10 / rate)
         if slot != self._tel_slot:
             self._tel_slot = slot
-            ms = round(tick * 1000 / rate)
+            ms = self.time_boot_ms(tick)
             out += [(TO_GCS, MAV.MAVLink_named_value_float_message(
                 ms, name.encode(), float(getattr(tel, f)))) for name, f in NAMED_VALUES]
         hb = math.floor(tick / rate)
@@ -326,6 +383,19 @@ class FlightComputer:
             self._hb_slot = hb
             out.append((TO_GCS, self.heartbeat()))
         return out
+
+    def time_boot_ms(self, tick: int) -> int:
+        """NAMED_VALUE_FLOAT's time_boot_ms of a tick: the sensor clock's milliseconds,
+        round(tick * 1000 / rate), modulo 2^32 (:data:`TIME_BOOT_MS_MODULUS`)."""
+        if tick < _EXACT_FLOAT_US // 1000:
+            ms = round(tick * 1000 / self.rate_hz)
+        else:
+            ms = round(Fraction(tick * 1000) / Fraction(self.rate_hz))
+        return ms % TIME_BOOT_MS_MODULUS
+
+    @property
+    def _max_advance_ticks(self) -> int:
+        return max(1, math.floor(self.max_advance_s * self.rate_hz + 1e-9))
 
     def _watchdog(self, tick: int, any_valid: bool) -> list[tuple[str, Any]]:
         if any_valid:
@@ -516,7 +586,7 @@ class FlightComputer:
         and the whole parameter table (so a log carries the parameters replay needs)."""
         mode = "lockstep" if self.lockstep else "real-time"
         text = (f"chute fsw: {mode} clock, watchdog {self.watchdog_s:g} s, "
-                f"{len(PARAMETERS)} parameters")
+                f"max advance {self.max_advance_s:g} s, {len(PARAMETERS)} parameters")
         return [*self._statustext(MAV.MAV_SEVERITY_INFO, text),
                 *((TO_GCS, self._param_value(i)) for i in range(len(PARAMETERS)))]
 

@@ -122,8 +122,9 @@ class Link:
         try:
             if s.kind == "udpin":
                 sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-                sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-                sock.bind((s.host, s.port))
+                # no SO_REUSEADDR: on Linux it lets a second process bind the same UDP
+                # port and take the traffic; a port in use must be refused
+                self._bind(sock)
                 sock.setblocking(False)
                 self._sock = sock
             elif s.kind == "udpout":
@@ -138,8 +139,10 @@ class Link:
                 self._sock = sock
             elif s.kind == "tcpin":
                 ls = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+                # SO_REUSEADDR on TCP only skips TIME_WAIT; Linux still refuses a second
+                # listener on the port
                 ls.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-                ls.bind((s.host, s.port))
+                self._bind(ls)
                 ls.listen(1)
                 ls.setblocking(False)
                 self._listen = ls
@@ -158,11 +161,14 @@ class Link:
                 slave_name = os.ttyname(slave)
                 link = Path(s.path)
                 if link.exists() or link.is_symlink():
-                    if not link.is_symlink():
+                    problem = ("exists and is not a link" if not link.is_symlink() else
+                               "is in use (it points to a live pseudo-terminal of another "
+                               "process)" if link.exists() else "")
+                    if problem:
                         os.close(master)
                         os.close(slave)
-                        raise LinkError(f"{self.name} pty:{s.path}: exists and is not a link")
-                    link.unlink()
+                        raise LinkError(f"{self.name} pty:{s.path}: {problem}")
+                    link.unlink()  # a dangling link: a crashed process's, reclaimed
                 link.symlink_to(slave_name)
                 self._pty_link = link
                 os.set_blocking(master, False)
@@ -175,6 +181,18 @@ class Link:
         except OSError as exc:
             raise LinkError(f"{self.name} {self.url}: cannot open: {exc.strerror or exc}"
                             ) from None
+
+    def _bind(self, sock: socket.socket) -> None:
+        """Bind to the spec's address; a port in use is refused, naming it."""
+        try:
+            sock.bind((self.spec.host, self.spec.port))
+        except OSError as exc:
+            sock.close()
+            if exc.errno == errno.EADDRINUSE:
+                raise LinkError(f"{self.name} {self.url}: port {self.spec.port} is in use "
+                                "(another chute fsw or simulator?); refusing to share it"
+                                ) from None
+            raise
 
     @property
     def url(self) -> str:
@@ -257,9 +275,10 @@ class Link:
             conn.setblocking(False)
             self._sock = conn
             return b""
-        data = self.recv_nowait()
-        if data is not None or timeout_s <= 0.0:
-            return data
+        if timeout_s <= 0.0:
+            return self.recv_nowait()
+        # wait first: a reply is rarely there the moment its request left, and a read
+        # that finds nothing costs a system call and an exception
         r, _, _ = select.select([self.fileno()], [], [], timeout_s)
         if not r:
             return None

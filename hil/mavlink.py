@@ -283,7 +283,7 @@ class Framer:
             # checked before pymavlink sees it: pymavlink records a stream's timestamp
             # before it verifies the signature, so a forged packet could lock out the
             # genuine sender's older timestamps
-            if _crc_ok(frame):
+            if crc_ok(frame):
                 st.bad_signature += 1
                 return False
             st.crc_errors += 1
@@ -345,12 +345,16 @@ def ids_of(names: Iterable[str]) -> frozenset[int]:
     return frozenset(out)
 
 
-def _crc_ok(frame: bytearray) -> bool:
-    """The frame's X.25 checksum holds (with its message's CRC_EXTRA)."""
+def crc_ok(frame: bytes | bytearray) -> bool:
+    """A whole MAVLink 2 frame's X.25 checksum holds (with its message's CRC_EXTRA); False
+    for a message id this dialect does not know. Checks the CRC only, not a signature:
+    the C checksum (fastcrc) in a few microseconds, where a decode costs tens."""
     msg_id = frame[7] | (frame[8] << 8) | (frame[9] << 16)
     cls = mavlink2.mavlink_map.get(msg_id)
     if cls is None:
         return False
-    end = len(frame) - SIGNATURE_LEN - CHECKSUM_LEN
+    end = HEADER_LEN + frame[1]
+    if len(frame) < end + CHECKSUM_LEN:
+        return False
     crc = mavlink2.x25crc(bytes(frame[1:end]) + bytes([cls.crc_extra]))
     return crc.crc == (frame[end] | (frame[end + 1] << 8))

@@ -27,13 +27,70 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from flightsw.parameters import PARAMETERS_BY_ID
-from hil.flight_computer import FlightComputer, single_precision_value
+from flightsw.parameters import PARAMETERS_BY_ID, ParameterError
+from hil.flight_computer import DEFAULT_MAX_ADVANCE_S, FlightComputer, single_precision_value
 from hil.links import Link
-from hil.mavlink import MAV, message_fields
+from hil.mavlink import HEADER_LEN, MAV, message_fields
 from hil.tlog import TlogError, TlogReadResult, TlogRecord, read_tlog
 
 _BOOT = re.compile(r"chute fsw: (lockstep|real-time) clock, watchdog ([0-9.eE+-]+) s")
+_MAX_ADVANCE = re.compile(r"max advance ([0-9.eE+-]+) s")
+_STATUSTEXT_ID = MAV.MAVLINK_MSG_ID_STATUSTEXT
+_HIL_SENSOR_ID = MAV.MAVLINK_MSG_ID_HIL_SENSOR
+_HEARTBEAT_ID = MAV.MAVLINK_MSG_ID_HEARTBEAT
+_ACTUATOR_ID = MAV.MAVLINK_MSG_ID_HIL_ACTUATOR_CONTROLS
+
+
+@dataclass(frozen=True)
+class Statustext:
+    """One STATUSTEXT, its MAVLink 2 chunks joined: where it ended in the log."""
+
+    record: int
+    stamp_us: int
+    source: tuple[int, int]
+    severity: int
+    text: str
+
+
+def statustexts(records: list[TlogRecord]) -> list[Statustext]:
+    """The log's STATUSTEXTs, chunked ones (one id, chunk_seq 0.., a short chunk
+    ends it) reassembled, in the order they completed."""
+    out: list[Statustext] = []
+    chunks: dict[tuple[int, int, int], list[str]] = {}
+    for i, r in enumerate(records):
+        if r.msg_id != _STATUSTEXT_ID:
+            continue
+        m = r.message
+        key = (m.get_srcSystem(), m.get_srcComponent())
+        text = _text(m.text)
+        if m.id == 0:
+            out.append(Statustext(i, r.stamp_us, key, int(m.severity), text))
+            continue
+        ck = (key[0], key[1], int(m.id))
+        chunks.setdefault(ck, []).append(text)
+        if len(text) < 50:
+            out.append(Statustext(i, r.stamp_us, key, int(m.severity),
+                                  "".join(chunks.pop(ck))))
+    return out
+
+
+def sessions(records: list[TlogRecord], texts: list[Statustext] | None = None) -> list[int]:
+    """The first record of each flight-computer session in a log: a boot STATUSTEXT
+    ("chute fsw: ... clock") or a stamp that goes backwards (a writer never writes
+    one) starts a new one. One entry for a log of one session."""
+    texts = statustexts(records) if texts is None else texts
+    starts = {0}
+    boots = [t.record for t in texts if _BOOT.match(t.text)]
+    # a boot text's chunks end a few records in; the session starts at its first chunk
+    for b in boots[1:]:
+        j = b
+        while j > 0 and records[j - 1].msg_id == _STATUSTEXT_ID:
+            j -= 1
+        starts.add(j)
+    for i in range(1, len(records)):
+        if records[i].stamp_us < records[i - 1].stamp_us:
+            starts.add(i)
+    return sorted(starts)
 
 
 @dataclass
@@ -64,10 +121,9 @@ class ReplayReport:
 
 def _fc_identity(records: list[TlogRecord]) -> tuple[int, int]:
     for r in records:
-        m = r.message
-        t = m.get_type()
-        if t == "HIL_ACTUATOR_CONTROLS" or (t == "HEARTBEAT" and m.type == MAV.MAV_TYPE_PARACHUTE):
-            return m.get_srcSystem(), m.get_srcComponent()
+        if r.msg_id == _ACTUATOR_ID or (r.msg_id == _HEARTBEAT_ID
+                                        and r.message.type == MAV.MAV_TYPE_PARACHUTE):
+            return r.source
     raise TlogError("the log holds no flight-computer output (no HIL_ACTUATOR_CONTROLS and no "
                     "parachute HEARTBEAT)")
 
@@ -91,19 +147,22 @@ def replay_compare(path: str | Path, speed: float | None = None) -> ReplayReport
     records = list(read_tlog(path, res))
     report = ReplayReport(str(path), records=len(records), truncated=res.truncated,
                           notes=list(res.notes))
-    if res.bad_records:
-        report.notes.append(f"{res.bad_records} unreadable record(s) skipped")
+    texts = statustexts(records)
+    starts = sessions(records, texts)
+    if len(starts) > 1:
+        raise TlogError(f"{path}: holds {len(starts)} flight-computer sessions (starting at "
+                        f"records {', '.join(map(str, starts))}: concatenated logs?); a fresh "
+                        "flight computer replays one; split the file")
     fc_id = _fc_identity(records)
 
-    def outbound(r: TlogRecord) -> bool:
-        return (r.message.get_srcSystem(), r.message.get_srcComponent()) == fc_id
-
-    first_in = next((i for i, r in enumerate(records) if not outbound(r)), len(records))
-    first_sensor = next((i for i, r in enumerate(records) if not outbound(r)
-                         and r.message.get_type() == "HIL_SENSOR"), len(records))
+    out_flags = [r.source == fc_id for r in records]
+    first_in = next((i for i, o in enumerate(out_flags) if not o), len(records))
+    first_sensor = next((i for i, r in enumerate(records) if not out_flags[i]
+                         and r.msg_id == _HIL_SENSOR_ID), len(records))
     values: dict[str, Any] = {}
     lockstep = True
     watchdog = 0.2
+    max_advance = DEFAULT_MAX_ADVANCE_S  # logs from before the bound never jumped
     boot_params = 0
     for r in records[:first_in]:
         m = r.message
@@ -115,42 +174,52 @@ def replay_compare(path: str | Path, speed: float | None = None) -> ReplayReport
             v = float(m.param_value)
             values[p.name] = (p.choices[int(v)] if p.kind == "choice" else int(v)
                               if p.kind == "int" else single_precision_value(v))
-        elif m.get_type() == "STATUSTEXT":
-            hit = _BOOT.search(_text(m.text))
-            if hit:
-                lockstep = hit.group(1) == "lockstep"
-                watchdog = float(hit.group(2))
+    for t in texts:
+        if t.record >= first_in:
+            break
+        hit = _BOOT.match(t.text)
+        if hit:
+            lockstep = hit.group(1) == "lockstep"
+            watchdog = float(hit.group(2))
+            adv = _MAX_ADVANCE.search(t.text)
+            if adv:
+                max_advance = float(adv.group(1))
     if boot_params == 0:
         report.notes.append("no boot parameter table in the log: replaying with the defaults")
     report.mode = "lockstep" if lockstep else "real_time"
-    core = FlightComputer(values, lockstep=lockstep, system_id=fc_id[0],
-                          component_id=fc_id[1], watchdog_s=watchdog)
+    try:
+        core = FlightComputer(values, lockstep=lockstep, system_id=fc_id[0],
+                              component_id=fc_id[1], watchdog_s=watchdog,
+                              max_advance_s=max_advance)
+    except ParameterError as exc:
+        raise TlogError(f"{path}: its boot parameters are not a valid set: {exc}") from None
     core.boot_messages()  # as the process did at start (it advances the STATUSTEXT ids)
     pending: list[Any] = []
     t_start = time.monotonic()
     stamp0 = records[0].stamp_us if records else 0
-    step_ticks = [(i, core.tick_of(r.message.time_usec)) for i, r in enumerate(records)
-                  if outbound(r) and r.message.get_type() == "HIL_ACTUATOR_CONTROLS"
-                  and not (r.message.flags & MAV.HIL_ACTUATOR_CONTROLS_FLAGS_LOCKSTEP)]
+    # a real-time log steps at its logged clock ticks (lockstep logs need none)
+    step_ticks = [] if lockstep else [
+        (i, core.tick_of(r.message.time_usec)) for i, r in enumerate(records)
+        if out_flags[i] and r.msg_id == _ACTUATOR_ID
+        and not (r.message.flags & MAV.HIL_ACTUATOR_CONTROLS_FLAGS_LOCKSTEP)]
     si = 0
     for i, r in enumerate(records):
         if speed is not None:
             delay = t_start + (r.stamp_us - stamp0) / 1e6 / speed - time.monotonic()
             if delay > 0:
                 time.sleep(delay)
-        m = r.message
-        if not outbound(r):
+        if not out_flags[i]:
             report.inbound += 1
-            pending += [msg for _, msg in core.handle(m)]
+            pending += [msg for _, msg in core.handle(r.message)]
             continue
-        if i < first_in or (i < first_sensor and m.get_type() == "HEARTBEAT"):
+        if i < first_in or (i < first_sensor and r.msg_id == _HEARTBEAT_ID):
             continue  # the process's boot block and idle heartbeats, not the core's
         while si < len(step_ticks) and step_ticks[si][0] < i:
             si += 1
         if not pending and not lockstep and si < len(step_ticks):
             pending += [msg for _, msg in core.clock_step(step_ticks[si][1])]
         report.outputs_compared += 1
-        diff = _difference(m, pending.pop(0) if pending else None)
+        diff = _difference(r, pending.pop(0) if pending else None)
         if diff is not None:
             diff["tick"] = int(core.state.tick)
             diff["record"] = i
@@ -162,10 +231,37 @@ def replay_compare(path: str | Path, speed: float | None = None) -> ReplayReport
                 "tick": int(core.state.tick), "record": len(records), "field": "message",
                 "logged": None, "replayed": pending[0].get_type()}
     report.deploy_tick = core.deploy_tick
+    if report.first_difference is not None and res.damage:
+        at = report.first_difference["record"]
+        before = [(off, rec) for off, rec in res.damage if rec <= at]
+        if before:
+            # the missing bytes held an input or an output: what follows cannot be compared
+            raise TlogError(
+                f"{path}: the log is damaged at byte {before[0][0]} (before record "
+                f"{before[0][1]}): {res.skipped_bytes} unreadable bytes in "
+                f"{res.bad_records} stretch(es); the difference at record {at} (tick "
+                f"{report.first_difference['tick']}) follows the damage and is not the "
+                "flight software's")
     return report
 
 
-def _difference(logged: Any, replayed: Any) -> dict[str, Any] | None:
+def _difference(record: TlogRecord, replayed: Any) -> dict[str, Any] | None:
+    """None if the replayed message is the logged one; else the first differing field.
+
+    The wire bytes decide: the same message id and payload bytes are the same
+    fields, exactly (the payload is what was sent; the header's sequence and ids
+    are the process's, not the core's). Only a difference is decoded, to name
+    its field.
+    """
+    if replayed is not None:
+        buf = _packed(replayed)
+        if (buf[7:10] == record.packet[7:10]
+                and buf[HEADER_LEN:HEADER_LEN + buf[1]] == record.payload):
+            return None
+    return _field_difference(record.message, replayed)
+
+
+def _field_difference(logged: Any, replayed: Any) -> dict[str, Any] | None:
     if replayed is None:
         return {"message": logged.get_type(), "field": "message", "logged": logged.get_type(),
                 "replayed": None}
@@ -186,8 +282,12 @@ def _difference(logged: Any, replayed: Any) -> dict[str, Any] | None:
 _WIRE = MAV.MAVLink(None, srcSystem=1, srcComponent=1)
 
 
+def _packed(msg: Any) -> bytes:
+    return msg.pack(_WIRE)
+
+
 def _through_wire(msg: Any) -> Any:
-    return _WIRE.decode(bytearray(msg.pack(_WIRE)))
+    return _WIRE.decode(bytearray(_packed(msg)))
 
 
 def _jsonable(v: Any) -> Any:
@@ -260,9 +360,16 @@ def tlog_summary(path: str | Path) -> dict[str, Any]:
     last_seq: dict[tuple[int, int], int] = {}
     gaps = 0
     lost = 0
-    events: list[dict[str, Any]] = []
-    chunks: dict[tuple[int, int, int], list[str]] = {}
     stamp0 = records[0].stamp_us if records else 0
+    texts = statustexts(records)
+    events = [{"t_s": (t.stamp_us - stamp0) / 1e6, "severity": t.severity, "text": t.text}
+              for t in texts]
+    starts = sessions(records, texts)
+    notes = list(res.notes)
+    if len(starts) > 1:
+        notes.append(f"holds {len(starts)} flight-computer sessions (starting at records "
+                     f"{', '.join(map(str, starts))}): concatenated logs? the counts, gaps and "
+                     "duration cover all of them")
     max_dt = 0.0
     prev = stamp0
     time_gaps: list[dict[str, float]] = []
@@ -289,19 +396,8 @@ def tlog_summary(path: str | Path) -> dict[str, Any]:
             time_gaps.append({"at_s": (prev - stamp0) / 1e6, "gap_s": dt})
         max_dt = max(max_dt, dt)
         prev = r.stamp_us
-        if t == "STATUSTEXT":
-            text = _text(m.text)
-            when = (r.stamp_us - stamp0) / 1e6
-            if m.id == 0:
-                events.append({"t_s": when, "severity": int(m.severity), "text": text})
-                continue
-            ck = (key[0], key[1], int(m.id))
-            chunks.setdefault(ck, []).append(text)
-            if len(text) < 50:
-                events.append({"t_s": when, "severity": int(m.severity),
-                               "text": "".join(chunks.pop(ck))})
     return {"log": str(path), "records": len(records), "truncated": res.truncated,
-            "notes": res.notes,
+            "notes": notes, "sessions": len(starts), "session_starts": starts,
             "duration_s": (records[-1].stamp_us - stamp0) / 1e6 if records else 0.0,
             "counts": dict(sorted(counts.items())), "sequence_gaps": gaps,
             "packets_lost": lost, "time_gaps_over_1s": time_gaps,

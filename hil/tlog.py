@@ -1,7 +1,11 @@
 """MAVProxy-compatible telemetry logs: an 8-byte big-endian microsecond stamp before each packet.
 
 :class:`TlogWriter` writes each packet with one unbuffered ``write`` (stamp
-and packet together), so a crash loses at most the packet being written.
+and packet together), so a crash loses at most the packet being written; inside
+:meth:`TlogWriter.batch` (the flight computer wraps each received datagram: one
+tick's frames, its reply and its telemetry) the records are joined and written
+with one ``write`` when the batch ends, so a crash loses at most the tick being
+handled, and a tick costs one system call instead of five or more.
 :func:`read_tlog` yields whole records and stops at the last whole packet of a
 truncated file, saying how many bytes it could not use.
 """
@@ -11,6 +15,7 @@ from __future__ import annotations
 import os
 import struct
 from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -25,9 +30,14 @@ from hil.mavlink import (
     START_V2,
     Codec,
     MavlinkConfigError,
+    crc_ok,
 )
 
 _STAMP = struct.Struct(">Q")
+#: decodes logged packets (a log is read, never answered: any identity will do)
+_READER = Codec(255, 190)
+#: The largest stamp the 8-byte big-endian field holds, us.
+MAX_STAMP_US = 2**64 - 1
 
 
 class TlogError(ValueError):
@@ -57,13 +67,35 @@ class TlogWriter:
                             ) from None
         self.records = 0
         self._last_us = 0
+        self._batch: list[bytes] | None = None
 
     def write(self, stamp_us: int, packet: bytes) -> None:
-        """One record; stamps never go backwards (a smaller one is raised to the last)."""
-        us = max(int(stamp_us), self._last_us)
+        """One record; stamps never go backwards (a smaller one is raised to the last)
+        and never leave the 8-byte field (a larger one is held at 2^64 - 1 us, year
+        586,912: only a forged sensor clock can get there)."""
+        us = min(max(int(stamp_us), self._last_us), MAX_STAMP_US)
         self._last_us = us
-        self._file.write(_STAMP.pack(us) + packet)
+        if self._batch is not None:
+            self._batch.append(_STAMP.pack(us))
+            self._batch.append(packet)
+        else:
+            self._file.write(_STAMP.pack(us) + packet)
         self.records += 1
+
+    @contextmanager
+    def batch(self) -> Iterator[None]:
+        """Records written inside reach the OS together, in one ``write``, at the end
+        (also when the block raises); nested batches join the outer one."""
+        if self._batch is not None:
+            yield
+            return
+        self._batch = []
+        try:
+            yield
+        finally:
+            data, self._batch = b"".join(self._batch), None
+            if data:
+                self._file.write(data)
 
     def close(self) -> None:
         """Flush to disk and close."""
@@ -72,13 +104,50 @@ class TlogWriter:
             self._file.close()
 
 
-@dataclass
 class TlogRecord:
-    """One logged packet."""
+    """One logged packet; its message is decoded on first use (the header's source
+    and id are read from the bytes), so a reader that needs only some messages (a
+    replay compares the outputs by their bytes) decodes only those.
 
-    stamp_us: int
-    packet: bytes
-    message: Any  # the decoded pymavlink message
+    Parameters
+    ----------
+    stamp_us : int
+        The record's stamp, us.
+    packet : bytes
+        The whole MAVLink 2 packet, its CRC already checked.
+    message : pymavlink message, optional
+        Already decoded.
+    """
+
+    __slots__ = ("_message", "packet", "stamp_us")
+
+    def __init__(self, stamp_us: int, packet: bytes, message: Any = None) -> None:
+        self.stamp_us = stamp_us
+        self.packet = packet
+        self._message = message
+
+    @property
+    def message(self) -> Any:
+        """The decoded pymavlink message."""
+        if self._message is None:
+            self._message = _READER.decode(bytearray(self.packet))
+        return self._message
+
+    @property
+    def msg_id(self) -> int:
+        """The message id, from the header."""
+        p = self.packet
+        return p[7] | (p[8] << 8) | (p[9] << 16)
+
+    @property
+    def source(self) -> tuple[int, int]:
+        """(system, component) of the sender, from the header."""
+        return self.packet[5], self.packet[6]
+
+    @property
+    def payload(self) -> bytes:
+        """The payload bytes as sent (MAVLink 2 trims trailing zeros)."""
+        return self.packet[HEADER_LEN:HEADER_LEN + self.packet[1]]
 
 
 @dataclass
@@ -87,7 +156,12 @@ class TlogReadResult:
 
     records: int = 0
     trailing_bytes: int = 0
+    #: damaged stretches skipped (each one unreadable record or more)
     bad_records: int = 0
+    #: bytes in them
+    skipped_bytes: int = 0
+    #: per damaged stretch: (byte offset, index of the next whole record)
+    damage: list[tuple[int, int]] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
 
     @property
@@ -119,7 +193,19 @@ def read_tlog(path: str | Path, result: TlogReadResult | None = None) -> Iterato
     except MavlinkConfigError as exc:  # pragma: no cover - fixed ids
         raise TlogError(str(exc)) from None
     n = len(data)
+    if n == 0:
+        raise TlogError(f"{p}: empty file (no records)")
     pos = 0
+    bad_from = -1  # start of the damaged stretch being skipped, or -1
+
+    def skip() -> None:
+        nonlocal bad_from
+        if bad_from < 0:
+            bad_from = pos
+            res.bad_records += 1
+            res.damage.append((pos, res.records))
+        res.skipped_bytes += 1
+
     while pos < n:
         if n - pos < 8 + HEADER_LEN + CHECKSUM_LEN:
             res.trailing_bytes = n - pos
@@ -131,7 +217,7 @@ def read_tlog(path: str | Path, result: TlogReadResult | None = None) -> Iterato
             if res.records == 0 and pos == 0:
                 raise TlogError(f"{p}: not a MAVLink 2 telemetry log (first record does "
                                 "not start with 0xFD after its 8-byte stamp)")
-            res.bad_records += 1
+            skip()
             pos += 1
             continue
         plen = data[start + 1]
@@ -142,14 +228,22 @@ def read_tlog(path: str | Path, result: TlogReadResult | None = None) -> Iterato
             res.notes.append(f"ends inside a record: {n - pos} trailing bytes not replayed")
             break
         packet = data[start:start + total]
-        try:
-            msg = codec.decode(bytearray(packet))
-        except mavlink2.MAVError:
-            res.bad_records += 1
-            pos += 1
-            continue
+        msg = None
+        if not crc_ok(packet):
+            try:  # an id this dialect does not know cannot be CRC-checked: pymavlink's say
+                msg = codec.decode(bytearray(packet))
+            except mavlink2.MAVError:
+                skip()
+                pos += 1
+                continue
+        bad_from = -1
         res.records += 1
         yield TlogRecord(stamp, bytes(packet), msg)
         pos = start + total
-    if res.records == 0 and n > 0 and not res.truncated:
+    if res.records == 0 and not res.truncated:
         raise TlogError(f"{p}: no whole MAVLink 2 record")
+    if res.bad_records:
+        res.notes.append(f"{res.bad_records} damaged stretch(es) skipped ({res.skipped_bytes} "
+                         "bytes that are no whole record), at byte "
+                         + ", ".join(str(off) for off, _ in res.damage[:5])
+                         + (" ..." if len(res.damage) > 5 else ""))
