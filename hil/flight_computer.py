@@ -101,7 +101,7 @@ _CONTROLS_SAFE = (0.0,) * 16
 _CONTROLS_DEPLOY = (1.0,) + (0.0,) * 15
 #: Lockstep: the most one sensor frame may advance the flight computer's clock, s.
 DEFAULT_MAX_ADVANCE_S = 1.0
-#: Its allowed range, s: at least one tick at 1 Hz is never needed; an hour bounds it.
+#: Its allowed range, s, open below (a bound under one tick allows one tick), an hour above.
 MAX_ADVANCE_RANGE_S = (0.0, 3600.0)
 
 
