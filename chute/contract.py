@@ -191,13 +191,20 @@ def plot_target(path: str | None, problems: list[str], option: str = "--plot") -
     p = Path(path)
     if p.suffix.lower() != ".png":
         problems.append(f"{option} {p}: the file name must end in .png")
-    elif p.is_dir():
+    else:
+        output_file(p, option, problems)
+    return p
+
+
+def output_file(p: Path, option: str, problems: list[str]) -> None:
+    """An output file's path, checked (problems appended): not a directory, in one that
+    exists, and writable (:func:`writable_file_problem`)."""
+    if p.is_dir():
         problems.append(f"{option} {p}: is a directory")
     elif not p.parent.is_dir():
         problems.append(f"{option} {p}: directory {p.parent} does not exist")
     elif problem := writable_file_problem(p):
         problems.append(f"{option} {p}: cannot write: {problem}")
-    return p
 
 
 def add_scenario_args(p: argparse.ArgumentParser) -> None:

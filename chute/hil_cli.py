@@ -17,11 +17,11 @@ from chute.contract import (
     EXIT_OK,
     add_scenario_args,
     bounded,
+    output_file,
     positive,
     print_json,
     print_run,
     scenario_from_args,
-    writable_file_problem,
 )
 from sim.config import ConfigError
 
@@ -55,17 +55,8 @@ def _key(path: str | None, problems: list[str]) -> bytes | None:
 
 
 def _check_tlog_target(path: str | None, problems: list[str]) -> None:
-    if path is None:
-        return
-    p = Path(path)
-    if p.is_dir():
-        problems.append(f"--tlog {p}: is a directory")
-    elif not p.parent.is_dir():
-        problems.append(f"--tlog {p}: directory {p.parent} does not exist")
-    else:
-        problem = writable_file_problem(p)
-        if problem:
-            problems.append(f"--tlog {p}: cannot write: {problem}")
+    if path is not None:
+        output_file(Path(path), "--tlog", problems)
 
 
 # ------------------------------------------------------------------ fsw

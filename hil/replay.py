@@ -47,7 +47,6 @@ class Statustext:
 
     record: int
     stamp_us: int
-    source: tuple[int, int]
     severity: int
     text: str
 
@@ -64,13 +63,12 @@ def statustexts(records: list[TlogRecord]) -> list[Statustext]:
         key = (m.get_srcSystem(), m.get_srcComponent())
         text = _text(m.text)
         if m.id == 0:
-            out.append(Statustext(i, r.stamp_us, key, int(m.severity), text))
+            out.append(Statustext(i, r.stamp_us, int(m.severity), text))
             continue
         ck = (key[0], key[1], int(m.id))
         chunks.setdefault(ck, []).append(text)
         if len(text) < 50:
-            out.append(Statustext(i, r.stamp_us, key, int(m.severity),
-                                  "".join(chunks.pop(ck))))
+            out.append(Statustext(i, r.stamp_us, int(m.severity), "".join(chunks.pop(ck))))
     return out
 
 
