@@ -21,16 +21,21 @@ from chute.contract import (
     EXIT_USAGE,
     Parser,
     Progress,
+    add_override_args,
     add_scenario_args,
     check_out_dir,
     error,
     finite,
     float_list,
+    history_target,
+    overrides_from_args,
     plot_target,
+    preflight_warnings,
     print_json,
     print_run,
     scenario_from_args,
     writable_dir_problem,
+    write_outputs,
 )
 from chute.hil_cli import add_fsw_process_args
 from sim.config import ConfigError
@@ -45,7 +50,7 @@ def _cmd_paper_table2(args: argparse.Namespace) -> int:
     if args.json:
         print_json(rows)
         return EXIT_OK
-    print("Table 2, Kaplan atmospheres: two-layer model (REFERENCE.md §2) vs printed")
+    print("Table 2, Kaplan atmospheres: two-layer model (the design reference, §2) vs printed")
     print(f"{'atm':>3} | {'beta 1e-5/ft':>26} | {'surface rho 1e-5 slug/ft3':>26} | "
           f"{'artificial rho 1e-5 slug/ft3':>28}")
     print(f"{'':>3} | {'model  printed  err':>26} | {'model  printed  err':>26} | "
@@ -68,15 +73,23 @@ def _cmd_paper_table1(args: argparse.Namespace) -> int:
     if args.json:
         print_json(rows)
         return EXIT_OK
-    print("Table 1: velocity and altitude at 12% of peak D/m, after the peak "
-          "(REFERENCE.md §4 conditions)")
-    print(f"{'atm':>3} {'angle':>6} | {'V fps':>8} {'h ft':>8} | {'V fps':>8} {'h ft':>8} "
+    print("Table 1: velocity and altitude at 12% of peak D/m, after the peak (the note's "
+          "conditions: 25,000 ft/s from 1,089,000 ft, m/(C_D A) = 0.2 slug/ft^2; "
+          "docs/validation.md)")
+    print(f"{'atm':>3} {'angle':>6} | {'V fps':>7} {'h ft':>7} | {'V fps':>8} {'h ft':>8} "
+          f"{'dV':>6} {'dh':>6} | {'V fps':>8} {'h ft':>8} "
           f"| {'peak g':>7} {'Mach':>6} {'q psf':>6} {'heat n3':>7} | {'trop ft':>7} where")
-    print(f"{'':>3} {'deg':>6} | {'continuous':>17} | {'100 Hz sample':>17} |")
+    print(f"{'':>3} {'deg':>6} | {'printed':>15} | {'computed, continuous; % off printed':>31} | "
+          f"{'100 Hz sample':>17} |")
     for r in rows:
         where = "troposphere" if r["deploy_in_troposphere"] else "stratosphere"
-        print(f"{r['atmosphere']:>3} {r['entry_angle_deg']:6.0f} | {r['velocity_fps']:8.1f} "
-              f"{r['altitude_ft']:8.0f} | {r['velocity_fps_sampled']:8.1f} "
+        pv, ph = r["velocity_fps_printed"], r["altitude_ft_printed"]
+        dv = f"{100 * (r['velocity_fps'] / pv - 1):+5.1f}%" if pv else f"{'-':>6}"
+        dh = f"{100 * (r['altitude_ft'] / ph - 1):+5.1f}%" if ph else f"{'-':>6}"
+        print(f"{r['atmosphere']:>3} {r['entry_angle_deg']:6.0f} | "
+              f"{pv or 0:7.0f} {ph or 0:7.0f} | "
+              f"{r['velocity_fps']:8.1f} {r['altitude_ft']:8.0f} {dv} {dh} | "
+              f"{r['velocity_fps_sampled']:8.1f} "
               f"{r['altitude_ft_sampled']:8.0f} | {r['peak_decel_g']:7.2f} {r['mach']:6.3f} "
               f"{r['dynamic_pressure_psf']:6.2f} {r['heating_ratio_n3']:7.3f} | "
               f"{r['tropopause_altitude_ft']:7.0f} {where}")
@@ -333,29 +346,27 @@ def _cmd_trajectory(args: argparse.Namespace) -> int:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from sim.closedloop.flight import run, write_run_plot
+    from sim.closedloop.flight import run
 
     problems: list[str] = []
     plot = plot_target(args.plot, problems)
-    if args.plant == "jsbsim" and plot is not None:
-        problems.append("--plot needs the 3-DOF plant's history; it is not kept with "
-                        "--plant jsbsim")
+    history = history_target(args.history, problems)
+    if args.plant == "jsbsim" and (plot is not None or history is not None):
+        problems.append("--plot and --history need the 3-DOF plant's history; it is not "
+                        "kept with --plant jsbsim")
     scenario = scenario_from_args(args, problems)
     if problems or scenario is None:
         raise ConfigError(problems)
+    warnings = preflight_warnings(scenario, args.strict)
     if args.plant == "jsbsim":
         from sim.jsbsim.plant import run_jsbsim
 
         result = run_jsbsim(scenario)
     else:
-        result = run(scenario, history=plot is not None)
-    if plot is not None:
-        try:
-            write_run_plot(result, plot)
-        except OSError as exc:
-            raise ConfigError(f"--plot {plot}: cannot write: {exc.strerror or exc}") from None
+        result = run(scenario, history=plot is not None or history is not None)
+    write_outputs(result, plot, history)
     if args.json:
-        print_json(result.as_dict())
+        print_json({**result.as_dict(), "warnings": warnings})
     else:
         print_run(result)
     return EXIT_OK if result.deployed and result.passed else EXIT_FAILED
@@ -635,17 +646,23 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
     if args.out is not None and args.only is None and (
             problem := writable_dir_problem(Path(args.out))):
         problems.append(f"--out {args.out}: {problem}")
-    try:
-        spec = load_campaign(args.target, runs=args.runs, seed=args.seed, fsw=args.fsw)
-    except ConfigError as exc:
-        problems.extend(exc.problems)
-        spec = None
+    n_before = len(problems)
+    overrides = overrides_from_args(args, problems)
+    spec = None
+    if len(problems) == n_before:
+        try:
+            spec = load_campaign(args.target, runs=args.runs, seed=args.seed, fsw=args.fsw,
+                                 overrides=overrides)
+        except ConfigError as exc:
+            problems.extend(exc.problems)
     if problems or spec is None:
         raise ConfigError(problems)
+    # the baseline's nominal truth against its parameters, before any run
+    warnings = preflight_warnings(spec.baseline, args.strict)
     if args.only is not None:
         row = run_only(spec, args.only)
         if args.json:
-            print_json(row)
+            print_json({**row, "warnings": warnings})
         else:
             for k, v in row.items():
                 print(f"{k:>40} {v}")
@@ -654,7 +671,8 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
     try:
         summary = run_campaign(spec, out, workers=args.workers, scheduler=args.scheduler,
                                resume=args.resume, keep_history=args.keep_history,
-                               on_progress=None if args.quiet else Progress())
+                               on_progress=None if args.quiet else Progress(),
+                               warnings=warnings)
     except OutputWriteError as exc:  # CampaignIOError included
         error(str(exc))
         return EXIT_USAGE if "--out" in str(exc) or "--scheduler" in str(exc) else EXIT_FAILED
@@ -662,8 +680,10 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
         print(f"chute: interrupted; finished chunks are kept: complete with "
               f"`{resume_command(args.argv, out)}`", file=sys.stderr)
         return EXIT_INTERRUPTED
+    summary["warnings"] = warnings
+    summary["overrides"] = list(spec.baseline.overrides)
     if plots is not None:
-        summary["plots"] = _campaign_plots(out, spec.baseline, plots)
+        summary["plots"] = _campaign_plots(out, spec, plots)
     if args.json:
         print_json(summary)
     else:
@@ -684,13 +704,14 @@ def resume_command(argv: list[str], out: Path) -> str:
     return shlex.join(["chute", *words])
 
 
-def _campaign_plots(out: Path, baseline: Any, plots: Path) -> list[str]:
+def _campaign_plots(out: Path, spec: Any, plots: Path) -> list[str]:
     import pyarrow.parquet as pq
 
     from sim.campaign.plots import write_plots
 
     try:
-        return write_plots(pq.read_table(out / "results.parquet"), baseline, plots)
+        return write_plots(pq.read_table(out / "results.parquet"), spec.baseline, plots,
+                           [a.column for a in spec.sweep])
     except OSError as exc:
         raise ConfigError(f"--plots {plots}: cannot write: {exc.strerror or exc}") from None
 
@@ -713,16 +734,20 @@ def _campaign_summary(args: argparse.Namespace) -> int:
         table = pq.read_table(store.results_path)
     except (OSError, pa.ArrowException) as exc:
         raise ConfigError(f"{store.results_path}: unreadable ({exc})") from None
-    summary = summarise(table)
-    summary.update({"campaign": manifest.get("campaign"), "root_seed": manifest.get("root_seed"),
+    summary = summarise(table, manifest.get("sweep_columns") or [])
+    summary.update({"overrides": manifest.get("overrides", []),
+                    "warnings": manifest.get("warnings", []),
+                    "campaign": manifest.get("campaign"), "root_seed": manifest.get("root_seed"),
                     "config_hash": manifest.get("config_hash"),
                     "code_version": manifest.get("code_version"),
                     "results": str(store.results_path), "manifest": str(store.manifest_path)})
     if args.plots:
         from sim.campaign.spec import load_campaign
+        from sim.closedloop.scenario import parse_settings
 
-        spec = load_campaign(manifest["campaign_path"])
-        summary["plots"] = _campaign_plots(store.root, spec.baseline, Path(args.plots))
+        spec = load_campaign(manifest["campaign_path"],
+                             overrides=parse_settings(manifest.get("overrides") or []))
+        summary["plots"] = _campaign_plots(store.root, spec, Path(args.plots))
     if args.sensitivity:
         from sim.campaign.sensitivity import plot_sensitivity, sensitivity_from_table
 
@@ -752,6 +777,28 @@ def _print_sensitivity(s: dict[str, Any]) -> None:
             print(f"      {e['input']:<38} {e['share']:6.3f}  [{lo:.3f}, {hi:.3f}]")
 
 
+#: How the summary prints each deploy quantity: (label, format, unit).
+SUMMARY_FORMATS = {"deploy_velocity_mps": ("deploy velocity", "{:9.1f}", "m/s"),
+                   "deploy_altitude_m": ("deploy altitude", "{:9.0f}", "m"),
+                   "deploy_mach": ("deploy Mach", "{:9.3f}", "-"),
+                   "deploy_dynamic_pressure_pa": ("deploy dynamic pressure", "{:9.1f}", "Pa"),
+                   "deploy_heating_ratio": ("deploy heating ratio (Eq 4)", "{:9.4f}", "-")}
+
+
+def _point_name(point: dict[str, Any]) -> str:
+    return ", ".join(f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}"
+                     for k, v in point.items())
+
+
+def _print_group_line(name: str, g: dict[str, Any]) -> None:
+    p = g["success_probability"]
+    lo, hi = g["success_interval_95"]
+    viol = ", ".join(f"{k} {v}" for k, v in g.get("violations", {}).items() if v)
+    print(f"    {name}: {g['runs']} runs, {g['successes']} successes, P = "
+          + ("-" if p is None else f"{p:.4f} [{lo:.4f}, {hi:.4f}]")
+          + (f"; violations: {viol}" if viol else ""))
+
+
 def _print_campaign_summary(s: dict[str, Any]) -> None:
     lo, hi = s["success_interval_95"]
     print(f"campaign {s.get('campaign')}: {s['runs']} runs, {s['successes']} successes, "
@@ -760,22 +807,42 @@ def _print_campaign_summary(s: dict[str, Any]) -> None:
         print(f"  kernel {s['runs_per_second']:.1f} runs/s over {s['runs_computed']} runs "
               f"(compile {s['compile_seconds']:.1f} s, kernel {s.get('compile_cache', '?')}; "
               "excluded)")
+    for w in s.get("warnings", []):
+        print(f"  warning: {w}")
     if s["failures"]:
-        print("  failures: " + ", ".join(f"{k} {v}" for k, v in s["failures"].items()))
-    groups = [("all", s), *s["per_atmosphere"].items()]
-    for q in ("deploy_velocity_mps", "deploy_altitude_m", "deploy_mach",
-              "deploy_dynamic_pressure_pa", "deploy_heating_ratio"):
-        print(f"  {q}: percentiles " + " ".join(
-            f"{k}" for k in s["percentiles"][q]))
-        for name, g in groups:
-            vals = g["percentiles"][q]
-            print(f"    {name:>4} ({g['runs']:>6}): " + " ".join(
-                "       -" if v is None else f"{v:8.4g}" for v in vals.values()))
+        print("  failures (each run by its first failing check): "
+              + ", ".join(f"{k} {v}" for k, v in s["failures"].items()))
+    viol = {k: v for k, v in s.get("violations", {}).items() if v}
+    if viol:
+        print("  limits violated (a run may violate several): "
+              + ", ".join(f"{k} {v}" for k, v in viol.items()))
+    points = s.get("per_sweep_point", [])
+    if points:
+        print(f"  per sweep point ({len(points)}):")
+        for g in points:
+            _print_group_line(_point_name(g["point"]), g)
+    groups = [("all", s), *s["per_atmosphere"].items(),
+              *((f"point {i}", g) for i, g in enumerate(points))]
+    width = max(len(n) for n, _ in groups)
+    for q, (label, fmt, unit) in SUMMARY_FORMATS.items():
+        print(f"  {label}, {unit}:")
+        rows = [(f"    {name:>{width}} ({g['runs']:>6} runs): ", g) for name, g in groups]
+        print(" " * len(rows[0][0]) + " ".join(f"{k:>9}" for k in s["percentiles"][q]))
+        for prefix, g in rows:
+            print(prefix + " ".join(f"{'-':>9}" if v is None else fmt.format(v)
+                                    for v in g["percentiles"][q].values()))
     for k in ("results", "manifest", "summary_path", "histories"):
         if s.get(k):
             print(f"  {k}: {s[k]}")
     for p in s.get("plots", []):
         print(f"  plot: {p}")
+
+
+def _cmd_configs(args: argparse.Namespace) -> int:
+    from chute.configs_doc import configs_markdown
+
+    print(configs_markdown(), end="")
+    return EXIT_OK
 
 
 def add_parsers(sub: Any) -> None:
@@ -839,7 +906,11 @@ def add_parsers(sub: Any) -> None:
     rn.add_argument("--plant", choices=("3dof", "jsbsim"), default="3dof",
                     help="the project's 3-DOF (default) or JSBSim 1.3.3 on the same physics")
     rn.add_argument("--json", action="store_true")
-    rn.add_argument("--plot", help="PNG: deceleration, held peak, threshold and mode")
+    rn.add_argument("--plot", help="PNG: the deceleration pulse with the trigger's filtered "
+                    "value, held peak and threshold; V, h, Mach, q with the limits; the mode")
+    rn.add_argument("--history", metavar="FILE", help="per-tick time history, FILE.csv or "
+                    "FILE.parquet (time, V, h, flight-path angle, Mach, q, true and sensed "
+                    "deceleration, filtered value, held peak, threshold, mode)")
     rn.set_defaults(func=_cmd_run)
 
     sc = sub.add_parser("scenario", help="the fault scenarios of FAULTS.md with their oracles")
@@ -857,6 +928,7 @@ def add_parsers(sub: Any) -> None:
     cp.add_argument("--fsw", metavar="FILE", help="fly this flight-software parameter file "
                     "(configs/fsw format, or a name there) instead of the baseline scenario's; "
                     "the manifest and summary record it and its hash")
+    add_override_args(cp)
     wg = cp.add_mutually_exclusive_group()
     wg.add_argument("--workers", type=int, help="local threads (default: all cores)")
     wg.add_argument("--scheduler", metavar="URL", help="Dask scheduler, tcp://HOST:PORT")
@@ -907,6 +979,10 @@ def add_parsers(sub: Any) -> None:
     ao.add_argument("--json", action="store_true")
     ao.add_argument("--plot", help="PNG: angle of attack and reading / true drag")
     ao.set_defaults(func=_cmd_aoa_study)
+    cf = sub.add_parser("configs", help="the config files' keys (docs/configs.md)")
+    cf.add_argument("--markdown", action="store_true", help="print docs/configs.md")
+    cf.set_defaults(func=_cmd_configs)
+
     xc = sub.add_parser("crosscheck", help="the 3-DOF simulator against JSBSim, same physics")
     xc.add_argument("backend", choices=("jsbsim",))
     xc.add_argument("--json", action="store_true")

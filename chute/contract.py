@@ -207,6 +207,80 @@ def output_file(p: Path, option: str, problems: list[str]) -> None:
         problems.append(f"{option} {p}: cannot write: {problem}")
 
 
+def history_target(path: str | None, problems: list[str]) -> Path | None:
+    """A ``--history`` file: ``*.csv`` or ``*.parquet`` that can be written (problems
+    appended)."""
+    from sim.files import table_format_problem
+
+    if path is None:
+        return None
+    p = Path(path)
+    if problem := table_format_problem(p):
+        problems.append(f"--history {p}: {problem}")
+        return None
+    output_file(p, "--history", problems)
+    return p
+
+
+def write_outputs(result: Any, plot: Path | None, history: Path | None,
+                  source: str = "") -> None:
+    """A run's ``--plot`` and ``--history`` files (a write failure is exit 2, naming the
+    option)."""
+    from sim.closedloop.figures import write_history, write_run_plot
+    from sim.files import OutputWriteError
+
+    for option, path, write in (("--plot", plot, lambda p: write_run_plot(result, p, source)),
+                                ("--history", history, lambda p: write_history(result, p))):
+        if path is None:
+            continue
+        try:
+            write(path)
+        except OSError as exc:  # OutputWriteError included
+            text = str(exc) if isinstance(exc, OutputWriteError) else (exc.strerror or str(exc))
+            raise ConfigError(f"{option} {path}: cannot write: {text}") from None
+
+
+def add_override_args(p: argparse.ArgumentParser) -> None:
+    """The options that lay settings over a scenario (``run``, ``sim``, ``sil``,
+    ``campaign``): ``--vehicle``, ``--entry-altitude-m``/``-ft``, ``--set`` and
+    ``--strict``."""
+    p.add_argument("--vehicle", metavar="NAME", help="fly this vehicle (a name in "
+                   "configs/vehicles or a TOML path) instead of the scenario's")
+    alt = p.add_mutually_exclusive_group()
+    alt.add_argument("--entry-altitude-m", type=finite("--entry-altitude-m"),
+                     help="entry-state altitude, m")
+    alt.add_argument("--entry-altitude-ft", type=finite("--entry-altitude-ft"),
+                     help="entry-state altitude, ft")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="settings",
+                   help="set a scenario key (SECTION.KEY, e.g. qualification.max_mach=2.0, "
+                   "entry.altitude_km=125) or a flight-software parameter "
+                   "(fsw.deploy_ratio=0.10); repeatable, checked as the files are")
+    p.add_argument("--strict", action="store_true",
+                   help="treat the preflight check's warnings as errors (exit 2)")
+
+
+def overrides_from_args(args: argparse.Namespace, problems: list[str]) -> Any:
+    """The :class:`sim.closedloop.scenario.Overrides` that :func:`add_override_args`'
+    options give (problems appended; no overrides on failure)."""
+    from sim.closedloop.scenario import NO_OVERRIDES, parse_settings
+
+    settings = list(args.settings)
+    # the named options are settings too, so they are recorded and checked alike
+    if args.vehicle is not None:
+        settings.insert(0, f"vehicle={json.dumps(args.vehicle)}")
+    for unit in ("m", "ft"):
+        value = getattr(args, f"entry_altitude_{unit}")
+        if value is not None:
+            settings.insert(0, f"entry.altitude_{unit}={value!r}")
+    if not settings:
+        return NO_OVERRIDES
+    try:
+        return parse_settings(settings)
+    except ConfigError as exc:
+        problems.extend(exc.problems)
+        return NO_OVERRIDES
+
+
 def add_scenario_args(p: argparse.ArgumentParser) -> None:
     """The options that name a closed-loop scenario (``run``, ``simulate``, ``sil``)."""
     p.add_argument("--scenario", help="scenario TOML (default configs/scenarios/nominal.toml)")
@@ -218,6 +292,7 @@ def add_scenario_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int)
     p.add_argument("--fsw", metavar="FILE", help="fly this flight-software parameter file "
                    "(configs/fsw format, or a name there) instead of the scenario's")
+    add_override_args(p)
 
 
 def scenario_from_args(args: argparse.Namespace, problems: list[str]) -> Any:
@@ -236,18 +311,43 @@ def scenario_from_args(args: argparse.Namespace, problems: list[str]) -> Any:
                                 "(see `chute scenario list`)")
         except ConfigError as exc:
             problems.extend(exc.problems)
+    n_before = len(problems)
+    overrides = overrides_from_args(args, problems)
+    if len(problems) > n_before:
+        return None
     scenario = None
     try:
-        scenario = load_scenario(args.scenario or "nominal", extra_faults=extra, fsw=args.fsw)
+        scenario = load_scenario(args.scenario or "nominal", extra_faults=extra, fsw=args.fsw,
+                                 overrides=overrides)
         if args.atmosphere or args.entry_angle_deg is not None or (
                 args.entry_velocity_mps is not None):
             scenario = scenario.with_entry(args.atmosphere, args.entry_angle_deg,
                                            args.entry_velocity_mps)
+        given = [f"{k}={v}" for k, v in (
+            ("atmosphere", args.atmosphere), ("entry.flight_path_angle_deg", args.entry_angle_deg),
+            ("entry.velocity_mps", args.entry_velocity_mps), ("seed", args.seed)) if v is not None]
+        if given:
+            # recorded beside --set's, so the result names every setting it flew with
+            scenario = scenario.with_overrides(overrides=(*scenario.overrides, *given))
         if args.seed is not None:
             scenario = scenario.with_overrides(seed=args.seed)
     except ConfigError as exc:
         problems.extend(exc.problems)
     return scenario
+
+
+def preflight_warnings(scenario: Any, strict: bool) -> list[str]:
+    """The preflight check of a scenario (:mod:`sim.closedloop.preflight`): its warnings
+    printed on stderr and returned for ``--json``'s ``warnings``; with ``strict`` they
+    are an error (:class:`ConfigError`, exit 2) instead."""
+    from sim.closedloop.preflight import preflight
+
+    warnings = list(preflight(scenario).warnings)
+    if warnings and strict:
+        raise ConfigError([f"preflight: {w}" for w in warnings], "--strict")
+    for w in warnings:
+        print(f"chute: warning: {w}", file=sys.stderr)
+    return warnings
 
 
 def print_run(r: Any) -> None:

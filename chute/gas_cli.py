@@ -63,7 +63,7 @@ def _cmd_cone(args: argparse.Namespace) -> int:
         c = math.sqrt(gas.gamma * gas.gas_constant_j_kgk * t_k)
         mach_note = f"Mach with gamma = {gas.gamma:g}"
     else:
-        # the undissociated ideal dissociating gas has gamma = 4/3 (REFERENCE.md section 7)
+        # the undissociated ideal dissociating gas has gamma = 4/3 (Lighthill)
         c = math.sqrt(4.0 / 3.0 * gas.gas_constant_j_kgk * t_k)
         mach_note = "Mach with the undissociated gas's gamma = 4/3"
     free = free_stream(gas, p_pa, t_k, args.mach * c)

@@ -15,13 +15,18 @@ from typing import Any
 from chute.contract import (
     EXIT_FAILED,
     EXIT_OK,
+    Parser,
     add_scenario_args,
     bounded,
+    history_target,
     output_file,
+    plot_target,
     positive,
+    preflight_warnings,
     print_json,
     print_run,
     scenario_from_args,
+    write_outputs,
 )
 from sim.config import ConfigError
 
@@ -87,6 +92,10 @@ def add_fsw_process_args(p: argparse.ArgumentParser) -> None:
                    help="lockstep: the most one sensor frame may advance the clock; a frame "
                    "stamped further ahead is refused (CLOCK_JUMP event, counted) "
                    "(default 1 s: hil.flight_computer.DEFAULT_MAX_ADVANCE_S)")
+    p.add_argument("--record-readout", action="store_true",
+                   help="keep the trigger's readout of every tick (raw, filtered, held peak, "
+                   "threshold, mode) in the --json report's 'readout' (what chute sil "
+                   "--history and --plot show)")
     p.add_argument("--system-id", type=int, default=1, help="MAVLink system id (default 1)")
     p.add_argument("--allow-system", type=int, action="append", metavar="ID",
                    help="accept packets from this source system (repeatable; default the "
@@ -129,6 +138,7 @@ def _cmd_fsw_process(args: argparse.Namespace) -> int:
         try:
             core = FlightComputer(values, lockstep=not args.real_time,
                                   system_id=args.system_id, watchdog_s=args.watchdog_s,
+                                  record_readout=args.record_readout,
                                   **({} if args.max_advance_s is None else
                                      {"max_advance_s": args.max_advance_s}))
         except ParameterError as exc:
@@ -259,20 +269,25 @@ def _cmd_sil(args: argparse.Namespace) -> int:
             faults = parse_impairment(args.telemetry_faults)
         except ValueError as exc:
             problems.append(str(exc))
+    plot = plot_target(args.plot, problems)
+    history = history_target(args.history, problems)
     scenario = scenario_from_args(args, problems)
     if problems or scenario is None:
         raise ConfigError(problems)
+    warnings = preflight_warnings(scenario, args.strict)
     opts = SilOptions(gcs_url=args.gcs, tlog=Path(args.tlog) if args.tlog else None,
                       signing_key_file=Path(args.signing_key) if args.signing_key else None,
-                      telemetry_faults=faults)
+                      telemetry_faults=faults, history=plot is not None or history is not None)
     try:
         result, record = run_sil(scenario, opts)
     except SilError as exc:
         print(f"chute sil: {exc}", file=sys.stderr)
         return EXIT_FAILED
+    write_outputs(result, plot, history, source="SIL")
     if args.json:
         d = result.as_dict()
         d["sil"] = record
+        d["warnings"] = warnings
         print_json(d)
     else:
         print_run(result)
@@ -340,6 +355,38 @@ def _cmd_replay(args: argparse.Namespace) -> int:
     return EXIT_OK if report.identical else EXIT_FAILED
 
 
+def _cmd_tlog_export(args: argparse.Namespace) -> int:
+    from hil.tlog import TlogError, TlogReadResult, tlog_table
+    from sim.files import OutputWriteError, table_format_problem, write_table_atomic
+
+    problems: list[str] = []
+    out = Path(args.out)
+    if problem := table_format_problem(out):
+        problems.append(f"--out {out}: {problem}")
+    else:
+        output_file(out, "--out", problems)
+    if problems:
+        raise ConfigError(problems)
+    res = TlogReadResult()
+    try:
+        table = tlog_table(args.log, res)
+    except TlogError as exc:
+        raise ConfigError(str(exc)) from None
+    try:
+        write_table_atomic(out, table)
+    except OutputWriteError as exc:
+        raise ConfigError(f"--out {out}: {exc}") from None
+    rows = len(table["record"])
+    d = {"log": args.log, "out": str(out), "rows": rows, "columns": list(table),
+         "bad_records": res.bad_records, "skipped_bytes": res.skipped_bytes}
+    if args.json:
+        print_json(d)
+    else:
+        print(f"{out}: {rows} messages, {len(table)} columns"
+              + (f"; {res.bad_records} damaged stretches skipped" if res.bad_records else ""))
+    return EXIT_OK
+
+
 def _cmd_tlog_summary(args: argparse.Namespace) -> int:
     from hil.replay import tlog_summary
     from hil.tlog import TlogError
@@ -391,6 +438,10 @@ def add_parsers(sub: Any) -> None:
     si.add_argument("--telemetry-faults", metavar="SPEC", nargs="?", const="",
                     help="F14: bursty loss and reordering toward a ground monitor "
                     "(p_good_to_bad=,p_bad_to_good=,loss_in_bad=,reorder=,seed=)")
+    si.add_argument("--plot", metavar="PNG", help="the run figure, as chute run --plot draws "
+                    "it (the trigger's side from the flight computer's per-tick readout)")
+    si.add_argument("--history", metavar="FILE", help="per-tick time history, FILE.csv or "
+                    "FILE.parquet, as chute run --history writes it")
     si.add_argument("--json", action="store_true")
     si.set_defaults(func=_cmd_sil)
 
@@ -405,7 +456,13 @@ def add_parsers(sub: Any) -> None:
     rp.set_defaults(func=_cmd_replay)
 
     tl = sub.add_parser("tlog", help="telemetry-log tools")
-    tsub = tl.add_subparsers(dest="tlog_cmd", required=True)
+    tsub = tl.add_subparsers(dest="tlog_cmd", required=True, parser_class=Parser)
+    te = tsub.add_parser("export", help="one row per message with its decoded fields, as CSV "
+                         "or Parquet")
+    te.add_argument("log", metavar="LOG.tlog")
+    te.add_argument("--out", required=True, metavar="FILE", help="FILE.csv or FILE.parquet")
+    te.add_argument("--json", action="store_true", help="print what was written as JSON")
+    te.set_defaults(func=_cmd_tlog_export)
     ts = tsub.add_parser("summary", help="message counts, duration, gaps and events")
     ts.add_argument("log", metavar="LOG.tlog")
     ts.add_argument("--json", action="store_true")

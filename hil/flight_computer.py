@@ -96,6 +96,8 @@ NAMED_VALUES = (("FILT_DECEL", "filtered_mps2"), ("PEAK", "peak_mps2"), ("RATIO"
                 ("THRESHOLD", "threshold_mps2"), ("MODE", "mode"), ("VOTES", "vote_count"),
                 ("FALLS", "fall_count"), ("ONSETS", "onset_count"))
 STATUSTEXT_LEN = 50
+#: The per-tick readout the flight computer keeps with ``record_readout``.
+READOUT_FIELDS = ("tick", "raw_mps2", "filtered_mps2", "peak_mps2", "threshold_mps2", "mode")
 #: HIL_ACTUATOR_CONTROLS.controls: channel 0 is the deploy output.
 _CONTROLS_SAFE = (0.0,) * 16
 _CONTROLS_DEPLOY = (1.0,) + (0.0,) * 15
@@ -185,6 +187,9 @@ class FlightComputer:
     component_id: int = FC_COMPONENT_ID
     watchdog_s: float = 0.2
     max_advance_s: float = DEFAULT_MAX_ADVANCE_S
+    #: keep the trigger's readout of every stepped tick (``readout`` in the report):
+    #: what SIL's ``--history`` and ``--plot`` show of the flight software's side
+    record_readout: bool = False
 
     def __post_init__(self) -> None:
         lo, hi = MAX_ADVANCE_RANGE_S
@@ -197,6 +202,7 @@ class FlightComputer:
         self.counters = Counters()
         self.event_log: list[list[float]] = []
         self.fc_events: list[dict[str, Any]] = []
+        self.readout: dict[str, list[float]] = {k: [] for k in READOUT_FIELDS}
         self.deploy_peak_mps2: float | None = None
         self.deploy_tick: int | None = None
         self._pending: dict[int, dict[int, tuple[float, bool, bool]]] = {}
@@ -361,7 +367,10 @@ class FlightComputer:
         # the telemetry frame is built only on the ticks that send it (10 Hz, events,
         # the deploy): most ticks need none
         tel = (telemetry(self.state, p) if result.events or slot != self._tel_slot or (
-            deploy and self.deploy_tick is None) else None)
+            deploy and self.deploy_tick is None) or self.record_readout else None)
+        if self.record_readout:
+            for k in READOUT_FIELDS:
+                self.readout[k].append(float(tick if k == "tick" else getattr(tel, k)))
         if deploy and self.deploy_tick is None:
             self.deploy_tick = int(self.state.deploy_tick)
             self.deploy_peak_mps2 = float(tel.peak_mps2)  # type: ignore[union-attr]
@@ -609,6 +618,7 @@ class FlightComputer:
             "event_log": self.event_log,
             "fc_events": self.fc_events,
             "counters": self.counters.as_dict(),
+            **({"readout": self.readout} if self.record_readout else {}),
         }
 
 

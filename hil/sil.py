@@ -18,7 +18,7 @@ import socket
 import subprocess
 import sys
 import tempfile
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -37,7 +37,7 @@ from hil.mavlink import (
 from hil.netem import GroundMonitor, ImpairedRelay, Impairment
 from hil.simulator import SimOptions, simulate
 from sim.closedloop.flight import RunResult, result_from_outcome
-from sim.closedloop.loop import EVENT_COLUMNS
+from sim.closedloop.loop import EVENT_COLUMNS, HISTORY_COLUMNS
 from sim.closedloop.scenario import Scenario
 
 #: What the simulator accepts from the flight computer.
@@ -58,6 +58,9 @@ class SilOptions:
     signing_key_file: Path | None = None
     telemetry_faults: Impairment | None = None
     reply_timeout_s: float = 0.05
+    #: keep the per-tick history: the plant's from the simulator, the trigger's readout
+    #: from the flight computer (``--record-readout``)
+    history: bool = False
 
 
 def free_udp_port() -> int:
@@ -105,6 +108,8 @@ def run_sil(scenario: Scenario, options: SilOptions) -> tuple[RunResult, dict[st
             cmd += ["--tlog", str(options.tlog)]
         if options.signing_key_file is not None:
             cmd += ["--signing-key", str(options.signing_key_file)]
+        if options.history:
+            cmd.append("--record-readout")
         env = dict(os.environ)
         root = str(Path(__file__).resolve().parent.parent)
         env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH")
@@ -120,7 +125,7 @@ def run_sil(scenario: Scenario, options: SilOptions) -> tuple[RunResult, dict[st
                 monitor.start()
             try:
                 sim = simulate(scenario, endpoint, SimOptions(
-                    reply_timeout_s=options.reply_timeout_s))
+                    reply_timeout_s=options.reply_timeout_s), history=options.history)
             except Exception:
                 child.kill()
                 _, err = child.communicate(timeout=10)
@@ -147,6 +152,9 @@ def run_sil(scenario: Scenario, options: SilOptions) -> tuple[RunResult, dict[st
             raise SilError(f"flight computer printed no report:\n{out[:500]}{err[:500]}"
                            ) from None
     result = merge(scenario, sim.outcome, report)
+    if options.history and sim.history is not None:
+        result = replace(result, history=merge_history(sim.history, sim.outcome.last_tick,
+                                                       report.get("readout", {})))
     record = {"simulator": sim.stats.as_dict(), "simulator_link": sim.link,
               "flight_computer": report["counters"], "flight_computer_links": report["links"],
               "fc_events": report["fc_events"]}
@@ -177,3 +185,26 @@ def merge(scenario: Scenario, plant: Any, report: dict[str, Any]) -> RunResult:
         spikes_rejected=report["spikes_rejected"], frames_rejected=report["frames_rejected"],
         events_logged=len(rows))
     return result_from_outcome(scenario, outcome, log)
+
+
+#: History columns the flight computer's readout fills in SIL (the simulator has only
+#: the plant's side of the link).
+_READOUT_COLUMNS = (("reading_mps2", "raw_mps2"), ("filtered_mps2", "filtered_mps2"),
+                    ("peak_mps2", "peak_mps2"), ("threshold_mps2", "threshold_mps2"),
+                    ("mode", "mode"))
+
+
+def merge_history(plant: np.ndarray, last_tick: int, readout: dict[str, list[float]]
+                  ) -> dict[str, np.ndarray]:
+    """The run's history: the simulator's rows with the trigger's columns taken from the
+    flight computer's per-tick readout, matched by tick (NaN, mode 0, where the flight
+    computer stepped no sample: a dropped frame)."""
+    n = last_tick + 1
+    hist = {name: plant[:n, j].copy() for j, name in enumerate(HISTORY_COLUMNS)}
+    ticks = np.asarray(readout.get("tick", []), dtype=np.int64)
+    inside = (ticks >= 0) & (ticks < n)
+    for column, key in _READOUT_COLUMNS:
+        col = np.full(n, 0.0 if column == "mode" else np.nan)
+        col[ticks[inside]] = np.asarray(readout.get(key, []), dtype=float)[inside]
+        hist[column] = col
+    return hist

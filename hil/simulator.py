@@ -89,6 +89,8 @@ class SimResult:
     outcome: FlightOutcome
     stats: SimStats
     link: dict[str, int] = field(default_factory=dict)
+    #: per-tick rows when asked for (``simulate(history=True)``)
+    history: np.ndarray | None = None
 
 
 _COMMANDS = {
@@ -224,7 +226,8 @@ fly_remote = specialise("fly_remote", THREE_DOF, REMOTE)
 
 
 def simulate(scenario: Scenario, endpoint: Endpoint, options: SimOptions,
-             on_clock: Any = None, ground: Endpoint | None = None) -> SimResult:
+             on_clock: Any = None, ground: Endpoint | None = None,
+             history: bool = False) -> SimResult:
     """Fly the scenario's plant against a flight computer on ``endpoint``.
 
     Parameters
@@ -239,6 +242,9 @@ def simulate(scenario: Scenario, endpoint: Endpoint, options: SimOptions,
         Called with the sample time in us before each tick's frames (log stamps).
     ground : Endpoint, optional
         Where to send the truth (:func:`truth_messages`).
+    history : bool
+        Keep the per-tick rows (:data:`sim.closedloop.loop.HISTORY_COLUMNS`; the
+        flight-software columns are NaN: they are not on the sensor link).
 
     Raises
     ------
@@ -252,12 +258,13 @@ def simulate(scenario: Scenario, endpoint: Endpoint, options: SimOptions,
     fc = RemoteComputer(endpoint=endpoint, options=options, stats=stats,
                         n_channels=setup.fsw.n_channels, rate_hz=rate, wall0=time.monotonic(),
                         on_clock=on_clock, ground=ground)
+    rows = setup.options.max_ticks + 1 if history else 0
+    hist = np.zeros((rows, len(HISTORY_COLUMNS)))
     outcome = fly_remote(three_dof_plant(setup.plant, setup.initial), fc, setup, tables,
-                         imu_faults, commands, np.zeros((0, len(HISTORY_COLUMNS))),
-                         np.zeros((0, 1)))
+                         imu_faults, commands, hist, np.zeros((0, 1)))
     stats.ticks = outcome.last_tick + 1
     stats.wall_s = time.monotonic() - fc.wall0
-    return SimResult(outcome, stats, endpoint.stats.as_dict())
+    return SimResult(outcome, stats, endpoint.stats.as_dict(), hist if history else None)
 
 
 def _command_messages(due: list[int], options: SimOptions, confirmation: int) -> list[Any]:

@@ -247,3 +247,59 @@ def read_tlog(path: str | Path, result: TlogReadResult | None = None) -> Iterato
                          "bytes that are no whole record), at byte "
                          + ", ".join(str(off) for off, _ in res.damage[:5])
                          + (" ..." if len(res.damage) > 5 else ""))
+
+
+#: The export's leading columns (then one ``MESSAGE.field`` column per decoded field).
+EXPORT_COLUMNS = ("record", "stamp_us", "time_s", "msg_type", "msg_id", "system_id",
+                  "component_id", "seq")
+
+
+def tlog_table(path: str | Path, result: TlogReadResult | None = None) -> dict[str, list[Any]]:
+    """Every record of a log as a table row: the record's index and stamp (us, and s
+    since the first record), the message's type, id, sender and sequence, then its
+    decoded fields as ``MESSAGE.field`` columns (empty in the other messages' rows).
+    Array fields (HIL_ACTUATOR_CONTROLS.controls) are written as JSON lists and text
+    fields (STATUSTEXT.text) as text, NUL padding dropped.
+
+    Raises
+    ------
+    TlogError
+        As :func:`read_tlog`.
+    """
+    import json
+
+    rows: list[dict[str, Any]] = []
+    columns: dict[str, None] = dict.fromkeys(EXPORT_COLUMNS)
+    t0: int | None = None
+    for i, rec in enumerate(read_tlog(path, result)):
+        m = rec.message
+        t0 = rec.stamp_us if t0 is None else t0
+        kind = m.get_type()
+        row: dict[str, Any] = {
+            "record": i, "stamp_us": rec.stamp_us, "time_s": (rec.stamp_us - t0) / 1e6,
+            "msg_type": kind, "msg_id": rec.msg_id, "system_id": rec.source[0],
+            "component_id": rec.source[1], "seq": int(m.get_seq())}
+        for name in m.get_fieldnames():
+            value = getattr(m, name)
+            if isinstance(value, bytes):
+                value = value.split(b"\x00", 1)[0].decode("ascii", "replace")
+            elif isinstance(value, str):
+                value = value.split("\x00", 1)[0]
+            elif isinstance(value, (list, tuple)):
+                value = json.dumps(list(value))
+            key = f"{kind}.{name}"
+            columns.setdefault(key, None)
+            row[key] = value
+        rows.append(row)
+    table: dict[str, list[Any]] = {c: [] for c in columns}
+    for row in rows:
+        for c in columns:
+            table[c].append(row.get(c))
+    # a column holds one type: numbers stay numbers, anything mixed with text is text
+    for c, values in table.items():
+        kinds = {type(v) for v in values if v is not None}
+        if str in kinds and len(kinds) > 1:
+            table[c] = [None if v is None else str(v) for v in values]
+        elif kinds == {int, float}:
+            table[c] = [None if v is None else float(v) for v in values]
+    return table

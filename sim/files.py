@@ -63,3 +63,60 @@ def write_json_atomic(path: Path, data: Any,
 def save_figure_atomic(fig: Any, path: Path, dpi: int = 120) -> None:
     """Save a matplotlib figure as PNG atomically (:func:`write_atomic`)."""
     write_atomic(path, lambda p: fig.savefig(p, dpi=dpi, format="png", bbox_inches="tight"))
+
+
+#: The table formats :func:`write_table_atomic` writes, by file suffix.
+TABLE_SUFFIXES = (".csv", ".parquet")
+
+
+def table_format_problem(path: Path) -> str:
+    """Why ``path`` cannot take a table (its suffix), or ``""``."""
+    if Path(path).suffix.lower() not in TABLE_SUFFIXES:
+        return (f"unknown table format '{Path(path).suffix or '(no suffix)'}'; name the file "
+                f"{' or '.join('*' + s for s in TABLE_SUFFIXES)}")
+    return ""
+
+
+def write_table_atomic(path: Path, columns: dict[str, Any],
+                       error: type[OutputWriteError] = OutputWriteError) -> None:
+    """Write equal-length columns as CSV or Parquet (by suffix) atomically.
+
+    Numbers keep every bit: CSV cells are Python's shortest round-trip ``repr``
+    of each double (NaN as empty); Parquet stores the columns' own types.
+
+    Parameters
+    ----------
+    path : Path
+        ``*.csv`` or ``*.parquet`` (:data:`TABLE_SUFFIXES`).
+    columns : dict
+        Column name -> sequence (numpy array or list of numbers or strings).
+    """
+    import pyarrow as pa
+
+    path = Path(path)
+    if problem := table_format_problem(path):
+        raise ValueError(problem)
+    table = pa.table({k: pa.array(list(v) if not hasattr(v, "dtype") else v)
+                      for k, v in columns.items()})
+    if path.suffix.lower() == ".parquet":
+        import pyarrow.parquet as pq
+
+        write_atomic(path, lambda p: pq.write_table(table, p), error)
+        return
+
+    def cell(x: Any) -> str:
+        if x is None or (isinstance(x, float) and x != x):
+            return ""
+        return repr(x) if isinstance(x, float) else str(x)
+
+    def write(p: Path) -> None:
+        import csv
+
+        names = list(columns)
+        with p.open("w", encoding="utf-8", newline="") as fh:
+            out = csv.writer(fh, lineterminator="\n")
+            out.writerow(names)
+            for row in zip(*(table.column(n).to_pylist() for n in names), strict=True):
+                out.writerow([cell(x) for x in row])
+
+    write_atomic(path, write, error)

@@ -11,8 +11,15 @@ from sim.campaign.results import DEPLOY_QUANTITIES
 from sim.closedloop.scenario import Scenario
 
 _LABELS = {"deploy_velocity_mps": "deploy velocity, m/s", "deploy_altitude_m": "deploy altitude, m",
-           "deploy_mach": "deploy Mach", "deploy_dynamic_pressure_pa": "deploy q, Pa",
-           "deploy_heating_ratio": "heating ratio (Eq 4)"}
+           "deploy_mach": "deploy Mach number (dimensionless)",
+           "deploy_dynamic_pressure_pa": "deploy dynamic pressure q, Pa",
+           "deploy_heating_ratio": "deploy heating ratio, Eq 4 (dimensionless)"}
+#: Each histogram's qualification limits: (Qualification field, label).
+_HIST_LIMITS = {"deploy_altitude_m": (("min_altitude_m", "altitude floor"),),
+                "deploy_mach": (("max_mach", "Mach limit"),),
+                "deploy_dynamic_pressure_pa": (("max_dynamic_pressure_pa", "q limit"),
+                                               ("min_dynamic_pressure_pa", "inflation floor")),
+                "deploy_heating_ratio": (("max_heating_ratio", "heating limit"),)}
 
 
 def _columns(table: Any) -> dict[str, np.ndarray]:
@@ -23,95 +30,185 @@ def _columns(table: Any) -> dict[str, np.ndarray]:
     return cols
 
 
-def write_plots(table: Any, baseline: Scenario, out_dir: Path) -> list[str]:
-    """Write the campaign's PNGs into ``out_dir``; returns their paths.
+def run_groups(table: Any, sweep_columns: tuple[str, ...] | list[str] = ()
+               ) -> list[tuple[str, np.ndarray]]:
+    """The groups the plots colour: each sweep point (in grid order), else each
+    atmosphere; (label, mask) pairs."""
+    if sweep_columns:
+        keys = list(zip(*(table.column(c).to_pylist() for c in sweep_columns), strict=True))
+        out = []
+        for k in dict.fromkeys(keys):
+            label = ", ".join(f"{c} = {v:g}" if isinstance(v, float) else f"{c} = {v}"
+                              for c, v in zip(sweep_columns, k, strict=True))
+            out.append((label, np.array([x == k for x in keys], dtype=bool)))
+        return out
+    atm = np.asarray(table.column("atmosphere").to_pylist(), object)
+    return [(f"atmosphere {a}", atm == a) for a in sorted(set(atm.tolist()))]
 
-    The deploy box is drawn in (V, h) per atmosphere: the dynamic-pressure
-    limit V = sqrt(2 q_max / rho(h)), the Mach limit V = M_max a(h), the
-    heating line (Eq 4 ratio = limit) and the minimum altitude.
-    """
+
+def _colours(n: int) -> list[Any]:
+    import matplotlib.pyplot as plt
+
+    cycle = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    if n <= len(cycle):
+        return cycle[:n]
+    return [plt.get_cmap("viridis")(x) for x in np.linspace(0.0, 0.95, n)]
+
+
+def histogram_figure(table: Any, baseline: Scenario,
+                     sweep_columns: tuple[str, ...] | list[str] = ()) -> Any:
+    """Deploy-quantity histograms, one colour per group, the box's limits drawn."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from sim.files import save_figure_atomic
-    from sim.physics.atmosphere import load_atmosphere
-    from sim.physics.heating import hyperflo_reference
-
-    out_dir.mkdir(parents=True, exist_ok=True)
     c = _columns(table)
-    atms = sorted(set(c["atmosphere"].tolist()))
-    colours = dict(zip(atms, plt.rcParams["axes.prop_cycle"].by_key()["color"], strict=False))
-    written: list[str] = []
-
-    fig, axes = plt.subplots(2, 3, figsize=(12, 7))
+    groups = run_groups(table, sweep_columns)
+    colours = _colours(len(groups))
+    qual = baseline.qualification
+    fig, axes = plt.subplots(2, 3, figsize=(13, 7.5), layout="constrained")
     for ax, q in zip(axes.flat, DEPLOY_QUANTITIES, strict=False):
         finite = c[q][np.isfinite(c[q])]
         bins = np.histogram_bin_edges(finite, bins=40) if finite.size else 10
-        for a in atms:
-            x = c[q][(c["atmosphere"] == a) & np.isfinite(c[q])]
-            ax.hist(x, bins=bins, histtype="step", label=a, color=colours[a])
+        for (label, mask), colour in zip(groups, colours, strict=True):
+            x = c[q][mask & np.isfinite(c[q])]
+            ax.hist(x, bins=bins, histtype="step", label=label, color=colour)
+        for field, text in _HIST_LIMITS.get(q, ()):
+            limit = getattr(qual, field)
+            if limit > 0.0 or field.startswith("max"):
+                ax.axvline(limit, color="k", ls="-." if field.startswith("min_dyn") else "--",
+                           lw=1.0, label=f"{text} {limit:,.6g}")
         ax.set_xlabel(_LABELS[q])
+        ax.set_ylabel("runs per bin")
         ax.grid(True, alpha=0.3)
-    axes.flat[0].legend(title="atmosphere", fontsize=7)
+        ax.legend(fontsize=6)
     axes.flat[-1].axis("off")
-    fig.suptitle(f"deploy conditions, {len(c['success'])} runs", fontsize=10)
-    p = out_dir / "deploy_histograms.png"
-    save_figure_atomic(fig, p)
-    plt.close(fig)
-    written.append(str(p))
+    fig.suptitle(f"deploy conditions of {len(c['success'])} runs, scenario {baseline.name} "
+                 f"(vehicle {baseline.case.vehicle.name}); dashed: the [qualification] limits",
+                 fontsize=10)
+    return fig
 
-    qual = baseline.qualification
+
+def box_lines(atmosphere: str, qual: Any, h: np.ndarray) -> dict[str, np.ndarray]:
+    """The box's velocity limits against altitude ``h`` (m) in an atmosphere, m/s:
+    ``q`` (V = sqrt(2 q_max / rho)), ``mach`` (M_max a), ``heating`` (Eq 4 ratio =
+    limit), ``q_floor`` (sqrt(2 q_min / rho))."""
+    from sim.physics.atmosphere import load_atmosphere
+    from sim.physics.heating import hyperflo_reference
+
+    atm = load_atmosphere(atmosphere)
     heat_ref = hyperflo_reference()
-    fig, ax = plt.subplots(figsize=(8, 6))
-    hmax = max(np.nanmax(c["deploy_altitude_m"]) if np.isfinite(c["deploy_altitude_m"]).any()
-               else 40e3, qual.min_altitude_m) * 1.3
+    rho = np.array([atm.state(x)[0] for x in h])
+    sound = np.array([atm.state(x)[3] for x in h])
+    # heating ratio (rho/rho_ref)^0.5 (V/V_ref)^n = limit  ->  V on the line
+    v_heat = heat_ref.velocity_mps * (qual.max_heating_ratio / np.sqrt(
+        rho / heat_ref.density_kg_m3)) ** (1.0 / qual.heating_exponent)
+    return {"q": np.sqrt(2 * qual.max_dynamic_pressure_pa / rho), "mach": qual.max_mach * sound,
+            "heating": v_heat, "q_floor": np.sqrt(2 * qual.min_dynamic_pressure_pa / rho)}
+
+
+def deploy_box_figure(table: Any, baseline: Scenario,
+                      sweep_columns: tuple[str, ...] | list[str] = ()) -> Any:
+    """Deploy points in (V, h), one colour per group, over the qualification box:
+    each limit a labelled black line (a style per limit, per atmosphere), the region
+    inside every limit shaded."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    c = _columns(table)
+    groups = run_groups(table, sweep_columns)
+    colours = _colours(len(groups))
+    qual = baseline.qualification
+    fig, ax = plt.subplots(figsize=(9, 6.5), layout="constrained")
+    finite_h = np.isfinite(c["deploy_altitude_m"])
+    hmax = max(float(np.nanmax(c["deploy_altitude_m"])) if finite_h.any() else 40e3,
+               qual.min_altitude_m) * 1.3
     h = np.linspace(max(qual.min_altitude_m * 0.5, 1.0), hmax, 200)
-    for a in atms:
-        m = c["atmosphere"] == a
-        ax.plot(c["deploy_velocity_mps"][m], c["deploy_altitude_m"][m], ".", ms=2,
-                color=colours[a], label=f"{a} deploys")
-        atm = load_atmosphere(a)
-        rho = np.array([atm.state(x)[0] for x in h])
-        sound = np.array([atm.state(x)[3] for x in h])
-        ax.plot(np.sqrt(2 * qual.max_dynamic_pressure_pa / rho), h, "-", lw=0.8,
-                color=colours[a])
-        ax.plot(qual.max_mach * sound, h, "--", lw=0.8, color=colours[a])
-        # heating ratio (rho/rho_ref)^0.5 (V/V_ref)^n = limit  ->  V on the line
-        v_heat = heat_ref.velocity_mps * (qual.max_heating_ratio / np.sqrt(
-            rho / heat_ref.density_kg_m3)) ** (1.0 / qual.heating_exponent)
-        ax.plot(v_heat, h, ":", lw=1.0, color=colours[a])
-    ax.axhline(qual.min_altitude_m, color="k", lw=0.8)
+    atms = sorted(set(c["atmosphere"].tolist()))
+    styles = {"q": ("-", f"q = {qual.max_dynamic_pressure_pa:,.6g} Pa"),
+              "mach": ("--", f"Mach {qual.max_mach:g}"),
+              "heating": (":", f"heating ratio {qual.max_heating_ratio:g} (Eq 4, n = "
+                               f"{qual.heating_exponent:g})"),
+              "q_floor": ("-.", f"inflation floor q = {qual.min_dynamic_pressure_pa:,.6g} Pa")}
+    shades = ("0.85", "0.75", "0.65", "0.55")
+    v = c["deploy_velocity_mps"]
+    vmax = max(float(np.nanmax(v)) * 1.5, 1.0) if np.isfinite(v).any() else None
+    for i, a in enumerate(atms):
+        lines = box_lines(a, qual, h)
+        suffix = f" ({a})" if len(atms) > 1 else ""
+        tone = "k" if len(atms) == 1 else f"{0.15 * i:.2f}"
+        for key, (style, text) in styles.items():
+            if key == "q_floor" and qual.min_dynamic_pressure_pa <= 0.0:
+                continue
+            off = vmax is not None and float(np.min(lines[key])) > vmax
+            ax.plot(lines[key], h, style, lw=1.0, color=tone,
+                    label=f"{text}{suffix}" + (" (right of the plot)" if off else ""))
+        ceiling = np.minimum.reduce([lines["q"], lines["mach"], lines["heating"]])
+        inside = (h >= qual.min_altitude_m) & (ceiling > lines["q_floor"])
+        ax.fill_betweenx(h, lines["q_floor"], ceiling, where=inside, color=shades[i % 4],
+                         alpha=0.5, lw=0, label=f"inside every limit{suffix}")
+    ax.axhline(qual.min_altitude_m, color="k", lw=1.2,
+               label=f"altitude floor {qual.min_altitude_m / 1000:g} km")
+    for (label, mask), colour in zip(groups, colours, strict=True):
+        ax.plot(c["deploy_velocity_mps"][mask], c["deploy_altitude_m"][mask], ".", ms=3,
+                color=colour, label=f"deploys, {label} ({int(mask.sum())} runs)")
     ax.set_xlabel("deploy velocity, m/s")
     ax.set_ylabel("deploy altitude, m")
-    ax.set_title("deploy points and the qualification box (solid: q limit, dashed: Mach limit, "
-                 "dotted: heating line)", fontsize=8)
-    v = c["deploy_velocity_mps"]
-    if np.isfinite(v).any():
-        ax.set_xlim(0.0, max(np.nanmax(v) * 1.5, 1.0))
+    ax.set_title(f"deploy points and the qualification box, scenario {baseline.name} "
+                 f"(vehicle {baseline.case.vehicle.name})", fontsize=9)
+    if vmax is not None:
+        ax.set_xlim(0.0, vmax)
     ax.set_ylim(0.0, hmax)
-    ax.legend(fontsize=7)
+    ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.01, 0.5))
     ax.grid(True, alpha=0.3)
-    p = out_dir / "deploy_box.png"
-    save_figure_atomic(fig, p)
-    plt.close(fig)
-    written.append(str(p))
+    return fig
 
-    fig, ax = plt.subplots(figsize=(8, 5))
-    for a in atms:
-        m = c["atmosphere"] == a
-        ax.plot(c["true_peak_time_s"][m], c["deploy_time_s"][m] - c["true_peak_time_s"][m], ".",
-                ms=2, color=colours[a], label=a)
+
+def deploy_times_figure(table: Any, sweep_columns: tuple[str, ...] | list[str] = ()) -> Any:
+    """Deploy time after the true peak against the peak's time, one colour per group."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    c = _columns(table)
+    groups = run_groups(table, sweep_columns)
+    fig, ax = plt.subplots(figsize=(8, 5), layout="constrained")
+    for (label, mask), colour in zip(groups, _colours(len(groups)), strict=True):
+        ax.plot(c["true_peak_time_s"][mask], c["deploy_time_s"][mask] - c["true_peak_time_s"][mask],
+                ".", ms=2, color=colour, label=label)
     ax.set_xlabel("time of the true peak deceleration, s")
     ax.set_ylabel("deploy time after the peak, s")
     ax.legend(fontsize=7)
     ax.grid(True, alpha=0.3)
-    p = out_dir / "deploy_times.png"
-    save_figure_atomic(fig, p)
-    plt.close(fig)
-    written.append(str(p))
+    return fig
+
+
+def write_plots(table: Any, baseline: Scenario, out_dir: Path,
+                sweep_columns: tuple[str, ...] | list[str] = ()) -> list[str]:
+    """Write the campaign's PNGs into ``out_dir`` (histograms, deploy box, deploy
+    times; coloured by sweep point, else by atmosphere); returns their paths."""
+    import matplotlib.pyplot as plt
+
+    from sim.files import save_figure_atomic
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    written: list[str] = []
+    for name, fig in (("deploy_histograms.png", histogram_figure(table, baseline,
+                                                                 sweep_columns)),
+                      ("deploy_box.png", deploy_box_figure(table, baseline, sweep_columns)),
+                      ("deploy_times.png", deploy_times_figure(table, sweep_columns))):
+        p = out_dir / name
+        try:
+            save_figure_atomic(fig, p)
+        finally:
+            plt.close(fig)
+        written.append(str(p))
     return written
 
 
-__all__ = ["write_plots"]
+__all__ = ["box_lines", "deploy_box_figure", "deploy_times_figure", "histogram_figure",
+           "run_groups", "write_plots"]

@@ -36,8 +36,10 @@ PERCENTILES = (0.135, 1.0, 5.0, 50.0, 95.0, 99.0, 99.865)
 #: Deploy quantities summarised and plotted.
 DEPLOY_QUANTITIES = ("deploy_velocity_mps", "deploy_altitude_m", "deploy_mach",
                      "deploy_dynamic_pressure_pa", "deploy_heating_ratio")
-#: 2: the ``verdict_min_dynamic_pressure`` column (a canopy's inflation floor).
-SCHEMA_VERSION = 2
+#: 2: the ``verdict_min_dynamic_pressure`` column (a canopy's inflation floor); 3: the
+#: ``m_over_a_kg_m2`` input column for a C_D(Mach) vehicle (was ``m_over_cda_kg_m2``), the
+#: campaign's ``overrides`` and ``warnings`` in the manifest.
+SCHEMA_VERSION = 3
 
 
 class CampaignIOError(OutputWriteError):
@@ -301,6 +303,8 @@ def _group_summary(cols: dict[str, np.ndarray], mask: np.ndarray) -> dict[str, A
         "success_interval_95": [lo, hi],
         "deployed": int(deployed.sum()),
         "failures": dict(sorted(reasons.items(), key=lambda kv: (-kv[1], kv[0]))),
+        "violations": {limit: int((deployed & ~cols[c]).sum())
+                       for c, limit in VERDICT_COLUMNS if c in cols},
         "deploy_reasons": _counts(cols["deploy_reason"][mask]),
         "percentiles": {q: _percentiles(cols[q][deployed]) for q in DEPLOY_QUANTITIES},
     }
@@ -313,9 +317,31 @@ def _counts(values: np.ndarray) -> dict[str, int]:
     return dict(sorted(out.items()))
 
 
-def summarise(table: Any) -> dict[str, Any]:
-    """Success probability (Wilson 95%), failure breakdown and deploy percentiles,
-    overall and per atmosphere."""
+#: The verdict columns of the results and the limit each tests (a run may fail several).
+VERDICT_COLUMNS = (("verdict_dynamic_pressure", "max_dynamic_pressure_pa"),
+                   ("verdict_mach", "max_mach"), ("verdict_heating", "max_heating_ratio"),
+                   ("verdict_altitude", "min_altitude_m"),
+                   ("verdict_min_dynamic_pressure", "min_dynamic_pressure_pa"))
+
+
+def summarise(table: Any, sweep_columns: tuple[str, ...] | list[str] = ()) -> dict[str, Any]:
+    """Success probability (Wilson 95%), failure breakdown, every violated limit and
+    deploy percentiles: overall, per atmosphere and (with a sweep) per sweep point.
+
+    Parameters
+    ----------
+    table : pyarrow.Table
+        The results.
+    sweep_columns : sequence of str
+        The sweep's input columns; each distinct combination is a group of
+        ``per_sweep_point`` (in the order of first appearance, the grid's).
+
+    Notes
+    -----
+    ``failures`` counts each failed run once, by its first failing check;
+    ``violations`` counts every limit a deployed run violates, so a run over both the
+    Mach and the q limit is counted under both.
+    """
     cols = {
         "success": np.asarray(table.column("success").to_numpy(zero_copy_only=False), bool),
         "deployed": np.asarray(table.column("deployed").to_numpy(zero_copy_only=False), bool),
@@ -325,9 +351,21 @@ def summarise(table: Any) -> dict[str, Any]:
     }
     for q in DEPLOY_QUANTITIES:
         cols[q] = np.asarray(table.column(q).to_numpy(zero_copy_only=False), float)
+    names = set(table.column_names)
+    for c, _ in VERDICT_COLUMNS:
+        if c in names:
+            cols[c] = np.asarray(table.column(c).to_numpy(zero_copy_only=False), bool)
     everything = np.ones(len(cols["success"]), bool)
     out = _group_summary(cols, everything)
     out["per_atmosphere"] = {
         str(a): _group_summary(cols, cols["atmosphere"] == a)
         for a in sorted(set(cols["atmosphere"].tolist()))}
+    if sweep_columns:
+        values = [table.column(c).to_pylist() for c in sweep_columns]
+        keys = list(zip(*values, strict=True))
+        points = list(dict.fromkeys(keys))
+        out["per_sweep_point"] = [
+            {"point": dict(zip(sweep_columns, p, strict=True)),
+             **_group_summary(cols, np.array([k == p for k in keys], dtype=bool))}
+            for p in points]
     return out

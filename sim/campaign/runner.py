@@ -268,13 +268,15 @@ def kernel_cache_state(parallel: bool = True) -> str:
 def run_campaign(spec: CampaignSpec, out: Path, workers: int | None = None,
                  scheduler: str | None = None, resume: bool = False, keep_history: int = 0,
                  on_progress: Callable[[int, int, bool], None] | None = None,
-                 on_chunk: Callable[[int, int], None] | None = None) -> dict[str, Any]:
+                 on_chunk: Callable[[int, int], None] | None = None,
+                 warnings: list[str] | None = None) -> dict[str, Any]:
     """Run (or complete) a campaign into ``out``; returns the summary with timings.
 
     ``on_progress(done, total, final)`` is called with the runs done before the
     first chunk, after each chunk and once at the end (``final`` True); the CLI
     passes :class:`chute.contract.Progress`. ``on_chunk(start, stop)`` is called
-    after each chunk is committed.
+    after each chunk is committed. ``warnings`` (the preflight check's) are recorded in
+    the manifest beside the baseline's overrides.
 
     Raises
     ------
@@ -295,6 +297,8 @@ def run_campaign(spec: CampaignSpec, out: Path, workers: int | None = None,
         "end_time": None, "status": "running", "keep_history": keep_history,
         "seed_streams": "Philox4x32-10, key = root seed; counter = (tick, stream, run index)",
         "fsw": spec.baseline.fsw_name, "fsw_hash": fsw_hash(spec.baseline.fsw_values),
+        "overrides": list(spec.baseline.overrides), "warnings": list(warnings or []),
+        "sweep_columns": [a.column for a in spec.sweep],
     }
     try:
         store.write_manifest(manifest)
@@ -370,7 +374,7 @@ def run_campaign(spec: CampaignSpec, out: Path, workers: int | None = None,
     digest = store.combine(a for a, _ in chunks)
     import pyarrow.parquet as pq
 
-    summary = summarise(pq.read_table(store.results_path))
+    summary = summarise(pq.read_table(store.results_path), [a.column for a in spec.sweep])
     computed = sum(b - a for a, b in todo)
     summary.update({
         "campaign": spec.name, "root_seed": spec.seed, "config_hash": chash,

@@ -61,11 +61,19 @@ from pathlib import Path
 from typing import Any
 
 from flightsw.parameters import PARAMETERS, ParameterError, build_params
-from sim.closedloop.scenario import Scenario, read_scenario_table, scenario_from_table
+from sim.closedloop.scenario import (
+    NO_OVERRIDES,
+    Overrides,
+    Scenario,
+    overlay,
+    read_scenario_table,
+    scenario_from_table,
+)
 from sim.config import ConfigError, configs_dir, load_toml
 from sim.physics.atmosphere import Atmosphere, available_atmospheres, load_atmosphere
 from sim.physics.entry import EntryCase
 from sim.physics.perturbation import MAX_SIGMA, NODES_PER_LENGTH, DensityPerturbation
+from sim.physics.vehicle import Vehicle
 from sim.rng import uniform
 from sim.units import UNIT_FAMILIES
 
@@ -76,6 +84,7 @@ QUANTITIES: dict[str, tuple[str, str, bool]] = {
     "entry_velocity": ("velocity", "mps", False),
     "entry_altitude": ("length", "m", False),
     "m_over_cda": ("mass_per_area", "kg_m2", False),
+    "m_over_a": ("mass_per_area", "kg_m2", False),
     "lift_to_drag": ("dimensionless", "", False),
     "atmosphere": ("text", "", False),
     "density_scale": ("dimensionless", "", False),
@@ -436,7 +445,8 @@ def _draw(d: Dispersion, seed: int, run: int, channel: int) -> Any:
 
 
 def load_campaign(name_or_path: str | Path, runs: int | None = None,
-                  seed: int | None = None, fsw: str | Path | None = None) -> CampaignSpec:
+                  seed: int | None = None, fsw: str | Path | None = None,
+                  overrides: Overrides = NO_OVERRIDES) -> CampaignSpec:
     """Read and validate a campaign file (every problem reported at once).
 
     Parameters
@@ -449,6 +459,9 @@ def load_campaign(name_or_path: str | Path, runs: int | None = None,
         A flight-software parameter file or name flown instead of the baseline
         scenario's (``--fsw``). Its values, resolved, are part of the campaign's
         document and so of its hash, whichever way they were given.
+    overrides : Overrides, optional
+        Settings laid over the baseline scenario (``--set``, ``--vehicle``, ...):
+        part of the document and its hash, and recorded in the manifest.
 
     Raises
     ------
@@ -466,9 +479,16 @@ def load_campaign(name_or_path: str | Path, runs: int | None = None,
     n_runs = runs if runs is not None else raw.get("runs")
     root = seed if seed is not None else raw.get("seed")
     chunk = raw.get("chunk_size", 200)
+    # with a [sweep] and no runs, the runs are the grid's (derived below)
+    derived_runs = n_runs is None and isinstance(raw.get("sweep"), dict) and bool(raw["sweep"])
     for key, v, lo, hi in (("runs", n_runs, 1, MAX_RUNS), ("seed", root, 0, 2**63 - 1),
                            ("chunk_size", chunk, 1, 1_000_000)):
-        if not (isinstance(v, int) and not isinstance(v, bool) and lo <= v <= hi):
+        if key == "runs" and derived_runs:
+            continue
+        if v is None:
+            problems.append(f"{key}: missing; give a whole number in [{lo}, {hi}]"
+                            + (" (or a [sweep], whose grid sets it)" if key == "runs" else ""))
+        elif not (isinstance(v, int) and not isinstance(v, bool) and lo <= v <= hi):
             problems.append(f"{key} = {v!r} must be a whole number in [{lo}, {hi}]")
     run_over = raw.get("run", {})
     if not isinstance(run_over, dict):
@@ -540,7 +560,10 @@ def load_campaign(name_or_path: str | Path, runs: int | None = None,
             merged["run"] = {**scen_table.get("run", {}), **run_over}
             if fsw is not None:
                 merged["fsw"] = str(fsw)
-            baseline = scenario_from_table(merged, Path(scen_name).stem, scen_name)
+            merged = overlay(merged, overrides)
+            given = " with " + " ".join(overrides.text) if overrides.text else ""
+            baseline = scenario_from_table(merged, Path(scen_name).stem, scen_name + given,
+                                           overrides)
         except ConfigError as exc:
             problems.extend(f"scenario {scen_name}: {p}" for p in exc.problems)
     if baseline is not None:
@@ -548,14 +571,17 @@ def load_campaign(name_or_path: str | Path, runs: int | None = None,
         dispersions = [_with_reference_altitude(d, baseline, problems) for d in dispersions]
     if problems:
         raise ConfigError(problems, str(path))
-    assert baseline is not None and isinstance(n_runs, int) and isinstance(root, int)
     if axes and "runs" not in raw and runs is None:
         n_runs = math.prod(len(a.values) for a in axes) * repeats
+    assert baseline is not None and isinstance(n_runs, int) and isinstance(root, int)
     # the parameter values themselves, not only the file's name: an edited parameter
     # file is another campaign
     document = {"campaign": raw, "scenario": scen_table, "runs": n_runs, "seed": root,
                 "chunk_size": chunk,
                 "fsw": {"source": baseline.fsw_name, "values": baseline.fsw_values}}
+    if overrides.text:
+        # only when given, so a directory written without overrides keeps its hash
+        document["overrides"] = list(overrides.text)
     spec = CampaignSpec(
         name=path.stem, path=str(path), description=str(raw.get("description", "")),
         scenario_name=scen_name, baseline=baseline, runs=n_runs, seed=root, chunk_size=chunk,
@@ -651,7 +677,10 @@ def _check_against_baseline(base: Scenario, dispersions: list[Dispersion],
     quantities = {d.quantity for d in dispersions} | {a.quantity for a in axes}
     if "m_over_cda" in quantities and not base.case.vehicle.constant_cd:
         problems.append("m_over_cda: dispersing m/(C_D A) needs a constant-C_D vehicle; "
-                        f"{base.case.vehicle.name} has a C_D(Mach) table")
+                        f"{base.case.vehicle.name} has a C_D(Mach) table (disperse m_over_a)")
+    if "m_over_a" in quantities and base.case.vehicle.constant_cd:
+        problems.append("m_over_a: dispersing m/A needs a vehicle with a C_D(Mach) table; "
+                        f"{base.case.vehicle.name} has constant C_D (disperse m_over_cda)")
     for d in dispersions:
         if not d.key.startswith("fsw."):
             continue
@@ -678,6 +707,13 @@ def sweep_point(spec: CampaignSpec, run: int) -> dict[str, Any]:
     return out
 
 
+def mass_column(vehicle: Vehicle) -> str:
+    """The input column of the vehicle's mass parameter, named by what it holds:
+    ``m_over_cda_kg_m2`` (m/(C_D A)) for constant C_D, ``m_over_a_kg_m2`` (m/A) with a
+    C_D(Mach) table."""
+    return "m_over_cda_kg_m2" if vehicle.constant_cd else "m_over_a_kg_m2"
+
+
 def run_inputs(spec: CampaignSpec, run: int) -> dict[str, Any]:
     """Every input column of run ``run`` (canonical units), a pure function of (spec, run)."""
     base = spec.baseline
@@ -687,7 +723,7 @@ def run_inputs(spec: CampaignSpec, run: int) -> dict[str, Any]:
         "entry_flight_path_angle_deg": math.degrees(case.entry_flight_path_angle_rad),
         "entry_velocity_mps": case.entry_velocity_mps,
         "entry_altitude_m": case.entry_altitude_m,
-        "m_over_cda_kg_m2": case.vehicle.mass_over_area_kg_m2,
+        mass_column(case.vehicle): case.vehicle.mass_over_area_kg_m2,
         "lift_to_drag": case.vehicle.lift_to_drag,
         "atmosphere": case.atmosphere.name,
         "density_scale": base.density_scale,
@@ -739,11 +775,12 @@ def run_scenario(spec: CampaignSpec, run: int, inputs: dict[str, Any] | None = N
     base = spec.baseline
     case = base.case
     vehicle = case.vehicle
-    if (v["m_over_cda_kg_m2"] != vehicle.mass_over_area_kg_m2
+    column = mass_column(vehicle)
+    if (v[column] != vehicle.mass_over_area_kg_m2
             or v["lift_to_drag"] != vehicle.lift_to_drag):
-        if not v["m_over_cda_kg_m2"] > 0.0:
-            raise ConfigError(f"m_over_cda = {v['m_over_cda_kg_m2']!r} kg/m^2 must be > 0")
-        vehicle = replace(vehicle, mass_over_area_kg_m2=float(v["m_over_cda_kg_m2"]),
+        if not v[column] > 0.0:
+            raise ConfigError(f"{column[:-6]} = {v[column]!r} kg/m^2 must be > 0")
+        vehicle = replace(vehicle, mass_over_area_kg_m2=float(v[column]),
                           lift_to_drag=float(v["lift_to_drag"]))
     atm = case.atmosphere if v["atmosphere"] == case.atmosphere.name else _atmosphere(
         v["atmosphere"])
@@ -779,3 +816,12 @@ def run_scenario(spec: CampaignSpec, run: int, inputs: dict[str, Any] | None = N
     return replace(base, case=new_case, imu_channels=channels, aoa=aoa,
                    density_scale=float(v["density_scale"]), fsw=fsw, fsw_values=fsw_values,
                    seed=spec.seed, run=run, density_perturbation=perturbation)
+
+
+def campaign_schema() -> dict[str, Any]:
+    """A campaign file's keys, for the configs reference (``docs/configs.md``): the
+    top-level keys, the ``[run]`` keys, each distribution's keys and the dispersable
+    quantities (name -> (unit family, column unit, per channel))."""
+    return {"top": sorted(_TOP_KEYS), "run": sorted(_RUN_KEYS),
+            "distributions": {k: sorted(v) for k, v in _DIST_KEYS.items()},
+            "quantities": dict(QUANTITIES), "perturbation": sorted(_GP_KEYS)}

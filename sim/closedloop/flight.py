@@ -31,7 +31,6 @@ import numpy as np
 from flightsw.trigger import (
     EVENTS,
     DeployReason,
-    Mode,
     Telemetry,
     event_ids,
     fault_names,
@@ -180,6 +179,14 @@ class RunResult:
     end_reason: str
     end_time_s: float
     history: dict[str, np.ndarray] | None = field(default=None, repr=False)
+    #: the settings laid over the scenario file (``--set``, ``--vehicle``, ...), as given
+    overrides: tuple[str, ...] = ()
+    #: the vehicle, atmosphere and entry state flown, for titles and records
+    vehicle: str = ""
+    atmosphere: str = ""
+    entry_velocity_mps: float = math.nan
+    entry_flight_path_angle_deg: float = math.nan
+    entry_altitude_m: float = math.nan
 
     @property
     def passed(self) -> bool:
@@ -358,7 +365,11 @@ def result_from_outcome(scenario: Scenario, out: FlightOutcome, log: np.ndarray 
                   "frames_rejected": int(out.frames_rejected),
                   "ticks": int(out.last_tick) + 1},
         end_reason=END_REASONS[int(out.end_reason)], end_time_s=out.last_tick / rate,
-        history=history,
+        history=history, overrides=tuple(scenario.overrides), vehicle=scenario.case.vehicle.name,
+        atmosphere=scenario.case.atmosphere.name,
+        entry_velocity_mps=scenario.case.entry_velocity_mps,
+        entry_flight_path_angle_deg=math.degrees(scenario.case.entry_flight_path_angle_rad),
+        entry_altitude_m=scenario.case.entry_altitude_m,
     )
 
 
@@ -389,42 +400,3 @@ def qualification_verdicts(deployed: Any, values: dict[str, Any],
     for name, value_name, op, limit_field in QUALIFICATION_LIMITS:
         out.append((name, deployed & within(op, values[value_name], limits[limit_field])))
     return out
-
-
-def write_run_plot(result: RunResult, path: Any) -> None:
-    """Deceleration, held peak, threshold and mode against time, deploy marked (PNG)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from sim.files import save_figure_atomic
-
-    h = result.history
-    if h is None:
-        raise ValueError("write_run_plot needs a run with history=True")
-    fig, (ax, axm) = plt.subplots(2, 1, figsize=(8, 6), sharex=True,
-                                  gridspec_kw={"height_ratios": [3, 1]})
-    t = h["time_s"]
-    ax.plot(t, h["true_decel_mps2"], "k-", lw=0.8, label="true D/m")
-    ax.plot(t, h["reading_mps2"], ".", ms=1.5, color="0.6", label="selected reading")
-    ax.plot(t, h["filtered_mps2"], "b-", lw=1.0, label="filtered")
-    ax.plot(t, h["peak_mps2"], "g--", lw=1.0, label="held peak")
-    ax.plot(t, h["threshold_mps2"], "r:", lw=1.2, label="deploy threshold")
-    if result.deploy_time_s is not None:
-        for a in (ax, axm):
-            a.axvline(result.deploy_time_s, color="r", lw=1.0)
-        ax.annotate(f"deploy ({result.deploy_reason})\nV = {result.deploy_velocity_mps:.0f} m/s",
-                    (result.deploy_time_s, ax.get_ylim()[1] * 0.8), fontsize=8, color="r",
-                    xytext=(5, 0), textcoords="offset points")
-    ax.set_ylabel("deceleration, m/s²")
-    ax.set_title(f"scenario {result.scenario}: seed {result.seed}, run {result.run}", fontsize=9)
-    ax.legend(fontsize=7, loc="upper right")
-    ax.grid(True, alpha=0.3)
-    axm.step(t, h["mode"], where="post")
-    axm.set_yticks([m.value for m in Mode])
-    axm.set_yticklabels([m.name.lower() for m in Mode], fontsize=6)
-    axm.set_xlabel("time since entry state, s")
-    axm.grid(True, alpha=0.3)
-    save_figure_atomic(fig, path)
-    plt.close(fig)

@@ -78,7 +78,8 @@ END_REASONS = tuple(r.label for r in EndReason)
 
 #: Columns of the history array.
 HISTORY_COLUMNS = ("time_s", "velocity_mps", "altitude_m", "true_decel_mps2", "reading_mps2",
-                   "filtered_mps2", "peak_mps2", "threshold_mps2", "mode")
+                   "filtered_mps2", "peak_mps2", "threshold_mps2", "mode",
+                   "flight_path_angle_rad", "mach", "dynamic_pressure_pa")
 #: Columns of the event log: the event's tick and id mask, then the telemetry frame.
 EVENT_COLUMNS = ("tick", "mask", *row_columns(Telemetry))
 store_telemetry = row_writer(Telemetry, offset=2)
@@ -351,7 +352,7 @@ def closed_loop(plant: Any, computer: Any, setup: FlightSetup, tables: np.ndarra
     tables, imu_faults, commands : numpy.ndarray
         The arrays of the :class:`PreparedFlight` (see there).
     history : numpy.ndarray, shape (rows, len(HISTORY_COLUMNS))
-        Per-tick record, written for ticks < rows (pass shape (0, 9) for none).
+        Per-tick record, written for ticks < rows (pass shape (0, len(HISTORY_COLUMNS)) for none).
     event_log : numpy.ndarray, shape (rows, len(EVENT_COLUMNS))
         One row per nonzero event mask, written while rows last (the on-board
         computer counts them all in ``events_logged``).
@@ -418,6 +419,9 @@ def closed_loop(plant: Any, computer: Any, setup: FlightSetup, tables: np.ndarra
             row[6] = shown.peak_mps2
             row[7] = shown.threshold_mps2
             row[8] = shown.mode
+            row[9] = state.flight_path_angle_rad
+            row[10] = aero.mach
+            row[11] = aero.dynamic_pressure_pa
         stop = end_check(state, k, deploy_tick, opts)
         if stop >= 0:
             end_reason = stop

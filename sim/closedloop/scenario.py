@@ -204,6 +204,8 @@ class Scenario:
     sample_jitter_fraction: float
     #: a campaign's correlated density perturbation, drawn for (seed, run); None: none
     density_perturbation: DensityPerturbation | None = None
+    #: the settings laid over the file (``--set``, ``--vehicle``, ...), as given
+    overrides: tuple[str, ...] = ()
 
     def with_overrides(self, **changes: Any) -> Scenario:
         """A copy with fields replaced (entry changes go through :meth:`with_entry`)."""
@@ -234,6 +236,102 @@ class Scenario:
             flat_planet=c.flat_planet,
         )
         return replace(self, case=case)
+
+
+#: The scenario's tables (each a ``[section]`` of its file).
+SECTIONS = ("entry", "plant", "run", "imu", "aoa", "parachute", "qualification")
+#: Top-level keys a ``--set`` may change (``base`` is the file's own business).
+SETTABLE_TOP = ("atmosphere", "vehicle", "fsw", "seed", "description")
+
+
+@dataclass(frozen=True)
+class Overrides:
+    """Settings laid over a scenario file (``--set KEY=VALUE``, ``--vehicle``, ...).
+
+    Attributes
+    ----------
+    scenario : dict
+        Partial scenario table (``{"qualification": {"max_mach": 2.0}}``), merged
+        over the file key by key, a key in another unit replacing the file's.
+    fsw : dict
+        Flight-software parameter values laid over the parameter set, by name.
+    text : tuple of str
+        The settings as given (``"fsw.deploy_ratio=0.1"``), for the record.
+    """
+
+    scenario: dict[str, Any]
+    fsw: dict[str, Any]
+    text: tuple[str, ...]
+
+
+def parse_settings(settings: list[str] | tuple[str, ...], option: str = "--set"
+                   ) -> Overrides:
+    """Settings ``KEY=VALUE`` as :class:`Overrides` (every malformed one named at once).
+
+    ``KEY`` is a top-level scenario key (:data:`SETTABLE_TOP`), ``SECTION.KEY`` for a
+    key of one of :data:`SECTIONS` (``qualification.max_mach``, ``entry.altitude_km``),
+    or ``fsw.NAME`` for a flight-software parameter. ``VALUE`` is read as a TOML value
+    (``0.1``, ``true``, ``"text"``, ``[1, 2]``); anything else is taken as text
+    (``atmosphere=H``). Values are checked, with units and ranges, when the scenario is
+    built, like the file's own.
+
+    Raises
+    ------
+    ConfigError
+        Naming every setting without ``=``, with an unknown section or key path.
+    """
+    import tomllib
+
+    problems: list[str] = []
+    scen: dict[str, Any] = {}
+    fsw: dict[str, Any] = {}
+    for item in settings:
+        key, sep, text = item.partition("=")
+        key = key.strip()
+        if not sep or not key:
+            problems.append(f"{option} {item!r}: expected KEY=VALUE (e.g. "
+                            "fsw.deploy_ratio=0.10, qualification.max_mach=2.0)")
+            continue
+        try:
+            value = tomllib.loads(f"v = {text.strip()}")["v"]
+        except tomllib.TOMLDecodeError:
+            value = text.strip()
+        if isinstance(value, str) and not value:
+            problems.append(f"{option} {item!r}: empty value")
+            continue
+        parts = key.split(".")
+        if len(parts) == 1:
+            if key not in SETTABLE_TOP:
+                problems.append(f"{option} {item!r}: '{key}' is not a top-level scenario key; "
+                                f"top-level: {', '.join(SETTABLE_TOP)}; or SECTION.KEY with "
+                                f"SECTION one of {', '.join(SECTIONS)}, or fsw.PARAMETER")
+                continue
+            scen[key] = value
+        elif len(parts) == 2 and parts[0] == "fsw":
+            fsw[parts[1]] = value
+        elif len(parts) == 2 and parts[0] in SECTIONS and parts[1] != "channels":
+            scen.setdefault(parts[0], {})[parts[1]] = value
+        else:
+            problems.append(f"{option} {item!r}: unknown key path '{key}'; give KEY, "
+                            f"SECTION.KEY (SECTION one of {', '.join(SECTIONS)}) or "
+                            "fsw.PARAMETER (faults, commands and per-channel IMU tables are "
+                            "set in a scenario file)")
+    if problems:
+        raise ConfigError(problems)
+    return Overrides(scen, fsw, tuple(settings))
+
+
+def merge_overrides(a: Overrides, b: Overrides) -> Overrides:
+    """``b`` laid over ``a``."""
+    return Overrides(_merge(a.scenario, b.scenario), {**a.fsw, **b.fsw}, (*a.text, *b.text))
+
+
+NO_OVERRIDES = Overrides({}, {}, ())
+
+
+def overlay(raw: dict[str, Any], overrides: Overrides) -> dict[str, Any]:
+    """A scenario table with ``overrides.scenario`` merged over it (as ``base`` merges)."""
+    return _merge(raw, overrides.scenario)
 
 
 def available_scenarios() -> list[str]:
@@ -297,7 +395,8 @@ def read_scenario_table(name_or_path: str | Path, _seen: tuple[str, ...] = ()) -
 
 
 def load_scenario(name_or_path: str | Path, extra_faults: list[dict[str, Any]] | None = None,
-                  fsw: str | Path | None = None) -> Scenario:
+                  fsw: str | Path | None = None, overrides: Overrides = NO_OVERRIDES
+                  ) -> Scenario:
     """Load and validate a scenario.
 
     Parameters
@@ -309,6 +408,8 @@ def load_scenario(name_or_path: str | Path, extra_faults: list[dict[str, Any]] |
     fsw : str or Path, optional
         A flight-software parameter file (``configs/fsw`` format) or name flown
         instead of the scenario's own ``fsw`` (``--fsw``).
+    overrides : Overrides, optional
+        Settings laid over the file (:func:`parse_settings`), checked as the file is.
 
     Raises
     ------
@@ -323,7 +424,10 @@ def load_scenario(name_or_path: str | Path, extra_faults: list[dict[str, Any]] |
         raw["faults"] = list(raw.get("faults", [])) + list(extra_faults)
     if fsw is not None:
         raw = {**raw, "fsw": str(fsw)}
-    return scenario_from_table(raw, path.stem, f"scenario '{path.stem}' ({path})")
+    raw = overlay(raw, overrides)
+    given = " with " + " ".join(overrides.text) if overrides.text else ""
+    return scenario_from_table(raw, path.stem, f"scenario '{path.stem}' ({path}){given}",
+                               overrides)
 
 
 def _table(raw: dict[str, Any], key: str, context: str, problems: list[str]) -> dict[str, Any]:
@@ -351,10 +455,13 @@ def _whole(x: Any, name: str, context: str, problems: list[str]) -> int:
     return int(x)
 
 
-def scenario_from_table(raw: dict[str, Any], name: str, context: str) -> Scenario:
-    """Build a :class:`Scenario` from a merged TOML table (see :func:`load_scenario`)."""
+def scenario_from_table(raw: dict[str, Any], name: str, context: str,
+                        overrides: Overrides = NO_OVERRIDES) -> Scenario:
+    """Build a :class:`Scenario` from a merged TOML table (see :func:`load_scenario`);
+    ``overrides.fsw`` is laid over the parameter set and ``overrides.text`` recorded
+    (the scenario part is already in ``raw``)."""
     problems: list[str] = []
-    sections = ("entry", "plant", "run", "imu", "aoa", "parachute", "qualification")
+    sections = SECTIONS
     top = parse_table(raw, _TOP, context, problems,
                       ignore=(*sections, "commands", "faults"))
     tables = {s: _table(raw, s, context, problems) for s in sections}
@@ -371,7 +478,7 @@ def scenario_from_table(raw: dict[str, Any], name: str, context: str) -> Scenari
     fsw_params = None
     fsw_values: dict[str, Any] = {}
     try:
-        fsw_values = load_fsw_values(top.get("fsw") or "default")
+        fsw_values = {**load_fsw_values(top.get("fsw") or "default"), **overrides.fsw}
         fsw_params = check_fsw_values(fsw_values, f"{context} fsw '{top.get('fsw')}'")
     except ConfigError as exc:
         problems.extend(exc.problems)
@@ -387,10 +494,10 @@ def scenario_from_table(raw: dict[str, Any], name: str, context: str) -> Scenari
                         f"{n_channels} channels in use")
     channels: list[ChannelModel] = []
     noise_fraction: list[float | None] = []
-    overrides = [replace(f, default=None) for f in _IMU]
+    channel_fields = [replace(f, default=None) for f in _IMU]
     for c in range(n_channels):
         own = channel_tables[c] if c < len(channel_tables) else {}
-        mine = parse_table(own, overrides, f"{context} [[imu.channels]] #{c}", problems)
+        mine = parse_table(own, channel_fields, f"{context} [[imu.channels]] #{c}", problems)
         # a channel's own keys win; the rest come from [imu]
         v = {f.name: mine[f.name] if mine.get(f.name) is not None else imu.get(f.name)
              for f in _IMU}
@@ -499,4 +606,13 @@ def scenario_from_table(raw: dict[str, Any], name: str, context: str) -> Scenari
         rk4_substeps=substeps, max_time_s=run["max_time"],
         stop_after_deploy_s=run["stop_after_deploy"], stop_altitude_m=run["stop_altitude"],
         frame_drop_every=drop, sample_jitter_fraction=run["sample_jitter_fraction"],
+        overrides=overrides.text,
     )
+
+
+def scenario_schema() -> dict[str, list[Field]]:
+    """The keys of a scenario file by table (``""``: top level; ``imu.channels``, each
+    ``[[imu.channels]]`` entry, takes the ``imu`` keys), for the configs reference."""
+    return {"": _TOP, "entry": _ENTRY, "plant": _PLANT, "run": _RUN, "imu": _IMU, "aoa": _AOA,
+            "parachute": _PARACHUTE, "qualification": _QUAL, "commands": _COMMAND,
+            "faults": _FAULT}

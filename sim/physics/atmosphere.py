@@ -746,3 +746,9 @@ def _build_tabulated(
                              np.log(prof["pressure_pa"]), prof["temperature_k"]]).ravel()
     return (AtmosphereModel(**d), table, float(prof["altitude_m"][0]),
             float(prof["altitude_m"][-1]))
+
+
+def atmosphere_schemas() -> dict[str, list[Field]]:
+    """The keys of an atmosphere file by its ``kind`` (the common keys first), for the
+    configs reference (``docs/configs.md``)."""
+    return {kind: [*_COMMON, *fields] for kind, fields in _SCHEMAS.items()}

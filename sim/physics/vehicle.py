@@ -5,8 +5,17 @@ Read from ``configs/vehicles/*.toml``. Two drag forms:
 * constant C_D: ``m_over_cda_slug_ft2`` (or ``_kg_m2``), the ballistic
   parameter m/(C_D A) of the second note;
 * C_D(Mach): ``mass_over_area_kg_m2`` (m/A) and ``cd_mach_table`` rows
-  ``[Mach, C_D]`` starting at Mach 0, linear between rows. A run whose Mach
-  leaves the table is rejected before it starts (see :func:`check_mach_range`).
+  ``[Mach, C_D]``, linear between rows. A table may start above Mach 0 only
+  with ``cd_below_table`` chosen: ``"hold"`` keeps the first row's C_D down to
+  Mach 0 (a blunt body's subsonic C_D changes little), ``"error"`` (the
+  default) refuses the table, since every run slows through subsonic speed
+  after the deploy. A run whose Mach leaves the top of the table is rejected
+  before it starts (see :func:`check_mach_range`).
+
+Instead of m/A or m/(C_D A), a vehicle may give what a designer has:
+``mass_kg`` with ``diameter_m`` (A = pi D^2 / 4) or ``reference_area_m2``,
+and either ``cd_mach_table`` or a constant ``drag_coefficient``; the
+parameter is then derived (m/A, or m/(C_D A)).
 * ``drag = "cone"``: a sharp cone's forebody pressure drag from the
   Taylor-Maccoll solver (:func:`sim.gas.cone.cone_drag_table`, perfect gas of
   ``cone_gamma``) from ``cone_from_mach`` up, and the file's
@@ -33,6 +42,7 @@ C_A / (C_A cos a + C_N sin a) on the IMU's 0..60 deg grid (``force_direction``).
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Callable
 from dataclasses import dataclass, replace
@@ -109,7 +119,18 @@ _FIELDS = [
     Field("mass_over_area", "mass_per_area", 0.0, 1e6, required=False, open_minimum=True,
           description="m/A, with cd_mach_table"),
     Field("cd_mach_table", "table", 0.0, 10.0, required=False,
-          description="rows [Mach, C_D], Mach from 0, C_D in (0, 10]"),
+          description="rows [Mach, C_D], Mach strictly increasing, C_D in (0, 10]"),
+    Field("mass", "mass", 0.0, 1e7, required=False, open_minimum=True,
+          description="entry mass, with diameter_* or reference_area_* (m/A derived)"),
+    Field("diameter", "length", 0.0, 100.0, required=False, open_minimum=True,
+          description="reference (maximum) diameter: A = pi D^2 / 4"),
+    Field("reference_area", "area", 0.0, 1e4, required=False, open_minimum=True,
+          description="reference area A (instead of diameter_*)"),
+    Field("drag_coefficient", "dimensionless", 0.0, 10.0, required=False, open_minimum=True,
+          description="constant C_D, with mass_* and an area (m/(C_D A) derived)"),
+    Field("cd_below_table", "text", required=False, default="error", choices=("error", "hold"),
+          description="below cd_mach_table's first Mach: hold its C_D, or refuse a table "
+                      "that does not start at Mach 0"),
     Field("lift_to_drag", "dimensionless", -2.0, 2.0, required=False, default=0.0,
           description="L/D"),
     Field("drag", "text", required=False, default="", choices=("", "constant", "table", "cone"),
@@ -161,6 +182,7 @@ def load_vehicle(name_or_path: str | Path) -> Vehicle:
     problems: list[str] = []
     raw = load_toml(path)
     v = parse_table(raw, _FIELDS, context, problems, ignore=("aero_table",))
+    _derive_mass_per_area(v, context, problems)
     aero = _aerodynamics(v, raw.get("aero_table"), context, problems)
     if v.get("drag") == "cone" and not problems:
         return replace(_cone_vehicle(path.stem, v, context), force_direction=aero[0],
@@ -181,8 +203,7 @@ def load_vehicle(name_or_path: str | Path) -> Vehicle:
             problems.append(f"{context}: cd_mach_table and mass_over_area_<unit> go together")
         elif table:
             mach, cd = v["cd_mach_table"]
-            if mach[0] != 0.0:
-                problems.append(f"{context}: cd_mach_table must start at Mach 0")
+            _check_table_start(mach, cd, v["cd_below_table"], context, problems)
             if min(cd) <= 0.0:
                 problems.append(f"{context}: cd_mach_table C_D values must be > 0")
     if problems:
@@ -191,9 +212,62 @@ def load_vehicle(name_or_path: str | Path) -> Vehicle:
         veh = constant_cd_vehicle(v["m_over_cda"], v["lift_to_drag"], path.stem)
         return Vehicle(veh.name, veh.mass_over_area_kg_m2, veh.cd_mach, veh.cd_values,
                        veh.lift_to_drag, v["description"], aero[0], aero[1])
-    mach, cd = v["cd_mach_table"]
-    return Vehicle(path.stem, v["mass_over_area"], np.array(mach), np.array(cd),
+    mach, cd = _held_below(*v["cd_mach_table"])
+    return Vehicle(path.stem, v["mass_over_area"], mach, cd,
                    v["lift_to_drag"], v["description"], aero[0], aero[1])
+
+
+def _derive_mass_per_area(v: dict, context: str, problems: list[str]) -> None:
+    """m/A (with a table) or m/(C_D A) (with ``drag_coefficient``) from mass and area."""
+    mass, diameter, area = v.get("mass"), v.get("diameter"), v.get("reference_area")
+    cd = v.get("drag_coefficient")
+    if mass is None:
+        for key, given in (("diameter", diameter), ("reference_area", area),
+                           ("drag_coefficient", cd)):
+            if given is not None:
+                problems.append(f"{context}: {key} goes with mass_<unit> (m/A is derived "
+                                "from them)")
+        return
+    if (diameter is None) == (area is None):
+        problems.append(f"{context}: mass_<unit> needs exactly one of diameter_<unit> or "
+                        "reference_area_<unit>")
+        return
+    for key in ("m_over_cda", "mass_over_area"):
+        if v.get(key) is not None:
+            problems.append(f"{context}: give mass_<unit> with an area, or {key}_<unit>, "
+                            "not both")
+            return
+    a = area if area is not None else math.pi * diameter * diameter / 4.0
+    if cd is not None:
+        if v.get("cd_mach_table") is not None:
+            problems.append(f"{context}: give drag_coefficient or cd_mach_table, not both")
+            return
+        v["m_over_cda"] = mass / (cd * a)
+    elif v.get("cd_mach_table") is None:
+        problems.append(f"{context}: mass_<unit> with an area needs cd_mach_table (C_D(Mach)) "
+                        "or drag_coefficient (constant C_D)")
+    else:
+        v["mass_over_area"] = mass / a
+
+
+def _check_table_start(mach: tuple[float, ...], cd: tuple[float, ...], below: str,
+                       context: str, problems: list[str]) -> None:
+    """A table starting above Mach 0 needs ``cd_below_table = "hold"`` (module docstring)."""
+    if mach[0] < 0.0:
+        problems.append(f"{context}: cd_mach_table starts at Mach {mach[0]:g}; Mach is >= 0")
+    elif mach[0] > 0.0 and below != "hold":
+        problems.append(
+            f"{context}: cd_mach_table starts at Mach {mach[0]:g}, and every run slows below "
+            f"it after the deploy; start it at Mach 0, or set cd_below_table = \"hold\" to "
+            f"keep C_D = {cd[0]:g} below Mach {mach[0]:g}")
+
+
+def _held_below(mach: tuple[float, ...], cd: tuple[float, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """The table with a Mach 0 row holding its first C_D, when it starts above 0."""
+    m, c = np.array(mach, dtype=float), np.array(cd, dtype=float)
+    if m[0] > 0.0:
+        m, c = np.concatenate([[0.0], m]), np.concatenate([[c[0]], c])
+    return m, c
 
 
 def _aerodynamics(v: dict, table: object, context: str, problems: list[str]
@@ -283,9 +357,8 @@ def _cone_vehicle(name: str, v: dict, context: str) -> Vehicle:
                         f"{gamma:g}) detaches")
     if stop <= start:
         problems.append(f"{context}: cone_to_mach = {stop:g} must exceed cone_from_mach")
-    mach, cd = (np.array(x, dtype=float) for x in v["cd_mach_table"])
-    if mach[0] != 0.0:
-        problems.append(f"{context}: cd_mach_table must start at Mach 0")
+    _check_table_start(*v["cd_mach_table"], v["cd_below_table"], context, problems)
+    mach, cd = _held_below(*v["cd_mach_table"])
     # the file's rows run from Mach 0 to below cone_from_mach; the cone's first row, at
     # cone_from_mach, closes the gap (linear between them)
     low = mach < start
@@ -298,3 +371,9 @@ def _cone_vehicle(name: str, v: dict, context: str) -> Vehicle:
     return Vehicle(name, v["mass_over_area"], np.concatenate([mach[low], cone_mach]),
                    np.concatenate([cd[low], cone_cd]), v["lift_to_drag"],
                    v["description"] or f"sharp cone {np.degrees(theta):g} deg")
+
+
+def vehicle_schema() -> list[Field]:
+    """The keys of a vehicle file (``aero_table`` aside: rows ``[alpha_deg, C_A, C_N]``),
+    for the configs reference (``docs/configs.md``)."""
+    return list(_FIELDS)

@@ -106,6 +106,15 @@ def run_case(case: EntryCase, heating: HeatingReference | None = None,
     return find_events(traj, params, tables, ratio, PAPER_SAMPLE_RATE_HZ, heating)
 
 
+#: Table 1 as printed in the note (velocity fps, altitude ft at 12% of peak, after it),
+#: by (atmosphere, entry angle deg). Shown beside the computed rows, never fitted to:
+#: docs/validation.md gives the reason for each difference.
+TABLE1_PRINTED = {("G", -90.0): (3750.0, 37000.0), ("G", -40.0): (3150.0, 51000.0),
+                  ("G", -20.0): (1320.0, 81000.0), ("H", -90.0): (2800.0, 30000.0),
+                  ("I", -90.0): (2450.0, 38000.0), ("J", -90.0): (2250.0, 62000.0),
+                  ("J", -60.0): (2430.0, 69000.0), ("J", -40.0): (2440.0, 81000.0)}
+
+
 @dataclass(frozen=True)
 class Table1Row:
     """One computed Table 1 row and the physics around it."""
@@ -129,6 +138,10 @@ class Table1Row:
             "entry_angle_deg": self.entry_angle_deg,
             "velocity_fps": c.velocity_mps / FT_M,
             "altitude_ft": c.altitude_m / FT_M,
+            "velocity_fps_printed": TABLE1_PRINTED.get(
+                (self.atmosphere, float(self.entry_angle_deg)), (None, None))[0],
+            "altitude_ft_printed": TABLE1_PRINTED.get(
+                (self.atmosphere, float(self.entry_angle_deg)), (None, None))[1],
             "velocity_fps_sampled": s.velocity_mps / FT_M,
             "altitude_ft_sampled": s.altitude_m / FT_M,
             "peak_decel_g": ev.peak.sensed_decel_mps2 / G0_MPS2,

@@ -138,16 +138,23 @@ def scenario_digests() -> dict[str, str]:
 #: Verdicts added after the recording (issue 16: the canopy's inflation floor): new
 #: checks of the same flight, left out of the digest so every recorded bit still counts.
 VERDICTS_ADDED_SINCE = frozenset({"min_dynamic_pressure_pa"})
+#: Result fields and history columns added after the recording (issue 17: the settings
+#: flown, the vehicle/atmosphere/entry named, flight-path angle, Mach and q per tick):
+#: records of the same flight, left out of the digest likewise.
+FIELDS_ADDED_SINCE = frozenset({"overrides", "vehicle", "atmosphere", "entry_velocity_mps",
+                                "entry_flight_path_angle_deg", "entry_altitude_m"})
+HISTORY_ADDED_SINCE = frozenset({"flight_path_angle_rad", "mach", "dynamic_pressure_pa"})
 
 
 def result_digest(r) -> str:
-    """sha256 of a RunResult's JSON fields (less :data:`VERDICTS_ADDED_SINCE`) and its
-    history arrays."""
+    """sha256 of a RunResult's JSON fields and its history arrays (less what was added
+    since the recording: :data:`VERDICTS_ADDED_SINCE`, :data:`FIELDS_ADDED_SINCE`,
+    :data:`HISTORY_ADDED_SINCE`)."""
     h = hashlib.sha256()
-    d = r.as_dict()
+    d = {k: v for k, v in r.as_dict().items() if k not in FIELDS_ADDED_SINCE}
     d["verdicts"] = [v for v in d["verdicts"] if v["name"] not in VERDICTS_ADDED_SINCE]
     h.update(json.dumps(d, sort_keys=True, default=repr).encode())
-    for key in sorted(r.history or {}):
+    for key in sorted(set(r.history or {}) - HISTORY_ADDED_SINCE):
         h.update(key.encode())
         h.update(np.ascontiguousarray(r.history[key]).tobytes())
     return h.hexdigest()

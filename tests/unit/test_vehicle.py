@@ -55,7 +55,7 @@ def test_cd_table_too_short_for_the_run(config_copy: Path) -> None:
         ("m_over_cda_slug_ft2 = 0.2\nmass_over_area_kg_m2 = 3\ncd_mach_table = [[0, 1]]\n",
          "not both"),
         ("lift_to_drag = 0.1\n", "missing drag"),
-        ("mass_over_area_kg_m2 = 3\ncd_mach_table = [[1, 1], [2, 1]]\n", "start at Mach 0"),
+        ("mass_over_area_kg_m2 = 3\ncd_mach_table = [[1, 1], [2, 1]]\n", "starts at Mach 1"),
         ("mass_over_area_kg_m2 = 3\ncd_mach_table = [[0, 1], [0, 1]]\n", "strictly increasing"),
         ("m_over_cda_slug_ft2 = 0.2\nlift_to_drag = 'x'\n", "must be a number"),
     ],
