@@ -20,11 +20,12 @@ demo: $(STAMP)
 	$(BIN)/chute paper table1
 	$(BIN)/chute paper fig1 --out $(OUT)/figures
 	$(BIN)/chute paper fig2 --out $(OUT)/figures
-	$(BIN)/chute run --plot $(OUT)/figures/run_nominal.png
+	$(BIN)/chute run --plot $(OUT)/figures/run_nominal.png --history $(OUT)/figures/run_nominal_history.csv
 	$(BIN)/chute campaign kaplan-demo --out $(OUT)/campaigns/kaplan-demo --resume --plots $(OUT)/figures/campaign
 	mkdir -p $(OUT)/hil
-	$(BIN)/chute sil --tlog $(OUT)/hil/sil_nominal.tlog
+	$(BIN)/chute sil --tlog $(OUT)/hil/sil_nominal.tlog --plot $(OUT)/figures/sil_nominal.png --history $(OUT)/hil/sil_nominal_history.csv
 	$(BIN)/chute replay $(OUT)/hil/sil_nominal.tlog
+	$(BIN)/chute tlog export $(OUT)/hil/sil_nominal.tlog --out $(OUT)/hil/sil_nominal_messages.csv
 	mkdir -p $(OUT)/design
 	$(BIN)/chute fsw design --mission pathfinder-class --runs 100 --out $(OUT)/design/pathfinder_class.toml --plot $(OUT)/figures/design_pathfinder_sensitivity.png
 

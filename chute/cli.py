@@ -821,8 +821,9 @@ def _print_campaign_summary(s: dict[str, Any]) -> None:
         print(f"  per sweep point ({len(points)}):")
         for g in points:
             _print_group_line(_point_name(g["point"]), g)
-    groups = [("all", s), *s["per_atmosphere"].items(),
-              *((f"point {i}", g) for i, g in enumerate(points))]
+    # one atmosphere: its row would repeat "all"
+    atms = list(s["per_atmosphere"].items()) if len(s["per_atmosphere"]) > 1 else []
+    groups = [("all", s), *atms, *((f"point {i}", g) for i, g in enumerate(points))]
     width = max(len(n) for n, _ in groups)
     for q, (label, fmt, unit) in SUMMARY_FORMATS.items():
         print(f"  {label}, {unit}:")

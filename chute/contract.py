@@ -50,7 +50,9 @@ class Parser(argparse.ArgumentParser):
         empty = []
         for a in self._actions:
             value = getattr(ns, a.dest, None)
-            if (a.type is None and isinstance(value, str) and not value.strip()
+            # a repeatable option (--set) holds a list: any empty item is empty
+            items = value if isinstance(value, list) and value is not a.default else [value]
+            if (a.type is None and any(isinstance(v, str) and not v.strip() for v in items)
                     and value != a.default and a.const != ""):
                 empty.append(a.option_strings[0] if a.option_strings else (a.metavar or a.dest))
         if empty:
@@ -337,10 +339,10 @@ def scenario_from_args(args: argparse.Namespace, problems: list[str]) -> Any:
 
 
 def preflight_warnings(scenario: Any, strict: bool) -> list[str]:
-    """The preflight check of a scenario (:mod:`sim.closedloop.preflight`): its warnings
+    """The preflight check of a scenario (:mod:`sim.campaign.preflight`): its warnings
     printed on stderr and returned for ``--json``'s ``warnings``; with ``strict`` they
     are an error (:class:`ConfigError`, exit 2) instead."""
-    from sim.closedloop.preflight import preflight
+    from sim.campaign.preflight import preflight
 
     warnings = list(preflight(scenario).warnings)
     if warnings and strict:

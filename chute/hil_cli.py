@@ -194,6 +194,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     scenario = scenario_from_args(args, problems)
     if problems or scenario is None:
         raise ConfigError(problems)
+    warnings = preflight_warnings(scenario, args.strict)
     try:
         link = open_link(args.link, "--link")
     except LinkError as exc:
@@ -243,7 +244,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
          "deploy_time_s": out.deploy_tick / rate if out.deploy_tick >= 0 else None,
          "deploy_velocity_mps": out.deploy_velocity_mps if out.deploy_tick >= 0 else None,
          "deploy_altitude_m": out.deploy_altitude_m if out.deploy_tick >= 0 else None,
-         "ticks": out.last_tick + 1, "simulator": result.stats.as_dict(), "link": result.link}
+         "ticks": out.last_tick + 1, "simulator": result.stats.as_dict(), "link": result.link,
+         "overrides": list(scenario.overrides), "warnings": warnings}
     if args.json:
         print_json(d)
     else:

@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -228,8 +229,9 @@ def fig2_data(betas_per_ft: np.ndarray | None = None,
     return out
 
 
-def write_fig1(out_dir: Path) -> Path:
-    """Fig 1: Eq 3 density-velocity paths with the equal-heating lines; returns the PNG path."""
+def fig1_figure() -> Any:
+    """Fig 1: Eq 3 density-velocity paths with the equal-heating lines (a Figure; its
+    legend outside the axes, so no curve runs under it)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -237,7 +239,7 @@ def write_fig1(out_dir: Path) -> Path:
 
     heating = hyperflo_reference()
     v = np.linspace(200.0, 25_000.0, 600) * FT_M
-    fig, ax = plt.subplots(figsize=(7.5, 5.5))
+    fig, ax = plt.subplots(figsize=(9.5, 5.5), layout="constrained")
     for b in FIG_BETA_PER_FT:
         rho = [allen_eggers.density_from_velocity(x, PAPER_ENTRY_VELOCITY_MPS, b / FT_M,
                                                   PAPER_M_OVER_CDA_KG_M2, -math.pi / 2)
@@ -258,41 +260,56 @@ def write_fig1(out_dir: Path) -> Path:
     ax.set_title("Fig 1: density–velocity paths (Eq 3), θ_E = −90°, m/(C_D A) = 0.2 slug/ft²,"
                  "\nV_E = 25,000 ft/s, with lines of equal parachute heating (Eq 4)", fontsize=9)
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=7, loc="lower left")
-    out_dir.mkdir(parents=True, exist_ok=True)
-    path = out_dir / "fig1_density_velocity.png"
-    save_figure_atomic(fig, path)
-    plt.close(fig)
+    ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.01, 0.5))
+    return fig
+
+
+def _save(fig: Any, path: Path) -> Path:
+    import matplotlib.pyplot as plt
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        save_figure_atomic(fig, path)
+    finally:
+        plt.close(fig)
     return path
 
 
-def write_fig2(out_dir: Path) -> Path:
-    """Fig 2: maximum deployment velocity against beta; returns the PNG path."""
+def write_fig1(out_dir: Path) -> Path:
+    """Fig 1 (:func:`fig1_figure`) as ``fig1_density_velocity.png``; returns its path."""
+    return _save(fig1_figure(), out_dir / "fig1_density_velocity.png")
+
+
+def fig2_figure() -> Any:
+    """Fig 2: maximum deployment velocity against beta, each Kaplan atmosphere's range
+    between the two heating exponents marked and named in the legend (a Figure)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     data = fig2_data()
-    fig, ax = plt.subplots(figsize=(7.0, 5.0))
+    fig, ax = plt.subplots(figsize=(7.0, 5.0), layout="constrained")
     for n, style in zip(HEATING_EXPONENTS, ("-", "--"), strict=True):
         ax.plot(data["beta_per_ft"] * 1e5, data[f"n{n:g}"], "k" + style, label=f"n = {n:g}")
     marks = fig2_data(np.array([load_atmosphere(a).model.beta_per_m * FT_M
                                 for a in KAPLAN_ATMOSPHERES]))
     for i, name in enumerate(KAPLAN_ATMOSPHERES):
         b = marks["beta_per_ft"][i] * 1e5
-        ax.plot([b, b], [marks["n3.5"][i], marks["n3"][i]], "b-", lw=3, alpha=0.5)
+        ax.plot([b, b], [marks["n3.5"][i], marks["n3"][i]], "b-", lw=3, alpha=0.5,
+                label="Kaplan G-J at their β: from n = 3 to n = 3.5" if i == 0 else "_bar")
         ax.annotate(name, (b, marks["n3"][i]), textcoords="offset points", xytext=(4, 4))
     ax.set_xlabel("inverse scale height β, 10⁻⁵ /ft")
     ax.set_ylabel("maximum deployment velocity, ft/s")
     ax.set_title("Fig 2: heating constraint on the maximum deployment velocity\n"
                  "(Eq 3 path at θ_E = −90°, scaled from Hyperflo by Eq 4)", fontsize=9)
     ax.grid(True, alpha=0.3)
-    ax.legend()
-    out_dir.mkdir(parents=True, exist_ok=True)
-    path = out_dir / "fig2_max_deployment_velocity.png"
-    save_figure_atomic(fig, path)
-    plt.close(fig)
-    return path
+    ax.legend(fontsize=8)
+    return fig
+
+
+def write_fig2(out_dir: Path) -> Path:
+    """Fig 2 (:func:`fig2_figure`) as ``fig2_max_deployment_velocity.png``; returns its path."""
+    return _save(fig2_figure(), out_dir / "fig2_max_deployment_velocity.png")
 
 

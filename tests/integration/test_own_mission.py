@@ -19,11 +19,11 @@ import pytest
 from chute.cli import main
 from chute.configs_doc import configs_markdown
 from sim.campaign.plots import deploy_box_figure, histogram_figure
+from sim.campaign.preflight import preflight
 from sim.campaign.results import summarise
 from sim.campaign.spec import load_campaign, run_inputs
 from sim.closedloop.figures import HISTORY_EXPORT, run_figure
 from sim.closedloop.flight import run as fly
-from sim.closedloop.preflight import preflight
 from sim.closedloop.scenario import load_scenario, parse_settings
 from sim.config import ConfigError
 from sim.physics.vehicle import load_vehicle
@@ -105,7 +105,7 @@ def test_bad_settings_named_at_once(capsys: pytest.CaptureFixture[str]) -> None:
     code, _, err = run(capsys, "run", "--set", "fsw.deploy_ratio=2", "--set",
                        "qualification.max_mach=-1", "--set", "entry.velocity_kph=3")
     assert code == 2
-    assert "deploy_ratio" in err and "(0, 1]" in err
+    assert "deploy_ratio" in err and "allowed (0, 1)" in err
     assert "max_mach" in err and "out of range" in err and "velocity_kph" in err
 
 
@@ -138,9 +138,9 @@ def test_preflight_quiet_where_the_parameters_fit() -> None:
 
 def test_preflight_min_peak_and_arm_timeout() -> None:
     s = load_scenario("nominal", overrides=parse_settings(
-        ["fsw.min_peak_mps2=5000", "fsw.arm_timeout_s=10"]))
+        ["fsw.min_peak_mps2=1100", "fsw.arm_timeout_s=10"]))
     w = "\n".join(preflight(s).warnings)
-    assert "min_peak_mps2 = 5000" in w and "arm_timeout_s = 10 s expires" in w
+    assert "min_peak_mps2 = 1100" in w and "arm_timeout_s = 10 s expires" in w
 
 
 def test_strict_turns_warnings_into_exit_2(capsys: pytest.CaptureFixture[str],
@@ -270,16 +270,27 @@ def assert_report_grade(fig: object) -> None:
             if label:
                 assert UNIT.search(label), f"axis label without a unit: {label!r}"
         legend = ax.get_legend()
-        drawn = [a.get_label() for a in (*ax.get_lines(), *ax.patches, *ax.collections)
-                 if not a.get_label().startswith("_")]
-        unnamed = [a for a in (*ax.get_lines(), *ax.collections)
-                   if a.get_label().startswith("_") and len(getattr(a, "get_xdata",
-                                                                    lambda: [1])()) > 0]
-        assert not unnamed, f"series drawn without a legend entry: {unnamed}"
+        artists = (*ax.get_lines(), *ax.patches, *ax.collections)
+        drawn = [a for a in artists if not a.get_label().startswith("_")]
         if drawn:
-            assert legend is not None
+            assert legend is not None, f"{ax.get_ylabel()!r}: series drawn, no legend"
             names = {t.get_text() for t in legend.get_texts()}
-            assert set(drawn) <= names, set(drawn) - names
+            missing = {a.get_label() for a in drawn} - names
+            assert not missing, missing
+        # an unlabelled line is a further segment of a named series: same look
+        looks = {_look(a) for a in ax.get_lines() if not a.get_label().startswith("_")}
+        for a in ax.get_lines():
+            if a.get_label().startswith("_") and len(a.get_xdata()) > 0:
+                assert _look(a) in looks, f"series drawn without a legend entry: {a}"
+
+
+def _look(a: object) -> tuple:
+    import matplotlib.colors as mcolors
+
+    get = getattr
+    colour = get(a, "get_color", lambda: None)()
+    return (mcolors.to_hex(colour) if isinstance(colour, str | tuple) else None,
+            get(a, "get_linestyle", lambda: None)(), get(a, "get_marker", lambda: None)())
 
 
 def test_run_figure_is_report_grade() -> None:
@@ -288,9 +299,14 @@ def test_run_figure_is_report_grade() -> None:
     assert_report_grade(fig)
     title = fig._suptitle.get_text()
     assert "paper_capsule" in title and "atmosphere J" in title and "-60.00 deg" in title
-    top = fig.axes[0]
-    pre = r.history["true_decel_mps2"][r.history["time_s"] <= r.deploy_time_s]
-    assert top.get_ylim()[1] == pytest.approx(1.15 * pre.max())
+    # the y-scale follows the entry pulse, not the canopy's larger opening load
+    shallow = fly(load_scenario(EXAMPLE / "mission.toml"), history=True)
+    h = shallow.history
+    pre = h["true_decel_mps2"][h["time_s"] <= shallow.deploy_time_s]
+    assert h["true_decel_mps2"].max() > 2 * pre.max()
+    fig = run_figure(shallow)
+    assert fig.axes[0].get_ylim()[1] == pytest.approx(1.15 * pre.max())
+    assert any("off scale" in t.get_text() for t in fig.axes[0].get_legend().get_texts())
 
 
 def test_campaign_figures_are_report_grade() -> None:
@@ -306,6 +322,19 @@ def test_campaign_figures_are_report_grade() -> None:
     hist = histogram_figure(t, base, ["fsw_deploy_ratio"])
     mach_ax = hist.axes[2]
     assert any(abs(line.get_xdata()[0] - 2.0) < 1e-12 for line in mach_ax.get_lines())
+
+
+def test_paper_figures_are_report_grade() -> None:
+    from sim.studies.paper import fig1_figure, fig2_figure
+
+    fig1, fig2 = fig1_figure(), fig2_figure()
+    for fig in (fig1, fig2):
+        assert_report_grade(fig)
+    # Fig 1's legend sits outside the axes, so no curve runs under it
+    box = fig1.axes[0].get_legend().get_bbox_to_anchor()._bbox
+    assert box.x0 > 1.0
+    names = {t.get_text() for t in fig2.axes[0].get_legend().get_texts()}
+    assert any("Kaplan G-J" in n for n in names)
 
 
 # ------------------------------------------------------------------ docs and paper
@@ -339,7 +368,7 @@ def test_user_facing_text_cites_no_private_paths() -> None:
 @pytest.mark.slow
 def test_readme_walkthrough_runs_as_written(tmp_path: Path) -> None:
     """The README's "your own vehicle and mission" commands, run from a checkout copy's
-    root as a user would (each must exit 0; the two marked `|| true` show failures)."""
+    root as a user would: each exits 0, or the code its ``# exit N`` comment states."""
     import os
     import shutil
     import subprocess
@@ -349,7 +378,7 @@ def test_readme_walkthrough_runs_as_written(tmp_path: Path) -> None:
     block = text.split("<!-- walkthrough -->", 1)[1].split("<!-- /walkthrough -->", 1)[0]
     commands = [line for line in block.splitlines()
                 if line.strip() and not line.startswith(("#", "```"))]
-    assert len(commands) >= 8
+    assert len(commands) >= 9
     work = tmp_path / "clone"
     work.mkdir()
     shutil.copytree(ROOT / "examples", work / "examples")
@@ -360,10 +389,12 @@ def test_readme_walkthrough_runs_as_written(tmp_path: Path) -> None:
     chute.write_text(f"#!/bin/sh\nexec {sys.executable} -m chute \"$@\"\n")
     chute.chmod(0o755)
     env = {**os.environ, "PYTHONPATH": str(ROOT), "CHUTE_CONFIGS": str(ROOT / "configs")}
-    for cmd in commands:
+    for line in commands:
+        cmd, _, note = line.partition("  # exit ")
+        want = int(note) if note else 0
         done = subprocess.run(["sh", "-c", cmd], cwd=work, env=env, capture_output=True,
                               text=True, timeout=1200)
-        assert done.returncode == 0, f"{cmd}\n{done.stderr[-2000:]}"
+        assert done.returncode == want, f"{cmd}\n{done.stderr[-2000:]}"
     for out in ("run.png", "run.csv", "sil.png", "sil.parquet", "sil_messages.csv",
                 "plots/deploy_box.png", "designed.toml"):
         assert (work / "out" / "own" / out).is_file(), out
