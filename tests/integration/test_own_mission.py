@@ -120,6 +120,16 @@ def test_run_records_overrides_vehicle_and_altitude(capsys: pytest.CaptureFixtur
     assert isinstance(d["warnings"], list)
 
 
+def test_a_sweep_without_runs_takes_the_grid(tmp_path: Path) -> None:
+    camp = tmp_path / "c.toml"
+    camp.write_text('scenario = "nominal"\nseed = 1\n[sweep]\nrepeats = 3\n'
+                    'entry_flight_path_angle_deg = { values = [-40.0, -60.0] }\n')
+    assert load_campaign(camp).runs == 6
+    camp.write_text('scenario = "nominal"\nseed = 1\n')
+    with pytest.raises(ConfigError, match=r"runs: missing.*or a \[sweep\]"):
+        load_campaign(camp)
+
+
 # ---------------------------------------------------------------------- preflight
 
 def test_preflight_names_the_misfits_of_a_shallow_entry() -> None:
@@ -225,7 +235,7 @@ def _results(n: int, mach: list[float], q: list[float], points: list[float]) -> 
             "" if a and b else ("violates_mach" if not a else "violates_dynamic_pressure_pa")
             for a, b in zip(ok_m, ok_q, strict=True)],
         "deploy_reason": ["ratio"] * n, "atmosphere": ["H"] * n,
-        "deploy_velocity_mps": [400.0] * n, "deploy_altitude_m": [9000.0] * n,
+        "deploy_velocity_mps": [400.0] * n, "deploy_altitude_m": [10470.0] * n,
         "deploy_mach": mach, "deploy_dynamic_pressure_pa": q,
         "deploy_heating_ratio": [0.01] * n, "verdict_mach": ok_m,
         "verdict_dynamic_pressure": ok_q, "verdict_heating": [True] * n,
@@ -252,7 +262,7 @@ def test_printed_summary_fixed_point_with_units(capsys: pytest.CaptureFixture[st
     s["campaign"] = "x"
     _print_campaign_summary(s)
     out = capsys.readouterr().out
-    assert "deploy altitude, m:" in out and "e+0" not in out and "9000" in out
+    assert "deploy altitude, m:" in out and "e+0" not in out and "10470" in out
     assert "fsw_deploy_ratio = 0.05" in out
 
 
