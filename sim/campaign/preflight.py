@@ -65,6 +65,17 @@ def _state_at(run: Any, t: float) -> dict[str, float]:
             "dynamic_pressure_pa": aero.dynamic_pressure_pa}
 
 
+def _timer_warning(run: Any, name: str, start_s: float, fires_s: float, before: str,
+                   event_s: float) -> str:
+    """A timer (``name``, started at ``start_s``) that fires at ``fires_s``, before the
+    event it must wait for (at ``event_s``): where it would deploy, and what it needs."""
+    at = _state_at(run, fires_s)
+    return (f"{name} = {fires_s - start_s:g} s expires at {fires_s:.1f} s, before {before} "
+            f"at {event_s:.1f} s: it would deploy at Mach {at['mach']:.1f}, "
+            f"q = {at['dynamic_pressure_pa']:.0f} Pa; make it longer than "
+            f"{event_s - start_s:.1f} s")
+
+
 def preflight(scenario: Scenario) -> Preflight:
     """Fly the scenario's nominal truth and name every parameter that does not fit it.
 
@@ -115,12 +126,8 @@ def preflight(scenario: Scenario) -> Preflight:
     rate = p.sample_rate_hz
     timeout = t_arm + p.arm_timeout_ticks / rate
     if timeout <= t_det:
-        at = _state_at(run, timeout)
-        warnings.append(
-            f"arm_timeout_s = {timeout - t_arm:g} s expires at {timeout:.1f} s, before entry "
-            f"is detected at {t_det:.1f} s: the timeout would deploy at Mach "
-            f"{at['mach']:.1f}, q = {at['dynamic_pressure_pa']:.0f} Pa; make it longer than "
-            f"{t_det - t_arm:.1f} s")
+        warnings.append(_timer_warning(run, "arm_timeout_s", t_arm, timeout,
+                                       "entry is detected", t_det))
     dt_peak = t_pk - t_det
     lo_w, hi_w = p.peak_window_min_ticks / rate, p.peak_window_max_ticks / rate
     if not lo_w <= dt_peak <= hi_w:
@@ -157,12 +164,8 @@ def preflight(scenario: Scenario) -> Preflight:
     truth.update({"ratio_deploy_time_s": t_ratio, "backup_time_s": backup,
                   "ratio_deploy": cross})
     if backup <= t_ratio:
-        at = _state_at(run, backup)
-        warnings.append(
-            f"backup_delay_s = {backup - t_det:g} s expires at {backup:.1f} s, before the "
-            f"ratio deploy at {t_ratio:.1f} s on the nominal entry: the backup would deploy "
-            f"at Mach {at['mach']:.1f}, q = {at['dynamic_pressure_pa']:.0f} Pa; make it "
-            f"longer than {t_ratio - t_det:.1f} s")
+        warnings.append(_timer_warning(run, "backup_delay_s", t_det, backup,
+                                       "the ratio deploy on the nominal entry", t_ratio))
     limits = (("max_mach", cross["mach"], box.max_mach, "<="),
               ("max_dynamic_pressure_pa", cross["dynamic_pressure_pa"],
                box.max_dynamic_pressure_pa, "<="),
