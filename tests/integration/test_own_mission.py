@@ -18,7 +18,7 @@ import pytest
 
 from chute.cli import main
 from chute.configs_doc import configs_markdown
-from sim.campaign.plots import deploy_box_figure, histogram_figure
+from sim.campaign.plots import deploy_box_figure, deploy_times_figure, histogram_figure
 from sim.campaign.preflight import preflight
 from sim.campaign.results import summarise
 from sim.campaign.spec import load_campaign, run_inputs
@@ -323,7 +323,8 @@ def test_campaign_figures_are_report_grade() -> None:
     t = _results(4, [2.5, 2.5, 1.5, 1.5], [900, 700, 700, 700], [0.1, 0.1, 0.05, 0.05])
     base = load_scenario(EXAMPLE / "mission.toml")
     for fig in (histogram_figure(t, base, ["fsw_deploy_ratio"]),
-                deploy_box_figure(t, base, ["fsw_deploy_ratio"])):
+                deploy_box_figure(t, base, ["fsw_deploy_ratio"]),
+                deploy_times_figure(t, ["fsw_deploy_ratio"])):
         assert_report_grade(fig)
     box = deploy_box_figure(t, base, ["fsw_deploy_ratio"])
     names = {x.get_text() for x in box.axes[0].get_legend().get_texts()}
