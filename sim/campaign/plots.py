@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any
 
@@ -110,9 +111,9 @@ def box_lines(atmosphere: str, qual: Any, h: np.ndarray) -> dict[str, np.ndarray
 
 def deploy_box_figure(table: Any, baseline: Scenario,
                       sweep_columns: tuple[str, ...] | list[str] = ()) -> Any:
-    """Deploy points in (V, h), one colour per group, over the qualification box:
-    each limit a labelled black line (a style per limit, per atmosphere), the region
-    inside every limit shaded."""
+    """Deploy points in (V, h), one colour per group, over the qualification box: one
+    panel per atmosphere (the box's lines depend on it), each limit a labelled black
+    line (a style per limit), the region inside every limit shaded."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -122,48 +123,56 @@ def deploy_box_figure(table: Any, baseline: Scenario,
     groups = run_groups(table, sweep_columns)
     colours = _colours(len(groups))
     qual = baseline.qualification
-    fig, ax = plt.subplots(figsize=(9, 6.5), layout="constrained")
+    atms = sorted(set(c["atmosphere"].tolist()))
+    n = len(atms)
+    cols = min(n, 2)
+    rows = math.ceil(n / cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(9 if n == 1 else 7.5 * cols, 6.5 * rows),
+                             layout="constrained", squeeze=False, sharex=True, sharey=True)
     finite_h = np.isfinite(c["deploy_altitude_m"])
     hmax = max(float(np.nanmax(c["deploy_altitude_m"])) if finite_h.any() else 40e3,
                qual.min_altitude_m) * 1.3
     h = np.linspace(max(qual.min_altitude_m * 0.5, 1.0), hmax, 200)
-    atms = sorted(set(c["atmosphere"].tolist()))
     styles = {"q": ("-", f"q = {qual.max_dynamic_pressure_pa:,.6g} Pa"),
               "mach": ("--", f"Mach {qual.max_mach:g}"),
               "heating": (":", f"heating ratio {qual.max_heating_ratio:g} (Eq 4, n = "
                                f"{qual.heating_exponent:g})"),
               "q_floor": ("-.", f"inflation floor q = {qual.min_dynamic_pressure_pa:,.6g} Pa")}
-    shades = ("0.85", "0.75", "0.65", "0.55")
     v = c["deploy_velocity_mps"]
     vmax = max(float(np.nanmax(v)) * 1.5, 1.0) if np.isfinite(v).any() else None
-    for i, a in enumerate(atms):
+    for ax, a in zip(axes.flat, atms, strict=False):
         lines = box_lines(a, qual, h)
-        suffix = f" ({a})" if len(atms) > 1 else ""
-        tone = "k" if len(atms) == 1 else f"{0.15 * i:.2f}"
         for key, (style, text) in styles.items():
             if key == "q_floor" and qual.min_dynamic_pressure_pa <= 0.0:
                 continue
             off = vmax is not None and float(np.min(lines[key])) > vmax
-            ax.plot(lines[key], h, style, lw=1.0, color=tone,
-                    label=f"{text}{suffix}" + (" (right of the plot)" if off else ""))
+            ax.plot(lines[key], h, style, lw=1.0, color="k",
+                    label=text + (" (right of the plot)" if off else ""))
         ceiling = np.minimum.reduce([lines["q"], lines["mach"], lines["heating"]])
         inside = (h >= qual.min_altitude_m) & (ceiling > lines["q_floor"])
-        ax.fill_betweenx(h, lines["q_floor"], ceiling, where=inside, color=shades[i % 4],
-                         alpha=0.5, lw=0, label=f"inside every limit{suffix}")
-    ax.axhline(qual.min_altitude_m, color="k", lw=1.2,
-               label=f"altitude floor {qual.min_altitude_m / 1000:g} km")
-    for (label, mask), colour in zip(groups, colours, strict=True):
-        ax.plot(c["deploy_velocity_mps"][mask], c["deploy_altitude_m"][mask], ".", ms=3,
-                color=colour, label=f"deploys, {label} ({int(mask.sum())} runs)")
-    ax.set_xlabel("deploy velocity, m/s")
-    ax.set_ylabel("deploy altitude, m")
-    ax.set_title(f"deploy points and the qualification box, scenario {baseline.name} "
-                 f"(vehicle {baseline.case.vehicle.name})", fontsize=9)
+        ax.fill_betweenx(h, lines["q_floor"], ceiling, where=inside, color="0.8",
+                         alpha=0.6, lw=0, label="inside every limit")
+        ax.axhline(qual.min_altitude_m, color="k", lw=1.2,
+                   label=f"altitude floor {qual.min_altitude_m / 1000:g} km")
+        here = c["atmosphere"] == a
+        for (label, mask), colour in zip(groups, colours, strict=True):
+            m = mask & here
+            if m.any():
+                ax.plot(v[m], c["deploy_altitude_m"][m], ".", ms=3, color=colour,
+                        label=f"deploys, {label} ({int(m.sum())} runs)")
+        ax.set_xlabel("deploy velocity, m/s")
+        ax.set_ylabel("deploy altitude, m")
+        ax.set_title(f"atmosphere {a}", fontsize=9)
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0) if n == 1
+                  else (0.0, -0.12))
+        ax.grid(True, alpha=0.3)
+    for ax in list(axes.flat)[n:]:
+        ax.axis("off")
     if vmax is not None:
-        ax.set_xlim(0.0, vmax)
-    ax.set_ylim(0.0, hmax)
-    ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.01, 0.5))
-    ax.grid(True, alpha=0.3)
+        axes.flat[0].set_xlim(0.0, vmax)
+    axes.flat[0].set_ylim(0.0, hmax)
+    fig.suptitle(f"deploy points and the qualification box, scenario {baseline.name} "
+                 f"(vehicle {baseline.case.vehicle.name})", fontsize=10)
     return fig
 
 
