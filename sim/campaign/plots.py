@@ -86,7 +86,7 @@ def histogram_figure(table: Any, baseline: Scenario,
         ax.legend(fontsize=6)
     axes.flat[-1].axis("off")
     fig.suptitle(f"deploy conditions of {len(c['success'])} runs, scenario {baseline.name} "
-                 f"(vehicle {baseline.case.vehicle.name}); dashed: the [qualification] limits",
+                 f"(vehicle {baseline.case.vehicle.name}); black lines: the [qualification] limits",
                  fontsize=10)
     return fig
 
