@@ -141,17 +141,16 @@ def sensitivity_from_table(table: Any, spec: Any = None,
     return sensitivity(inputs, outputs, resamples)
 
 
-def plot_sensitivity(result: dict[str, Any], path: Path, title: str = "") -> None:
-    """One panel per output: each input's share with its 95% interval (PNG)."""
+def sensitivity_figure(result: dict[str, Any], title: str = "") -> Any:
+    """One panel per output: each input's share with its 95% interval (a Figure)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from sim.files import save_figure_atomic
-
     outs = result["outputs"]
-    fig, axes = plt.subplots(len(outs), 1, figsize=(8, 2.0 + 1.6 * len(outs)), squeeze=False)
+    fig, axes = plt.subplots(len(outs), 1, figsize=(8, 2.0 + 1.6 * len(outs)), squeeze=False,
+                             layout="constrained")
     for ax, (name, r) in zip(axes[:, 0], outs.items(), strict=True):
         rank = r["ranking"][:8]
         labels = [e["input"] for e in rank][::-1]
@@ -163,16 +162,28 @@ def plot_sensitivity(result: dict[str, Any], path: Path, title: str = "") -> Non
         # share need not contain the point estimate, so it is not drawn as +- error
         ypos = np.arange(len(labels))
         ax.hlines(ypos, lo, hi, color="black", lw=1.2, label="95% bootstrap interval")
-        ax.plot(lo, ypos, "|", hi, ypos, "|", color="black", ms=8)
+        ax.plot(np.concatenate([lo, hi]), np.concatenate([ypos, ypos]), "|", color="black",
+                ms=8, label="its ends")
         r2 = r["r2"]
         ax.set_title(f"{name}: R^2 = {r2:.3f}" if r2 is not None and math.isfinite(r2)
                      else name, fontsize=9)
         ax.set_xlim(0.0, 1.0)
         ax.grid(True, axis="x", alpha=0.3)
         ax.tick_params(labelsize=8)
-    axes[-1, 0].set_xlabel("share of the output's variance")
-    axes[0, 0].legend(fontsize=7, loc="lower right")
+        ax.legend(fontsize=6, loc="lower right")
+    axes[-1, 0].set_xlabel("share of the output's variance (dimensionless)")
     fig.suptitle(title or "Sensitivity of the deploy conditions", fontsize=10)
-    fig.tight_layout()
-    save_figure_atomic(fig, path)
-    plt.close(fig)
+    return fig
+
+
+def plot_sensitivity(result: dict[str, Any], path: Path, title: str = "") -> None:
+    """:func:`sensitivity_figure` as a PNG, written atomically."""
+    import matplotlib.pyplot as plt
+
+    from sim.files import save_figure_atomic
+
+    fig = sensitivity_figure(result, title)
+    try:
+        save_figure_atomic(fig, path)
+    finally:
+        plt.close(fig)

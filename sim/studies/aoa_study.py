@@ -333,28 +333,39 @@ def study(amplitudes_deg: list[float]) -> tuple[list[dict[str, Any]], dict[float
     return rows, runs
 
 
-def write_plot(runs: dict[float, AoaRun], path: Path) -> None:
-    """Angle of attack and reading / true drag against time, per amplitude (PNG)."""
+def aoa_figure(runs: dict[float, AoaRun]) -> Any:
+    """Angle of attack and reading / true drag against time, per amplitude (a Figure)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from sim.files import save_figure_atomic
-
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True, layout="constrained")
     for a, r in sorted(runs.items()):
         t = np.array(r.time_s)
         true = np.array(r.true_drag_mps2)
         ok = true > 1.0
         ax1.plot(t, r.alpha_deg, lw=0.6, label=f"alpha0 = {a:g} deg")
-        ax2.plot(t[ok], np.array(r.reading_mps2)[ok] / true[ok], lw=0.6)
+        ax2.plot(t[ok], np.array(r.reading_mps2)[ok] / true[ok], lw=0.6,
+                 label=f"alpha0 = {a:g} deg")
     ax1.set_ylabel("angle of attack, deg")
-    ax2.set_ylabel("body-axis reading / true D/m")
+    ax2.set_ylabel("body-axis reading / true D/m (dimensionless)")
     ax2.set_xlabel("time since entry state, s")
     for ax in (ax1, ax2):
         ax.grid(True, alpha=0.3)
-    ax1.legend(fontsize=7)
+        ax.legend(fontsize=7)
     fig.suptitle("6-DOF (JSBSim): Apollo-like spherical cap, modified Newtonian", fontsize=9)
-    save_figure_atomic(fig, path)
-    plt.close(fig)
+    return fig
+
+
+def write_plot(runs: dict[float, AoaRun], path: Path) -> None:
+    """:func:`aoa_figure` as a PNG, written atomically."""
+    import matplotlib.pyplot as plt
+
+    from sim.files import save_figure_atomic
+
+    fig = aoa_figure(runs)
+    try:
+        save_figure_atomic(fig, path)
+    finally:
+        plt.close(fig)

@@ -348,6 +348,25 @@ def test_paper_figures_are_report_grade() -> None:
     assert any("Kaplan G-J" in n for n in names)
 
 
+def test_sensitivity_and_aoa_figures_are_report_grade() -> None:
+    from types import SimpleNamespace
+
+    from sim.campaign.sensitivity import sensitivity_figure
+    from sim.studies.aoa_study import aoa_figure
+
+    ranking = [{"input": f"x{i}", "share": 0.5 / (i + 1), "interval_95": [0.1, 0.6]}
+               for i in range(3)]
+    result = {"outputs": {"deploy_mach": {"r2": 0.9, "ranking": ranking},
+                          "deploy_dynamic_pressure_pa": {"r2": None, "ranking": ranking}}}
+    assert_report_grade(sensitivity_figure(result))
+    t = np.linspace(0.0, 10.0, 50)
+    runs = {a: SimpleNamespace(time_s=t, alpha_deg=a * np.sin(t), true_drag_mps2=t + 2.0,
+                               reading_mps2=(t + 2.0) * 0.98) for a in (0.0, 20.0)}
+    fig = aoa_figure(runs)
+    assert_report_grade(fig)
+    assert all(ax.get_legend() is not None for ax in fig.axes)
+
+
 # ------------------------------------------------------------------ docs and paper
 
 def test_configs_reference_matches_the_schemas() -> None:
