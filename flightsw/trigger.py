@@ -731,6 +731,9 @@ def run_filter(f: FilterState, active: bool, sample_ok: bool, selected: float, t
         flen = params.filter_length
         if last_ok_tick < 0 or tick - last_ok_tick > flen:
             fcount = 0
+        # the first sample since arming or a restart seeds the first-order filter (not
+        # ``fcount == 1`` after the update: with a window of one that held every tick)
+        first = fcount == 0
         fbuf = _put16(fbuf, fpos, selected)
         fpos = _wrap(fpos + 1, flen)
         fcount = min(fcount + 1, flen)
@@ -740,7 +743,7 @@ def run_filter(f: FilterState, active: bool, sample_ok: bool, selected: float, t
         elif kind == FilterKind.MEDIAN:
             filtered = _window_median(fbuf, fpos, fcount, flen)
         elif kind == FilterKind.FIRST_ORDER:
-            if fcount == 1:
+            if first:
                 filtered = selected
             else:
                 filtered = filtered + params.filter_alpha * (selected - filtered)

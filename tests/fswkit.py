@@ -79,3 +79,12 @@ class Driver:
 
     def ticks_of(self, event: EventId) -> list[int]:
         return [t for t, e in self.history if e == event]
+
+
+def examples(n: int) -> int:
+    """A property test's example count: ``n``, or a fifth of it under ``make mutation``
+    (``CHUTE_MUTATION=1``), where every surviving mutant runs every covering test; fewer
+    examples can only let more mutants survive, so the score stays conservative."""
+    import os
+
+    return max(10, n // 5) if os.environ.get("CHUTE_MUTATION") else n

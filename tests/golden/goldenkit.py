@@ -11,6 +11,13 @@ recording used numpy's vectorised exp, which is machine-dependent (AVX-512),
 and failed on a machine without it for a reason that had nothing to do with the
 trigger. The scenario and JSBSim digests are as first recorded.
 
+The trigger digests were re-recorded again on 2026-12-19 (issue 18) for one
+deliberate change: the first-order filter with ``filter_length = 1`` passed every
+sample through unfiltered (it re-seeded itself each tick) and now filters. Of the
+1,000 groups, the 768 that changed all hold a first-order sequence (every first-order
+sequence here has that one-sample window); the 230 without one, and the 2 whose
+first-order sequences came out the same, are bit for bit as recorded.
+
 Only public outputs are digested (each tick's Outputs and telemetry frame, each
 command's response; each scenario's outcome, event log and history), so the
 State's internal layout may change freely. Floats go in as ``repr`` (exact round
