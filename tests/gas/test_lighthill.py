@@ -26,6 +26,23 @@ def test_gas_constants_come_from_configs() -> None:
         load_gas("argon")
 
 
+
+# Ground-state bond energies D0 (Huber & Herzberg, Constants of Diatomic Molecules, 1979):
+# O2 5.1156 eV, N2 9.759 eV. Lighthill rounds theta_d to 59,000 K and 113,000 K over his
+# fitted range, 0.6% and 0.2% below D0 / k: hence 1%.
+@pytest.mark.parametrize(("name", "bond_ev"), [("oxygen", 5.1156), ("nitrogen", 9.759)])
+def test_the_enthalpy_carries_the_molecules_bond_energy(name: str, bond_ev: float) -> None:
+    gas = load_gas(name)
+    t = 0.07  # one temperature (4,130 K for oxygen), two densities: two alphas
+    states = [(math.log(r), t) for r in (1e-7, 1e-5)]
+    (a1, h1), (a2, h2) = ((gas.alpha(*s), gas.enthalpy(*s)) for s in states)
+    assert 0.05 < a2 < a1 < 0.95  # well apart, so the difference is well conditioned
+    unit = gas.gas_constant_j_kgk * gas.temperature_unit_k  # J/kg per reduced enthalpy
+    # Eq 2: dh/dalpha at fixed T = R T (translation of the extra particles) + D
+    per_kg = (h1 - h2) / (a1 - a2) * unit - gas.gas_constant_j_kgk * t * gas.temperature_unit_k
+    ev = per_kg * gas.molar_mass_kg_kmol / 1000.0 / 6.02214076e23 / 1.602176634e-19
+    assert ev == pytest.approx(bond_ev, rel=0.01)
+
 @given(states)
 def test_property_alpha_satisfies_eq3_in_logarithms(s: tuple[float, float]) -> None:
     sigma, t = s

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import pytest
 from hilkit import arm, command, of_type, sensor, text_of, wire
 
 from flightsw.parameters import PARAMETERS
@@ -193,3 +194,56 @@ def test_real_time_cycle_slips_and_late_frames_are_counted() -> None:
     assert core.counters.late_frames == 1
     core.handle(sensor(55_000, 1.0, 0))
     assert core.counters.stale_frames == 1
+
+
+def _small_core() -> FlightComputer:
+    """A core on fswkit's 10 Hz set, so each mode is a few samples away."""
+    from fswkit import SMALL
+
+    return FlightComputer(dict(SMALL))
+
+
+def _feed(core: FlightComputer, values: list[float]) -> list:
+    out: list = []
+    for x in values:
+        tick = core.state.tick + 1
+        for c in range(3):
+            out += core.handle(sensor(core.time_usec_of(tick), x, c))
+    return out
+
+
+def _param_set(core: FlightComputer, pid: bytes, value: float) -> list:
+    return core.handle(wire(MAV.MAVLink_param_set_message(
+        1, 161, pid, value, MAV.MAV_PARAM_TYPE_REAL32), system=255))
+
+
+# the samples that take a core armed at its first tick into each mode
+TO_MODE = {Mode.ARMED: [0.0], Mode.ENTRY_DETECTED: [20.0] * 3,
+           Mode.PEAK_PASSED: [20.0] * 3 + [60.0, 100.0, 100.0, 80.0, 80.0],
+           Mode.DEPLOY_COMMANDED: [20.0] * 3 + [60.0, 100.0, 100.0, 80.0, 80.0, 40.0, 40.0]}
+
+
+@pytest.mark.parametrize("mode", list(TO_MODE), ids=lambda m: m.name)
+def test_param_set_is_refused_in_every_mode_after_arming(mode: Mode) -> None:
+    core = _small_core()
+    core.handle(arm())
+    _feed(core, TO_MODE[mode])
+    assert core.state.mode == mode
+    out = _param_set(core, b"FSW_RATIO", 0.3)
+    assert core.values["deploy_ratio"] == 0.5 and core.params.deploy_ratio == 0.5
+    assert core.counters.params_refused == 1 and core.counters.params_set == 0
+    assert abs(of_type(out, "PARAM_VALUE")[0].param_value - 0.5) < 1e-7  # the value kept
+    assert "refused after arming" in text_of(out)
+
+
+def test_param_set_is_accepted_again_once_disarmed() -> None:
+    core = _small_core()
+    core.handle(arm())
+    _feed(core, TO_MODE[Mode.ENTRY_DETECTED])
+    core.handle(command(MAV.MAV_CMD_COMPONENT_ARM_DISARM, 0.0))
+    _feed(core, [0.0])
+    assert core.state.mode == Mode.SAFE
+    out = _param_set(core, b"FSW_RATIO", 0.3)
+    assert core.params.deploy_ratio == pytest.approx(0.3, rel=1e-7)
+    assert core.counters.params_set == 1 and core.counters.params_refused == 0
+    assert abs(of_type(out, "PARAM_VALUE")[0].param_value - 0.3) < 1e-7

@@ -60,6 +60,14 @@ def test_aoa_reading_factor_averages_two_percent_low_at_20_deg() -> None:
     t = np.linspace(0.0, 1.0, 20001)[:-1]
     mean = np.mean([a.reading_factor(x, 1.0) for x in t])
     assert mean == pytest.approx(0.98, abs=0.002)  # the note's "about 2% low"
+    # the axial-force law falls 4% at its 20 deg reference: f = 1 - 0.04 (sin a / sin 20)^2,
+    # so at the top of the swing (t = 0.25 s) it reads 0.96 ...
+    assert a.reading_factor(0.25, 1.0) == pytest.approx(0.96, abs=1e-12)
+    # ... and over a cycle <sin^2(A sin wt)> = (1 - J0(2A)) / 2: the mean in closed form
+    amp = math.radians(20.0)
+    closed = 1.0 - 0.04 * (1.0 - j0(2.0 * amp)) / (2.0 * math.sin(amp) ** 2)
+    assert mean == pytest.approx(closed, abs=1e-9)
+    assert a.cycle_mean_reading(1.0) == pytest.approx(closed, abs=1e-9)
     c = AoaModel(amplitude_rad=math.radians(20.0), frequency_hz=1.0, law="cosine")
     mean_c = np.mean([c.reading_factor(x, 1.0) for x in t])
     # cycle average of cos(A sin wt) is J0(A): 0.96977 at 20 deg (REFERENCE.md: 0.970)
