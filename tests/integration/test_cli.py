@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -144,12 +145,22 @@ def test_usage_error_exit_2(capsys) -> None:
     assert code == 2 and "invalid choice" in err
 
 
-def test_console_script_runs() -> None:
+def test_console_script_runs_the_tree_under_test(tmp_path: Path) -> None:
+    # the installed script imports whatever tree is installed; point it at the tree these
+    # tests import (a clone, a mutated copy) and check that is the one it ran
+    import chute
+
+    tree = Path(chute.__file__).resolve().parents[1]
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(
+        [str(tree), *filter(None, [os.environ.get("PYTHONPATH")])])}
     exe = Path(sys.executable).parent / "chute"
     cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "chute"]
     res = subprocess.run([*cmd, "paper", "eq7", "--ratio", "0.12"], capture_output=True,
-                         text=True, cwd=REPO, check=False)
+                         text=True, cwd=tmp_path, env=env, check=False)
     assert res.returncode == 0 and "0.097340" in res.stdout
+    where = subprocess.run([sys.executable, "-c", "import chute; print(chute.__file__)"],
+                           capture_output=True, text=True, cwd=tmp_path, env=env, check=True)
+    assert Path(where.stdout.strip()).resolve() == Path(chute.__file__).resolve()
 
 
 def test_fig2_json_lists_each_atmosphere(capsys, tmp_path: Path) -> None:

@@ -23,8 +23,14 @@ def test_uniform_and_truncated_normal_stay_inside(lo: float, width: float, seed:
     t = _draw(dispersion("truncated_normal", mean=lo + 0.3 * width, std=width / 7, low=lo,
                          high=hi), seed, run, 1)
     assert lo <= t <= hi
-    # the same (seed, run, channel) gives the same value; another channel another one
-    assert _draw(dispersion("uniform", low=lo, high=hi), seed, run, 0) == u
+    # the same (seed, run, channel) gives the same value; another channel or run draws
+    # afresh (equal only by a 2^-52 chance per pair; the channels' independence over many
+    # runs is checked in tests/unit/test_dispersion_parsing.py)
+    d = dispersion("uniform", low=0.0, high=1.0)
+    assert _draw(d, seed, run, 0) == _draw(d, seed, run, 0)
+    fresh = {_draw(d, seed, run, 0), _draw(d, seed, run, 1), _draw(d, seed, run, 2),
+             _draw(d, seed, run ^ 1, 0), _draw(d, seed ^ 1, run, 0)}
+    assert len(fresh) == 5
 
 
 @given(st.integers(0, 2**63 - 1), st.integers(0, 2**32 - 1))

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from fswkit import SMALL, Driver, small_params
+from fswkit import SMALL, Driver, examples, small_params
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -44,7 +44,7 @@ def drive(clean: list[float], noisy: list, kind: tuple[str, int], **changes: obj
     return d
 
 
-@settings(max_examples=150)
+@settings(max_examples=examples(150))
 @given(streams())
 def test_deploy_is_latched_and_never_before_peak_except_backup(data) -> None:
     clean, noisy, kind = data
@@ -64,7 +64,7 @@ def test_deploy_is_latched_and_never_before_peak_except_backup(data) -> None:
         assert peaks and peaks[0] < deployed_at
 
 
-@settings(max_examples=150)
+@settings(max_examples=examples(150))
 @given(streams())
 def test_invalid_samples_change_only_counters(data) -> None:
     clean, noisy, kind = data
@@ -86,32 +86,59 @@ def test_invalid_samples_change_only_counters(data) -> None:
     assert out.mode == before.mode
 
 
-@settings(max_examples=150)
-@given(streams())
-def test_held_peak_never_decreases_while_tracking(data) -> None:
+@settings(max_examples=examples(150))
+@given(streams(), st.sampled_from([0.1, 0.3, 0.5]))
+def test_held_peak_is_the_largest_value_sustained_over_the_persistence_window(
+        data, persistence_s: float) -> None:
+    # an oracle from the trigger's own filtered output and data-quality flags: the held
+    # peak is the running maximum, since entry, of the minimum over every window of
+    # P consecutive usable samples; saturation restarts the window, a gap does not
     clean, noisy, kind = data
-    d = Driver(small_params(filter_kind=kind[0], filter_length=kind[1]))
-    last = 0.0
+    d = Driver(small_params(filter_kind=kind[0], filter_length=kind[1],
+                            peak_persistence_s=persistence_s))
+    width = d.params.peak_persistence_ticks
     inputs = [Inputs(i, (v, v, v), (True,) * 3, (False,) * 3)
               for i, v in enumerate(profile(40, 150.0) + clean)]
     inputs += [Inputs(len(inputs) + j, *f) for j, f in enumerate(noisy)]
+    run: list[float] = []
+    expected = 0.0
     for i in inputs:
+        tracking = d.state.mode in (Mode.ENTRY_DETECTED, Mode.PEAK_PASSED)
         d.feed_inputs([i])
-        if d.state.mode in (Mode.ENTRY_DETECTED, Mode.PEAK_PASSED):
-            assert d.state.peak.held_peak_mps2 >= last
-            last = d.state.peak.held_peak_mps2
+        if not tracking:
+            continue
+        if d.state.quality.sample_ok:
+            run.append(d.state.filter.filtered_mps2)
+            if len(run) >= width:
+                expected = max(expected, min(run[-width:]))
+        elif d.state.quality.saturated:
+            run = []
+        assert d.state.peak.held_peak_mps2 == expected
+    assert d.ticks_of(EventId.ENTRY_DETECTED)  # the pulse always crosses the onset
 
 
-@settings(max_examples=100)
-@given(streams())
-def test_same_inputs_give_equal_outputs(data) -> None:
+@settings(max_examples=examples(100))
+@given(streams(), st.integers(1, 10**6))
+def test_the_trigger_keeps_time_from_arming_not_from_tick_zero(data, shift: int) -> None:
+    # the same stream armed later, at tick `shift`, decides the same things `shift`
+    # ticks later: timers, windows and persistence count from arming and entry
     clean, noisy, kind = data
-    a = drive(clean, noisy, kind)
-    b = drive(clean, noisy, kind)
-    assert repr(a.state) == repr(b.state) and a.history == b.history
+    params = small_params(filter_kind=kind[0], filter_length=kind[1], backup_delay_s=4.0,
+                          arm_timeout_s=3.0, peak_window_min_s=1.0, peak_window_max_s=2.5)
+    frames = [((v, v, v), (True,) * 3, (False,) * 3) for v in profile(40, 150.0) + clean]
+    frames += noisy
+    runs = []
+    for offset in (0, shift):
+        d = Driver(params, arm_at=offset)
+        d.feed_inputs([Inputs(offset + j, *f) for j, f in enumerate(frames)])
+        s = d.state
+        runs.append(([(t - offset, e) for t, e in d.history], s.mode, s.deploy_reason,
+                     s.deploy_tick - offset if s.deploy_tick >= 0 else -1, s.faults,
+                     s.peak.held_peak_mps2, s.peak.velocity_loss_mps))
+    assert runs[0] == runs[1]
 
 
-@settings(max_examples=150)
+@settings(max_examples=examples(150))
 @given(st.lists(st.floats(-SMALL["onset_threshold_mps2"], SMALL["onset_threshold_mps2"]),
                 min_size=1, max_size=300), filters)
 def test_noise_below_the_onset_threshold_never_detects_entry(noise, kind) -> None:

@@ -11,6 +11,7 @@ Tolerances:
 
 from __future__ import annotations
 
+import itertools
 import math
 from pathlib import Path
 
@@ -93,8 +94,14 @@ def test_artificial_exponential_is_the_stratosphere(name: str) -> None:
     for h in np.linspace(atm.model.tropopause_altitude_m, 4e5, 9):
         assert art.density(h) == pytest.approx(atm.density(h), rel=1e-13)
         assert art.temperature(h) == pytest.approx(atm.temperature(h), rel=1e-13)
-    # below the tropopause the real troposphere is denser than the extrapolation
-    assert atm.density(0.0) < art.density(0.0)
+    # below the tropopause the real troposphere is warmer than the isothermal
+    # extrapolation, so its scale height is larger and its density grows more slowly
+    # downward: it is less dense, and falls further behind the lower it goes
+    below = np.linspace(atm.model.tropopause_altitude_m, 0.0, 9)
+    ratio = [atm.density(h) / art.density(h) for h in below]
+    assert ratio[0] == pytest.approx(1.0, rel=1e-12)
+    assert all(b < a for a, b in itertools.pairwise(ratio))
+    assert all(atm.temperature(h) > art.temperature(h) for h in below[1:])
 
 
 # Published U.S. Standard Atmosphere values (1962 = 1976 below 51 km), geometric km.

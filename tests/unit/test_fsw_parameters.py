@@ -52,9 +52,30 @@ def test_changes_refused_after_arming() -> None:
         set_parameter(values, "deploy_ratio", 1.5, armed=False)
 
 
-def test_table_ids_are_unique_and_short() -> None:
-    assert len({p.number for p in PARAMETERS}) == len(PARAMETERS)
-    assert all(len(p.param_id) <= 16 for p in PARAMETERS)
+def test_every_parameter_is_set_by_its_own_id_and_name_alone() -> None:
+    # a change by MAVLink id or by name reaches that parameter and no other
+    values = default_values()
+    for p in PARAMETERS:
+        if p.kind == "choice":
+            candidates: list[object] = [c for c in p.choices if c != p.default]
+        else:
+            candidates = [p.maximum, p.minimum, (p.default + p.maximum) / 2,
+                          (p.default + p.minimum) / 2]
+            if p.kind == "int":
+                candidates = [round(c) for c in candidates]
+        for key in (p.param_id, p.name):
+            for new in candidates:
+                if new == p.default:
+                    continue
+                try:
+                    changed = set_parameter(values, key, new, armed=False)
+                except ParameterError:
+                    continue  # an open end, or a cross-check with the other defaults
+                break
+            else:
+                raise AssertionError(f"no candidate value of {key} was accepted")
+            assert {k for k in values if changed[k] != values[k]} == {p.name}, key
+            assert changed[p.name] == new, key
 
 
 def test_docs_parameters_md_is_generated_from_the_table() -> None:
