@@ -6,7 +6,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 OUT ?= out
 
-.PHONY: demo test lint install clean
+.PHONY: demo test lint install clean mutation
 
 install: $(STAMP)
 
@@ -34,6 +34,15 @@ lint: $(STAMP)
 
 test: $(STAMP) lint
 	$(BIN)/python -m pytest
+
+# Mutation testing (docs/testing.md): run before every change to flightsw/. Not part of
+# `make test`; writes out/mutation/summary.json and fails if a scope misses its target.
+mutation: $(STAMP) $(VENV)/.mutation
+	$(BIN)/python tools/mutation.py
+
+$(VENV)/.mutation: requirements-mutation.lock
+	$(BIN)/python -m pip install --disable-pip-version-check -q -r requirements-mutation.lock
+	touch $(VENV)/.mutation
 
 clean:
 	rm -rf $(VENV) $(OUT) .pytest_cache
