@@ -87,14 +87,16 @@ def test_invalid_samples_change_only_counters(data) -> None:
 
 
 @settings(max_examples=examples(150))
-@given(streams(), st.sampled_from([0.1, 0.3, 0.5]))
+@given(streams(), st.sampled_from([(10.0, 0.1), (10.0, 0.3), (10.0, 0.5), (20.0, 0.6),
+                                    (16.0, 1.0)]))
 def test_held_peak_is_the_largest_value_sustained_over_the_persistence_window(
-        data, persistence_s: float) -> None:
+        data, window: tuple[float, float]) -> None:
     # an oracle from the trigger's own filtered output and data-quality flags: the held
     # peak is the running maximum, since entry, of the minimum over every window of
     # P consecutive usable samples; saturation restarts the window, a gap does not
     clean, noisy, kind = data
-    d = Driver(small_params(filter_kind=kind[0], filter_length=kind[1],
+    rate, persistence_s = window  # 1, 3, 5, 12 and 16 (the ring's whole length) ticks
+    d = Driver(small_params(filter_kind=kind[0], filter_length=kind[1], sample_rate_hz=rate,
                             peak_persistence_s=persistence_s))
     width = d.params.peak_persistence_ticks
     inputs = [Inputs(i, (v, v, v), (True,) * 3, (False,) * 3)
