@@ -41,20 +41,22 @@ def deceleration_ratio(velocity_ratio: float) -> float:
 def post_peak_velocity_ratio(ratio: float) -> float:
     """The post-peak root of Eq 7: V/V_E at a/a_max = ``ratio`` after the peak.
 
-    Bisection on (0, e^(-1/2)], where Eq 7 is monotonic, to 1e-15 relative.
+    Bisection on (0, e^(-1/2)], where Eq 7 is monotonic, until the bracket is two
+    adjacent doubles (at most about 1,080 halvings from (0, e^(-1/2)], in practice ~55);
+    the result is their midpoint, rounded.
     """
     if not 0.0 < ratio <= 1.0:
         raise ValueError(f"deceleration ratio {ratio!r} must lie in (0, 1]")
     lo, hi = 0.0, _X_PEAK
-    for _ in range(200):
+    while True:
         mid = 0.5 * (lo + hi)
+        # a relative tolerance cannot stop it: one ulp is 1.1e-16 to 2.2e-16 relative
+        if not lo < mid < hi:
+            return mid
         if deceleration_ratio(mid) < ratio:
             lo = mid
         else:
             hi = mid
-        if hi - lo <= 1e-16 * hi:
-            break
-    return 0.5 * (lo + hi)
 
 
 class DeployRatioDesign(NamedTuple):

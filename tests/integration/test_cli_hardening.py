@@ -12,14 +12,12 @@ from pathlib import Path
 
 import pyarrow.parquet as pq
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
 
 from chute.cli import build_parser, main, resume_command
 from flightsw.parameters import ParameterError, build_params
 from sim.campaign.kernel import OUTCOME_COLUMNS
 from sim.campaign.runner import result_columns
-from sim.campaign.spec import load_campaign, run_inputs, truncated_normal_ppf
+from sim.campaign.spec import load_campaign, run_inputs
 from sim.closedloop.scenario import MIN_DYNAMIC_PRESSURE_PA, Qualification, load_scenario
 
 
@@ -124,23 +122,6 @@ def test_an_unbounded_step_count_is_refused_up_front(capsys: pytest.CaptureFixtu
 
 
 # ----------------------------------------------------------- distributions
-
-
-@settings(max_examples=300, deadline=None)
-@given(mean=st.floats(-100, 100), std=st.floats(1e-3, 10), a=st.floats(-40, 40),
-       width=st.floats(1e-3, 40), u=st.floats(0, 1), side=st.sampled_from([-1, 1]))
-def test_truncated_normal_matches_scipy_in_either_tail(mean: float, std: float, a: float,
-                                                       width: float, u: float,
-                                                       side: int) -> None:
-    from scipy.stats import truncnorm
-
-    za = a * side if side > 0 else -(a + width)
-    lo, hi = mean + std * za, mean + std * (za + width)
-    want = truncnorm.ppf(u, (lo - mean) / std, (hi - mean) / std, loc=mean, scale=std)
-    got = truncated_normal_ppf(u, mean, std, lo, hi)
-    assert lo <= got <= hi
-    # z to 1e-7 of its size: scipy's own inverse, in the far tail, is no finer
-    assert got == pytest.approx(want, rel=1e-8, abs=1e-7 * std * max(1.0, abs(za) + width))
 
 
 def test_bounds_far_in_one_tail_draw_near_the_near_bound(tmp_path: Path) -> None:

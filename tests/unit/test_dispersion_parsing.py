@@ -9,8 +9,10 @@ import statistics
 from pathlib import Path
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
-from sim.campaign.spec import load_campaign, run_inputs
+from sim.campaign.spec import load_campaign, run_inputs, truncated_normal_ppf
 from sim.config import ConfigError
 from sim.units import FT_M, SLUG_FT2_KG_M2
 
@@ -119,3 +121,75 @@ def test_a_per_channel_quantity_is_drawn_independently_for_each_channel(
         assert abs(statistics.correlation(chans[a], chans[b])) < 4 / RUNS ** 0.5
     for c in range(3):
         assert statistics.stdev(chans[c]) == pytest.approx(0.2, rel=0.045)
+
+
+@settings(max_examples=300, deadline=None)
+@given(mean=st.floats(-100, 100), std=st.floats(1e-3, 10), a=st.floats(-40, 40),
+       width=st.floats(1e-3, 40), u=st.floats(0, 1), side=st.sampled_from([-1, 1]))
+def test_truncated_normal_matches_scipy_in_either_tail(mean: float, std: float, a: float,
+                                                       width: float, u: float,
+                                                       side: int) -> None:
+    from scipy.stats import truncnorm
+
+    za = a * side if side > 0 else -(a + width)
+    lo, hi = mean + std * za, mean + std * (za + width)
+    want = truncnorm.ppf(u, (lo - mean) / std, (hi - mean) / std, loc=mean, scale=std)
+    got = truncated_normal_ppf(u, mean, std, lo, hi)
+    assert lo <= got <= hi
+    # z to 1e-7 of its size: scipy's own inverse, in the far tail, is no finer
+    assert got == pytest.approx(want, rel=1e-8, abs=1e-7 * std * max(1.0, abs(za) + width))
+
+
+def test_the_ppf_ends_are_the_bounds() -> None:
+    assert truncated_normal_ppf(0.0, 0.0, 1.0, -1.0, 2.0) == -1.0
+    assert truncated_normal_ppf(1.0, 0.0, 1.0, -1.0, 2.0) == 2.0
+    assert truncated_normal_ppf(0.5, 0.0, 1.0, -1.0, 1.0) == pytest.approx(0.0, abs=1e-15)
+
+
+GP = ('density_perturbation = {{ distribution = "gaussian_process", '
+      "sigma_table_{u} = [[0, 0.05], [{top}, 0.10]], correlation_length_{u} = {length}{ref} }}")
+
+
+@pytest.mark.parametrize(("unit", "per_m"), [("km", 1000.0), ("m", 1.0), ("ft", FT_M)])
+def test_a_density_perturbation_table_in_any_length_unit_is_read_in_metres(
+        tmp_path: Path, unit: str, per_m: float) -> None:
+    top, length, ref = 340e3 / per_m, 10e3 / per_m, 40e3 / per_m
+    spec = load_campaign(campaign(tmp_path, GP.format(
+        u=unit, top=top, length=length, ref=f", reference_altitude_{unit} = {ref}"), runs=4))
+    (d,) = spec.dispersions
+    model = d.params["model"]
+    assert model.altitudes_m == pytest.approx((0.0, 340e3), rel=1e-12)
+    assert model.sigma == (0.05, 0.10)
+    assert model.correlation_length_m == pytest.approx(10e3, rel=1e-12)
+    assert d.params["reference_altitude_m"] == pytest.approx(40e3, rel=1e-12)
+    assert (d.column, d.per_channel) == ("density_perturbation", False)
+
+
+def test_every_problem_of_a_density_perturbation_is_named(tmp_path: Path) -> None:
+    table = ('density_perturbation = { distribution = "gaussian_process", '
+             "sigma_table_km = [[0, 0.05], [10, 0.3], [5, -0.1]], sigma_table_m = [[0, 0.1]], "
+             'correlation_length_km = 0.0, reference_altitude_km = "high", shape = 2 }')
+    with pytest.raises(ConfigError) as info:
+        load_campaign(campaign(tmp_path, table))
+    text = "\n".join(info.value.problems)
+    for part in ("sigma_table is given twice (sigma_table_km, sigma_table_m)",
+                 "unknown key 'shape'", "correlation_length = 0.0 must be a finite number > 0",
+                 "reference_altitude = 'high' is not a finite number"):
+        assert part in text, part
+    for body, part in (
+            ("sigma_table_km = [[0, 0.05]], correlation_length_km = 1",
+             "at least two [altitude, sigma] rows"),
+            ("sigma_table_km = [[0, 0.05], [10, 0.3], [5, 0.1]], correlation_length_km = 1",
+             "strictly increasing"),
+            ("sigma_table_km = [[0, 0.05], [10, 0.3]], correlation_length_km = 1",
+             "sigma values [0.3] are outside [0, 0.25]"),
+            ("sigma_table_km = [[0, 0.05], [340, 0.1]]", "needs correlation_length_<m|km|ft>"),
+            ("correlation_length_km = 1", "needs sigma_table_<m|km|ft>"),
+            ("sigma_table_km = [[0, 0.05], [340, 0.1]], correlation_length_m = 0.001",
+             "too short for the table's span")):
+        with pytest.raises(ConfigError) as info:
+            load_campaign(campaign(tmp_path, 'density_perturbation = { distribution = '
+                                             f'"gaussian_process", {body} }}'))
+        assert any(part in p for p in info.value.problems), (part, info.value.problems)
+    with pytest.raises(ConfigError, match='needs a table with distribution = "gaussian_process"'):
+        load_campaign(campaign(tmp_path, 'density_perturbation = { distribution = "normal" }'))

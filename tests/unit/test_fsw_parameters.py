@@ -109,3 +109,47 @@ def test_design_bias_is_a_margin_and_never_negative() -> None:
     v12 = velocity_ratios(0.12).post_peak * ve
     with pytest.raises(ValueError, match="needs none here"):
         design_deploy_ratio(v12, ve, aoa_bias=-0.05)
+
+
+def test_a_range_is_written_with_its_open_and_closed_ends_and_unit() -> None:
+    by_name = {p.name: p for p in PARAMETERS}
+    assert by_name["deploy_ratio"].range_text() == "(0, 1)"  # both ends open, no unit
+    assert by_name["peak_persistence_s"].range_text() == "(0, 1] s"
+    assert by_name["aoa_bias"].range_text() == "[-0.5, 0.5]"
+    assert by_name["valid_min_mps2"].range_text() == "[-10000, 0] m/s^2"
+    assert by_name["filter_kind"].range_text() == (
+        "one of 'none', 'boxcar', 'first_order', 'median'")
+
+
+def test_one_problem_is_its_own_message_and_several_are_listed() -> None:
+    assert str(ParameterError(["a is wrong"])) == "a is wrong"
+    assert str(ParameterError(["a is wrong", "b is wrong"])) == (
+        "2 problems:\n  - a is wrong\n  - b is wrong")
+    assert ParameterError(["x", "y"]).problems == ["x", "y"]
+
+
+def test_set_parameter_names_what_it_refuses() -> None:
+    values = default_values()
+    with pytest.raises(ParameterError) as info:
+        set_parameter(values, "FSW_NOPE", 1.0, armed=False)
+    assert info.value.problems == ["unknown parameter 'FSW_NOPE'"]
+    with pytest.raises(ParameterError) as info:
+        set_parameter(values, "deploy_ratio", 0.2, armed=True)
+    assert info.value.problems == ["'deploy_ratio': parameter changes are refused after "
+                                   "arming (disarm first)"]
+
+
+def test_the_table_check_at_import_refuses_duplicate_and_long_ids(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    import flightsw.parameters as table
+
+    table._check_table()  # the shipped table passes
+    first = PARAMETERS[0]
+    for bad, text in (((first, first._replace(param_id="FSW_OTHER")), "duplicate number"),
+                      ((first, first._replace(number=99)), "duplicate number or param_id"),
+                      ((first._replace(param_id="FSW_" + "X" * 13),), "longer than 16")):
+        monkeypatch.setattr(table, "PARAMETERS", bad)
+        with pytest.raises(RuntimeError, match=text):
+            table._check_table()
+    monkeypatch.setattr(table, "PARAMETERS", (first._replace(param_id="FSW_" + "X" * 12),))
+    table._check_table()  # exactly 16 characters is allowed

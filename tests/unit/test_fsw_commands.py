@@ -1,0 +1,133 @@
+"""Ground commands: every refusal named with its result and nothing changed; arming
+forgets decisions and keeps sensor facts (10 Hz ticks, fswkit.SMALL)."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from fswkit import OK3, Driver, small_params
+
+from flightsw import (
+    Command,
+    CommandId,
+    CommandResult,
+    EventId,
+    Inputs,
+    Mode,
+    event_ids,
+    handle_command,
+    telemetry,
+)
+
+NO3 = (False, False, False)
+
+
+def safe() -> Driver:
+    return Driver(small_params(), arm_at=None)
+
+
+def armed() -> Driver:
+    return Driver(small_params())
+
+
+def inhibited() -> Driver:
+    d = armed()
+    d.command(CommandId.INHIBIT)
+    return d
+
+
+def deployed() -> Driver:
+    d = armed()
+    d.command(CommandId.FORCE_DEPLOY)
+    return d
+
+
+@pytest.mark.parametrize(("start", "cmd", "result"), [
+    (armed, CommandId.ARM, CommandResult.REJECTED_MODE),
+    (safe, CommandId.DISARM, CommandResult.REJECTED_MODE),
+    (deployed, CommandId.DISARM, CommandResult.REJECTED_MODE),
+    (safe, CommandId.FORCE_DEPLOY, CommandResult.REJECTED_MODE),
+    (inhibited, CommandId.FORCE_DEPLOY, CommandResult.REJECTED_INHIBITED),
+    (deployed, CommandId.INHIBIT, CommandResult.REJECTED_MODE),
+    (inhibited, CommandId.INHIBIT, CommandResult.REJECTED_NO_CHANGE),
+    (armed, CommandId.RELEASE_INHIBIT, CommandResult.REJECTED_NO_CHANGE),
+    (armed, 99, CommandResult.REJECTED_UNKNOWN),
+], ids=lambda v: getattr(v, "__name__", None) or getattr(v, "name", str(v)))
+def test_a_refused_command_says_why_and_changes_nothing(start, cmd: int,
+                                                        result: CommandResult) -> None:
+    d = start()
+    before = d.state
+    after, r = handle_command(before, Command(d.tick + 1, int(cmd)), d.params)
+    assert after == before
+    assert (r.command, r.accepted, r.result) == (cmd, False, result)
+    assert event_ids(r.events) == [EventId.COMMAND_REJECTED]
+
+
+def test_inhibit_and_release_each_report_their_event() -> None:
+    d = armed()
+    r = d.command(CommandId.INHIBIT)
+    assert r.accepted and event_ids(r.events) == [EventId.INHIBITED] and d.state.inhibited
+    r = d.command(CommandId.RELEASE_INHIBIT)
+    assert r.accepted and event_ids(r.events) == [EventId.INHIBIT_RELEASED]
+    assert not d.state.inhibited and d.state.mode == Mode.ARMED
+
+
+def rearm(d: Driver) -> None:
+    d.command(CommandId.DISARM)
+    d.command(CommandId.ARM)
+    assert d.state.mode == Mode.ARMED
+
+
+def wild(d: Driver, n: int, channels: int = 3) -> None:
+    for _ in range(n):
+        d.tick += 1
+        acc = (10.0, 10.0, 90.0) if channels == 3 else (10.0, 90.0, 0.0)
+        d.feed_inputs([Inputs(d.tick, acc, OK3, NO3)])
+
+
+def test_arming_restarts_the_disagreement_count() -> None:
+    d = armed()  # disagreement over 3 ticks votes a channel out
+    wild(d, 2)
+    rearm(d)
+    wild(d, 2)
+    assert d.state.channels.in_service == (True, True, True)
+    wild(d, 1)
+    assert d.state.channels.in_service == (True, True, False)
+
+
+def test_arming_restarts_the_pair_disagreement_count() -> None:
+    d = Driver(small_params(n_channels=2))
+    wild(d, 2, channels=2)
+    rearm(d)
+    wild(d, 2, channels=2)
+    assert not d.ticks_of(EventId.CHANNEL_PAIR_DISAGREE)
+    wild(d, 1, channels=2)
+    assert d.ticks_of(EventId.CHANNEL_PAIR_DISAGREE) == [d.tick]
+
+
+def test_good_data_across_a_rearm_is_no_data_event() -> None:
+    d = armed()
+    d.feed([1.0, 1.0])
+    rearm(d)
+    d.feed([1.0, 1.0])
+    assert not d.ticks_of(EventId.DATA_RESUMED) and not d.ticks_of(EventId.DATA_INVALID)
+    assert telemetry(d.state, d.params).raw_mps2 == 1.0
+
+
+def test_data_lost_before_arming_resumes_after_it() -> None:
+    d = armed()
+    d.feed([1.0])
+    d.feed([math.nan])  # every channel invalid: no data
+    rearm(d)
+    assert telemetry(d.state, d.params).raw_mps2 == 0.0  # nothing read since arming
+    d.feed([1.0])
+    assert d.ticks_of(EventId.DATA_RESUMED) == [d.tick]
+
+
+def test_saturation_before_arming_ends_after_it() -> None:
+    d = armed()
+    d.feed([150.0], saturated=(True, True, True))
+    rearm(d)
+    d.feed([1.0])
+    assert d.ticks_of(EventId.SATURATION_END) == [d.tick]
