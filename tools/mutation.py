@@ -125,7 +125,11 @@ def collect() -> list[Mutant]:
     found: list[Mutant] = []
     for meta in sorted(MUTANTS.rglob("*.py.meta")):
         rel = meta.relative_to(MUTANTS).with_suffix("")  # the source file, relative
-        codes = json.loads(meta.read_text())["exit_code_by_key"]
+        try:
+            codes = json.loads(meta.read_text())["exit_code_by_key"]
+        except json.JSONDecodeError:  # being rewritten by a run still going: read it again
+            time.sleep(0.5)
+            codes = json.loads(meta.read_text())["exit_code_by_key"]
         lines = _function_lines(ROOT / rel)
         for name, code in codes.items():
             scope = scope_of(name)
@@ -134,7 +138,7 @@ def collect() -> list[Mutant]:
             status = _status(code)
             mangled = name.rpartition(".")[2].rsplit("__mutmut_", 1)[0]
             change, line = "", lines.get(mangled, 0)
-            if status != "killed":
+            if status in ("survived", "no tests"):
                 diff = get_diff_for_mutant(name, path=MUTANTS / rel).splitlines()
                 hunk = next((d for d in diff if d.startswith("@@")), "@@ -1 @@")
                 start = int(re.match(r"@@ -(\d+)", hunk).group(1))  # type: ignore[union-attr]
@@ -158,7 +162,9 @@ def load_equivalents() -> list[dict[str, str]]:
 
 
 def _normal(change: str) -> list[str]:
-    return [" ".join(line.split()) for line in change.strip().splitlines()]
+    """Diff lines with their sign kept and indentation and spacing ignored."""
+    return [line[0] + " ".join(line[1:].split()) for line in change.strip().splitlines()
+            if line.strip()]
 
 
 def summarise(mutants: list[Mutant], elapsed_s: float | None) -> dict[str, Any]:

@@ -193,3 +193,146 @@ def test_every_problem_of_a_density_perturbation_is_named(tmp_path: Path) -> Non
         assert any(part in p for p in info.value.problems), (part, info.value.problems)
     with pytest.raises(ConfigError, match='needs a table with distribution = "gaussian_process"'):
         load_campaign(campaign(tmp_path, 'density_perturbation = { distribution = "normal" }'))
+
+
+def problems_of(tmp_path: Path, dispersions: str) -> list[str]:
+    with pytest.raises(ConfigError) as info:
+        load_campaign(campaign(tmp_path, dispersions, runs=4))
+    return info.value.problems
+
+
+def test_each_dispersion_problem_reads_as_written(tmp_path: Path) -> None:
+    # the exact text a user sees for each class of mistake
+    units = "m|km|ft"
+    assert problems_of(tmp_path, 'lift_to_drag = { distribution = "normal", mean = 0.0, '
+                                 "std = 0.1, low = 1 }") == [
+        "[dispersions] lift_to_drag: unknown key 'low' for a normal distribution; "
+        "allowed: mean, std"]
+    assert problems_of(tmp_path, 'lift_to_drag = { distribution = "choice", values = [0.1], '
+                                 "weight = [1] }") == [
+        "[dispersions] lift_to_drag: unknown key 'weight' for a choice distribution; "
+        "allowed: values, weights"]
+    assert problems_of(tmp_path, 'lift_to_drag = { distribution = "truncated_normal", '
+                                 "mean = 0.0 }") == [
+        "[dispersions] lift_to_drag: a truncated_normal distribution needs high, low, std"]
+    assert problems_of(tmp_path, 'lift_to_drag = { distribution = "beta" }') == [
+        "[dispersions] lift_to_drag: distribution = 'beta'; allowed: fixed, uniform, "
+        "normal, truncated_normal, choice"]
+    assert problems_of(tmp_path, '"fsw.nope" = 1') == [
+        "[dispersions] fsw.nope: unknown flight-software parameter 'nope' (see `chute fsw "
+        "params`)"]
+    (unknown,) = problems_of(tmp_path, "entry_altitude = 1")
+    assert unknown.startswith("[dispersions] entry_altitude: unknown quantity or "
+                              "missing/wrong unit suffix; known: entry_flight_path_angle_"
+                              "<deg|rad>, entry_velocity_<mps|fps>, entry_altitude_<m|km|ft>,")
+    assert ", lift_to_drag, atmosphere, density_scale, " in unknown
+    assert unknown.endswith(", aoa_frequency_<hz>, fsw.<parameter>")
+    assert problems_of(tmp_path, 'atmosphere = { distribution = "choice", values = "G" }') == [
+        "[dispersions] atmosphere: values must be a non-empty list"]
+    assert problems_of(tmp_path, 'lift_to_drag = { distribution = "choice", values = [] }') == [
+        "[dispersions] lift_to_drag: values must be a non-empty list"]
+    assert problems_of(tmp_path, 'lift_to_drag = { distribution = "choice", '
+                                 'values = [0.1, "x"] }') == [
+        "[dispersions] lift_to_drag: values must be finite numbers"]
+    for weights in ("[1]", "[1, -1]", "[0, 0]", '[1, "a"]', '"even"'):
+        assert problems_of(tmp_path, 'lift_to_drag = { distribution = "choice", '
+                                     f"values = [0.1, 0.2], weights = {weights} }}") == [
+            "[dispersions] lift_to_drag: weights must be 2 non-negative numbers with a "
+            "positive sum"], weights
+    assert problems_of(tmp_path, 'atmosphere = { distribution = "uniform", low = 0, '
+                                 "high = 1 }") == [
+        "[dispersions] atmosphere: a text quantity takes a fixed or choice distribution"]
+    gp = "[dispersions] density_perturbation"
+    assert problems_of(tmp_path, 'density_perturbation = { distribution = "gaussian_process", '
+                                 "sigma_table_km = [[0, 0.05], [340, 0.1]], "
+                                 "correlation_length_km = 1, correlation_length_m = 9, "
+                                 "reference_altitude_km = 1, reference_altitude_ft = 9, "
+                                 "size = 3 }") == [
+        f"{gp}: unknown key 'size'; allowed: distribution, sigma_table_<{units}>, "
+        f"correlation_length_<{units}>, reference_altitude_<{units}>",
+        f"{gp}: correlation_length is given twice (correlation_length_km, "
+        "correlation_length_m)",
+        f"{gp}: reference_altitude is given twice (reference_altitude_km, "
+        "reference_altitude_ft)"]
+    assert problems_of(tmp_path, 'density_perturbation = { distribution = "gaussian_process", '
+                                 "sigma_table_km = [[0, 0.05, 1], [340, 0.1]], "
+                                 'correlation_length_km = "ten" }') == [
+        f"{gp}: sigma_table must be at least two [altitude, sigma] rows of finite numbers",
+        f"{gp}: correlation_length = 'ten' must be a finite number > 0"]
+    assert problems_of(tmp_path, 'density_perturbation = { distribution = "gaussian_process", '
+                                 "sigma_table_km = [[0, 0.05], [340, 0.3]], "
+                                 "correlation_length_km = 1 }") == [
+        f"{gp}: sigma values [0.3] are outside [0, 0.25] (a fraction of the density; above "
+        "0.25 1 + delta would reach zero within 4 sigma)"]
+
+
+def test_perturbation_tables_at_their_limits(tmp_path: Path) -> None:
+    def gp(rows: str, length_m: float) -> str:
+        return ('density_perturbation = { distribution = "gaussian_process", '
+                f"sigma_table_m = {rows}, correlation_length_m = {length_m!r}, "
+                "reference_altitude_m = 40000 }")
+
+    rows = "[[240000, 0.0], [290000, 0.25], [340000, 0.1]]"  # sigma 0 and 0.25 allowed
+    # the grid: span / L * 64 nodes, at most 10^6: L = 6.4 m over 100 km is exactly that
+    spec = load_campaign(campaign(tmp_path, gp(rows, 6.4), runs=4))
+    d = spec.dispersions[0]
+    assert (d.key, d.quantity, d.distribution) == ("density_perturbation",) * 2 + (
+        "gaussian_process",)
+    assert isinstance(d.stream, int) and d.stream == d.params["model"].stream
+    assert d.params["model"].altitudes_m == (240000.0, 290000.0, 340000.0)
+    over = 6.4 * (1.0 - 5e-7)
+    assert problems_of(tmp_path, gp(rows, over)) == [
+        f"[dispersions] density_perturbation: correlation_length = {over!r} is too short for "
+        "the table's span (more than 10^6 grid nodes)"]
+    # an altitude of a row below the sigma of the next is still increasing order
+    load_campaign(campaign(tmp_path, gp("[[0.05, 0.01], [400000, 0.2]]", 1000.0), runs=4))
+    assert "strictly increasing" in problems_of(
+        tmp_path, gp("[[0, 0.01], [0, 0.2], [400000, 0.1]]", 1000.0))[0]
+
+
+def test_fsw_and_dimensionless_dispersions_are_taken_as_given(tmp_path: Path) -> None:
+    spec = load_campaign(campaign(tmp_path, "\n".join([
+        '"fsw.deploy_ratio" = { distribution = "uniform", low = 0.1, high = 0.2 }',
+        '"fsw.deploy_vote_m" = { distribution = "choice", values = [2, 3] }',
+        '"fsw.filter_kind" = "boxcar"',
+        'lift_to_drag = { distribution = "normal", mean = 0.1, std = 0.01 }',
+        'atmosphere = { distribution = "choice", values = ["G", "J"] }',
+    ]), runs=200))
+    by = {d.key: d for d in spec.dispersions}
+    assert by["fsw.deploy_ratio"].params == {"low": 0.1, "high": 0.2}
+    assert by["fsw.deploy_ratio"].column == "fsw_deploy_ratio"
+    assert by["fsw.deploy_vote_m"].params == {"values": [2, 3], "weights": [0.5, 0.5]}
+    assert by["fsw.filter_kind"].params == {"value": "boxcar"}
+    assert by["lift_to_drag"].params == {"mean": 0.1, "std": 0.01}
+    assert by["atmosphere"].params == {"values": ["G", "J"], "weights": [0.5, 0.5]}
+    rows = [run_inputs(spec, r) for r in range(200)]
+    assert {r["fsw_deploy_vote_m"] for r in rows} == {2, 3}
+    assert all(isinstance(r["fsw_deploy_vote_m"], int) for r in rows)
+    assert {r["fsw_filter_kind"] for r in rows} == {"boxcar"}
+    assert {r["atmosphere"] for r in rows} == {"G", "J"}
+
+
+def test_support_values_span_each_distribution(tmp_path: Path) -> None:
+    from scipy.special import ndtri
+
+    from sim.campaign.spec import SUPPORT_PROBES, support_values
+
+    spec = load_campaign(campaign(tmp_path, "\n".join([
+        "entry_altitude_m = 300000.0",
+        'atmosphere = { distribution = "choice", values = ["G", "J"] }',
+        'lift_to_drag = { distribution = "uniform", low = -0.1, high = 0.3 }',
+        'density_scale = { distribution = "normal", mean = 1.0, std = 0.05 }',
+        'entry_velocity_mps = { distribution = "truncated_normal", mean = 7600.0, std = 20.0, '
+        "low = 7550.0, high = 7700.0 }",
+    ]), runs=4))
+    by = {d.key: d for d in spec.dispersions}
+    assert support_values(by["entry_altitude_m"]) == [300000.0]
+    assert support_values(by["atmosphere"]) == ["G", "J"]
+    assert support_values(by["lift_to_drag"]) == [-0.1, 0.3, *(-0.1 + u * 0.4
+                                                              for u in SUPPORT_PROBES)]
+    assert support_values(by["density_scale"]) == [1.0 + 0.05 * float(ndtri(u))
+                                                   for u in SUPPORT_PROBES]
+    tn = support_values(by["entry_velocity_mps"])
+    assert tn[:2] == [7550.0, 7700.0] and all(7550.0 <= v <= 7700.0 for v in tn)
+    assert tn[2:] == [truncated_normal_ppf(u, 7600.0, 20.0, 7550.0, 7700.0)
+                      for u in SUPPORT_PROBES]

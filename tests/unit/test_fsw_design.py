@@ -61,12 +61,21 @@ def test_every_bad_design_input_is_named_at_once() -> None:
                  "entry_velocity_uncertainty = 0.5 must lie in [0, 0.5)",
                  "aoa_bias = 0.5 must lie in [0, 0.5)"):
         assert part in text
-    for bad in ({"max_deploy_velocity_mps": math.inf}, {"entry_velocity_mps": -1.0},
-                {"entry_velocity_uncertainty": 1.0}, {"aoa_bias": 1.0},
-                {"entry_velocity_uncertainty": -0.01}, {"aoa_bias": -0.01}):
+    assert text.endswith("(a margin for a low reading; a body that reads high needs none "
+                         "here)")
+    for bad, message in (
+            ({"max_deploy_velocity_mps": math.inf}, "max_deploy_velocity = inf m/s must be"),
+            ({"entry_velocity_mps": -1.0}, "entry_velocity = -1.0 m/s must be finite and > 0"),
+            ({"entry_velocity_mps": 0.0}, "entry_velocity = 0.0 m/s must be finite and > 0"),
+            ({"entry_velocity_mps": math.inf}, "entry_velocity = inf m/s must be"),
+            ({"entry_velocity_uncertainty": 1.0}, "entry_velocity_uncertainty = 1.0 must"),
+            ({"aoa_bias": 1.0}, "aoa_bias = 1.0 must"),
+            ({"entry_velocity_uncertainty": -0.01}, "entry_velocity_uncertainty = -0.01 must"),
+            ({"aoa_bias": -0.01}, "aoa_bias = -0.01 must")):
         args = {"max_deploy_velocity_mps": 450.0, "entry_velocity_mps": 5000.0, **bad}
-        with pytest.raises(ValueError, match="must"):
+        with pytest.raises(ValueError) as info:
             design_deploy_ratio(**args)  # type: ignore[arg-type]
+        assert str(info.value).startswith(message), (bad, str(info.value))
     # small but positive velocities are fine
     assert design_deploy_ratio(0.5, 1.0).velocity_ratio_design == 0.5
 
