@@ -1080,10 +1080,11 @@ def handle_command(state: State, command: Command,
     else:
         events = _bit(EventId.INHIBIT_RELEASED)
 
-    if new_mode == Mode.ARMED:
-        # sensor facts (last value, repeat counts, invalid counters; whether the last tick
-        # had data) survive arming; decisions and latches (votes, filter, peak, faults)
-        # do not
+    if event == EventId.ARMED:
+        # only ARM re-arms: an INHIBIT or RELEASE_INHIBIT accepted while armed stays in
+        # ARMED and keeps its arm time, latches and votes. Sensor facts (last value,
+        # repeat counts, invalid counters; whether the last tick had data) survive
+        # arming; decisions and latches (votes, filter, peak, faults) do not
         ch = state.channels
         fresh = initial_channels(params)
         channels = ChannelState(

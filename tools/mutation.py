@@ -26,6 +26,7 @@ from __future__ import annotations
 import argparse
 import ast
 import fnmatch
+import importlib.metadata
 import json
 import os
 import platform
@@ -206,8 +207,10 @@ def summarise(mutants: list[Mutant], elapsed_s: float | None) -> dict[str, Any]:
     total = {k: sum(s[k] for s in scopes.values())
              for k in ("killed", "survived", "equivalent", "timeout")}
     tested = total["killed"] + total["survived"]
-    import mutmut
-
+    try:
+        version = importlib.metadata.version("mutmut")
+    except importlib.metadata.PackageNotFoundError:
+        version = "not installed"
     return {
         **total,
         "score": round(total["killed"] / tested, 4) if tested else 0.0,
@@ -215,7 +218,7 @@ def summarise(mutants: list[Mutant], elapsed_s: float | None) -> dict[str, Any]:
         "survivors": survivors,
         "equivalents": matched,
         "unused_equivalents": [e for i, e in enumerate(equivalents) if i not in used],
-        "tool": f"mutmut {mutmut.__version__}",
+        "tool": f"mutmut {version}",
         "elapsed_s": None if elapsed_s is None else round(elapsed_s, 1),
         "machine": {"cpus": os.cpu_count(), "python": platform.python_version(),
                     "platform": platform.platform()},

@@ -16,7 +16,11 @@ deliberate change: the first-order filter with ``filter_length = 1`` passed ever
 sample through unfiltered (it re-seeded itself each tick) and now filters. Of the
 1,000 groups, the 768 that changed all hold a first-order sequence (every first-order
 sequence here has that one-sample window); the 230 without one, and the 2 whose
-first-order sequences came out the same, are bit for bit as recorded.
+first-order sequences came out the same, are bit for bit as recorded. A second
+change the same day: an INHIBIT or RELEASE_INHIBIT accepted while ARMED re-armed the
+trigger (arm time, faults, votes and voted-out channels reset) and no longer does; the
+225 groups that changed all hold such a command, the other 775 are as recorded before
+it (24 of them hold one that changed nothing).
 
 Only public outputs are digested (each tick's Outputs and telemetry frame, each
 command's response; each scenario's outcome, event log and history), so the

@@ -54,3 +54,42 @@ def test_the_first_order_filter_is_its_difference_equation(tau: float,
         d.feed([x])
         y = x if n == 0 else y + alpha * (x - y)
         assert d.state.filter.filtered_mps2 == y
+
+
+def stream(n: int, seed: int) -> list[float]:
+    """A fixed stream with repeats and distinct values (a small LCG; no hypothesis draw,
+    so every window length below is certain to be exercised)."""
+    out, x = [], seed
+    for _ in range(n):
+        x = (1103515245 * x + 12345) % 2**31
+        out.append(float(x % 7) if x % 5 == 0 else (x % 100_000) / 250.0)
+    return out
+
+
+@pytest.mark.parametrize("kind", ["boxcar", "median"])
+@pytest.mark.parametrize("length", range(1, FILTER_MAX + 1))
+def test_every_window_length_keeps_exactly_its_newest_samples(kind: str, length: int) -> None:
+    xs = stream(3 * 16 + 5, seed=length)  # wraps the ring several times
+    d = armed_only(filter_kind=kind, filter_length=length)
+    for n, x in enumerate(xs, start=1):
+        d.feed([x])
+        window = xs[max(0, n - length):n]
+        want = (sum(reversed(window)) / len(window) if kind == "boxcar"
+                else statistics.median(window))
+        assert d.state.filter.filtered_mps2 == want, (n, window)
+
+
+@pytest.mark.parametrize("ticks", range(1, 17))
+def test_every_persistence_window_holds_exactly_its_newest_samples(ticks: int) -> None:
+    # 16 Hz so that 1..16 ticks are 1/16..1 s; held peak = running max of window minima
+    d = Driver(small_params(sample_rate_hz=16.0, peak_persistence_s=ticks / 16.0,
+                            onset_time_s=1 / 16.0, backup_delay_s=1000.0, deploy_ratio=1e-3))
+    assert d.params.peak_persistence_ticks == ticks
+    d.feed([20.0])  # entry
+    xs = [50.0 + v for v in stream(3 * 16 + 5, seed=ticks)]
+    best = 0.0
+    for n, x in enumerate(xs, start=1):
+        d.feed([x])
+        if n >= ticks:
+            best = max(best, min(xs[n - ticks:n]))
+        assert d.state.peak.held_peak_mps2 == best, (n, ticks)

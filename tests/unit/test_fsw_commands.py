@@ -67,10 +67,36 @@ def test_a_refused_command_says_why_and_changes_nothing(start, cmd: int,
 def test_inhibit_and_release_each_report_their_event() -> None:
     d = armed()
     r = d.command(CommandId.INHIBIT)
-    assert r.accepted and event_ids(r.events) == [EventId.INHIBITED] and d.state.inhibited
+    assert (r.command, r.accepted, r.result) == (CommandId.INHIBIT, True, CommandResult.ACCEPTED)
+    assert event_ids(r.events) == [EventId.INHIBITED] and d.state.inhibited is True
+    # inhibiting is not deploying: no reason, no time, the arm time kept
+    assert (d.state.deploy_reason, d.state.deploy_tick, d.state.arm_tick) == (0, -1, 0)
     r = d.command(CommandId.RELEASE_INHIBIT)
     assert r.accepted and event_ids(r.events) == [EventId.INHIBIT_RELEASED]
-    assert not d.state.inhibited and d.state.mode == Mode.ARMED
+    assert d.state.inhibited is False and d.state.mode == Mode.ARMED
+
+
+def test_the_arm_timeout_counts_from_arming_through_an_inhibit() -> None:
+    d = Driver(small_params(arm_timeout_s=5.0))  # armed at tick 0: expires at tick 50
+    d.feed([0.0] * 10)
+    d.command(CommandId.INHIBIT)
+    d.feed([0.0] * 10)
+    d.command(CommandId.RELEASE_INHIBIT)
+    d.feed([0.0] * 30)
+    assert d.state.mode == Mode.ARMED and d.tick == 49
+    out = d.feed([0.0])
+    assert out.deploy and d.state.deploy_tick == 50
+
+
+def test_accepted_arm_and_force_deploy_responses() -> None:
+    d = safe()
+    r = d.command(CommandId.ARM, 3)
+    assert (r.command, r.accepted, r.result) == (CommandId.ARM, True, CommandResult.ACCEPTED)
+    assert event_ids(r.events) == [EventId.ARMED] and d.state.arm_tick == 3
+    r = d.command(CommandId.FORCE_DEPLOY, 7)
+    assert (r.command, r.accepted, r.result) == (CommandId.FORCE_DEPLOY, True,
+                                                 CommandResult.ACCEPTED)
+    assert (d.state.deploy_tick, d.state.arm_tick) == (7, 3)
 
 
 def rearm(d: Driver) -> None:
@@ -86,14 +112,32 @@ def wild(d: Driver, n: int, channels: int = 3) -> None:
         d.feed_inputs([Inputs(d.tick, acc, OK3, NO3)])
 
 
-def test_arming_restarts_the_disagreement_count() -> None:
+@pytest.mark.parametrize("k", [0, 1, 2])
+def test_arming_restarts_the_disagreement_count(k: int) -> None:
     d = armed()  # disagreement over 3 ticks votes a channel out
-    wild(d, 2)
+
+    def wild_k(n: int) -> None:
+        for _ in range(n):
+            d.tick += 1
+            acc = [10.0 + d.tick, 10.0 + d.tick, 10.0 + d.tick]
+            acc[k] += 80.0
+            d.feed_inputs([Inputs(d.tick, tuple(acc), OK3, NO3)])
+
+    wild_k(2)
     rearm(d)
-    wild(d, 2)
+    assert (d.state.deploy_tick, d.state.entry_tick) == (-1, -1)
+    wild_k(2)
     assert d.state.channels.in_service == (True, True, True)
-    wild(d, 1)
-    assert d.state.channels.in_service == (True, True, False)
+    wild_k(1)
+    assert d.state.channels.in_service[k] is False
+
+
+def test_a_rearm_after_entry_leaves_no_entry_time_behind() -> None:
+    d = armed()
+    d.feed([20.0, 20.0, 20.0])
+    assert d.state.entry_tick == 2
+    rearm(d)
+    assert (d.state.entry_tick, d.state.deploy_tick, d.state.mode) == (-1, -1, Mode.ARMED)
 
 
 def test_arming_restarts_the_pair_disagreement_count() -> None:
@@ -131,3 +175,17 @@ def test_saturation_before_arming_ends_after_it() -> None:
     rearm(d)
     d.feed([1.0])
     assert d.ticks_of(EventId.SATURATION_END) == [d.tick]
+
+
+def test_inhibit_and_release_while_armed_keep_every_latch() -> None:
+    # only ARM re-arms: an inhibit cycle must not clear faults or restore a voted-out
+    # channel (it did: every accepted command that left the mode ARMED re-armed)
+    d = armed()
+    d.feed([-20.0] * 3)  # a sign fault
+    wild(d, 3)  # channel 2 voted out
+    faults, in_service = d.state.faults, d.state.channels.in_service
+    assert faults & (1 << 0) and in_service == (True, True, False)
+    d.command(CommandId.INHIBIT)
+    d.command(CommandId.RELEASE_INHIBIT)
+    assert d.state.faults == faults and d.state.channels.in_service == in_service
+    assert d.state.arm_tick == 0

@@ -145,11 +145,11 @@ def test_the_table_check_at_import_refuses_duplicate_and_long_ids(
 
     table._check_table()  # the shipped table passes
     first = PARAMETERS[0]
-    dup = "^parameter table: duplicate number or param_id$"
+    dup = r"^parameter table: duplicate number or param_id$"
     for bad, text in (((first, first._replace(param_id="FSW_OTHER")), dup),
                       ((first, first._replace(number=99)), dup),
                       ((first._replace(param_id="FSW_" + "X" * 13),),
-                       "^parameter table: a param_id is longer than 16 characters$")):
+                       r"^parameter table: a param_id is longer than 16 characters$")):
         monkeypatch.setattr(table, "PARAMETERS", bad)
         with pytest.raises(RuntimeError, match=text):
             table._check_table()

@@ -191,7 +191,7 @@ def test_every_transition_is_in_the_table_and_others_raise() -> None:
     codes = {(t.source, t.target, t.event) for t in TRANSITIONS}
     assert len(codes) == len(TRANSITIONS)
     assert not any(t.source == Mode.DEPLOY_COMMANDED for t in TRANSITIONS)
-    with pytest.raises(RuntimeError):
+    with pytest.raises(RuntimeError, match=r"^flightsw: transition not in the table$"):
         _check_transition(Mode.SAFE, Mode.DEPLOY_COMMANDED, EventId.DEPLOY_RATIO)
     _check_transition(Mode.PEAK_PASSED, Mode.DEPLOY_COMMANDED, EventId.DEPLOY_RATIO)
 
