@@ -800,9 +800,12 @@ def track_peak(pk: PeakState, mode: Mode, tick: int, entry_tick: int, last_data_
                     peak_tick = tick
                     dv_peak = dv
             # a raw excursion above the held peak that ends before the persistence
-            # window (the filter may hide a short one; the event should not)
+            # window (the filter may hide a short one; the event should not). Measured
+            # against the peak held before this sample: one that lasts the window raises
+            # the held peak on its last sample, and is then a new peak, not a spike
             if mode == Mode.PEAK_PASSED:
-                above = selected > max(held, sat_floor) * (1.0 + params.peak_hysteresis_fraction)
+                above = selected > max(pk.held_peak_mps2, sat_floor) * (
+                    1.0 + params.peak_hysteresis_fraction)
                 if not above and 0 < excursion < params.peak_persistence_ticks:
                     ev |= _bit(EventId.SPIKE_REJECTED)
                     faults |= _bit(Fault.SPIKE)

@@ -20,7 +20,10 @@ first-order sequences came out the same, are bit for bit as recorded. A second
 change the same day: an INHIBIT or RELEASE_INHIBIT accepted while ARMED re-armed the
 trigger (arm time, faults, votes and voted-out channels reset) and no longer does; the
 225 groups that changed all hold such a command, the other 775 are as recorded before
-it (24 of them hold one that changed nothing).
+it (24 of them hold one that changed nothing). A third: a rise after the peak that
+lasted the persistence window was reported as a rejected spike on the sample that made
+it the held peak (SPIKE fault latched, counter up); one group changed, and it holds a
+held peak rising after peak passed (19 groups hold one; 18 came out the same).
 
 Only public outputs are digested (each tick's Outputs and telemetry frame, each
 command's response; each scenario's outcome, event log and history), so the

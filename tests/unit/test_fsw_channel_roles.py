@@ -142,3 +142,50 @@ def test_the_two_left_disagreeing_is_a_pair_fault_once(k: int) -> None:
     assert d.ticks_of(EventId.CHANNEL_PAIR_DISAGREE) == [d.tick - 2]  # at 3 ticks, once
     assert d.state.faults & (1 << Fault.SIGN) and d.state.faults & (1 << Fault.PAIR_DISAGREE)
     assert d.state.quality.raw_mps2 == level(8) + 3.0  # a pair is still averaged
+
+
+def test_three_usable_channels_restart_the_pair_count() -> None:
+    d = Driver(small_params())
+
+    def pair_tick(i: int) -> None:  # channel 2 invalid; 0 and 1 disagree by 6
+        feed(d, (level(i), level(i) + 6.0, 0.0), (True, True, False))
+
+    pair_tick(0)
+    pair_tick(1)
+    x = level(2)
+    feed(d, (x, x, x))  # all three agree: the pair count starts again
+    pair_tick(3)
+    pair_tick(4)
+    assert not d.ticks_of(EventId.CHANNEL_PAIR_DISAGREE)
+    pair_tick(5)
+    assert d.ticks_of(EventId.CHANNEL_PAIR_DISAGREE) == [d.tick]
+
+
+@pytest.mark.parametrize("n", [1, 2, 3])
+def test_only_channels_in_use_have_health_and_invalid_counts(n: int) -> None:
+    d = Driver(small_params(n_channels=n))
+    feed(d, (10.0, 20.0, 30.0))
+    health = telemetry(d.state, d.params).channel_health
+    assert health == tuple(ChannelHealth.OK if i < n else ChannelHealth.UNUSED
+                           for i in CHANNELS)
+    feed(d, (math.nan,) * 3)
+    assert d.state.channels.invalid_count == tuple(int(i < n) for i in CHANNELS)
+
+
+def test_two_stuck_channels_beside_one_moving_are_both_stale() -> None:
+    d = Driver(small_params())
+    for i in range(6):  # all within tolerance of each other: nobody is voted out
+        feed(d, (7.5 + 0.1 * i, 7.0, 8.0))
+    assert d.state.channels.stale == (False, True, True)
+    assert telemetry(d.state, d.params).channel_health == (
+        ChannelHealth.OK, ChannelHealth.STALE, ChannelHealth.STALE)
+    assert d.state.quality.raw_mps2 == 7.5 + 0.1 * 5
+
+
+def test_an_invalid_sample_neither_breaks_nor_extends_a_repeat() -> None:
+    d = Driver(small_params())
+    for i, x in enumerate([7.0, 7.0, 7.0, math.nan, 7.0, 7.0]):
+        feed(d, (6.0 + 0.1 * i, 8.0 + 0.1 * i, x), (True, True, not math.isnan(x)))
+    assert d.state.channels.same_ticks[2] == 4 and not d.state.channels.stale[2]
+    feed(d, (6.6, 8.6, 7.0))
+    assert d.state.channels.stale[2]  # the fifth repeat, the gap not counted
