@@ -92,7 +92,7 @@ def test_parameter_writes_by_kind() -> None:
     assert fc.params.deploy_vote_n == 7
     assert fc.counters.params_set == 3 and fc.counters.params_refused == 0
     for pid, value in ((b"FSW_FILT_KIND", 4.0), (b"FSW_FILT_KIND", -1.0),
-                       (b"FSW_FILT_KIND", 1.5), (b"FSW_VOTE_N", 2.5), (b"FSW_NOPE", 1.0)):
+                       (b"FSW_FILT_KIND", 1.5), (b"FSW_VOTE_N", 6.5), (b"FSW_NOPE", 1.0)):
         out = set_(fc, pid, value)
         assert warnings(out), (pid, value)
     assert fc.counters.params_refused == 5 and fc.counters.params_set == 3
@@ -117,8 +117,20 @@ def test_every_acknowledgement_names_the_command_and_its_sender() -> None:
     assert (ack.command, ack.result, ack.progress, ack.result_param2) == (
         MAV.MAV_CMD_NAV_TAKEOFF, MAV.MAV_RESULT_UNSUPPORTED, 0, 0)
     assert (ack.target_system, ack.target_component) == (255, 190)
-    fc.handle(command(MAV.MAV_CMD_COMPONENT_ARM_DISARM, 7.0))  # no such arm value
+    (ack,) = of_type(fc.handle(command(MAV.MAV_CMD_COMPONENT_ARM_DISARM, 7.0)),
+                     "COMMAND_ACK")  # no such arm value
+    assert ack.result == MAV.MAV_RESULT_DENIED
     assert fc.counters.commands_denied == 2 and fc.counters.commands_accepted == 0
+
+
+def test_an_arm_for_the_broadcast_component_is_denied_with_a_warning() -> None:
+    fc = core()
+    out = fc.handle(command(MAV.MAV_CMD_COMPONENT_ARM_DISARM, 1.0, target=(1, 0)))
+    assert [a.result for a in of_type(out, "COMMAND_ACK")] == [MAV.MAV_RESULT_DENIED]
+    assert [m.severity for m in of_type(out, "STATUSTEXT")] == [MAV.MAV_SEVERITY_WARNING]
+    assert "denied: not addressed to 1/161" in text_of(out)
+    step(fc, 0)
+    assert fc.state.mode == 0
 
 
 def test_queued_commands_are_each_acknowledged_at_the_step() -> None:

@@ -50,6 +50,7 @@ def test_a_normal_spread_in_any_unit_is_the_same_spread_in_the_column_unit(
                                             f"mean = {mean!r}, std = {std!r} }}"))
     (d,) = spec.dispersions
     assert d.column == column.rsplit("_ch", 1)[0]
+    assert key.startswith(f"{d.quantity}_") and column.startswith(d.quantity)
     assert d.params["mean"] == pytest.approx(mean * per_unit, rel=1e-12)
     assert d.params["std"] == pytest.approx(std * per_unit, rel=1e-12)
     draws = [run_inputs(spec, r)[column] for r in range(RUNS)]
@@ -172,7 +173,8 @@ def test_every_problem_of_a_density_perturbation_is_named(tmp_path: Path) -> Non
     with pytest.raises(ConfigError) as info:
         load_campaign(campaign(tmp_path, table))
     text = "\n".join(info.value.problems)
-    for part in ("sigma_table is given twice (sigma_table_km, sigma_table_m)",
+    for part in ("[dispersions] density_perturbation: sigma_table is given twice "
+                 "(sigma_table_km, sigma_table_m)",
                  "unknown key 'shape'", "correlation_length = 0.0 must be a finite number > 0",
                  "reference_altitude = 'high' is not a finite number"):
         assert part in text, part
@@ -336,3 +338,32 @@ def test_support_values_span_each_distribution(tmp_path: Path) -> None:
     assert tn[:2] == [7550.0, 7700.0] and all(7550.0 <= v <= 7700.0 for v in tn)
     assert tn[2:] == [truncated_normal_ppf(u, 7600.0, 20.0, 7550.0, 7700.0)
                       for u in SUPPORT_PROBES]
+
+
+def test_choice_weights_and_bounds_at_their_edges(tmp_path: Path) -> None:
+    spec = load_campaign(campaign(tmp_path, "\n".join([
+        'lift_to_drag = { distribution = "choice", values = [0.1, 0.2, 0.3] }',
+        'density_scale = { distribution = "choice", values = [0.9, 1.1], weights = [1, 0] }',
+        'entry_velocity_mps = { distribution = "choice", values = [7000, 7100], '
+        "weights = [0.5, 0.5] }",
+    ]), runs=1200))
+    rows = [run_inputs(spec, r) for r in range(1200)]
+    for v in (0.1, 0.2, 0.3):  # equal weights by default, over three values
+        share = sum(r["lift_to_drag"] == v for r in rows) / 1200
+        assert share == pytest.approx(1 / 3, abs=0.055), v  # 4 sigma at 1200 draws
+    assert {r["density_scale"] for r in rows} == {0.9}  # a zero weight is allowed, never drawn
+    assert {r["entry_velocity_mps"] for r in rows} == {7000, 7100}
+    for dist in ("uniform", "truncated_normal"):
+        extra = ", mean = 1.0, std = 0.1" if dist == "truncated_normal" else ""
+        assert problems_of(tmp_path, f'density_scale = {{ distribution = "{dist}", low = 1.0, '
+                                     f"high = 1.0{extra} }}") == [
+            "[dispersions] density_scale: needs low < high"], dist
+    assert problems_of(tmp_path, 'density_scale = { distribution = "truncated_normal", '
+                                 "mean = 1.0, std = 0.0, low = 0.5, high = 1.5 }") == [
+        "[dispersions] density_scale: std must be > 0"]
+    assert problems_of(tmp_path, 'density_scale = { distribution = "normal", mean = "one", '
+                                 "std = 0.1 }") == [
+        "[dispersions] density_scale: mean = 'one' is not a finite number"]
+    (atm,) = problems_of(tmp_path, 'atmosphere = { distribution = "choice", values = ["Q"] }')
+    assert atm.startswith("[dispersions] atmosphere: unknown atmospheres ['Q']; known: G, "
+                          "G-exp, H, ")
