@@ -9,7 +9,7 @@ import math
 import pytest
 from fswkit import Driver, small_params
 
-from flightsw import ChannelHealth, EventId, Fault, Inputs, telemetry
+from flightsw import ChannelHealth, EventId, Fault, Inputs, event_ids, telemetry
 
 CHANNELS = [0, 1, 2]
 
@@ -189,3 +189,24 @@ def test_an_invalid_sample_neither_breaks_nor_extends_a_repeat() -> None:
     assert d.state.channels.same_ticks[2] == 4 and not d.state.channels.stale[2]
     feed(d, (6.6, 8.6, 7.0))
     assert d.state.channels.stale[2]  # the fifth repeat, the gap not counted
+
+
+@pytest.mark.parametrize("k", CHANNELS)
+def test_a_channel_going_stale_is_reported_once(k: int) -> None:
+    d = Driver(small_params())
+    for i in range(10):  # stale from the sixth sample on, reported on that one only
+        x = 7.5 + 0.1 * i
+        feed(d, put((x, x + 0.2, x + 0.4), k, 7.0))
+    assert d.ticks_of(EventId.CHANNEL_STALE) == [5]
+    assert d.state.channels.stale == put((False, False, False), k, True)
+
+
+def test_one_channel_recovering_as_another_goes_stale_reports_both() -> None:
+    d = Driver(small_params())
+    for i in range(10):  # channel 1 stuck from the start (stale at tick 5); channel 2
+        # stuck from tick 5 (its fifth repeat at tick 10)
+        feed(d, (7.5 + 0.1 * i, 7.0, 8.0 + 0.1 * min(i, 5)))
+    assert d.state.channels.stale == (False, True, False)
+    feed(d, (8.5, 7.3, 8.5))  # tick 10: channel 1 moves again as channel 2 goes stale
+    assert d.state.channels.stale == (False, False, True)
+    assert set(event_ids(d.out.events)) >= {EventId.CHANNEL_RECOVERED, EventId.CHANNEL_STALE}

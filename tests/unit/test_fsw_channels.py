@@ -51,8 +51,10 @@ def test_stuck_channel_is_stale_while_others_move_and_recovers() -> None:
 
 def test_all_channels_repeating_is_not_stuck() -> None:
     d = Driver(small_params())
-    d.feed_inputs(frames(0, [(0.0, 0.0, 0.0)] * 30))
-    assert d.state.channels.stale == (False, False, False)
+    for f in frames(0, [(0.0, 0.0, 0.0)] * 30):  # at no tick, the stuck time's included
+        d.feed_inputs([f])
+        assert d.state.channels.stale == (False, False, False), f.tick
+    assert not d.ticks_of(EventId.CHANNEL_STALE)
 
 
 def test_median_filter_removes_a_short_spike() -> None:

@@ -155,3 +155,44 @@ def test_the_table_check_at_import_refuses_duplicate_and_long_ids(
             table._check_table()
     monkeypatch.setattr(table, "PARAMETERS", (first._replace(param_id="FSW_" + "X" * 12),))
     table._check_table()  # exactly 16 characters is allowed
+
+
+def problems(values: dict[str, object]) -> list[str]:
+    with pytest.raises(ParameterError) as info:
+        build_params(values)
+    return info.value.problems
+
+
+def test_each_value_problem_reads_as_written() -> None:
+    ratio = "(a/a_max at which to deploy, after the peak)"
+    assert problems({"deploy_ratio": "x"}) == ["'deploy_ratio' must be a number (1), got 'x'"]
+    assert problems({"deploy_ratio": float("nan")}) == [
+        "'deploy_ratio' = nan is not finite; allowed (0, 1)"]
+    assert problems({"deploy_vote_m": 2.5}) == [
+        "'deploy_vote_m' = 2.5 must be a whole number; allowed [1, 16]"]
+    assert problems({"onset_threshold_mps2": -1.0}) == [
+        "'onset_threshold_mps2' = -1.0 m/s^2 is out of range; allowed (0, 1000] m/s^2 "
+        "(filtered deceleration above this (persistently) is entry)"]
+    # a dimensionless fraction given as a percentage gets a hint, over (1, 100] only
+    assert problems({"deploy_ratio": 12.0}) == [
+        f"'deploy_ratio' = 12.0 (dimensionless) is out of range; allowed (0, 1) (a "
+        f"percentage? give 0.12 for 12%) {ratio}"]
+    assert "give 1 for 100%" in problems({"deploy_ratio": 100.0})[0]
+    for x in (1.0, 100.5, 150.0):
+        assert "percentage" not in problems({"deploy_ratio": x})[0], x
+    # not for a fraction whose range reaches past 2 (10 may well be meant as 10)
+    assert "percentage" not in problems({"rise_margin_fraction": 12.0})[0]
+    assert "percentage" in problems({"peak_velocity_loss_max_fraction": 12.0})[0]
+    assert problems({"deploy_ration": 0.1}) == [
+        "unknown parameter 'deploy_ration' (did you mean 'deploy_ratio', 'deploy_vote_n'?)"]
+    assert problems({"peak_window_s": 1.0}) == [
+        "unknown parameter 'peak_window_s' (did you mean 'peak_window_min_s', "
+        "'peak_window_max_s'?)"]
+    assert problems({"zzz": 1.0}) == ["unknown parameter 'zzz'"]
+
+
+def test_whole_numbers_are_ints_and_the_rest_floats() -> None:
+    p = build_params({"deploy_vote_m": 2.0, "deploy_ratio": 1 / 8})
+    assert p.deploy_vote_m == 2 and isinstance(p.deploy_vote_m, int)
+    assert isinstance(p.deploy_ratio, float)
+    assert build_params({"deploy_vote_n": 7.0}).deploy_vote_n == 7

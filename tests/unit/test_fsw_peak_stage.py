@@ -137,3 +137,61 @@ def test_entry_starts_the_peak_record_afresh() -> None:
     assert (pk.held_peak_mps2, pk.count, pk.rise_seen, pk.peak_velocity_loss_mps) == (
         0.0, 0, False, 0.0)
     assert telemetry(d.state, d.params).peak_velocity_loss_mps == 0.0
+
+
+@pytest.mark.parametrize(("changes", "fault"), [
+    ({"peak_window_min_s": 0.5}, Fault.TIME_WINDOW),
+    ({"peak_velocity_loss_max_fraction": 1e-6}, Fault.VELOCITY_WINDOW),
+    ({"min_peak_mps2": 150.0}, Fault.PEAK_IMPLAUSIBLE),
+])
+def test_peak_faults_add_to_those_already_latched(changes: dict, fault: Fault) -> None:
+    d = Driver(small_params(**changes))
+    d.feed([20.0, 20.0, 20.0])
+    d.state = d.state._replace(faults=1 << Fault.SIGN)
+    d.feed([60.0, 100.0, 100.0, 80.0, 80.0])
+    assert d.state.faults == (1 << Fault.SIGN) | (1 << fault)
+    tel_events = d.history[-3:]
+    assert tel_events  # the event came with the fault
+    assert any(e in (EventId.PEAK_OUTSIDE_TIME_WINDOW, EventId.PEAK_OUTSIDE_VELOCITY_WINDOW,
+                     EventId.PEAK_IMPLAUSIBLE) for _, e in tel_events)
+
+
+def test_a_late_arm_fault_adds_to_those_already_latched() -> None:
+    d = Driver(small_params())
+    d.feed([100.0, 100.0, 100.0])  # armed at the peak: entry at the top
+    d.state = d.state._replace(faults=1 << Fault.SIGN)
+    d.feed([100.0, 80.0, 80.0])
+    assert d.state.mode == Mode.PEAK_PASSED
+    assert d.state.faults == (1 << Fault.SIGN) | (1 << Fault.NO_RISE)
+
+
+def test_saturation_faults_add_to_those_already_latched() -> None:
+    d = Driver(small_params(peak_persistence_s=0.2))
+    d.feed([20.0, 20.0, 20.0])
+    d.state = d.state._replace(faults=1 << Fault.SIGN)
+    d.feed([150.0, 150.0], saturated=SAT3)
+    assert d.state.faults == ((1 << Fault.SIGN) | (1 << Fault.SATURATION)
+                              | (1 << Fault.SATURATED_PEAK))
+
+
+def test_an_unsaturated_channel_does_not_lower_the_full_scale_bound() -> None:
+    d = Driver(small_params(peak_persistence_s=0.2))
+    d.feed([20.0, 20.0, 20.0])
+    for _ in range(2):
+        d.tick += 1
+        d.feed_inputs([Inputs(d.tick, (150.0, 160.0, 90.0), (True,) * 3,
+                              (True, True, False))])
+    assert d.state.peak.sat_floor_mps2 == 150.0
+
+
+def test_a_rising_stream_holds_exactly_the_oldest_of_each_window() -> None:
+    # a rising stream's window minimum is its oldest sample, so a ring that loses or
+    # repeats any slot shows at once
+    for ticks in range(1, 17):
+        d = Driver(small_params(sample_rate_hz=16.0, peak_persistence_s=ticks / 16.0,
+                                onset_time_s=1 / 16.0, backup_delay_s=1000.0))
+        d.feed([20.0])
+        for n in range(1, 50):
+            d.feed([50.0 + 0.5 * n])
+            want = 50.0 + 0.5 * (n - ticks + 1) if n >= ticks else 0.0
+            assert d.state.peak.held_peak_mps2 == want, (ticks, n)
