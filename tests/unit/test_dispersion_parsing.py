@@ -292,15 +292,20 @@ def test_perturbation_tables_at_their_limits(tmp_path: Path) -> None:
         tmp_path, gp("[[0, 0.01], [0, 0.2], [400000, 0.1]]", 1000.0))[0]
 
 
+def load_lines(tmp_path: Path, lines: list[str], runs: int):
+    """A campaign of these [dispersions] lines, and its dispersions by key."""
+    spec = load_campaign(campaign(tmp_path, "\n".join(lines), runs=runs))
+    return spec, {d.key: d for d in spec.dispersions}
+
+
 def test_fsw_and_dimensionless_dispersions_are_taken_as_given(tmp_path: Path) -> None:
-    spec = load_campaign(campaign(tmp_path, "\n".join([
+    spec, by = load_lines(tmp_path, [
         '"fsw.deploy_ratio" = { distribution = "uniform", low = 0.1, high = 0.2 }',
         '"fsw.deploy_vote_m" = { distribution = "choice", values = [2, 3] }',
         '"fsw.filter_kind" = "boxcar"',
         'lift_to_drag = { distribution = "normal", mean = 0.1, std = 0.01 }',
         'atmosphere = { distribution = "choice", values = ["G", "J"] }',
-    ]), runs=200))
-    by = {d.key: d for d in spec.dispersions}
+    ], runs=200)
     assert by["fsw.deploy_ratio"].params == {"low": 0.1, "high": 0.2}
     assert by["fsw.deploy_ratio"].column == "fsw_deploy_ratio"
     assert by["fsw.deploy_vote_m"].params == {"values": [2, 3], "weights": [0.5, 0.5]}
@@ -319,15 +324,14 @@ def test_support_values_span_each_distribution(tmp_path: Path) -> None:
 
     from sim.campaign.spec import SUPPORT_PROBES, support_values
 
-    spec = load_campaign(campaign(tmp_path, "\n".join([
+    _, by = load_lines(tmp_path, [
         "entry_altitude_m = 300000.0",
         'atmosphere = { distribution = "choice", values = ["G", "J"] }',
         'lift_to_drag = { distribution = "uniform", low = -0.1, high = 0.3 }',
         'density_scale = { distribution = "normal", mean = 1.0, std = 0.05 }',
         'entry_velocity_mps = { distribution = "truncated_normal", mean = 7600.0, std = 20.0, '
         "low = 7550.0, high = 7700.0 }",
-    ]), runs=4))
-    by = {d.key: d for d in spec.dispersions}
+    ], runs=4)
     assert support_values(by["entry_altitude_m"]) == [300000.0]
     assert support_values(by["atmosphere"]) == ["G", "J"]
     assert support_values(by["lift_to_drag"]) == [-0.1, 0.3, *(-0.1 + u * 0.4
