@@ -139,21 +139,20 @@ def test_entry_starts_the_peak_record_afresh() -> None:
     assert telemetry(d.state, d.params).peak_velocity_loss_mps == 0.0
 
 
-@pytest.mark.parametrize(("changes", "fault"), [
-    ({"peak_window_min_s": 0.5}, Fault.TIME_WINDOW),
-    ({"peak_velocity_loss_max_fraction": 1e-6}, Fault.VELOCITY_WINDOW),
-    ({"min_peak_mps2": 150.0}, Fault.PEAK_IMPLAUSIBLE),
+@pytest.mark.parametrize(("changes", "fault", "event"), [
+    ({"peak_window_min_s": 0.5}, Fault.TIME_WINDOW, EventId.PEAK_OUTSIDE_TIME_WINDOW),
+    ({"peak_velocity_loss_max_fraction": 1e-6}, Fault.VELOCITY_WINDOW,
+     EventId.PEAK_OUTSIDE_VELOCITY_WINDOW),
+    ({"min_peak_mps2": 150.0}, Fault.PEAK_IMPLAUSIBLE, EventId.PEAK_IMPLAUSIBLE),
 ])
-def test_peak_faults_add_to_those_already_latched(changes: dict, fault: Fault) -> None:
+def test_peak_faults_add_to_those_already_latched(changes: dict, fault: Fault,
+                                                  event: EventId) -> None:
     d = Driver(small_params(**changes))
     d.feed([20.0, 20.0, 20.0])
     d.state = d.state._replace(faults=1 << Fault.SIGN)
     d.feed([60.0, 100.0, 100.0, 80.0, 80.0])
     assert d.state.faults == (1 << Fault.SIGN) | (1 << fault)
-    tel_events = d.history[-3:]
-    assert tel_events  # the event came with the fault
-    assert any(e in (EventId.PEAK_OUTSIDE_TIME_WINDOW, EventId.PEAK_OUTSIDE_VELOCITY_WINDOW,
-                     EventId.PEAK_IMPLAUSIBLE) for _, e in tel_events)
+    assert d.ticks_of(event) == [d.tick]  # the event came with the fault, once
 
 
 def test_a_late_arm_fault_adds_to_those_already_latched() -> None:
