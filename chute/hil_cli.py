@@ -14,6 +14,7 @@ from typing import Any
 
 from chute.contract import (
     EXIT_FAILED,
+    EXIT_INTERRUPTED,
     EXIT_OK,
     Parser,
     add_scenario_args,
@@ -323,8 +324,14 @@ def _cmd_replay(args: argparse.Namespace) -> int:
                 link = open_link(args.to, "--to")
             except LinkError as exc:
                 raise ConfigError(str(exc)) from None
+            if not link.has_peer():
+                print(f"chute: re-stream waits for a peer on {link.url} (Ctrl-C to stop)",
+                      file=sys.stderr)
             try:
                 rep = restream(args.log, link, args.speed or 1.0)
+            except KeyboardInterrupt:
+                print("chute: re-stream interrupted", file=sys.stderr)
+                return EXIT_INTERRUPTED
             finally:
                 link.close()
             if args.json:
@@ -333,6 +340,8 @@ def _cmd_replay(args: argparse.Namespace) -> int:
                 print(f"re-streamed {rep.packets} packets of a {rep.log_duration_s:.2f} s log in "
                       f"{rep.wall_s:.2f} s at {rep.speed:g}x; late by at most "
                       f"{rep.max_late_ms:.2f} ms (mean {rep.mean_late_ms:.3f} ms)")
+                if rep.send_failures:
+                    print(f"  {rep.send_failures} of them the link could not send")
                 for n in rep.notes:
                     print(f"  note: {n}")
             return EXIT_OK

@@ -224,6 +224,19 @@ class Link:
         """A tcpin link with no connection yet (readable means: accept)."""
         return self._listen is not None and self._sock is None
 
+    def has_peer(self) -> bool:
+        """Whether a send can reach anyone: a listening link only once its peer is known.
+
+        A ``tcpin`` link has a peer once it has accepted a connection, a ``udpin`` link
+        once a datagram has arrived (it answers the last sender); every other kind
+        always has one.
+        """
+        if self._listen is not None:
+            return self._sock is not None
+        if self.spec.kind == "udpin":
+            return self._peer is not None
+        return not self.eof
+
     # ---------------------------------------------------------------- I/O
     def send(self, data: bytes) -> bool:
         """Send bytes; False (counted) if there is no peer yet or the OS refused."""

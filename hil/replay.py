@@ -305,6 +305,7 @@ class RestreamReport:
     max_late_ms: float = 0.0
     mean_late_ms: float = 0.0
     truncated: bool = False
+    send_failures: int = 0
     notes: list[str] = field(default_factory=list)
 
     def as_dict(self) -> dict[str, Any]:
@@ -313,7 +314,12 @@ class RestreamReport:
 
 
 def restream(path: str | Path, link: Link, speed: float) -> RestreamReport:
-    """Send a log's packets to ``link`` paced by its stamps at ``speed`` times real time."""
+    """Send a log's packets to ``link`` paced by its stamps at ``speed`` times real time.
+
+    ``packets`` counts what was handed to the link; ``send_failures`` how many of
+    those the link could not send (no peer, the OS refused, a stream or serial line
+    that did not drain), so a re-stream that lost packets on the sending side says so.
+    """
     if not speed > 0:
         raise ValueError(f"--speed = {speed!r} must be positive")
     res = TlogReadResult()
@@ -321,7 +327,12 @@ def restream(path: str | Path, link: Link, speed: float) -> RestreamReport:
     rep = RestreamReport(speed=speed, truncated=res.truncated, notes=list(res.notes))
     if not records:
         return rep
+    while not link.has_peer() and not link.eof:
+        # a listening link (tcpin, udpin) waits for its ground station: the clock starts
+        # when there is someone to send to, not before
+        link.recv(0.5)
     stamp0 = records[0].stamp_us
+    failures0 = link.send_failures
     t0 = time.monotonic()
     late_total = 0.0
     i = 0
@@ -345,6 +356,7 @@ def restream(path: str | Path, link: Link, speed: float) -> RestreamReport:
         rep.packets += j - i
         i = j
     rep.wall_s = time.monotonic() - t0
+    rep.send_failures = link.send_failures - failures0
     rep.log_duration_s = (records[-1].stamp_us - stamp0) / 1e6
     rep.mean_late_ms = late_total / rep.packets * 1e3
     return rep

@@ -8,9 +8,12 @@ faults, counters), noise and faults included.
 from __future__ import annotations
 
 import json
+import os
 import random
 import socket
+import struct
 import threading
+import time
 from pathlib import Path
 from typing import Any
 
@@ -124,39 +127,167 @@ def test_tlog_summary(capsys: pytest.CaptureFixture[str], f6_log: Path) -> None:
     assert any(t.startswith("DEPLOY at tick 5415") for t in texts)
 
 
-def test_restream_is_paced_by_the_log_stamps(capsys: pytest.CaptureFixture[str],
-                                             f6_log: Path) -> None:
-    rx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    rx.bind(("127.0.0.1", 0))
-    rx.settimeout(0.5)
-    got = []
-    sent = threading.Event()
+def _drain(sock: socket.socket, sent: threading.Event, take: Any) -> threading.Thread:
+    """Read ``sock`` on a thread until the re-stream has returned and the link is quiet."""
+    sock.settimeout(0.5)
 
     def listen() -> None:
         # a quiet half second is not the end: on a loaded machine the replay can take
         # longer than that to start sending; listen until it has returned and gone quiet
         while True:
             try:
-                got.append(rx.recv(65536))
+                data = take()
             except TimeoutError:
                 if sent.is_set():
                     return
+                continue
             except OSError:
                 return
+            if not data and sent.is_set():
+                return  # a stream's end of file
 
     t = threading.Thread(target=listen, daemon=True)
     t.start()
-    port = rx.getsockname()[1]
-    code, rep = cli_json(capsys, "replay", str(f6_log), "--to", f"udpout:127.0.0.1:{port}",
-                         "--speed", "50", "--json")
+    return t
+
+
+def _udp_drops(sock: socket.socket) -> int:
+    """Datagrams the kernel dropped at ``sock`` for want of buffer (``/proc/net/udp``)."""
+    inode = str(os.fstat(sock.fileno()).st_ino)
+    for line in Path("/proc/net/udp").read_text().splitlines()[1:]:
+        cols = line.split()
+        if cols[9] == inode:
+            return int(cols[-1])
+    raise AssertionError("the test's socket is not in /proc/net/udp")
+
+
+def test_restream_is_paced_by_the_log_stamps(capsys: pytest.CaptureFixture[str],
+                                             f6_log: Path) -> None:
+    # over TCP, so that a receiver descheduled on a loaded machine loses nothing and the
+    # whole byte stream can be compared; the datagram framing is the next test's
+    ls = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+    ls.bind(("127.0.0.1", 0))
+    ls.listen(1)
+    chunks: list[bytes] = []
+    sent = threading.Event()
+    accepted: list[socket.socket] = []
+
+    def take() -> bytes:
+        if not accepted:
+            accepted.append(ls.accept()[0])
+            accepted[0].settimeout(0.5)
+        data = accepted[0].recv(1 << 20)
+        chunks.append(data)
+        return data
+
+    t = _drain(ls, sent, take)
+    code, rep = cli_json(capsys, "replay", str(f6_log), "--to",
+                         f"tcp:127.0.0.1:{ls.getsockname()[1]}", "--speed", "50", "--json")
     sent.set()
-    t.join(timeout=5)
-    rx.close()
-    records = sum(1 for _ in read_tlog(f6_log))
-    assert code == 0 and rep["packets"] == records
-    assert len(got) == records  # one datagram per packet
+    t.join(timeout=10)
+    for s in (*accepted, ls):
+        s.close()
+    records = list(read_tlog(f6_log))
+    assert code == 0 and rep["packets"] == len(records) and rep["send_failures"] == 0
+    assert b"".join(chunks) == b"".join(r.packet for r in records)  # every packet, in order
     # 74 s of log at 50x: about 1.5 s of wall time, never faster than the stamps allow
     assert rep["wall_s"] >= rep["log_duration_s"] / 50
+
+
+def test_restream_over_udp_sends_one_datagram_per_packet(capsys: pytest.CaptureFixture[str],
+                                                         f6_log: Path) -> None:
+    rx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    rx.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4 << 20)
+    rx.bind(("127.0.0.1", 0))
+    got: list[bytes] = []
+    sent = threading.Event()
+
+    def take() -> bytes:
+        got.append(rx.recv(65536))
+        return got[-1]
+
+    t = _drain(rx, sent, take)
+    code, rep = cli_json(capsys, "replay", str(f6_log), "--to",
+                         f"udpout:127.0.0.1:{rx.getsockname()[1]}", "--speed", "50", "--json")
+    sent.set()
+    t.join(timeout=10)
+    # loopback UDP has no flow control: a receiver thread starved of the GIL for a few
+    # milliseconds loses datagrams in the kernel, which counts them; every packet sent is
+    # either received whole, as one datagram in log order, or counted there
+    dropped = _udp_drops(rx)
+    rx.close()
+    packets = [r.packet for r in read_tlog(f6_log)]
+    assert code == 0 and rep["packets"] == len(packets) and rep["send_failures"] == 0
+    assert len(got) + dropped == len(packets)
+    assert dropped < len(packets) // 10
+    pos = 0
+    for datagram in got:
+        pos = packets.index(datagram, pos) + 1  # ValueError: not a whole packet, or reordered
+
+
+def test_restream_counts_the_packets_its_link_could_not_send(
+        capsys: pytest.CaptureFixture[str], f6_log: Path) -> None:
+    # a ground station that hangs up once the first packets arrive: every send after its
+    # reset is refused (hanging up before any arrive can reset the link while it opens)
+    ls = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+    ls.bind(("127.0.0.1", 0))
+    ls.listen(1)
+
+    def hang_up() -> None:
+        peer, _ = ls.accept()
+        peer.recv(1)
+        peer.setsockopt(socket.SOL_SOCKET, socket.SO_LINGER, struct.pack("ii", 1, 0))
+        peer.close()  # linger 0: a reset, not an orderly close
+
+    t = threading.Thread(target=hang_up, daemon=True)
+    t.start()
+    url = f"tcp:127.0.0.1:{ls.getsockname()[1]}"
+    code, rep = cli_json(capsys, "replay", str(f6_log), "--to", url, "--speed", "100",
+                         "--json")
+    t.join(timeout=5)
+    ls.close()
+    assert code == 0 and rep["packets"] == sum(1 for _ in read_tlog(f6_log))
+    assert 0 < rep["send_failures"] < rep["packets"]
+
+
+def _free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def test_restream_to_a_listening_link_waits_for_its_ground_station(
+        capsys: pytest.CaptureFixture[str], f6_log: Path) -> None:
+    port = _free_port()
+    chunks: list[bytes] = []
+
+    def ground_station() -> None:
+        # connects late, as a ground station started after the replay would
+        deadline = time.monotonic() + 30
+        while True:
+            try:
+                conn = socket.create_connection(("127.0.0.1", port), timeout=1)
+                break
+            except OSError:
+                if time.monotonic() > deadline:
+                    return
+                time.sleep(0.2)
+        with conn:
+            conn.settimeout(30)
+            while data := conn.recv(1 << 20):
+                chunks.append(data)
+
+    t = threading.Thread(target=ground_station, daemon=True)
+    t.start()
+    code = main(["replay", str(f6_log), "--to", f"tcpin:127.0.0.1:{port}", "--speed", "200",
+                 "--json"])
+    t.join(timeout=30)
+    printed = capsys.readouterr()
+    rep = strict_json(printed.out)
+    assert f"waits for a peer on tcpin:127.0.0.1:{port}" in printed.err
+    records = list(read_tlog(f6_log))
+    assert code == 0 and rep["packets"] == len(records) and rep["send_failures"] == 0
+    assert b"".join(chunks) == b"".join(r.packet for r in records)
 
 
 def test_telemetry_link_faults_change_nothing_but_the_ground_gaps(
