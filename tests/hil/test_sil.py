@@ -143,8 +143,8 @@ def _drain(sock: socket.socket, sent: threading.Event, take: Any) -> threading.T
                 continue
             except OSError:
                 return
-            if not data and sent.is_set():
-                return  # a stream's end of file
+            if not data:
+                return  # a stream's end of file (a re-stream sends no empty datagram)
 
     t = threading.Thread(target=listen, daemon=True)
     t.start()
