@@ -98,9 +98,16 @@ def add_fsw_process_args(p: argparse.ArgumentParser) -> None:
                    "threshold, mode) in the --json report's 'readout' (what chute sil "
                    "--history and --plot show)")
     p.add_argument("--system-id", type=int, default=1, help="MAVLink system id (default 1)")
+    p.add_argument("--sim-system", type=int, action="append", metavar="ID",
+                   help="the sensor link accepts packets only from this source system, the "
+                   "simulator (repeatable; default 200)")
+    p.add_argument("--gcs-system", type=int, action="append", metavar="ID",
+                   help="the ground link accepts packets only from this source system, the "
+                   "ground station (repeatable; default 255)")
     p.add_argument("--allow-system", type=int, action="append", metavar="ID",
-                   help="accept packets from this source system (repeatable; default the "
-                   "simulator 200 and the ground 255)")
+                   help="accept packets from this source system on both links (repeatable; "
+                   "replaces --sim-system and --gcs-system, which keep each link to its "
+                   "own peer)")
     p.add_argument("--max-run-s", type=positive("--max-run-s"),
                    help="stop after this long (default: until SIGINT or SIGTERM)")
     p.add_argument("--json", action="store_true", help="print the report as JSON at exit")
@@ -125,9 +132,13 @@ def _cmd_fsw_process(args: argparse.Namespace) -> int:
     _check_tlog_target(args.tlog, problems)
     if not 1 <= args.system_id <= 255:
         problems.append(f"--system-id = {args.system_id} is out of range; allowed [1, 255]")
-    for s in args.allow_system or []:
-        if not 1 <= s <= 255:
-            problems.append(f"--allow-system = {s} is out of range; allowed [1, 255]")
+    for option in ("--sim-system", "--gcs-system", "--allow-system"):
+        for s in getattr(args, option[2:].replace("-", "_")) or []:
+            if not 1 <= s <= 255:
+                problems.append(f"{option} = {s} is out of range; allowed [1, 255]")
+    if args.allow_system and (args.sim_system or args.gcs_system):
+        problems.append("--allow-system sets both links' sources; give it or --sim-system / "
+                        "--gcs-system, not both")
     values: dict[str, Any] = {}
     if args.params:
         try:
@@ -151,6 +162,10 @@ def _cmd_fsw_process(args: argparse.Namespace) -> int:
                         start_clock_at_boot=args.clock_from_boot)
     if args.allow_system:
         options.allowed_systems = frozenset(args.allow_system)
+    if args.sim_system:
+        options.sim_systems = frozenset(args.sim_system)
+    if args.gcs_system:
+        options.gcs_systems = frozenset(args.gcs_system)
     links = []
     try:
         sim_link = open_link(args.link, "--link")
@@ -181,7 +196,14 @@ def _cmd_fsw_process(args: argparse.Namespace) -> int:
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from hil.endpoint import Endpoint
     from hil.links import LinkError, open_link
-    from hil.mavlink import FC_SYSTEM_ID, SIM_COMPONENT_ID, SIM_SYSTEM_ID, AllowList, Codec
+    from hil.mavlink import (
+        FC_SYSTEM_ID,
+        SIM_COMPONENT_ID,
+        SIM_SYSTEM_ID,
+        AllowList,
+        Codec,
+        SigningState,
+    )
     from hil.sil import SIM_ACCEPTS
     from hil.simulator import LockstepError, SimOptions, simulate
     from hil.tlog import TlogError, TlogWriter
@@ -212,7 +234,9 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         base = int(time.time() * 1e6)
         stamp = (lambda: int(time.time() * 1e6)) if args.real_time else (
             lambda: base + clock["us"])
-        ep = Endpoint(link, Codec(SIM_SYSTEM_ID, SIM_COMPONENT_ID, key),
+        # one signing state for both links (what one accepted, the other refuses)
+        signing = SigningState(key) if key is not None else None
+        ep = Endpoint(link, Codec(SIM_SYSTEM_ID, SIM_COMPONENT_ID, signing=signing),
                       AllowList(SIM_ACCEPTS, frozenset({FC_SYSTEM_ID})), tlog, stamp)
 
         def on_clock(t_us: int) -> None:
@@ -224,7 +248,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
                 gcs_link = open_link(args.gcs, "--gcs")
             except LinkError as exc:
                 raise ConfigError(str(exc)) from None
-            ground = Endpoint(gcs_link, Codec(SIM_SYSTEM_ID, SIM_COMPONENT_ID, key))
+            ground = Endpoint(gcs_link, Codec(SIM_SYSTEM_ID, SIM_COMPONENT_ID, link_id=1,
+                                              signing=signing))
         try:
             result = simulate(scenario, ep, SimOptions(real_time=args.real_time,
                                                        speed=args.speed), on_clock, ground)

@@ -74,8 +74,12 @@ class Endpoint:
         return self.accept(data)
 
     def accept(self, data: bytes) -> list[Any]:
-        """Messages in received bytes (logged as they are accepted)."""
+        """Messages in received bytes (logged as they are accepted); a listening UDP link
+        answers the sender of a datagram only once it held a packet that passed every
+        check (:meth:`hil.links.Link.adopt_source`)."""
         msgs = self.framer.feed(data, end_of_datagram=self.link.datagram)
+        if msgs:
+            self.link.adopt_source()
         if self.tlog is not None and msgs:
             stamp = self.clock_us()
             for m in msgs:

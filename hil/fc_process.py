@@ -27,10 +27,20 @@ from typing import Any
 from hil.endpoint import Endpoint
 from hil.flight_computer import TO_GCS, TO_SIM, TO_SOURCE, FlightComputer
 from hil.links import Link
-from hil.mavlink import GCS_SYSTEM_ID, SIM_SYSTEM_ID, AllowList, Codec, ids_of
+from hil.mavlink import (
+    GCS_SYSTEM_ID,
+    SIM_SYSTEM_ID,
+    AllowList,
+    Codec,
+    SigningState,
+    ids_of,
+)
 from hil.tlog import TlogWriter
 
-#: Messages the flight computer accepts on each link (everything else is counted, dropped).
+#: Messages the flight computer accepts on each link, by the link's role (everything else
+#: is counted and dropped): the sensor link carries the simulator's frames, the scenario's
+#: commands and its parameter reads; the ground link the ground station's commands and
+#: the parameter protocol.
 SIM_LINK_MESSAGES = ids_of(("HIL_SENSOR", "HEARTBEAT", "COMMAND_LONG", "PARAM_REQUEST_READ"))
 GCS_LINK_MESSAGES = ids_of(("HEARTBEAT", "COMMAND_LONG", "PARAM_REQUEST_LIST",
                             "PARAM_REQUEST_READ", "PARAM_SET"))
@@ -38,10 +48,18 @@ GCS_LINK_MESSAGES = ids_of(("HEARTBEAT", "COMMAND_LONG", "PARAM_REQUEST_LIST",
 
 @dataclass
 class FcOptions:
-    """How the flight-computer process runs."""
+    """How the flight-computer process runs.
+
+    ``sim_systems`` and ``gcs_systems`` are the source systems each link's role
+    admits: the sensor link takes packets only from the simulator, the ground link
+    only from the ground station. ``allowed_systems``, when given, replaces both
+    (``--allow-system``: the same sources on both links, as before the roles).
+    """
 
     real_time: bool = False
-    allowed_systems: frozenset[int] = frozenset({SIM_SYSTEM_ID, GCS_SYSTEM_ID})
+    sim_systems: frozenset[int] = frozenset({SIM_SYSTEM_ID})
+    gcs_systems: frozenset[int] = frozenset({GCS_SYSTEM_ID})
+    allowed_systems: frozenset[int] | None = None
     signing_key: bytes | None = None
     start_clock_at_boot: bool = False
     speed: float = 1.0  # real time: the clock runs this many times faster than the wall
@@ -90,15 +108,19 @@ def run_flight_computer(core: FlightComputer, sim_link: Link, gcs_link: Link | N
         return int(time.time() * 1e6)
 
     stamp = wall_stamp if options.real_time else lockstep_stamp
-    allow_sim = AllowList(SIM_LINK_MESSAGES, options.allowed_systems)
-    allow_gcs = AllowList(GCS_LINK_MESSAGES, options.allowed_systems)
+    both = options.allowed_systems
+    allow_sim = AllowList(SIM_LINK_MESSAGES, both if both is not None else options.sim_systems)
+    allow_gcs = AllowList(GCS_LINK_MESSAGES, both if both is not None else options.gcs_systems)
+    # one signing state for both links: a signed packet one link accepted is a replay
+    # on the other
+    signing = SigningState(options.signing_key) if options.signing_key is not None else None
     # the links speak as the core's identity (system and component of the trigger)
-    sim = Endpoint(sim_link, Codec(core.system_id, core.component_id,
-                                   options.signing_key, link_id=0), allow_sim, tlog, stamp)
+    sim = Endpoint(sim_link, Codec(core.system_id, core.component_id, link_id=0,
+                                   signing=signing), allow_sim, tlog, stamp)
     gcs = None
     if gcs_link is not None:
-        gcs = Endpoint(gcs_link, Codec(core.system_id, core.component_id,
-                                       options.signing_key, link_id=1), allow_gcs, tlog, stamp)
+        gcs = Endpoint(gcs_link, Codec(core.system_id, core.component_id, link_id=1,
+                                       signing=signing), allow_gcs, tlog, stamp)
     endpoints = [e for e in (sim, gcs) if e is not None]
 
     def dispatch(source: Endpoint, out: list[tuple[str, Any]]) -> None:
@@ -107,6 +129,7 @@ def run_flight_computer(core: FlightComputer, sim_link: Link, gcs_link: Link | N
         to_sim: list[bytes] = []
         to_gcs: list[bytes] = []
         for dest, msg in out:
+            # TO_SOURCE is what the core answers a caller that named no link
             ep = sim if dest == TO_SIM or (dest == TO_SOURCE and source is sim) else gcs
             if ep is None:
                 continue
@@ -157,7 +180,7 @@ def run_flight_computer(core: FlightComputer, sim_link: Link, gcs_link: Link | N
                         seen_sensor = True
                         if t0 is None and options.real_time:
                             t0 = time.monotonic()
-                    out += core.handle(msg)
+                    out += core.handle(msg, TO_SIM if ep is sim else TO_GCS)
                     if not options.real_time and core.first_time_usec >= 0:
                         clock["us"] = max(clock["us"],
                                           core.clock_time_usec - core.first_time_usec)

@@ -7,18 +7,27 @@ a log. Two clocks:
 
 * **lockstep** (software-in-the-loop): the only clock is ``HIL_SENSOR.time_usec``
   (any uint64); tick = round(time_usec * rate / 1e6). The step runs when every
-  channel ``0 .. n_channels-1`` of one time has arrived; a repeated frame of the
-  last stepped time gets the same reply again (the simulator re-sends on a
-  timeout). After the first step, a frame stamped more than ``max_advance_s``
-  ahead of the last stepped sample is refused (counted, one CLOCK_JUMP event until
-  the next good step): a glitched or forged stamp must not fast-forward the
-  trigger's timers (an arm timeout would deploy before entry).
+  channel ``0 .. n_channels-1`` of one tick has arrived (stamps within the same
+  period are one sample); a repeated frame of the last stepped tick gets the same
+  reply again (the simulator re-sends on a timeout). After the first step, a frame
+  stamped more than ``max_advance_s`` ahead of the last stepped sample is refused
+  (counted, one CLOCK_JUMP event until the next good step): a glitched or forged
+  stamp must not fast-forward the trigger's timers (an arm timeout would deploy
+  before entry).
 * **real time** (hardware-in-the-loop): the core steps at the ticks of the
   flight computer's own monotonic clock (:meth:`FlightComputer.clock_step`),
   with the newest frame of each channel received since the previous step; a
   channel with none is an invalid sample, so the trigger's backup timers keep
   counting ticks of the flight computer's clock when the sensor goes silent.
   A skipped tick is a cycle slip; a frame superseded before it was used is late.
+
+PARAM_SET must carry the parameter's own MAV_PARAM_TYPE (REAL32 for a float,
+INT32 for an integer or a choice, C-cast): a value of another type is refused
+with PARAM_ERROR (``MAV_PARAM_ERROR_TYPE_MISMATCH``), never reinterpreted. The
+sample rate (``FSW_RATE_HZ``) is the clock every stamp and timer is read in, so
+it cannot change once the sensor stream has begun (PARAM_ERROR
+``MAV_PARAM_ERROR_PERMISSION_DENIED``): a new rate would round every later stamp
+to a tick the trigger has already passed.
 
 Ground commands (COMMAND_LONG) are checked on arrival and applied before the
 next step, with that step's tick, and acknowledged then: the same place
@@ -101,6 +110,12 @@ READOUT_FIELDS = ("tick", "raw_mps2", "filtered_mps2", "peak_mps2", "threshold_m
 #: HIL_ACTUATOR_CONTROLS.controls: channel 0 is the deploy output.
 _CONTROLS_SAFE = (0.0,) * 16
 _CONTROLS_DEPLOY = (1.0,) + (0.0,) * 15
+#: MAV_PARAM_ERROR values of PARAM_ERROR.error (MAVLink common.xml; TYPE_MISMATCH is newer
+#: than pymavlink 2.4.50's dialect, so it is spelled here with its value).
+PARAM_ERROR_PERMISSION_DENIED = MAV.MAV_PARAM_ERROR_PERMISSION_DENIED
+PARAM_ERROR_TYPE_MISMATCH = 7
+#: Parameters that set the clock itself: fixed once the sensor stream has begun.
+CLOCK_PARAMETERS = frozenset({"sample_rate_hz"})
 #: Lockstep: the most one sensor frame may advance the flight computer's clock, s.
 DEFAULT_MAX_ADVANCE_S = 1.0
 #: Its allowed range, s, open below (a bound under one tick allows one tick), an hour above.
@@ -205,7 +220,9 @@ class FlightComputer:
         self.readout: dict[str, list[float]] = {k: [] for k in READOUT_FIELDS}
         self.deploy_peak_mps2: float | None = None
         self.deploy_tick: int | None = None
-        self._pending: dict[int, dict[int, tuple[float, bool, bool]]] = {}
+        #: lockstep: frames waiting for the rest of their tick's channels, by tick, with
+        #: the newest stamp among them
+        self._pending: dict[int, tuple[dict[int, tuple[float, bool, bool]], int]] = {}
         self._last_time_usec = -1
         self._first_time_usec = -1
         self._jump_reported = False
@@ -218,7 +235,8 @@ class FlightComputer:
         self._tel_slot = -1
         self._hb_slot = -1
         self._text_id = 0
-        self._queued: list[tuple[Any, int]] = []
+        #: commands waiting for the next step: (message, flightsw command, the link to answer)
+        self._queued: list[tuple[Any, int, str]] = []
         self._acks: dict[tuple[int, int, float], list[tuple[str, Any]]] = {}
 
     # --------------------------------------------------------------- inputs
@@ -251,21 +269,27 @@ class FlightComputer:
         """The time of a tick, us."""
         return round(tick * 1e6 / self.rate_hz)
 
-    def handle(self, msg: Any) -> list[tuple[str, Any]]:
-        """The messages to send in answer to one received message."""
+    def handle(self, msg: Any, source: str = TO_SOURCE) -> list[tuple[str, Any]]:
+        """The messages to send in answer to one received message.
+
+        ``source`` is where answers to it go (:data:`TO_SIM` or :data:`TO_GCS`, the link
+        it came in on): a command's acknowledgement, sent at the step that applies it,
+        goes back to the link the command came from, not the one whose frame triggered
+        the step.
+        """
         kind = msg.get_type()
         if kind == "HIL_SENSOR":
             return self._on_sensor(msg)
         if kind == "COMMAND_LONG":
-            return self._on_command(msg)
+            return self._on_command(msg, source)
         if kind == "PARAM_REQUEST_LIST":
             if self._for_us(msg, allow_broadcast_component=True):
-                return [(TO_SOURCE, self._param_value(i)) for i in range(len(PARAMETERS))]
+                return [(source, self._param_value(i)) for i in range(len(PARAMETERS))]
             return []
         if kind == "PARAM_REQUEST_READ":
-            return self._on_param_read(msg)
+            return self._on_param_read(msg, source)
         if kind == "PARAM_SET":
-            return self._on_param_set(msg)
+            return self._on_param_set(msg, source)
         return []  # HEARTBEAT and the like: nothing to answer
 
     def _for_us(self, msg: Any, allow_broadcast_component: bool = False) -> bool:
@@ -297,11 +321,13 @@ class FlightComputer:
                 return out
             self._latest[channel] = (tick, *sample)
             return []
-        if t_us == self._last_time_usec:
-            c.duplicate_frames += 1
-            return [(TO_SIM, self._last_reply)] if self._last_reply is not None else []
+        # frames are assembled by the tick their stamp rounds to, not by the exact
+        # microsecond: channels stamped a few us apart within one period are one sample
         tick = self.tick_of(t_us)
-        if t_us < self._last_time_usec or tick <= self.state.tick:
+        if self._last_time_usec >= 0 and tick == self.state.tick:
+            c.duplicate_frames += 1  # a re-send of the tick just stepped: the same reply
+            return [(TO_SIM, self._last_reply)] if self._last_reply is not None else []
+        if tick <= self.state.tick:
             c.stale_frames += 1
             return []
         if self._last_time_usec >= 0 and tick - self.state.tick > self._max_advance_ticks:
@@ -312,15 +338,19 @@ class FlightComputer:
             return self._fc_event("CLOCK_JUMP", int(self.state.tick),
                                   ticks=tick - int(self.state.tick),
                                   limit=self._max_advance_ticks)
-        frames = self._pending.setdefault(t_us, {})
+        frames, latest_us = self._pending.get(tick, ({}, t_us))
         frames[channel] = sample
+        latest_us = max(latest_us, t_us)
         if len(frames) < self.params.n_channels:
+            self._pending[tick] = (frames, latest_us)
             return []
-        del self._pending[t_us]
-        for old in [t for t in self._pending if t < t_us]:
+        self._pending.pop(tick, None)
+        for old in [k for k in self._pending if k < tick]:
             del self._pending[old]
         self._jump_reported = False
-        return self._step(tick, t_us, frames)
+        # the reply echoes the newest stamp of the set (the simulator's own, when it
+        # stamps every channel alike)
+        return self._step(tick, latest_us, frames)
 
     def clock_step(self, tick: int) -> list[tuple[str, Any]]:
         """Real time: step at the flight computer's tick with the frames received since the last.
@@ -475,7 +505,7 @@ class FlightComputer:
         return MAV.MAVLink_heartbeat_message(MAV.MAV_TYPE_PARACHUTE, MAV.MAV_AUTOPILOT_INVALID,
                                              self._base_mode(), int(st.mode), status, 3)
 
-    def _on_command(self, msg: Any) -> list[tuple[str, Any]]:
+    def _on_command(self, msg: Any, source: str) -> list[tuple[str, Any]]:
         """Check a COMMAND_LONG; a valid arm or parachute command waits for the next step.
 
         A retransmission (confirmation > 0) of a command already answered gets
@@ -491,7 +521,7 @@ class FlightComputer:
             if key in self._acks:
                 return list(self._acks[key])
             if any(k == key for k in ((m.get_srcSystem(), m.command, float(m.param1))
-                                      for m, _ in self._queued)):
+                                      for m, _, _ in self._queued)):
                 return []  # still waiting for its step
         self._acks.pop(key, None)
         fsw_cmd: int | None = None
@@ -503,24 +533,24 @@ class FlightComputer:
                        float(MAV.PARACHUTE_RELEASE): CommandId.FORCE_DEPLOY}.get(
                            float(msg.param1))
         else:
-            return self._ack(msg, MAV.MAV_RESULT_UNSUPPORTED)
+            return self._ack(msg, MAV.MAV_RESULT_UNSUPPORTED, source)
         if not self._for_us(msg):
             # a broadcast (or another component's) arm or release is never obeyed
-            return self._ack(msg, MAV.MAV_RESULT_DENIED) + self._statustext(
+            return self._ack(msg, MAV.MAV_RESULT_DENIED, source) + self._statustext(
                 MAV.MAV_SEVERITY_WARNING,
                 f"command {cmd} denied: not addressed to {self.system_id}/{self.component_id}")
         if fsw_cmd is None:
-            return self._ack(msg, MAV.MAV_RESULT_DENIED)
-        self._queued.append((msg, fsw_cmd))
+            return self._ack(msg, MAV.MAV_RESULT_DENIED, source)
+        self._queued.append((msg, fsw_cmd, source))
         return []
 
-    def _ack(self, msg: Any, result: int) -> list[tuple[str, Any]]:
+    def _ack(self, msg: Any, result: int, dest: str) -> list[tuple[str, Any]]:
         c = self.counters
         if result == MAV.MAV_RESULT_ACCEPTED:
             c.commands_accepted += 1
         else:
             c.commands_denied += 1
-        out = [(TO_SOURCE, MAV.MAVLink_command_ack_message(
+        out = [(dest, MAV.MAVLink_command_ack_message(
             msg.command, result, 0, 0, msg.get_srcSystem(), msg.get_srcComponent()))]
         self._acks[(msg.get_srcSystem(), msg.command, float(msg.param1))] = out
         return out
@@ -529,7 +559,7 @@ class FlightComputer:
         """The queued commands, applied before the step of ``tick`` (as the closed loop does)."""
         out: list[tuple[str, Any]] = []
         queued, self._queued = self._queued, []
-        for msg, fsw_cmd in queued:
+        for msg, fsw_cmd, source in queued:
             self.state, resp = handle_command(self.state, Command(tick, fsw_cmd), self.params)
             if resp.accepted:
                 result = MAV.MAV_RESULT_ACCEPTED
@@ -537,7 +567,7 @@ class FlightComputer:
                 result = MAV.MAV_RESULT_TEMPORARILY_REJECTED
             else:
                 result = MAV.MAV_RESULT_DENIED
-            out += self._ack(msg, result)
+            out += self._ack(msg, result, source)
             if resp.events:
                 out += self._events(tick, resp.events, telemetry(self.state, self.params))
         return out
@@ -548,21 +578,21 @@ class FlightComputer:
         return MAV.MAVLink_param_value_message(p.param_id.encode(), wire_value(p, value),
                                                param_type(p), len(PARAMETERS), index)
 
-    def _on_param_read(self, msg: Any) -> list[tuple[str, Any]]:
+    def _on_param_read(self, msg: Any, source: str) -> list[tuple[str, Any]]:
         if not self._for_us(msg, allow_broadcast_component=True):
             return []
         if msg.param_index >= 0:
             if msg.param_index >= len(PARAMETERS):
                 return self._statustext(MAV.MAV_SEVERITY_WARNING,
                                         f"no parameter with index {msg.param_index}")
-            return [(TO_SOURCE, self._param_value(msg.param_index))]
+            return [(source, self._param_value(msg.param_index))]
         pid = _text(msg.param_id)
         p = PARAMETERS_BY_ID.get(pid)
         if p is None:
             return self._statustext(MAV.MAV_SEVERITY_WARNING, f"no parameter {pid}")
-        return [(TO_SOURCE, self._param_value(PARAMETERS.index(p)))]
+        return [(source, self._param_value(PARAMETERS.index(p)))]
 
-    def _on_param_set(self, msg: Any) -> list[tuple[str, Any]]:
+    def _on_param_set(self, msg: Any, source: str) -> list[tuple[str, Any]]:
         if not self._for_us(msg, allow_broadcast_component=True):
             return []
         pid = _text(msg.param_id)
@@ -570,6 +600,17 @@ class FlightComputer:
         if p is None:
             self.counters.params_refused += 1
             return self._statustext(MAV.MAV_SEVERITY_WARNING, f"PARAM_SET: no parameter {pid}")
+        kind = int(msg.param_type)
+        if kind != param_type(p):
+            return self._param_refused(msg, p, PARAM_ERROR_TYPE_MISMATCH,
+                                       f"sent as {_param_type_name(kind)}, the parameter is "
+                                       f"{_param_type_name(param_type(p))}; refused, not "
+                                       "reinterpreted", source)
+        if p.name in CLOCK_PARAMETERS and (self.counters.frames or self.counters.steps):
+            return self._param_refused(msg, p, PARAM_ERROR_PERMISSION_DENIED,
+                                       "the sensor clock's rate cannot change once the "
+                                       "sensor stream has begun (restart the flight "
+                                       "computer with the new rate)", source)
         raw = float(msg.param_value)
         value: object
         if p.kind == "choice":
@@ -584,11 +625,23 @@ class FlightComputer:
         except ParameterError as exc:
             self.counters.params_refused += 1
             out = self._statustext(MAV.MAV_SEVERITY_WARNING, f"PARAM_SET {pid}: {exc}")
-            return [(TO_SOURCE, self._param_value(PARAMETERS.index(p))), *out]
+            return [(source, self._param_value(PARAMETERS.index(p))), *out]
         self.values = new
         self.params = build_params(new)
         self.counters.params_set += 1
-        return [(TO_SOURCE, self._param_value(PARAMETERS.index(p)))]
+        return [(source, self._param_value(PARAMETERS.index(p)))]
+
+    def _param_refused(self, msg: Any, p: Parameter, error: int, why: str, source: str
+                       ) -> list[tuple[str, Any]]:
+        """A PARAM_SET refused before its value is read: PARAM_ERROR, the unchanged value
+        (for a ground station that waits for PARAM_VALUE) and the reason."""
+        self.counters.params_refused += 1
+        index = PARAMETERS.index(p)
+        return [(source, MAV.MAVLink_param_error_message(
+                    msg.get_srcSystem(), msg.get_srcComponent(), p.param_id.encode(), index,
+                    error)),
+                (source, self._param_value(index)),
+                *self._statustext(MAV.MAV_SEVERITY_WARNING, f"PARAM_SET {p.param_id}: {why}")]
 
     def boot_messages(self) -> list[tuple[str, Any]]:
         """What the process sends to the ground at start: a STATUSTEXT naming the clock
@@ -620,6 +673,11 @@ class FlightComputer:
             "counters": self.counters.as_dict(),
             **({"readout": self.readout} if self.record_readout else {}),
         }
+
+
+def _param_type_name(kind: int) -> str:
+    entry = MAV.enums["MAV_PARAM_TYPE"].get(kind)
+    return entry.name.removeprefix("MAV_PARAM_TYPE_") if entry is not None else f"type {kind}"
 
 
 def _text(raw: Any) -> str:

@@ -1,6 +1,7 @@
 """Byte transports behind pymavlink-style connection strings.
 
-``udpin:HOST:PORT``  bind and listen; replies go to whoever sent last
+``udpin:HOST:PORT``  bind and listen; replies go to the sender of the last datagram
+                     that held a packet passing every check (:meth:`Link.adopt_source`)
 ``udpout:HOST:PORT`` send to HOST:PORT; replies arrive on the same socket
 ``tcp:HOST:PORT``    connect;  ``tcpin:HOST:PORT``  listen and accept one peer
 ``DEVICE[:BAUD]`` or ``DEVICE,BAUD`` or ``serial:DEVICE[:BAUD]``  a serial device
@@ -111,6 +112,8 @@ class Link:
         self._listen: socket.socket | None = None
         self._fd: int | None = None
         self._peer: tuple[str, int] | None = None
+        #: udpin: the sender of the last datagram read (a candidate peer, not yet trusted)
+        self._source: tuple[str, int] | None = None
         self._pty_link: Path | None = None
         self.send_failures = 0
         self.eof = False
@@ -228,14 +231,25 @@ class Link:
         """Whether a send can reach anyone: a listening link only once its peer is known.
 
         A ``tcpin`` link has a peer once it has accepted a connection, a ``udpin`` link
-        once a datagram has arrived (it answers the last sender); every other kind
-        always has one.
+        once its reader adopted the sender of a datagram (:meth:`adopt_source`); every
+        other kind always has one.
         """
         if self._listen is not None:
             return self._sock is not None
         if self.spec.kind == "udpin":
             return self._peer is not None
         return not self.eof
+
+    def adopt_source(self) -> None:
+        """A ``udpin`` link answers the sender of the last datagram read from now on.
+
+        Called by the reader once that datagram held a packet that passed every
+        check (CRC, signature and its timestamp, allow-list): a datagram of junk, an
+        unsigned packet or a refused system's can never redirect the replies. A
+        no-op for every other kind of link (their peer is fixed).
+        """
+        if self.spec.kind == "udpin" and self._source is not None:
+            self._peer = self._source
 
     # ---------------------------------------------------------------- I/O
     def send(self, data: bytes) -> bool:
@@ -303,8 +317,7 @@ class Link:
             if self._sock is not None:
                 if self.datagram:
                     data, addr = self._sock.recvfrom(65536)
-                    if self.spec.kind == "udpin":
-                        self._peer = addr
+                    self._source = addr
                     return data
                 data = self._sock.recv(65536)
                 if not data:

@@ -102,11 +102,15 @@ class LinkStats:
     packets_lost: int = 0
     reordered: int = 0
     not_for_us: int = 0
+    #: correctly signed packets refused for their signing timestamp: not newer than the
+    #: last one of their stream on any link of this process (a replay), or a new stream
+    #: more than a minute behind this end's clock
+    replayed: int = 0
 
     def rejected(self) -> int:
         """Packets and stray bytes refused for any reason (junk bytes count once each)."""
         return (self.junk_bytes + self.crc_errors + self.truncated + self.unsigned_rejected
-                + self.bad_signature + self.unknown_id + self.id_not_allowed
+                + self.bad_signature + self.replayed + self.unknown_id + self.id_not_allowed
                 + self.system_not_allowed)
 
     def as_dict(self) -> dict[str, int]:
@@ -120,6 +124,37 @@ class AllowList:
 
     message_ids: frozenset[int] | None = None
     systems: frozenset[int] | None = None
+
+
+class SigningState:
+    """The MAVLink 2 signing state of one key, shared by every link of one process.
+
+    pymavlink keeps a signing state per ``MAVLink`` object: the newest timestamp
+    seen of each stream (link id, system, component) and this end's own clock.
+    Each link with its own state would accept, as new, a signed packet that
+    another link had already accepted (a capture from the ground link replayed
+    onto the sensor link). One state per key makes a packet usable once, on
+    whichever link it arrives first; outgoing timestamps, shared too, rise
+    across all links. The link id of what each link signs is its own
+    (:attr:`Codec.link_id`).
+
+    Parameters
+    ----------
+    key : bytes
+        The 32-byte secret key.
+    """
+
+    def __init__(self, key: bytes) -> None:
+        if len(key) != 32:
+            raise MavlinkConfigError("a signing key is 32 bytes")
+        s = mavlink2.MAVLinkSigning()
+        s.secret_key = key
+        s.sign_outgoing = True
+        s.timestamp = signing_timestamp()
+        # refuse unsigned packets (pymavlink counts them in reject_count)
+        s.allow_unsigned_callback = _refuse_unsigned
+        self.key = key
+        self.pymavlink_state = s
 
 
 def new_mavlink(system_id: int, component_id: int) -> Any:
@@ -137,32 +172,39 @@ class Codec:
     system_id, component_id : int
         This endpoint's identity (the source of what it packs).
     signing_key : bytes, optional
-        Sign everything sent, and accept only packets signed with this key.
+        Sign everything sent, and accept only packets signed with this key (with a
+        signing state of this codec's own, unless ``signing`` is given).
     link_id : int
-        Signing link id.
+        Signing link id of what this codec signs.
+    signing : SigningState, optional
+        A signing state shared with the process's other links (its key is the
+        codec's key): what one link accepted, no other link accepts again.
     """
 
     system_id: int
     component_id: int
     signing_key: bytes | None = None
     link_id: int = 0
+    signing: SigningState | None = None
     _mav: Any = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         for name, v in (("system id", self.system_id), ("component id", self.component_id)):
             if not 1 <= v <= 255:
                 raise MavlinkConfigError(f"{name} {v} is out of range; allowed [1, 255]")
+        if not 0 <= self.link_id <= 255:
+            raise MavlinkConfigError(f"signing link id {self.link_id} is out of range; "
+                                     "allowed [0, 255]")
         self._mav = new_mavlink(self.system_id, self.component_id)
-        if self.signing_key is not None:
-            if len(self.signing_key) != 32:
-                raise MavlinkConfigError("a signing key is 32 bytes")
-            s = self._mav.signing
-            s.secret_key = self.signing_key
-            s.link_id = self.link_id
-            s.sign_outgoing = True
-            s.timestamp = signing_timestamp()
-            # refuse unsigned packets (pymavlink counts them in reject_count)
-            s.allow_unsigned_callback = _refuse_unsigned
+        if self.signing is not None:
+            if self.signing_key is not None and self.signing_key != self.signing.key:
+                raise MavlinkConfigError("a codec's signing key and its shared signing "
+                                         "state's key differ")
+            self.signing_key = self.signing.key
+        elif self.signing_key is not None:
+            self.signing = SigningState(self.signing_key)
+        if self.signing is not None:
+            self._mav.signing = self.signing.pymavlink_state
 
     @property
     def mav(self) -> Any:
@@ -171,6 +213,9 @@ class Codec:
 
     def pack(self, msg: Any) -> bytes:
         """The wire bytes of a message (sequence number advanced, signed if keyed)."""
+        if self.signing is not None:
+            # the state is shared: each link signs with its own link id
+            self._mav.signing.link_id = self.link_id
         buf = msg.pack(self._mav)
         self._mav.seq = (self._mav.seq + 1) % 256
         return bytes(buf)
@@ -294,10 +339,14 @@ class Framer:
             text = str(exc.message if hasattr(exc, "message") else exc)
             if "signature" in text.lower():
                 # the CRC held, so this was a whole frame: refuse it, do not resync inside
-                if frame[2] & IFLAG_SIGNED:
-                    st.bad_signature += 1
-                else:
+                if not frame[2] & IFLAG_SIGNED:
                     st.unsigned_rejected += 1
+                elif key is not None:
+                    # the signature itself was checked above: pymavlink refused its
+                    # timestamp (not newer than its stream's last, on any link)
+                    st.replayed += 1
+                else:
+                    st.bad_signature += 1
                 return False
             st.crc_errors += 1
             return None

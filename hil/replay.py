@@ -329,8 +329,10 @@ def restream(path: str | Path, link: Link, speed: float) -> RestreamReport:
         return rep
     while not link.has_peer() and not link.eof:
         # a listening link (tcpin, udpin) waits for its ground station: the clock starts
-        # when there is someone to send to, not before
-        link.recv(0.5)
+        # when there is someone to send to, not before; a re-stream answers whoever
+        # asked first (it reads nothing more, so nobody can redirect it later)
+        if link.recv(0.5) is not None:
+            link.adopt_source()
     stamp0 = records[0].stamp_us
     failures0 = link.send_failures
     t0 = time.monotonic()

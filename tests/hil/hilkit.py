@@ -5,8 +5,9 @@ from __future__ import annotations
 import threading
 from typing import Any
 
+from flightsw.parameters import PARAMETERS_BY_ID
 from hil.fc_process import FcOptions, run_flight_computer
-from hil.flight_computer import FlightComputer
+from hil.flight_computer import FlightComputer, param_type
 from hil.links import open_link
 from hil.mavlink import MAV, UPDATED_XACC, Codec
 
@@ -32,6 +33,16 @@ def command(cmd: int, p1: float, target: tuple[int, int] = (1, 161), confirmatio
 def arm() -> Any:
     """ARM addressed to the default flight computer."""
     return command(MAV.MAV_CMD_COMPONENT_ARM_DISARM, 1.0)
+
+
+def param_set(pid: bytes, value: float, target: tuple[int, int] = (1, 161),
+              kind: int | None = None, system: int = 255) -> Any:
+    """A decoded PARAM_SET from the ground, of the parameter's own wire type unless
+    ``kind`` says otherwise (REAL32 for an unknown id)."""
+    if kind is None:
+        p = PARAMETERS_BY_ID.get(pid.decode())
+        kind = param_type(p) if p is not None else MAV.MAV_PARAM_TYPE_REAL32
+    return wire(MAV.MAVLink_param_set_message(*target, pid, value, kind), system=system)
 
 
 def of_type(out: list[tuple[str, Any]], kind: str) -> list[Any]:

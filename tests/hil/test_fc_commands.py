@@ -4,7 +4,7 @@ parameter read and write returns, and every command's acknowledgement."""
 from __future__ import annotations
 
 import pytest
-from hilkit import arm, command, of_type, sensor, text_of, wire
+from hilkit import arm, command, of_type, param_set, sensor, text_of, wire
 
 from flightsw.parameters import PARAMETERS
 from hil.flight_computer import FlightComputer
@@ -30,8 +30,7 @@ def read(fc: FlightComputer, pid: bytes = b"", index: int = -1, target=(1, 161))
 
 
 def set_(fc: FlightComputer, pid: bytes, value: float, target=(1, 161)) -> list:
-    return fc.handle(wire(MAV.MAVLink_param_set_message(
-        *target, pid, value, MAV.MAV_PARAM_TYPE_REAL32), system=255))
+    return fc.handle(param_set(pid, value, target))
 
 
 def warnings(out: list) -> list:

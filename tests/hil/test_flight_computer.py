@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import pytest
-from hilkit import arm, command, of_type, sensor, text_of, wire
+from hilkit import arm, command, of_type, param_set, sensor, text_of, wire
 
 from flightsw.parameters import PARAMETERS
 from flightsw.trigger import Mode
@@ -125,8 +125,7 @@ def test_parameter_protocol() -> None:
     assert of_type(read, "PARAM_VALUE")[0].param_value == 3.0
 
     def set_(pid: bytes, value: float) -> list:
-        return core.handle(wire(MAV.MAVLink_param_set_message(
-            1, 161, pid, value, MAV.MAV_PARAM_TYPE_REAL32), system=255))
+        return core.handle(param_set(pid, value))
 
     out = set_(b"FSW_RATIO", 0.15)
     assert core.values["deploy_ratio"] == 0.15  # the REAL32 0.1500000059... read as meant
@@ -213,8 +212,7 @@ def _feed(core: FlightComputer, values: list[float]) -> list:
 
 
 def _param_set(core: FlightComputer, pid: bytes, value: float) -> list:
-    return core.handle(wire(MAV.MAVLink_param_set_message(
-        1, 161, pid, value, MAV.MAV_PARAM_TYPE_REAL32), system=255))
+    return core.handle(param_set(pid, value))
 
 
 # the samples that take a core armed at its first tick into each mode
