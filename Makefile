@@ -23,7 +23,7 @@ demo: $(STAMP)
 	$(BIN)/chute run --plot $(OUT)/figures/run_nominal.png --history $(OUT)/figures/run_nominal_history.csv
 	$(BIN)/chute campaign kaplan-demo --out $(OUT)/campaigns/kaplan-demo --resume --plots $(OUT)/figures/campaign
 	mkdir -p $(OUT)/hil
-	$(BIN)/chute sil --tlog $(OUT)/hil/sil_nominal.tlog --plot $(OUT)/figures/sil_nominal.png --history $(OUT)/hil/sil_nominal_history.csv
+	$(BIN)/chute sil --tlog $(OUT)/hil/sil_nominal.tlog --overwrite-tlog --plot $(OUT)/figures/sil_nominal.png --history $(OUT)/hil/sil_nominal_history.csv
 	$(BIN)/chute replay $(OUT)/hil/sil_nominal.tlog
 	$(BIN)/chute tlog export $(OUT)/hil/sil_nominal.tlog --out $(OUT)/hil/sil_nominal_messages.csv
 	mkdir -p $(OUT)/design

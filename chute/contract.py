@@ -199,10 +199,13 @@ def plot_target(path: str | None, problems: list[str], option: str = "--plot") -
 
 
 def output_file(p: Path, option: str, problems: list[str]) -> None:
-    """An output file's path, checked (problems appended): not a directory, in one that
-    exists, and writable (:func:`writable_file_problem`)."""
+    """An output file's path, checked (problems appended): not a directory nor anything
+    else that is not a regular file (a FIFO would block the writer until a reader came),
+    in one that exists, and writable (:func:`writable_file_problem`)."""
     if p.is_dir():
         problems.append(f"{option} {p}: is a directory")
+    elif p.exists() and not p.is_file():
+        problems.append(f"{option} {p}: is not a regular file (a FIFO, device or socket)")
     elif not p.parent.is_dir():
         problems.append(f"{option} {p}: directory {p.parent} does not exist")
     elif problem := writable_file_problem(p):

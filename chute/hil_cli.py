@@ -60,9 +60,30 @@ def _key(path: str | None, problems: list[str]) -> bytes | None:
         return None
 
 
-def _check_tlog_target(path: str | None, problems: list[str]) -> None:
-    if path is not None:
-        output_file(Path(path), "--tlog", problems)
+def _check_tlog_target(path: str | None, overwrite: bool, problems: list[str]) -> None:
+    from hil.tlog import tlog_target_problem
+
+    if path is None:
+        return
+    p = Path(path)
+    if problem := tlog_target_problem(p, overwrite):
+        problems.append(f"--tlog {p}: {problem}")
+    else:
+        output_file(p, "--tlog", problems)
+
+
+def _add_tlog_args(p: argparse.ArgumentParser, what: str) -> None:
+    p.add_argument("--tlog", metavar="FILE", help=f"{what} (an existing file is refused: a "
+                   "log is a flight's only record)")
+    p.add_argument("--overwrite-tlog", action="store_true",
+                   help="replace an existing --tlog file")
+
+
+def _warn_log_failures(failures: dict[str, Any] | None, path: str) -> None:
+    if failures and failures.get("write_failures"):
+        print(f"chute: warning: --tlog {path}: {failures['write_failures']} write(s) failed "
+              f"({failures['error']}), {failures['records_lost']} record(s) lost; the flight "
+              "went on", file=sys.stderr)
 
 
 # ------------------------------------------------------------------ fsw
@@ -76,7 +97,7 @@ def add_fsw_process_args(p: argparse.ArgumentParser) -> None:
                    help=f"ground-station link (default {DEFAULT_GCS})")
     p.add_argument("--params", metavar="FILE", help="flight-software parameter file "
                    "(configs/fsw format or a name there; default: the table defaults)")
-    p.add_argument("--tlog", metavar="FILE", help="log every message in both directions")
+    _add_tlog_args(p, "log every message in both directions")
     p.add_argument("--signing-key", metavar="FILE",
                    help="MAVLink 2 signing key (32 raw bytes or 64 hex characters)")
     p.add_argument("--real-time", action="store_true",
@@ -129,7 +150,7 @@ def _cmd_fsw_process(args: argparse.Namespace) -> int:
     _check_link(args.link, "--link", problems)
     _check_link(args.gcs, "--gcs", problems)
     key = _key(args.signing_key, problems)
-    _check_tlog_target(args.tlog, problems)
+    _check_tlog_target(args.tlog, args.overwrite_tlog, problems)
     if not 1 <= args.system_id <= 255:
         problems.append(f"--system-id = {args.system_id} is out of range; allowed [1, 255]")
     for option in ("--sim-system", "--gcs-system", "--allow-system"):
@@ -172,7 +193,7 @@ def _cmd_fsw_process(args: argparse.Namespace) -> int:
         links.append(sim_link)
         gcs_link = open_link(args.gcs, "--gcs")
         links.append(gcs_link)
-        tlog = TlogWriter(args.tlog) if args.tlog else None
+        tlog = TlogWriter(args.tlog, args.overwrite_tlog) if args.tlog else None
     except (LinkError, TlogError) as exc:
         for link in links:
             link.close()
@@ -182,6 +203,7 @@ def _cmd_fsw_process(args: argparse.Namespace) -> int:
     finally:
         for link in links:
             link.close()
+    _warn_log_failures(report.get("tlog_failures"), args.tlog)
     if args.json:
         print_json(report)
     else:
@@ -213,7 +235,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     if args.gcs:
         _check_link(args.gcs, "--gcs", problems)
     key = _key(args.signing_key, problems)
-    _check_tlog_target(args.tlog, problems)
+    _check_tlog_target(args.tlog, args.overwrite_tlog, problems)
     scenario = scenario_from_args(args, problems)
     if problems or scenario is None:
         raise ConfigError(problems)
@@ -226,7 +248,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     clock = {"us": 0}
     try:
         try:
-            tlog = TlogWriter(args.tlog) if args.tlog else None
+            tlog = TlogWriter(args.tlog, args.overwrite_tlog) if args.tlog else None
         except TlogError as exc:
             raise ConfigError(str(exc)) from None
         import time
@@ -263,6 +285,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         link.close()
         if tlog is not None:
             tlog.close()
+            _warn_log_failures(tlog.failure_report(), args.tlog)
     out = result.outcome
     rate = scenario.fsw.sample_rate_hz
     d = {"scenario": scenario.name, "deployed": out.deploy_tick >= 0,
@@ -290,7 +313,7 @@ def _cmd_sil(args: argparse.Namespace) -> int:
     problems: list[str] = []
     _check_link(args.gcs, "--gcs", problems)
     _key(args.signing_key, problems)
-    _check_tlog_target(args.tlog, problems)
+    _check_tlog_target(args.tlog, args.overwrite_tlog, problems)
     faults = None
     if args.telemetry_faults is not None:
         try:
@@ -304,6 +327,7 @@ def _cmd_sil(args: argparse.Namespace) -> int:
         raise ConfigError(problems)
     warnings = preflight_warnings(scenario, args.strict)
     opts = SilOptions(gcs_url=args.gcs, tlog=Path(args.tlog) if args.tlog else None,
+                      overwrite_tlog=args.overwrite_tlog,
                       signing_key_file=Path(args.signing_key) if args.signing_key else None,
                       telemetry_faults=faults, history=plot is not None or history is not None)
     try:
@@ -311,6 +335,7 @@ def _cmd_sil(args: argparse.Namespace) -> int:
     except SilError as exc:
         print(f"chute sil: {exc}", file=sys.stderr)
         return EXIT_FAILED
+    _warn_log_failures(record.get("tlog_failures"), args.tlog)
     write_outputs(result, plot, history, source="SIL")
     if args.json:
         d = result.as_dict()
@@ -455,7 +480,7 @@ def add_parsers(sub: Any) -> None:
     add_scenario_args(sm)
     sm.add_argument("--gcs", metavar="URL", help="send the truth (TRUE_V, TRUE_ALT, TRUE_DECEL "
                     "at 10 Hz, a HEARTBEAT at 1 Hz, system 200) to a ground station too")
-    sm.add_argument("--tlog", metavar="FILE")
+    _add_tlog_args(sm, "log every message the simulator sends and accepts")
     sm.add_argument("--signing-key", metavar="FILE")
     sm.add_argument("--real-time", action="store_true",
                     help="HIL: pace frames by the wall clock, do not wait for replies")
@@ -469,7 +494,7 @@ def add_parsers(sub: Any) -> None:
     add_scenario_args(si)
     si.add_argument("--gcs", metavar="URL", default=DEFAULT_GCS,
                     help=f"the flight computer's ground link (default {DEFAULT_GCS})")
-    si.add_argument("--tlog", metavar="FILE", help="the flight computer's log")
+    _add_tlog_args(si, "the flight computer's log")
     si.add_argument("--signing-key", metavar="FILE")
     si.add_argument("--telemetry-faults", metavar="SPEC", nargs="?", const="",
                     help="F14: bursty loss and reordering toward a ground monitor "

@@ -139,7 +139,22 @@ def run_flight_computer(core: FlightComputer, sim_link: Link, gcs_link: Link | N
             gcs.send_packets(to_gcs)
 
     batch = tlog.batch if tlog is not None else contextlib.nullcontext
+    log_failure_told = False
+
+    def check_log() -> None:
+        # a log that cannot be written is told once per run of failures, and never stops
+        # the loop (TlogWriter counts what it lost)
+        nonlocal log_failure_told
+        if tlog is None:
+            return
+        if tlog.failing and not log_failure_told:
+            log_failure_told = True
+            dispatch(sim, core.log_failed(tlog.error, tlog.records_lost))
+        elif not tlog.failing:
+            log_failure_told = False
+
     dispatch(sim, [(TO_GCS, m) for _, m in core.boot_messages()])
+    check_log()
     started = time.monotonic()
     last_idle_hb = -1.0
     t0: float | None = started if options.start_clock_at_boot else None
@@ -192,6 +207,7 @@ def run_flight_computer(core: FlightComputer, sim_link: Link, gcs_link: Link | N
                     tick = int((now - t0) * rate)
                     dispatch(sim, core.clock_step(tick))
                     next_tick = tick + 1
+        check_log()
     report = core.report()
     report["links"] = {"sim": sim.stats.as_dict(), **(
         {"gcs": gcs.stats.as_dict()} if gcs is not None else {})}
@@ -199,4 +215,5 @@ def run_flight_computer(core: FlightComputer, sim_link: Link, gcs_link: Link | N
     if tlog is not None:
         tlog.close()
         report["tlog_records"] = tlog.records
+        report["tlog_failures"] = tlog.failure_report()
     return report

@@ -94,6 +94,8 @@ FC_EVENTS = {
                    "{tick} (superseded before use)"),
     "CLOCK_JUMP": (MAV.MAV_SEVERITY_CRITICAL, "sensor frame {ticks} ticks ahead of tick {tick} "
                    "refused (at most {limit} per frame): the clock does not jump"),
+    "LOG_WRITE_FAILED": (MAV.MAV_SEVERITY_WARNING, "telemetry log write failed at tick {tick} "
+                         "({error}): {lost} record(s) lost so far; flying on"),
 }
 #: time_boot_ms (NAMED_VALUE_FLOAT) is the sensor clock's milliseconds modulo 2^32: a
 #: uint32 that wraps, as MAVLink's boot time does after 49.7 days.
@@ -169,6 +171,7 @@ class Counters:
     params_set: int = 0
     params_refused: int = 0
     clock_jumps_refused: int = 0
+    log_write_failures: int = 0
 
     def as_dict(self) -> dict[str, int]:
         """JSON-ready."""
@@ -642,6 +645,14 @@ class FlightComputer:
                     error)),
                 (source, self._param_value(index)),
                 *self._statustext(MAV.MAV_SEVERITY_WARNING, f"PARAM_SET {p.param_id}: {why}")]
+
+    def log_failed(self, error: str, records_lost: int) -> list[tuple[str, Any]]:
+        """The process could not write its telemetry log: counted, one LOG_WRITE_FAILED
+        event (the caller raises it once per run of failures). The trigger flies on:
+        a log is a record of the flight, never a reason to stop it."""
+        self.counters.log_write_failures += 1
+        return self._fc_event("LOG_WRITE_FAILED", max(int(self.state.tick), 0), error=error,
+                              lost=records_lost)
 
     def boot_messages(self) -> list[tuple[str, Any]]:
         """What the process sends to the ground at start: a STATUSTEXT naming the clock

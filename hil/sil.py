@@ -55,6 +55,8 @@ class SilOptions:
 
     gcs_url: str = "udpout:127.0.0.1:14550"
     tlog: Path | None = None
+    #: replace an existing ``tlog`` file (the flight computer refuses one otherwise)
+    overwrite_tlog: bool = False
     signing_key_file: Path | None = None
     telemetry_faults: Impairment | None = None
     reply_timeout_s: float = 0.05
@@ -106,6 +108,8 @@ def run_sil(scenario: Scenario, options: SilOptions) -> tuple[RunResult, dict[st
                "--gcs", gcs_url, "--params", str(params), "--json"]
         if options.tlog is not None:
             cmd += ["--tlog", str(options.tlog)]
+            if options.overwrite_tlog:
+                cmd.append("--overwrite-tlog")
         if options.signing_key_file is not None:
             cmd += ["--signing-key", str(options.signing_key_file)]
         if options.history:
@@ -164,6 +168,7 @@ def run_sil(scenario: Scenario, options: SilOptions) -> tuple[RunResult, dict[st
     if options.tlog is not None:
         record["tlog"] = str(options.tlog)
         record["tlog_records"] = report.get("tlog_records")
+        record["tlog_failures"] = report.get("tlog_failures")
     return result, record
 
 

@@ -6,13 +6,25 @@ and packet together), so a crash loses at most the packet being written; inside
 tick's frames, its reply and its telemetry) the records are joined and written
 with one ``write`` when the batch ends, so a crash loses at most the tick being
 handled, and a tick costs one system call instead of five or more.
+A write that fails (a full disk, an I/O error) never raises: the log is a
+record of the flight, never a reason to stop flying it. The writer counts the
+failed writes and the records they lost and keeps the error
+(:attr:`TlogWriter.write_failures`, :attr:`TlogWriter.records_lost`,
+:attr:`TlogWriter.error`); the flight computer raises an event and flies on.
+An existing file is refused unless the caller asks to overwrite it: a log is
+the only record of a flight.
 :func:`read_tlog` yields whole records and stops at the last whole packet of a
-truncated file, saying how many bytes it could not use.
+truncated file, saying how many bytes it could not use. It reads regular
+files only (a FIFO would block it for ever) and maps the file instead of
+reading it whole, so a large file that is no log is refused at its first
+record.
 """
 
 from __future__ import annotations
 
+import mmap
 import os
+import stat
 import struct
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -34,6 +46,7 @@ from hil.mavlink import (
 )
 
 _STAMP = struct.Struct(">Q")
+START_V2_BYTE = bytes([START_V2])
 #: decodes logged packets (a log is read, never answered: any identity will do)
 _READER = Codec(255, 190)
 #: The largest stamp the 8-byte big-endian field holds, us.
@@ -50,22 +63,30 @@ class TlogWriter:
     Parameters
     ----------
     path : path
-        Created (truncated if it exists); its directory must exist.
+        Created; its directory must exist.
+    overwrite : bool
+        Replace an existing file (without it, an existing file is refused).
     """
 
-    def __init__(self, path: str | Path) -> None:
+    def __init__(self, path: str | Path, overwrite: bool = False) -> None:
         self.path = Path(path)
-        if self.path.is_dir():
-            raise TlogError(f"--tlog {self.path}: is a directory")
-        if not self.path.parent.is_dir():
-            raise TlogError(f"--tlog {self.path}: directory {self.path.parent} does not exist")
+        if problem := tlog_target_problem(self.path, overwrite):
+            raise TlogError(f"--tlog {self.path}: {problem}")
         try:
             # unbuffered: every record reaches the OS in one write
-            self._file = open(self.path, "wb", buffering=0)
+            self._file = open(self.path, "wb" if overwrite else "xb", buffering=0)
+        except FileExistsError:
+            raise TlogError(f"--tlog {self.path}: {_EXISTS}") from None
         except OSError as exc:
             raise TlogError(f"--tlog {self.path}: cannot write: {exc.strerror or exc}"
                             ) from None
         self.records = 0
+        #: writes the OS refused, the records they held, and the last error's text
+        self.write_failures = 0
+        self.records_lost = 0
+        self.error = ""
+        #: the last write failed (cleared by the next that succeeds)
+        self.failing = False
         self._last_us = 0
         self._batch: list[bytes] | None = None
 
@@ -79,8 +100,25 @@ class TlogWriter:
             self._batch.append(_STAMP.pack(us))
             self._batch.append(packet)
         else:
-            self._file.write(_STAMP.pack(us) + packet)
+            self._write(_STAMP.pack(us) + packet, 1)
         self.records += 1
+
+    def _write(self, data: bytes, records: int) -> None:
+        """All of ``data`` (``records`` records) to the file, or the failure counted."""
+        view = memoryview(data)
+        try:
+            while view:
+                n = self._file.write(view)
+                if not n:  # pragma: no cover - a regular file writes or raises
+                    raise OSError("the file took no bytes")
+                view = view[n:]
+        except OSError as exc:
+            self.write_failures += 1
+            self.records_lost += records
+            self.error = exc.strerror or str(exc)
+            self.failing = True
+        else:
+            self.failing = False
 
     @contextmanager
     def batch(self) -> Iterator[None]:
@@ -93,15 +131,48 @@ class TlogWriter:
         try:
             yield
         finally:
-            data, self._batch = b"".join(self._batch), None
-            if data:
-                self._file.write(data)
+            parts, self._batch = self._batch, None
+            if parts:
+                self._write(b"".join(parts), len(parts) // 2)
 
     def close(self) -> None:
-        """Flush to disk and close."""
+        """Flush to disk and close (a failure is counted, as a write's is)."""
         if not self._file.closed:
-            os.fsync(self._file.fileno())
-            self._file.close()
+            try:
+                os.fsync(self._file.fileno())
+            except OSError as exc:
+                self.write_failures += 1
+                self.error = exc.strerror or str(exc)
+            finally:
+                self._file.close()
+
+    def failure_report(self) -> dict[str, Any]:
+        """What the log lost (JSON-ready; zeros and "" when nothing failed)."""
+        return {"write_failures": self.write_failures, "records_lost": self.records_lost,
+                "error": self.error}
+
+
+_EXISTS = ("exists (a previous flight's log?); give another file name, remove it, or "
+           "--overwrite-tlog to replace it")
+
+
+def tlog_target_problem(path: Path, overwrite: bool = False) -> str:
+    """Why a log cannot be written at ``path`` ("" if it can): a directory, a missing
+    directory, something that is not a regular file (a FIFO would block the writer),
+    or an existing file without ``overwrite``."""
+    if path.is_dir():
+        return "is a directory"
+    if not path.parent.is_dir():
+        return f"directory {path.parent} does not exist"
+    try:
+        st = path.stat()
+    except FileNotFoundError:
+        return ""
+    except OSError as exc:
+        return f"cannot use: {exc.strerror or exc}"
+    if not stat.S_ISREG(st.st_mode):
+        return "is not a regular file"
+    return "" if overwrite else _EXISTS
 
 
 class TlogRecord:
@@ -185,13 +256,66 @@ def read_tlog(path: str | Path, result: TlogReadResult | None = None) -> Iterato
     p = Path(path)
     res = result if result is not None else TlogReadResult()
     try:
-        data = p.read_bytes()
-    except OSError as exc:
-        raise TlogError(f"{p}: cannot read: {exc.strerror or exc}") from None
-    try:
         codec = Codec(255, 190)
     except MavlinkConfigError as exc:  # pragma: no cover - fixed ids
         raise TlogError(str(exc)) from None
+    with _mapped(p) as data:
+        yield from _records(p, data, res, codec)
+
+
+@contextmanager
+def _mapped(p: Path) -> Iterator[bytes | mmap.mmap]:
+    """A regular file's bytes, mapped (empty bytes for an empty file)."""
+    try:
+        # O_NONBLOCK: opening a FIFO for reading would wait for a writer
+        fd = os.open(p, os.O_RDONLY | os.O_NONBLOCK)
+    except OSError as exc:
+        raise TlogError(f"{p}: cannot read: {exc.strerror or exc}") from None
+    try:
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode):
+            raise TlogError(f"{p}: not a regular file (a FIFO, device or socket cannot be "
+                            "a log)")
+        if st.st_size == 0:
+            yield b""
+            return
+        try:
+            view = mmap.mmap(fd, 0, prot=mmap.PROT_READ)
+        except (OSError, ValueError) as exc:
+            raise TlogError(f"{p}: cannot read: {exc}") from None
+        try:
+            yield view
+        finally:
+            view.close()
+    finally:
+        os.close(fd)
+
+
+#: A mapped log is searched, and its pages released behind the reader, this many bytes at
+#: a time: a damaged stretch (a sparse gigabyte of zeros) never makes the whole file resident.
+_WINDOW = 1 << 24
+
+
+def _find_start(data: bytes | mmap.mmap, start: int) -> int:
+    """The next MAVLink 2 start byte at or after ``start`` (-1: none), searched a window at
+    a time with the pages already searched released (a mapped file's resident set stays
+    one window)."""
+    n = len(data)
+    a = start
+    while a < n:
+        b = min(a + _WINDOW, n)
+        i = data.find(START_V2_BYTE, a, b)
+        if i >= 0:
+            return i
+        if isinstance(data, mmap.mmap):
+            lo = a - a % mmap.PAGESIZE
+            data.madvise(mmap.MADV_DONTNEED, lo, b - lo)
+        a = b
+    return -1
+
+
+def _records(p: Path, data: bytes | mmap.mmap, res: TlogReadResult, codec: Codec
+             ) -> Iterator[TlogRecord]:
     n = len(data)
     if n == 0:
         raise TlogError(f"{p}: empty file (no records)")
@@ -217,8 +341,14 @@ def read_tlog(path: str | Path, result: TlogReadResult | None = None) -> Iterato
             if res.records == 0 and pos == 0:
                 raise TlogError(f"{p}: not a MAVLink 2 telemetry log (first record does "
                                 "not start with 0xFD after its 8-byte stamp)")
+            # the next place a record could start is 8 bytes before the next start byte:
+            # every position before it is skipped, as one byte at a time would
+            nxt = _find_start(data, start + 1)
+            # (and no further than where fewer bytes than a record remain: the tail)
+            to = min(n if nxt < 0 else nxt - 8, n - (8 + HEADER_LEN + CHECKSUM_LEN) + 1)
             skip()
-            pos += 1
+            res.skipped_bytes += to - pos - 1
+            pos = to
             continue
         plen = data[start + 1]
         total = HEADER_LEN + plen + CHECKSUM_LEN + (
@@ -240,8 +370,9 @@ def read_tlog(path: str | Path, result: TlogReadResult | None = None) -> Iterato
         res.records += 1
         yield TlogRecord(stamp, bytes(packet), msg)
         pos = start + total
-    if res.records == 0 and not res.truncated:
-        raise TlogError(f"{p}: no whole MAVLink 2 record")
+    if res.records == 0:
+        raise TlogError(f"{p}: no whole MAVLink 2 record" + (
+            f" ({n} bytes, all inside the first record)" if res.truncated else ""))
     if res.bad_records:
         res.notes.append(f"{res.bad_records} damaged stretch(es) skipped ({res.skipped_bytes} "
                          "bytes that are no whole record), at byte "

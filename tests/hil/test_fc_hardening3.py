@@ -1,21 +1,36 @@
 """Issue 26, the flight-computer side: a signed packet replayed across links, a datagram
 that redirects a listening link, PARAM_SET of the wrong type, a clock changed mid-stream,
-channels stamped apart within one tick (each test fails on the code before its fix)."""
+channels stamped apart within one tick, a log that cannot be written, FIFOs, sparse and
+record-less logs, an existing log (each test fails on the code before its fix)."""
 
 from __future__ import annotations
 
+import errno
+import json
+import os
+import resource
+import signal
 import socket
+import struct
+import subprocess
+import sys
+from pathlib import Path
 from typing import Any
 
 import pytest
 from hilkit import FcThread, arm, of_type, param_set, sensor, text_of
 
+from chute.cli import main
 from flightsw.parameters import PARAMETERS_BY_ID
 from flightsw.trigger import Mode
 from hil.endpoint import Endpoint
 from hil.flight_computer import PARAM_ERROR_TYPE_MISMATCH, FlightComputer
 from hil.links import open_link
 from hil.mavlink import MAV, UPDATED_XACC, AllowList, Codec, Framer, LinkStats, SigningState
+from hil.sil import SIM_ACCEPTS, free_udp_port, write_params_toml
+from hil.simulator import SimOptions, simulate
+from sim.closedloop.flight import run
+from sim.closedloop.scenario import load_scenario
 
 KEY = bytes(range(32))
 PERIOD_US = 10_000  # 100 Hz
@@ -263,3 +278,151 @@ def test_channels_stamped_apart_within_one_tick_are_one_sample() -> None:
     assert of_type(out, "HIL_ACTUATOR_CONTROLS") and core.counters.steps == 20
     assert core.counters.duplicate_frames == 1
 
+
+
+def _limited_fsw_process(port: int, tlog: Path, values_file: Path, limit_bytes: int
+                         ) -> subprocess.Popen[str]:
+    """``chute fsw`` in a child that may write at most ``limit_bytes`` to any file (the OS
+    refuses the rest, as a full disk does: EFBIG here, ENOSPC there)."""
+    def limit() -> None:
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit_bytes, limit_bytes))
+
+    env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[2]))
+    return subprocess.Popen(
+        [sys.executable, "-m", "chute", "fsw", "--link", f"udpin:127.0.0.1:{port}", "--gcs",
+         "udpout:127.0.0.1:9", "--params", str(values_file), "--tlog", str(tlog), "--json"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+        preexec_fn=limit)
+
+
+def test_a_log_that_cannot_be_written_never_stops_the_flight_computer(tmp_path: Path) -> None:
+    scenario = load_scenario("nominal")
+    ref = run(scenario)
+    params = tmp_path / "fsw.toml"
+    write_params_toml(scenario.fsw_values, params)
+    port = free_udp_port()
+    tlog = tmp_path / "full.tlog"
+    child = _limited_fsw_process(port, tlog, params, 16 * 1024)
+    link = open_link(f"udpout:127.0.0.1:{port}")
+    try:
+        ep = Endpoint(link, Codec(200, 1), AllowList(SIM_ACCEPTS, frozenset({1})))
+        # before the fix the child died of the first refused write (OSError out of
+        # run_flight_computer) and this lockstep flight lost its flight computer
+        result = simulate(scenario, ep, SimOptions(reply_timeout_s=0.2, max_resends=50))
+    finally:
+        link.close()
+        child.send_signal(signal.SIGINT)
+        out, err = child.communicate(timeout=60)
+    assert child.returncode == 0, err
+    report = json.loads(out)
+    assert result.outcome.deploy_tick == ref.deploy_tick == report["deploy_tick"]
+    failures = report["tlog_failures"]
+    assert failures["write_failures"] > 0 and failures["records_lost"] > 0
+    assert failures["error"] == os.strerror(errno.EFBIG)
+    assert report["counters"]["log_write_failures"] == 1  # one event for the run of failures
+    (event,) = [e for e in report["fc_events"] if e["name"] == "LOG_WRITE_FAILED"]
+    assert "flying on" in event["message"]
+    assert "write(s) failed" in err and "the flight went on" in err
+    assert 0 < tlog.stat().st_size <= 16 * 1024
+
+
+
+def _cli(argv: list[str], timeout_s: float = 120.0) -> subprocess.CompletedProcess[str]:
+    """The console command in a child, with a timeout: a hang fails instead of stalling."""
+    env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[2]))
+    return subprocess.run([sys.executable, "-m", "chute", *argv], capture_output=True,
+                          text=True, timeout=timeout_s, env=env)
+
+
+@pytest.mark.parametrize("argv", [["tlog", "summary", "{log}"],
+                                  ["tlog", "export", "{log}", "--out", "{out}"],
+                                  ["replay", "{log}"]])
+def test_a_fifo_is_refused_as_a_log_instead_of_hanging(tmp_path: Path, argv: list[str]) -> None:
+    fifo = tmp_path / "log.tlog"
+    os.mkfifo(fifo)
+    out = tmp_path / "x.csv"
+    r = _cli([a.format(log=fifo, out=out) for a in argv], timeout_s=60)
+    assert r.returncode == 2 and "not a regular file" in r.stderr
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("option", ["--history", "--plot"])
+def test_an_output_that_is_a_fifo_is_refused_before_the_run(tmp_path: Path,
+                                                            option: str) -> None:
+    fifo = tmp_path / ("out.csv" if option == "--history" else "out.png")
+    os.mkfifo(fifo)
+    r = _cli(["run", option, str(fifo)], timeout_s=60)
+    assert r.returncode == 2 and f"{option} {fifo}: is not a regular file" in r.stderr
+
+
+def _record(stamp: int) -> bytes:
+    return struct.pack(">Q", stamp) + Codec(200, 1).pack(
+        MAV.MAVLink_heartbeat_message(0, 0, 0, 0, 0, 3))
+
+
+def _peak_rss_mb(argv: list[str]) -> tuple[int, float, str]:
+    """Run the console command in a child; its exit code, its own peak resident set (MB),
+    its stderr."""
+    env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[2]))
+    child = subprocess.Popen([sys.executable, "-m", "chute", *argv], stdout=subprocess.DEVNULL,
+                             stderr=subprocess.PIPE, env=env)
+    assert child.stderr is not None
+    err = child.stderr.read().decode()
+    # os.wait4 gives this child's own peak (RUSAGE_CHILDREN is the largest child so far)
+    _, status, usage = os.wait4(child.pid, 0)
+    child.returncode = os.waitstatus_to_exitcode(status)
+    return child.returncode, usage.ru_maxrss / 1024, err
+
+
+def test_a_sparse_gigabyte_is_refused_at_its_first_record(tmp_path: Path) -> None:
+    zeros = tmp_path / "zeros.tlog"
+    with zeros.open("wb") as f:
+        f.truncate(1 << 30)  # sparse: no disk used
+    code, rss_mb, err = _peak_rss_mb(["tlog", "summary", str(zeros)])
+    assert code == 2 and "not a MAVLink 2 telemetry log" in err
+    # before the fix the whole gigabyte was read first (1,051 MB resident)
+    assert rss_mb < 300
+
+
+def test_a_damaged_gigabyte_between_records_is_skipped_in_bounded_memory(tmp_path: Path
+                                                                         ) -> None:
+    log = tmp_path / "gap.tlog"
+    first, last = _record(1), _record(2)
+    with log.open("wb") as f:
+        f.write(first)
+        f.truncate(len(first) + (1 << 30))
+        f.seek(0, 2)
+        f.write(last)
+    code, rss_mb, err = _peak_rss_mb(["tlog", "summary", str(log)])
+    assert code == 0, err
+    assert rss_mb < 300  # the damaged stretch's pages are released as it is searched
+
+
+@pytest.mark.parametrize("content", [b"", struct.pack(">Q", 7), _record(1)[:-1]],
+                         ids=["empty", "stamp-only", "cut-first-record"])
+@pytest.mark.parametrize("argv", [["tlog", "summary"], ["tlog", "export"], ["replay"]])
+def test_a_log_without_one_whole_record_is_refused_by_every_reader(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str], content: bytes,
+        argv: list[str]) -> None:
+    log = tmp_path / "short.tlog"
+    log.write_bytes(content)
+    out = tmp_path / "rows.csv"
+    extra = ["--out", str(out)] if argv[-1] == "export" else []
+    assert main([*argv, str(log), *extra]) == 2
+    err = capsys.readouterr().err
+    assert ("empty file" if content == b"" else "no whole MAVLink 2 record") in err
+    assert not out.exists()
+
+
+def test_an_existing_log_is_refused_unless_asked_to_overwrite(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    log = tmp_path / "flight.tlog"
+    log.write_bytes(b"a previous flight")
+    for argv in (["fsw", "--link", "udpin:127.0.0.1:0", "--max-run-s", "0.2"], ["sil"],
+                 ["simulate", "--link", "udpout:127.0.0.1:9"]):
+        assert main([*argv, "--tlog", str(log)]) == 2, argv
+        assert "exists (a previous flight's log?)" in capsys.readouterr().err
+        assert log.read_bytes() == b"a previous flight"
+    assert main(["fsw", "--link", "udpin:127.0.0.1:0", "--max-run-s", "0.2", "--tlog", str(log),
+                 "--overwrite-tlog"]) == 0
+    assert log.read_bytes() != b"a previous flight" and log.stat().st_size > 0
