@@ -807,6 +807,8 @@ def _print_campaign_summary(s: dict[str, Any]) -> None:
         print(f"  kernel {s['runs_per_second']:.1f} runs/s over {s['runs_computed']} runs "
               f"(compile {s['compile_seconds']:.1f} s, kernel {s.get('compile_cache', '?')}; "
               "excluded)")
+    for note in s.get("compile_cache_notes", []):
+        print(f"  note: {note}")
     for w in s.get("warnings", []):
         print(f"  warning: {w}")
     if s["failures"]:

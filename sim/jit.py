@@ -17,11 +17,22 @@ here any edit to any file of those packages is a new key, so stale code can
 never load (a conservative key: an edit to a module outside the compiled tree
 also recompiles, once). ``CHUTE_CACHE_DIR`` moves the cache; ``CHUTE_NO_CACHE=1``
 turns it off.
+
+Every file is verified before it is used (:class:`_VerifiedCacheFile`): the
+index carries the sha256 of its own contents and of each compiled-code file it
+names, so a flipped bit, a truncated or a garbage file is discarded (and
+recompiled, and noted: :func:`cache_notes`) instead of loaded or crashed on.
+A cache that cannot be written (a full disk, a read-only directory) is a note
+too (:func:`cache_problem`): the code runs compiled in memory. The digests
+catch damage, not malice: the files are pickles, and loading a pickle runs
+code, so only the user who runs chute may be able to write the directory.
 """
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
+import itertools
 import os
 import sys
 import types
@@ -96,18 +107,29 @@ def compile_function(fn: types.FunctionType, _inline: bool = False,
                 compiled._cache = _keyed_cache(clone, f"{fn.__module__}.{fn.__qualname__}"
                                                + (".parallel" if parallel else ""))
             except OSError as exc:  # an unusable cache directory: compile in memory
-                if not _cache_problems:
-                    _cache_problems.append(f"compile cache {cache_dir()} unusable: {exc}")
+                _note_problem(f"compile cache {cache_dir()} unusable: {exc}")
     _cache[key] = compiled
     return compiled
 
 
 _cache_problems: list[str] = []
+_cache_notes: list[str] = []
 
 
 def cache_problem() -> str:
-    """Why this process could not use the on-disk cache ("" if it could)."""
+    """Why this process could not use the on-disk cache ("" if it could): the directory
+    cannot be made or written, or a compiled function could not be saved in it."""
     return _cache_problems[0] if _cache_problems else ""
+
+
+def cache_notes() -> list[str]:
+    """The cache files this process found damaged and discarded (each recompiled)."""
+    return list(_cache_notes)
+
+
+def _note_problem(text: str) -> None:
+    if not _cache_problems:
+        _cache_problems.append(text)
 
 
 def caching_enabled() -> bool:
@@ -181,9 +203,106 @@ def prune_cache() -> None:
         shutil.rmtree(old, ignore_errors=True)
 
 
+def _verified_cache_file_class() -> type:
+    """numba's index-and-data cache file, with every file verified before use (built on
+    first use: numba is imported only by compiled runs)."""
+    import pickle
+
+    from numba.core.caching import IndexDataCacheFile
+
+    class VerifiedCacheFile(IndexDataCacheFile):
+        """The index holds ``(stamp, {key: (data file, sha256)})`` after the sha256 of
+        that payload; a data file is read only if its digest matches. Anything that
+        does not verify, or does not unpickle, is discarded (and recompiled)."""
+
+        def _discard(self, path: str, why: str) -> None:
+            _cache_notes.append(f"compile cache: discarded {os.path.basename(path)} ({why}); "
+                                "compiled again")
+            with contextlib.suppress(OSError):
+                os.unlink(path)
+
+        def _load_index(self) -> dict[Any, Any]:
+            try:
+                with open(self._index_path, "rb") as f:
+                    raw = f.read()
+            except FileNotFoundError:
+                return {}
+            except OSError as exc:
+                self._discard(self._index_path, exc.strerror or str(exc))
+                return {}
+            try:
+                version, body = _split_index(raw)
+                if version != self._version:
+                    return {}  # another numba's cache: not ours to read
+                digest, payload = body[:32], body[32:]
+                if hashlib.sha256(payload).digest() != digest:
+                    raise ValueError("its digest does not match its contents")
+                stamp, overloads = pickle.loads(payload)
+            except Exception as exc:  # any damage: discard, compile again
+                self._discard(self._index_path, f"damaged index: {exc}")
+                return {}
+            return overloads if stamp == self._source_stamp else {}
+
+        def _save_index(self, overloads: dict[Any, Any]) -> None:
+            payload = self._dump((self._source_stamp, overloads))
+            with self._open_for_write(self._index_path) as f:
+                pickle.dump(self._version, f, protocol=-1)
+                f.write(hashlib.sha256(payload).digest())
+                f.write(payload)
+
+        def save(self, key: Any, data: Any) -> None:
+            overloads = self._load_index()
+            entry = overloads.get(key)
+            if entry is None:
+                used = {name for name, _ in overloads.values()}
+                name = next(n for i in itertools.count(1)
+                            if (n := self._data_name(i)) not in used)
+            else:
+                name = entry[0]
+            blob = self._dump(data)
+            # the data first: an index never names a file that is not (yet) whole
+            with self._open_for_write(self._data_path(name)) as f:
+                f.write(blob)
+            overloads[key] = (name, hashlib.sha256(blob).hexdigest())
+            self._save_index(overloads)
+
+        def load(self, key: Any) -> Any:
+            entry = self._load_index().get(key)
+            if entry is None:
+                return None
+            name, digest = entry
+            path = self._data_path(name)
+            try:
+                with open(path, "rb") as f:
+                    blob = f.read()
+            except OSError:
+                return None  # removed since the index was written: compile again
+            if hashlib.sha256(blob).hexdigest() != digest:
+                self._discard(path, "its digest does not match the index")
+                return None
+            try:
+                return pickle.loads(blob)
+            except Exception as exc:  # verified yet unreadable: compile
+                self._discard(path, f"cannot be read: {exc}")
+                return None
+
+    return VerifiedCacheFile
+
+
+def _split_index(raw: bytes) -> tuple[Any, bytes]:
+    """(numba version, the rest) of an index file's bytes."""
+    import io
+    import pickle
+
+    f = io.BytesIO(raw)
+    version = pickle.load(f)
+    return version, raw[f.tell():]
+
+
 def _keyed_cache(py_func: types.FunctionType, tag: str) -> Any:
-    """A numba FunctionCache whose files live in :func:`cache_dir` and whose index
-    stamp is the full :func:`cache_key` (a different key never loads)."""
+    """A numba FunctionCache whose files live in :func:`cache_dir`, whose index stamp is
+    the full :func:`cache_key` (a different key never loads) and whose files are
+    verified before use; a load or a save that fails never fails the caller."""
     from numba.core.caching import CompileResultCacheImpl, FunctionCache, _CacheLocator
 
     class KeyedLocator(_CacheLocator):
@@ -206,8 +325,32 @@ def _keyed_cache(py_func: types.FunctionType, tag: str) -> Any:
     class KeyedImpl(CompileResultCacheImpl):
         _locator_classes = [KeyedLocator]  # noqa: RUF012 - numba's class attribute
 
+    verified = _verified_cache_file_class()
+
     class KeyedCache(FunctionCache):
         _impl_class = KeyedImpl
+
+        def __init__(self, func: types.FunctionType) -> None:
+            super().__init__(func)
+            self._cache_file = verified(cache_path=self._cache_path,
+                                        filename_base=self._impl.filename_base,
+                                        source_stamp=self._impl.locator.get_source_stamp())
+
+        def load_overload(self, sig: Any, target_context: Any) -> Any:
+            try:
+                return super().load_overload(sig, target_context)
+            except Exception as exc:  # a cache never fails a run
+                _cache_notes.append(f"compile cache: could not load {self._name}: {exc}; "
+                                    "compiled again")
+                return None
+
+        def save_overload(self, sig: Any, data: Any) -> None:
+            try:
+                super().save_overload(sig, data)
+            except Exception as exc:  # a full disk: run compiled in memory
+                text = exc.strerror if isinstance(exc, OSError) and exc.strerror else exc
+                _note_problem(f"compile cache {cache_dir()}: could not save compiled code "
+                              f"({text}); running it from memory")
 
     if not _pruned:
         # the directory must be writable before anything compiles: numba would

@@ -32,6 +32,7 @@ from sim.closedloop.loop import END_REASONS, HISTORY_COLUMNS
 from sim.closedloop.scenario import Scenario
 from sim.config import ConfigError
 from sim.fsw_config import fsw_hash
+from sim.jit import cache_notes, cache_problem
 
 
 def result_columns(runs: np.ndarray, inputs: dict[str, list[Any]], outcomes: np.ndarray,
@@ -255,7 +256,7 @@ def kernel_cache_state(parallel: bool = True) -> str:
     ``"unavailable"`` (the cache directory cannot be used; see
     :func:`sim.jit.cache_problem`)."""
     from sim.campaign.kernel import compiled_block
-    from sim.jit import cache_problem, cache_stats, caching_enabled
+    from sim.jit import cache_stats, caching_enabled
 
     if not caching_enabled():
         return "off"
@@ -381,7 +382,10 @@ def run_campaign(spec: CampaignSpec, out: Path, workers: int | None = None,
         "fsw": spec.baseline.fsw_name, "fsw_hash": fsw_hash(spec.baseline.fsw_values),
         "runs_computed": computed,
         "runs_per_second": computed / kernel_s if kernel_s > 0 else None,
-        "compile_seconds": compile_s, "compile_cache": cache_state, "kernel_seconds": kernel_s,
+        "compile_seconds": compile_s, "compile_cache": cache_state,
+        "compile_cache_notes": [*([cache_problem()] if cache_problem() else []),
+                                *cache_notes()],
+        "kernel_seconds": kernel_s,
         "results": str(store.results_path), "manifest": str(store.manifest_path),
         "summary_path": str(store.summary_path),
         "histories": str(store.histories_path) if store.histories_path.exists() else None,

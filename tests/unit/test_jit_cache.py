@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import os
+import resource
 import shutil
 import subprocess
 import sys
@@ -25,7 +26,8 @@ import json, sys
 from sim.physics.atmosphere import load_atmosphere
 from sim.physics.dynamics import TrajectoryState, rk4_step
 from sim.physics.entry import EntryCase
-from sim.jit import cache_dir, cache_key, cache_problem, cache_stats, compile_function
+from sim.jit import (cache_dir, cache_key, cache_notes, cache_problem, cache_stats,
+                     compile_function)
 from sim.physics.vehicle import constant_cd_vehicle
 case = EntryCase(load_atmosphere("J"), constant_cd_vehicle(31.4), 7000.0, -0.6, 9.0e4)
 params, tables = case.plant()
@@ -33,7 +35,8 @@ step = compile_function(rk4_step)
 state = step(TrajectoryState(6000.0, -0.6, 60e3, 0.0), 0.01, params, tables)
 hits, misses = cache_stats(step)
 print(json.dumps({"velocity": state.velocity_mps, "hits": hits, "misses": misses,
-                  "key": cache_key(), "dir": str(cache_dir()), "problem": cache_problem()}))
+                  "key": cache_key(), "dir": str(cache_dir()), "problem": cache_problem(),
+                  "notes": cache_notes()}))
 """
 
 
@@ -46,12 +49,17 @@ def project_copy(tmp_path: Path) -> Path:
     return src
 
 
-def probe(src: Path, cache: Path) -> dict:
+def probe(src: Path, cache: Path, file_size_limit: int | None = None) -> dict:
     env = dict(os.environ, PYTHONPATH=str(src), CHUTE_CACHE_DIR=str(cache),
                CHUTE_CONFIGS=str(src / "configs"))
     env.pop("CHUTE_NO_CACHE", None)
+
+    def limit() -> None:  # the OS refuses writes past this size, as a full disk does
+        if file_size_limit is not None:
+            resource.setrlimit(resource.RLIMIT_FSIZE, (file_size_limit, file_size_limit))
+
     out = subprocess.run([sys.executable, "-c", PROBE], env=env, capture_output=True,
-                         text=True, check=True, cwd=src)
+                         text=True, check=True, cwd=src, preexec_fn=limit)
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
@@ -116,3 +124,58 @@ def test_cache_off_by_environment(monkeypatch: pytest.MonkeyPatch) -> None:
     assert not caching_enabled()
     monkeypatch.setenv("CHUTE_NO_CACHE", "0")
     assert caching_enabled()
+
+
+def _flip_bit(data: bytes) -> bytes:
+    out = bytearray(data)
+    out[len(out) // 2] ^= 0x10
+    return bytes(out)
+
+
+DAMAGE = {
+    "flipped-bit": _flip_bit,
+    "truncated": lambda data: data[: len(data) // 2],
+    "garbage": lambda data: b"not a pickle at all" * 10,
+}
+
+
+@pytest.fixture(scope="module")
+def warm_cache(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path, dict]:
+    """One project copy and one compiled cache of it (each damage test damages a copy)."""
+    base = tmp_path_factory.mktemp("warm")
+    src = base / "src"
+    for pkg in ("sim", "flightsw", "configs"):
+        shutil.copytree(ROOT / pkg, src / pkg, ignore=shutil.ignore_patterns("__pycache__"))
+    cache = base / "cache"
+    return src, cache, probe(src, cache)
+
+
+@pytest.mark.parametrize(("which", "damage"), [("nbc", "flipped-bit"), ("nbc", "truncated"),
+                                               ("nbi", "flipped-bit"), ("nbi", "garbage")])
+def test_a_damaged_cache_file_is_discarded_and_compiled_again(
+        warm_cache: tuple[Path, Path, dict], tmp_path: Path, which: str, damage: str) -> None:
+    src, pristine, cold = warm_cache
+    cache = tmp_path / "cache"
+    shutil.copytree(pristine, cache)
+    key_dir = cache / Path(cold["dir"]).name
+    (victim,) = key_dir.glob(f"dynamics.rk4_step-*.{which}")
+    victim.write_bytes(DAMAGE[damage](victim.read_bytes()))
+    # before the fix a flipped bit loaded as "cached" (and changed a campaign's answer)
+    # and a truncated or garbage file raised UnpicklingError in every later process
+    hurt = probe(src, cache)
+    assert (hurt["hits"], hurt["misses"]) == (0, 1), damage
+    assert hurt["velocity"] == cold["velocity"]
+    assert any("discarded" in n and victim.name in n for n in hurt["notes"]), hurt["notes"]
+    healed = probe(src, cache)  # the recompiled code was stored again
+    assert (healed["hits"], healed["misses"]) == (1, 0) and healed["notes"] == []
+    assert healed["velocity"] == cold["velocity"]
+
+
+def test_a_cache_that_cannot_be_written_runs_compiled_in_memory(
+        warm_cache: tuple[Path, Path, dict], tmp_path: Path) -> None:
+    src, _, cold = warm_cache
+    # the directory can be made (an empty probe file fits) but no compiled code can be
+    # saved in it: before the fix numba's save raised out of the first compiled call
+    full = probe(src, tmp_path / "full", file_size_limit=1024)
+    assert full["velocity"] == cold["velocity"] and full["hits"] == 0
+    assert "could not save compiled code" in full["problem"], full["problem"]
