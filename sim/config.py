@@ -10,11 +10,15 @@ required key, wrong type, non-finite or out-of-range value) before raising one
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import difflib
+import hashlib
 import itertools
 import math
 import os
 import tomllib
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -110,13 +114,75 @@ def _fmt(x: float) -> str:
     return f"{x:.6g}"
 
 
-def load_toml(path: str | Path) -> dict[str, Any]:
+#: The input files read while a :func:`recording_inputs` block is active (resolved path ->
+#: sha256 of the bytes read), so a campaign's hash covers every file it was built from.
+_INPUTS: contextvars.ContextVar[dict[str, str] | None] = contextvars.ContextVar(
+    "chute_inputs", default=None)
+
+
+@contextlib.contextmanager
+def recording_inputs() -> Iterator[dict[str, str]]:
+    """Record every config or data file read inside the block: ``{path: sha256}`` of the
+    bytes each loader actually parsed (the files a campaign's results depend on)."""
+    outer = _INPUTS.get()
+    files: dict[str, str] = {}
+    token = _INPUTS.set(files)
+    try:
+        yield files
+    finally:
+        _INPUTS.reset(token)
+        if outer is not None:
+            outer.update(files)
+
+
+def note_input(path: Path, data: bytes) -> None:
+    """Record a file a loader read (its bytes as parsed) in the active recording."""
+    files = _INPUTS.get()
+    if files is not None:
+        files[str(path.resolve())] = hashlib.sha256(data).hexdigest()
+
+
+def looks_like_path(text: str) -> bool:
+    """A config value that names a file rather than a registry entry (``.toml`` or a
+    directory separator in it)."""
+    return text.endswith(".toml") or os.sep in text
+
+
+def relative_to_file(value: Any, naming_file: Path) -> Any:
+    """A path written in ``naming_file`` resolved against that file's directory (a name,
+    an absolute path or a non-text value is returned as it is).
+
+    Raises
+    ------
+    ConfigError
+        The file does not exist there; when it does exist relative to the working
+        directory (how paths in files were read before), the message says how to write it.
+    """
+    if not isinstance(value, str) or not looks_like_path(value) or Path(value).is_absolute():
+        return value
+    resolved = naming_file.parent / value
+    if not resolved.exists() and Path(value).exists():
+        try:
+            hint = os.path.relpath(Path(value).resolve(), naming_file.parent.resolve())
+        except ValueError:
+            hint = str(Path(value).resolve())
+        raise ConfigError(
+            f"{naming_file}: '{value}' is not found beside it ({resolved}); a path in a "
+            f"file is relative to that file, so write '{hint}' (the file at '{value}' is "
+            "relative to the working directory)")
+    return str(resolved)
+
+
+def load_toml(path: str | Path, record: bool = True) -> dict[str, Any]:
     """Read a TOML file, turning syntax errors into :class:`ConfigError`.
 
     Parameters
     ----------
     path : str or Path
         File to read.
+    record : bool
+        Record it as an input of the active :func:`recording_inputs` block (False for
+        a file only looked at, such as a registry listing).
 
     Returns
     -------
@@ -127,10 +193,20 @@ def load_toml(path: str | Path) -> dict[str, Any]:
     if not p.is_file():
         raise ConfigError(f"config file not found: {p}")
     try:
-        with p.open("rb") as fh:
-            return tomllib.load(fh)
+        data = p.read_bytes()
+    except OSError as exc:
+        raise ConfigError(f"cannot read: {exc.strerror or exc}", str(p)) from None
+    try:
+        doc = tomllib.loads(data.decode("utf-8"))
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"not valid TOML: not UTF-8 text ({exc})", str(p)) from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"not valid TOML: {exc}", str(p)) from exc
+    except ValueError as exc:  # an integer of more than 4,300 digits (Python's int limit)
+        raise ConfigError(f"not valid TOML: {exc}", str(p)) from None
+    if record:
+        note_input(p, data)
+    return doc
 
 
 def parse_table(

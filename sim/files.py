@@ -11,6 +11,27 @@ from pathlib import Path
 from typing import Any
 
 
+def source_digest() -> str:
+    """sha256 (hex) of the code that computes a flight: every ``*.py`` file of the ``sim``
+    and ``flightsw`` packages, with its path relative to the package's parent, in sorted
+    order. What the compile cache keys on and what a campaign's hash folds in, so an
+    edit of that code is never mixed with results of the old one."""
+    import hashlib
+
+    import flightsw
+    import sim
+
+    h = hashlib.sha256()
+    for pkg in (sim, flightsw):
+        d = Path(pkg.__file__).resolve().parent
+        for path in sorted(d.rglob("*.py")):
+            h.update(str(path.relative_to(d.parent)).encode())
+            h.update(b"\0")
+            h.update(path.read_bytes())
+            h.update(b"\0")
+    return h.hexdigest()
+
+
 class OutputWriteError(OSError):
     """An output file could not be written (the message names the file and why)."""
 

@@ -137,13 +137,6 @@ def caching_enabled() -> bool:
     return os.environ.get("CHUTE_NO_CACHE", "") in ("", "0")
 
 
-def _package_dirs() -> list[Path]:
-    import flightsw
-    import sim
-
-    return [Path(m.__file__).resolve().parent for m in (sim, flightsw)]
-
-
 @cache
 def cache_key() -> str:
     """The on-disk cache key: sources, numba, llvmlite, Python and the CPU (hex sha256).
@@ -156,13 +149,11 @@ def cache_key() -> str:
     import llvmlite.binding as llvm
     import numba
 
+    from sim.files import source_digest
+
     h = hashlib.sha256()
-    for d in _package_dirs():
-        for path in sorted(d.rglob("*.py")):
-            h.update(str(path.relative_to(d.parent)).encode())
-            h.update(b"\0")
-            h.update(path.read_bytes())
-            h.update(b"\0")
+    h.update(source_digest().encode())
+    h.update(b"\0")
     features = llvm.get_host_cpu_features().flatten()
     # every NUMBA_* setting (optimisation level, CPU name, debug info, ...) can change the code
     numba_env = ";".join(f"{k}={v}" for k, v in sorted(os.environ.items())

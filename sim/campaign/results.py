@@ -81,6 +81,24 @@ def sha256_file(path: Path) -> str:
     return h.hexdigest()
 
 
+def _changes(old: dict[str, Any], inputs: list[dict[str, str]] | None, code: str) -> str:
+    """What differs between a manifest's inputs and code and these ("" if unknown)."""
+    parts = []
+    if inputs is not None and isinstance(old.get("input_files"), list):
+        before = {f.get("path"): f.get("sha256") for f in old["input_files"]
+                  if isinstance(f, dict)}
+        now = {f["path"]: f["sha256"] for f in inputs}
+        edited = sorted(p for p in now if p in before and before[p] != now[p])
+        added = sorted(p for p in now if p not in before)
+        gone = sorted(p for p in before if p not in now)
+        parts += [f"{p} (edited since the results were started)" for p in edited]
+        parts += [f"{p} (a new input)" for p in added]
+        parts += [f"{p} (no longer an input)" for p in gone]
+    if code and old.get("code_sha256") and old["code_sha256"] != code:
+        parts.append("the code (sim/, flightsw/) changed since the results were started")
+    return "; ".join(parts)
+
+
 class ResultStore:
     """The output directory of one campaign."""
 
@@ -108,8 +126,14 @@ class ResultStore:
                                   "directory aside")
         return manifest
 
-    def open(self, config_hash: str, resume: bool) -> dict[str, Any] | None:
+    def open(self, config_hash: str, resume: bool,
+             inputs: list[dict[str, str]] | None = None, code: str = ""
+             ) -> dict[str, Any] | None:
         """Check the directory may take this campaign; returns the old manifest if resuming.
+
+        ``inputs`` (``{"path", "sha256"}`` of each input file) and ``code`` (the code's
+        sha256) only name, when the hashes differ, what changed since the directory's
+        manifest was written.
 
         Raises
         ------
@@ -126,10 +150,12 @@ class ResultStore:
                                       "campaign manifest; choose an empty or new directory")
             return None
         if old.get("config_hash") != config_hash:
+            changed = _changes(old, inputs, code)
             raise CampaignIOError(
                 f"--out {self.root}: holds results of another campaign (config hash "
-                f"{str(old.get('config_hash'))[:12]}..., this one {config_hash[:12]}...); "
-                "choose another directory")
+                f"{str(old.get('config_hash'))[:12]}..., this one {config_hash[:12]}...)"
+                + (f": {changed}" if changed else "") + "; choose another directory, or "
+                "restore what changed to complete these results")
         if old.get("schema_version") != SCHEMA_VERSION:
             raise CampaignIOError(
                 f"--out {self.root}: holds results of schema {old.get('schema_version')!r}; "

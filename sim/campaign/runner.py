@@ -288,7 +288,8 @@ def run_campaign(spec: CampaignSpec, out: Path, workers: int | None = None,
 
     store = ResultStore(out)
     chash = spec.results_hash(keep_history)
-    old = store.open(chash, resume)
+    inputs = [{"path": p, "sha256": d} for p, d in spec.inputs]
+    old = store.open(chash, resume, inputs, spec.code)
     started = old.get("start_time") if old else datetime.now(UTC).isoformat()
     manifest = {
         "schema_version": SCHEMA_VERSION, "campaign": spec.name, "campaign_path": spec.path,
@@ -300,6 +301,7 @@ def run_campaign(spec: CampaignSpec, out: Path, workers: int | None = None,
         "fsw": spec.baseline.fsw_name, "fsw_hash": fsw_hash(spec.baseline.fsw_values),
         "overrides": list(spec.baseline.overrides), "warnings": list(warnings or []),
         "sweep_columns": [a.column for a in spec.sweep],
+        "input_files": inputs, "code_sha256": spec.code,
     }
     try:
         store.write_manifest(manifest)

@@ -69,7 +69,14 @@ from sim.closedloop.scenario import (
     read_scenario_table,
     scenario_from_table,
 )
-from sim.config import ConfigError, configs_dir, load_toml
+from sim.config import (
+    ConfigError,
+    configs_dir,
+    load_toml,
+    looks_like_path,
+    recording_inputs,
+    relative_to_file,
+)
 from sim.physics.atmosphere import Atmosphere, available_atmospheres, load_atmosphere
 from sim.physics.entry import EntryCase
 from sim.physics.perturbation import MAX_SIGMA, NODES_PER_LENGTH, DensityPerturbation
@@ -146,11 +153,21 @@ class CampaignSpec:
     repeats: int
     #: the resolved campaign and baseline tables, hashed into ``config_hash``
     document: dict[str, Any]
+    #: every file the campaign was built from: (resolved path, sha256 of its bytes)
+    inputs: tuple[tuple[str, str], ...] = ()
+    #: sha256 of the code that flies it (:func:`sim.files.source_digest`)
+    code: str = ""
 
     @property
     def config_hash(self) -> str:
-        """sha256 of the resolved configuration (campaign, baseline, runs, seed)."""
-        text = json.dumps(self.document, sort_keys=True, separators=(",", ":"), default=str)
+        """sha256 of the resolved configuration (campaign, baseline, runs, seed), the
+        contents of every input file and the code. Where the files are is not part of
+        it (their contents are): the path-valued keys are left out."""
+        identity = {**self.document, "campaign": _without_paths(self.document["campaign"]),
+                    "scenario": _without_paths(self.document["scenario"]),
+                    "fsw": {**self.document["fsw"], "source": ""},
+                    "input_sha256": sorted({d for _, d in self.inputs}), "code": self.code}
+        text = json.dumps(identity, sort_keys=True, separators=(",", ":"), default=str)
         return hashlib.sha256(text.encode()).hexdigest()
 
     def results_hash(self, keep_history: int) -> str:
@@ -164,6 +181,16 @@ class CampaignSpec:
             return self.config_hash
         text = f"{self.config_hash}:keep_history={int(keep_history)}"
         return hashlib.sha256(text.encode()).hexdigest()
+
+
+#: Keys of a campaign or scenario table that name a file: their contents are hashed, their
+#: paths are not.
+_PATH_KEYS = ("scenario", "base", "vehicle", "atmosphere", "fsw")
+
+
+def _without_paths(table: dict[str, Any]) -> dict[str, Any]:
+    return {k: v for k, v in table.items()
+            if not (k in _PATH_KEYS and isinstance(v, str) and looks_like_path(v))}
 
 
 def campaign_path(name_or_path: str | Path) -> Path:
@@ -449,6 +476,14 @@ def load_campaign(name_or_path: str | Path, runs: int | None = None,
                   overrides: Overrides = NO_OVERRIDES) -> CampaignSpec:
     """Read and validate a campaign file (every problem reported at once).
 
+    Every file it is built from (the campaign, the scenario and its ``base`` chain,
+    the vehicle, each atmosphere it may fly with its profile, the planet, the
+    parameter file) is recorded with the sha256 of its bytes (:attr:`CampaignSpec.inputs`),
+    and the hash of the code that flies it (:func:`sim.files.source_digest`) too: both
+    are part of :attr:`CampaignSpec.config_hash`, so a results directory is never
+    resumed with an edited input or other code. A path in the campaign file is
+    relative to it.
+
     Parameters
     ----------
     name_or_path : str or Path
@@ -468,6 +503,25 @@ def load_campaign(name_or_path: str | Path, runs: int | None = None,
     ConfigError
         Naming every bad key, its value, unit and allowed range.
     """
+    from sim.files import source_digest
+
+    with recording_inputs() as files:
+        spec = _read_campaign(name_or_path, runs, seed, fsw, overrides)
+        # every atmosphere a run may fly, read now (and kept for the runs): a choice is
+        # probed only until one value is accepted, so not all are read above
+        names = {v for d in spec.dispersions if d.quantity == "atmosphere"
+                 for v in d.params.get("values", [d.params.get("value")])}
+        names |= {v for a in spec.sweep if a.quantity == "atmosphere" for v in a.values}
+        for name in sorted(n for n in names if isinstance(n, str)):
+            try:
+                _ATMOSPHERES[name] = load_atmosphere(name)
+            except ConfigError:
+                pass  # refused runs are recorded as invalid_input, as before
+    return replace(spec, inputs=tuple(sorted(files.items())), code=source_digest())
+
+
+def _read_campaign(name_or_path: str | Path, runs: int | None, seed: int | None,
+                   fsw: str | Path | None, overrides: Overrides) -> CampaignSpec:
     path = campaign_path(name_or_path)
     raw = load_toml(path)
     problems: list[str] = []
@@ -476,6 +530,12 @@ def load_campaign(name_or_path: str | Path, runs: int | None = None,
     scen_name = raw.get("scenario")
     if not isinstance(scen_name, str):
         problems.append("scenario: the baseline scenario's name or path is required")
+    else:
+        try:
+            scen_name = relative_to_file(scen_name, path)
+        except ConfigError as exc:
+            problems.extend(exc.problems)
+            scen_name = None
     n_runs = runs if runs is not None else raw.get("runs")
     root = seed if seed is not None else raw.get("seed")
     chunk = raw.get("chunk_size", 200)

@@ -24,7 +24,14 @@ from typing import Any
 
 from flightsw.parameters import Params
 from flightsw.trigger import CommandId
-from sim.config import ConfigError, Field, configs_dir, load_toml, parse_table
+from sim.config import (
+    ConfigError,
+    Field,
+    configs_dir,
+    load_toml,
+    parse_table,
+    relative_to_file,
+)
 from sim.fsw_config import check_fsw_values, load_fsw_values
 from sim.physics.atmosphere import load_atmosphere
 from sim.physics.entry import EntryCase, entry_state_problems
@@ -380,13 +387,23 @@ def _merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
+#: Top-level scenario keys that name a file (or a registry entry): a path written in a
+#: scenario file is relative to that file.
+FILE_KEYS = ("base", "vehicle", "atmosphere", "fsw")
+
+
 def read_scenario_table(name_or_path: str | Path, _seen: tuple[str, ...] = ()) -> dict[str, Any]:
-    """The scenario's TOML with its ``base`` chain merged in."""
+    """The scenario's TOML with its ``base`` chain merged in; paths in each file
+    (``vehicle``, ``atmosphere``, ``fsw``, ``base``) resolved against that file's
+    directory."""
     path = scenario_path(name_or_path)
     key = str(path.resolve())
     if key in _seen:
         raise ConfigError(f"scenario '{path.stem}': base chain loops back to itself")
     raw = load_toml(path)
+    for k in FILE_KEYS:
+        if k in raw:
+            raw[k] = relative_to_file(raw[k], path)
     base = raw.get("base")
     if isinstance(base, str) and base:
         raw = _merge(read_scenario_table(base, (*_seen, key)), raw)

@@ -27,6 +27,7 @@ Each two-layer model ``X`` also provides ``X-exp``: its stratosphere's
 from __future__ import annotations
 
 import csv
+import io
 import math
 import os
 from dataclasses import dataclass, field
@@ -36,7 +37,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from sim.config import ConfigError, Field, configs_dir, load_toml, parse_table
+from sim.config import ConfigError, Field, configs_dir, load_toml, note_input, parse_table
 from sim.physics.planet import Planet, load_planet
 from sim.units import UNIT_FAMILIES, UNIVERSAL_GAS_CONSTANT_J_KMOLK
 
@@ -309,7 +310,7 @@ def available_atmospheres() -> list[str]:
     for name, path in atmosphere_files().items():
         names.append(name)
         try:
-            kind = load_toml(path).get("kind")
+            kind = load_toml(path, record=False).get("kind")
         except ConfigError:
             continue
         if kind == "two_layer":
@@ -678,8 +679,14 @@ def read_profile_csv(path: Path) -> dict[str, np.ndarray]:
     """
     if not path.is_file():
         raise ConfigError(f"profile CSV not found: {path}")
-    with path.open(newline="") as fh:
-        rows = [r for r in csv.reader(fh) if r and not r[0].lstrip().startswith("#")]
+    try:
+        data = path.read_bytes()
+        text = data.decode("utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"{path}: cannot read: {exc}") from None
+    note_input(path, data)
+    rows = [r for r in csv.reader(io.StringIO(text, newline=""))
+            if r and not r[0].lstrip().startswith("#")]
     if len(rows) < 3:
         raise ConfigError(f"{path}: need a header and at least two rows")
     header = [h.strip() for h in rows[0]]
