@@ -6,37 +6,28 @@ as ``docs/parameters.md`` is kept equal to the parameter table.
 
 from __future__ import annotations
 
-import math
-
 from sim.config import Field
 from sim.units import UNIT_FAMILIES
 
 
-def _num(x: float) -> str:
-    if math.isinf(x):
-        return "inf" if x > 0 else "-inf"
-    return f"{x:.6g}"
-
-
 def _row(f: Field, prefix: str = "") -> str:
+    # the ranges are the loader's own text (Field.range_text), in SI
     fam = f.family
     if fam in UNIT_FAMILIES and fam != "dimensionless":
         key = f"`{prefix}{f.name}_<unit>`"
         units = ", ".join(UNIT_FAMILIES[fam])
         si = next(k for k, v in UNIT_FAMILIES[fam].items() if v == 1.0)
-        rng = ("(" if f.open_minimum else "[") + f"{_num(f.minimum)}, {_num(f.maximum)}" + (
-            ")" if f.open_maximum else "]") + f" {si}"
+        rng = f.range_text(1.0, si)
     else:
         key = f"`{prefix}{f.name}`"
         units = {"dimensionless": "-", "text": "text", "bool": "true/false",
                  "table": "[[x, y], ...]"}.get(fam, fam)
         if fam == "dimensionless":
-            rng = ("(" if f.open_minimum else "[") + f"{_num(f.minimum)}, {_num(f.maximum)}" + (
-                ")" if f.open_maximum else "]")
+            rng = f.range_text()
         elif fam == "text" and f.choices:
             rng = " / ".join(f"`{c!s}`" if c else "`\"\"`" for c in f.choices)
         elif fam == "table":
-            rng = f"y in [{_num(f.minimum)}, {_num(f.maximum)}]"
+            rng = f"y in {f.range_text()}"
         else:
             rng = "-"
     if f.required:
@@ -104,7 +95,12 @@ def configs_markdown() -> str:
         "`chute simulate` and `chute campaign` with `--set SECTION.KEY=VALUE`",
         f"(top level: {', '.join(f'`{k}`' for k in SETTABLE_TOP)}), and any",
         "flight-software parameter with `--set fsw.NAME=VALUE`; settings are checked",
-        "like the file and recorded in the result and the manifest.",
+        "like the file and recorded in the result and the manifest. One quantity set",
+        "twice (two units of one key, or a named option such as `--entry-altitude-m`,",
+        "`--fsw` or `--seed` beside a `--set` of its key) is refused, naming both. A path",
+        "in a file (`base`, `vehicle`, `atmosphere`, `fsw`) is relative to that file; a",
+        "path on the command line, to the working directory. Whole numbers (`seed`,",
+        "`run`, `rk4_substeps`, `frame_drop_every`) are kept exact.",
         "",
     ]
     for table, fields in scenario_schema().items():

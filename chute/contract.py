@@ -264,23 +264,45 @@ def add_override_args(p: argparse.ArgumentParser) -> None:
                    help="treat the preflight check's warnings as errors (exit 2)")
 
 
+#: Named options that set a scenario quantity outside ``--set`` (applied after the file
+#: is read): option, its argparse dest, the (section, quantity) it sets.
+NAMED_SETTINGS = (("--atmosphere", "atmosphere", ("", "atmosphere")),
+                  ("--entry-angle-deg", "entry_angle_deg", ("entry", "flight_path_angle")),
+                  ("--entry-velocity-mps", "entry_velocity_mps", ("entry", "velocity")),
+                  ("--seed", "seed", ("", "seed")),
+                  ("--fsw", "fsw", ("", "fsw")))
+
+
 def overrides_from_args(args: argparse.Namespace, problems: list[str]) -> Any:
     """The :class:`sim.closedloop.scenario.Overrides` that :func:`add_override_args`'
-    options give (problems appended; no overrides on failure)."""
-    from sim.closedloop.scenario import NO_OVERRIDES, parse_settings
+    options give (problems appended; no overrides on failure).
+
+    A quantity set twice (two units of one key, a named option and ``--set`` of the same
+    key) is refused, naming both as typed: it is never resolved by order."""
+    from sim.closedloop.scenario import NO_OVERRIDES, parse_settings, setting_quantity
 
     settings = list(args.settings)
+    given = [f"--set {x}" for x in settings]
     # the named options are settings too, so they are recorded and checked alike
     if args.vehicle is not None:
         settings.insert(0, f"vehicle={json.dumps(args.vehicle)}")
+        given.insert(0, f"--vehicle {args.vehicle}")
     for unit in ("m", "ft"):
         value = getattr(args, f"entry_altitude_{unit}")
         if value is not None:
             settings.insert(0, f"entry.altitude_{unit}={value!r}")
+            given.insert(0, f"--entry-altitude-{unit} {value:g}")
+    # the options applied after the file is read conflict with a --set of their quantity
+    set_keys = {setting_quantity(x.partition("=")[0].strip()): x for x in args.settings}
+    for option, dest, quantity in NAMED_SETTINGS:
+        value = getattr(args, dest, None)
+        if value is not None and quantity in set_keys:
+            problems.append(f"{option} {value} and --set {set_keys[quantity]} both set "
+                            f"{'.'.join(q for q in quantity if q)}; give one")
     if not settings:
         return NO_OVERRIDES
     try:
-        return parse_settings(settings)
+        return parse_settings(settings, given_as=given)
     except ConfigError as exc:
         problems.extend(exc.problems)
         return NO_OVERRIDES

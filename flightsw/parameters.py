@@ -218,33 +218,47 @@ def default_values() -> dict[str, float | int | str]:
     return {p.name: p.default for p in PARAMETERS}
 
 
+def shown(value: object) -> str:
+    """``repr(value)`` for a message, an integer of more than 30 digits abbreviated (one
+    beyond a float's range can be written in a file; printing it whole helps no one)."""
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) >= 10**30:
+        try:
+            digits = len(str(abs(value)))
+        except ValueError:  # past Python's 4,300-digit conversion limit
+            digits = math.floor(math.log10(abs(value))) + 1
+        return f"{'a negative' if value < 0 else 'an'} integer of {digits} digits"
+    return repr(value)
+
+
 def _check_value(p: Parameter, value: object, problems: list[str]) -> object:
     if p.kind == "choice":
         if not isinstance(value, str) or value not in p.choices:
-            problems.append(f"'{p.name}' = {value!r} is not {p.range_text()}")
+            problems.append(f"'{p.name}' = {shown(value)} is not {p.range_text()}")
             return None
         return value
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         problems.append(f"'{p.name}' must be a number ({p.unit}), got {value!r}")
         return None
-    if p.kind == "int" and not float(value).is_integer():
-        problems.append(f"'{p.name}' = {value!r} must be a whole number; allowed {p.range_text()}")
-        return None
-    x = float(value)
-    if not math.isfinite(x):
-        problems.append(f"'{p.name}' = {value!r} is not finite; allowed {p.range_text()}")
-        return None
-    low = x < p.minimum or (p.open_minimum and x == p.minimum)
-    high = x > p.maximum or (p.open_maximum and x == p.maximum)
+    if isinstance(value, float):
+        if p.kind == "int" and not value.is_integer():
+            problems.append(f"'{p.name}' = {value!r} must be a whole number; allowed "
+                            f"{p.range_text()}")
+            return None
+        if not math.isfinite(value):
+            problems.append(f"'{p.name}' = {value!r} is not finite; allowed {p.range_text()}")
+            return None
+    # compared as given: an integer is exact here, even one beyond a float's range
+    low = value < p.minimum or (p.open_minimum and value == p.minimum)
+    high = value > p.maximum or (p.open_maximum and value == p.maximum)
     if low or high:
         unit = "(dimensionless)" if p.unit == "1" else p.unit
         hint = ""
-        if p.unit == "1" and p.maximum <= 2.0 and 1.0 < x <= 100.0:
-            hint = f" (a percentage? give {x / 100:g} for {x:g}%)"
-        problems.append(f"'{p.name}' = {value!r} {unit} is out of range; allowed "
+        if p.unit == "1" and p.maximum <= 2.0 and 1.0 < value <= 100.0:
+            hint = f" (a percentage? give {value / 100:g} for {value:g}%)"
+        problems.append(f"'{p.name}' = {shown(value)} {unit} is out of range; allowed "
                         f"{p.range_text()}{hint} ({p.description})")
         return None
-    return int(x) if p.kind == "int" else x
+    return int(value) if p.kind == "int" else float(value)
 
 
 def _ticks(seconds: float, rate_hz: float) -> int:

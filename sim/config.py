@@ -23,6 +23,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from flightsw.parameters import shown
 from sim.units import UNIT_FAMILIES
 
 
@@ -76,6 +77,9 @@ class Field:
         One line shown in messages and docs.
     choices : tuple of str
         Allowed values of a ``"text"`` field (empty: any string).
+    integer : bool
+        A whole number (a dimensionless count or seed), kept exact as an int: a float
+        round trip would fly seed 2^53 + 1 as 2^53 and refuse 2^63 - 1 as above 2^63 - 1.
     """
 
     name: str
@@ -88,6 +92,7 @@ class Field:
     open_minimum: bool = False
     open_maximum: bool = False
     choices: tuple[str, ...] = ()
+    integer: bool = False
 
     def keys(self) -> list[str]:
         """All spellings of this field that carry a valid unit."""
@@ -103,12 +108,16 @@ class Field:
         lo = "(" if self.open_minimum else "["
         hi = ")" if self.open_maximum else "]"
         unit = f" {suffix}" if suffix else ""
+        if self.integer:
+            return f"{lo}{_fmt(self.minimum)}, {_fmt(self.maximum)}{hi} (whole numbers)"
         return (
             f"{lo}{_fmt(self.minimum / factor)}, {_fmt(self.maximum / factor)}{hi}{unit}"
         )
 
 
 def _fmt(x: float) -> str:
+    if isinstance(x, int):
+        return str(x)
     if math.isinf(x):
         return "inf" if x > 0 else "-inf"
     return f"{x:.6g}"
@@ -202,8 +211,9 @@ def load_toml(path: str | Path, record: bool = True) -> dict[str, Any]:
         raise ConfigError(f"not valid TOML: not UTF-8 text ({exc})", str(p)) from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"not valid TOML: {exc}", str(p)) from exc
-    except ValueError as exc:  # an integer of more than 4,300 digits (Python's int limit)
-        raise ConfigError(f"not valid TOML: {exc}", str(p)) from None
+    except ValueError:  # tomllib: an integer past Python's 4,300-digit limit
+        raise ConfigError("not valid TOML here: it holds an integer of more than 4,300 "
+                          "digits, which no key takes", str(p)) from None
     if record:
         note_input(p, data)
     return doc
@@ -316,22 +326,32 @@ def _convert(
             f"{context}: '{key}' must be a number, got {value!r}"
         )
         return None
-    x = float(value)
-    if not math.isfinite(x):
+    if isinstance(value, float) and not math.isfinite(value):
         problems.append(f"{context}: '{key}' = {value!r} is not finite")
         return None
-    si = x * factor
+    if field.integer:
+        if isinstance(value, float) and not (value.is_integer() and abs(value) <= 2**53):
+            problems.append(f"{context}: '{key}' = {value!r} must be a whole number, written "
+                            "as one (a float above 2^53 is not exact); allowed "
+                            + field.range_text())
+            return None
+        si: int | float = int(value)
+    else:
+        try:
+            si = float(value) * factor
+        except OverflowError:  # an integer beyond a float's range
+            si = math.inf if value > 0 else -math.inf
     lo_bad = si < field.minimum or (field.open_minimum and si == field.minimum)
     hi_bad = si > field.maximum or (field.open_maximum and si == field.maximum)
-    if lo_bad or hi_bad:
+    if lo_bad or hi_bad or (isinstance(si, float) and not math.isfinite(si)):
         unit_txt = suffix if suffix else "(dimensionless)"
         problems.append(
-            f"{context}: '{key}' = {value!r} {unit_txt} is out of range; allowed "
+            f"{context}: '{key}' = {shown(value)} {unit_txt} is out of range; allowed "
             + field.range_text(factor, suffix)
             + (f" ({field.description})" if field.description else "")
         )
         return None
-    return si
+    return si if field.integer else float(si)
 
 
 def _convert_table(
@@ -359,7 +379,9 @@ def _convert_table(
     if any(b <= a for a, b in itertools.pairwise(xs)):
         problems.append(f"{context}: '{key}' x values must be strictly increasing")
         return None
-    if any(not (field.minimum <= y <= field.maximum) for y in ys):
+    if any(not (field.minimum <= y <= field.maximum)
+           or (field.open_minimum and y == field.minimum)
+           or (field.open_maximum and y == field.maximum) for y in ys):
         problems.append(
             f"{context}: '{key}' y values must lie in {field.range_text()}"
         )

@@ -4,6 +4,7 @@ fsync of the directory), so an interrupted or failed run leaves no half file."""
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 from collections.abc import Callable
@@ -11,11 +12,13 @@ from pathlib import Path
 from typing import Any
 
 
+@functools.cache
 def source_digest() -> str:
     """sha256 (hex) of the code that computes a flight: every ``*.py`` file of the ``sim``
     and ``flightsw`` packages, with its path relative to the package's parent, in sorted
-    order. What the compile cache keys on and what a campaign's hash folds in, so an
-    edit of that code is never mixed with results of the old one."""
+    order, read once per process (the code this process runs). What the compile cache
+    keys on and what a campaign's hash folds in, so an edit of that code is never mixed
+    with results of the old one."""
     import hashlib
 
     import flightsw

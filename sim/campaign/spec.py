@@ -60,7 +60,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from flightsw.parameters import PARAMETERS, ParameterError, build_params
+from flightsw.parameters import PARAMETERS, ParameterError, build_params, shown
 from sim.closedloop.scenario import (
     NO_OVERRIDES,
     Overrides,
@@ -225,7 +225,13 @@ def _stream(name: str) -> int:
 
 
 def _number(x: Any) -> bool:
-    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+    """A finite number a float holds (an integer beyond a float's range is not one)."""
+    if isinstance(x, bool) or not isinstance(x, (int, float)):
+        return False
+    try:
+        return math.isfinite(x)
+    except OverflowError:
+        return False
 
 
 #: The correlated density perturbation's key and distribution (module docstring).
@@ -284,7 +290,8 @@ def _parse_perturbation(value: Any, problems: list[str]) -> Dispersion | None:
     if length is None:
         problems.append(f"{ctx}: needs correlation_length_<{units}>")
     elif not (_number(length[0]) and length[0] > 0):
-        problems.append(f"{ctx}: correlation_length = {length[0]!r} must be a finite number > 0")
+        problems.append(f"{ctx}: correlation_length = {shown(length[0])} must be a finite "
+                        "number > 0")
     else:
         length_m = float(length[0]) * length[1]
         if rows and (rows[-1][0] - rows[0][0]) / length_m * NODES_PER_LENGTH > 1e6:
@@ -293,7 +300,8 @@ def _parse_perturbation(value: Any, problems: list[str]) -> Dispersion | None:
     ref_m = None
     if ref is not None:
         if not _number(ref[0]):
-            problems.append(f"{ctx}: reference_altitude = {ref[0]!r} is not a finite number")
+            problems.append(f"{ctx}: reference_altitude = {shown(ref[0])} is not a finite "
+                            "number")
         else:
             ref_m = float(ref[0]) * ref[1]
     if len(problems) > n0:
@@ -386,7 +394,7 @@ def _parse_dispersion(key: str, value: Any, problems: list[str]) -> Dispersion |
         else:
             for k in sorted(need):
                 if not _number(value[k]):
-                    problems.append(f"{ctx}: {k} = {value[k]!r} is not a finite number")
+                    problems.append(f"{ctx}: {k} = {shown(value[k])} is not a finite number")
                 else:
                     params[k] = value[k] * factor
             if len(problems) == n0:
@@ -549,7 +557,12 @@ def _read_campaign(name_or_path: str | Path, runs: int | None, seed: int | None,
             problems.append(f"{key}: missing; give a whole number in [{lo}, {hi}]"
                             + (" (or a [sweep], whose grid sets it)" if key == "runs" else ""))
         elif not (isinstance(v, int) and not isinstance(v, bool) and lo <= v <= hi):
-            problems.append(f"{key} = {v!r} must be a whole number in [{lo}, {hi}]")
+            problems.append(f"{key} = {shown(v)} must be a whole number in [{lo}, {hi}]")
+    if "seed" in overrides.scenario:
+        # each run's seed is drawn from the campaign's root seed; the baseline's is unused
+        problems.append(f"--set seed={shown(overrides.scenario['seed'])}: a campaign's runs take "
+                        "their seeds from its root seed, not the baseline scenario's; give "
+                        "--seed for the root seed")
     run_over = raw.get("run", {})
     if not isinstance(run_over, dict):
         problems.append("[run] must be a table")
@@ -579,7 +592,7 @@ def _read_campaign(name_or_path: str | Path, runs: int | None, seed: int | None,
     elif sweep_raw:
         repeats = sweep_raw.pop("repeats", 1)
         if not (isinstance(repeats, int) and repeats >= 1):
-            problems.append(f"[sweep] repeats = {repeats!r} must be a whole number >= 1")
+            problems.append(f"[sweep] repeats = {shown(repeats)} must be a whole number >= 1")
             repeats = 1
         if not 1 <= len(sweep_raw) <= 2:
             problems.append(f"[sweep] grids over one or two quantities, not {len(sweep_raw)}")

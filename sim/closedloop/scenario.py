@@ -53,8 +53,8 @@ _TOP = [
     Field("atmosphere", "text", required=False, default="J"),
     Field("vehicle", "text", required=False, default="paper_capsule"),
     Field("fsw", "text", required=False, default="default"),
-    Field("seed", "dimensionless", 0, 2**63 - 1, required=False, default=1),
-    Field("run", "dimensionless", 0, 2**31 - 1, required=False, default=0),
+    Field("seed", "dimensionless", 0, 2**63 - 1, required=False, default=1, integer=True),
+    Field("run", "dimensionless", 0, 2**31 - 1, required=False, default=0, integer=True),
 ]
 _ENTRY = [
     Field("velocity", "velocity", 0.0, 2.0e4, required=False, default=25_000 * 0.3048,
@@ -73,13 +73,14 @@ _PLANT = [
           description="override the vehicle's L/D"),
 ]
 _RUN = [
-    Field("rk4_substeps", "dimensionless", 1, 100, required=False, default=1,
+    Field("rk4_substeps", "dimensionless", 1, 100, required=False, default=1, integer=True,
           description="RK4 steps per sample tick"),
     Field("max_time", "time", 0.0, 1.0e5, required=False, default=600.0, open_minimum=True),
     Field("stop_after_deploy", "time", 0.0, 1.0e5, required=False, default=20.0,
           description="keep flying this long after the deploy command"),
     Field("stop_altitude", "length", 0.0, 1.0e6, required=False, default=0.0),
-    Field("frame_drop_every", "dimensionless", 0, 1.0e6, required=False, default=0,
+    Field("frame_drop_every", "dimensionless", 0, 1_000_000, required=False, default=0,
+          integer=True,
           description="drop one input frame in every N (0: none)"),
     Field("sample_jitter_fraction", "dimensionless", 0.0, 0.5, required=False, default=0.0,
           description="sample instant jitter, uniform +- this fraction of a period"),
@@ -271,8 +272,16 @@ class Overrides:
     text: tuple[str, ...]
 
 
-def parse_settings(settings: list[str] | tuple[str, ...], option: str = "--set"
-                   ) -> Overrides:
+def setting_quantity(key: str) -> tuple[str, str]:
+    """(section, quantity) a setting's key sets: its unit suffix dropped, so
+    ``entry.altitude_km`` and ``entry.altitude_m`` are one quantity (``("entry",
+    "altitude")``); ``fsw`` for a parameter, ``""`` for a top-level key."""
+    section, _, name = key.rpartition(".")
+    return section, name if section == "fsw" else _stem(name)
+
+
+def parse_settings(settings: list[str] | tuple[str, ...], option: str = "--set",
+                   given_as: list[str] | tuple[str, ...] | None = None) -> Overrides:
     """Settings ``KEY=VALUE`` as :class:`Overrides` (every malformed one named at once).
 
     ``KEY`` is a top-level scenario key (:data:`SETTABLE_TOP`), ``SECTION.KEY`` for a
@@ -282,19 +291,34 @@ def parse_settings(settings: list[str] | tuple[str, ...], option: str = "--set"
     (``atmosphere=H``). Values are checked, with units and ranges, when the scenario is
     built, like the file's own.
 
+    Two settings of one quantity (``entry.altitude_km`` and ``entry.altitude_m``, or one
+    key twice) are a conflict, named with both as given (``given_as``: how each setting
+    was typed, e.g. ``--entry-altitude-m 120000``; default ``--set ITEM``), never resolved
+    by order.
+
     Raises
     ------
     ConfigError
-        Naming every setting without ``=``, with an unknown section or key path.
+        Naming every setting without ``=``, with an unknown section or key path, and
+        every conflict.
     """
     import tomllib
 
     problems: list[str] = []
     scen: dict[str, Any] = {}
     fsw: dict[str, Any] = {}
-    for item in settings:
+    typed = list(given_as) if given_as is not None else [f"{option} {x}" for x in settings]
+    seen: dict[tuple[str, str], str] = {}
+    for item, as_typed in zip(settings, typed, strict=True):
         key, sep, text = item.partition("=")
         key = key.strip()
+        if sep and key:
+            quantity = setting_quantity(key)
+            if quantity in seen:
+                problems.append(f"{seen[quantity]} and {as_typed} both set "
+                                f"{'.'.join(q for q in quantity if q)}; give one")
+                continue
+            seen[quantity] = as_typed
         if not sep or not key:
             problems.append(f"{option} {item!r}: expected KEY=VALUE (e.g. "
                             "fsw.deploy_ratio=0.10, qualification.max_mach=2.0)")
@@ -303,6 +327,10 @@ def parse_settings(settings: list[str] | tuple[str, ...], option: str = "--set"
             value = tomllib.loads(f"v = {text.strip()}")["v"]
         except tomllib.TOMLDecodeError:
             value = text.strip()
+        except ValueError:  # tomllib: an integer past Python's 4,300-digit limit
+            problems.append(f"{option} {key}=...: the value is an integer of more than "
+                            "4,300 digits; no key takes one")
+            continue
         if isinstance(value, str) and not value:
             problems.append(f"{option} {item!r}: empty value")
             continue
@@ -464,14 +492,6 @@ def _list(raw: dict[str, Any], key: str, context: str, problems: list[str]
     return value
 
 
-def _whole(x: Any, name: str, context: str, problems: list[str]) -> int:
-    if x is None:
-        return 0
-    if float(x) != int(x):
-        problems.append(f"{context}: '{name}' = {x!r} must be a whole number")
-    return int(x)
-
-
 def scenario_from_table(raw: dict[str, Any], name: str, context: str,
                         overrides: Overrides = NO_OVERRIDES) -> Scenario:
     """Build a :class:`Scenario` from a merged TOML table (see :func:`load_scenario`);
@@ -491,6 +511,7 @@ def scenario_from_table(raw: dict[str, Any], name: str, context: str,
     aoa = parse_table(tables["aoa"], _AOA, f"{context} [aoa]", problems)
     chute = parse_table(tables["parachute"], _PARACHUTE, f"{context} [parachute]", problems)
     qual = parse_table(tables["qualification"], _QUAL, f"{context} [qualification]", problems)
+    _check_box(qual, entry, f"{context} [qualification]", problems)
 
     fsw_params = None
     fsw_values: dict[str, Any] = {}
@@ -584,10 +605,11 @@ def scenario_from_table(raw: dict[str, Any], name: str, context: str,
                              entry["altitude"], entry["gravity_model"])
         except ConfigError as exc:
             problems.extend(f"{context} [entry]: {p}" for p in exc.problems)
-    seed = _whole(top.get("seed"), "seed", context, problems)
-    run_index = _whole(top.get("run"), "run", context, problems)
-    substeps = _whole(run.get("rk4_substeps"), "rk4_substeps", f"{context} [run]", problems)
-    drop = _whole(run.get("frame_drop_every"), "frame_drop_every", f"{context} [run]", problems)
+    # whole-number fields (Field.integer) arrive checked and exact, or None when refused
+    seed = int(top.get("seed") or 0)
+    run_index = int(top.get("run") or 0)
+    substeps = int(run.get("rk4_substeps") or 0)
+    drop = int(run.get("frame_drop_every") or 0)
     if drop == 1:
         problems.append(f"{context} [run]: 'frame_drop_every' = 1 would drop every frame")
     force_table: tuple[float, ...] = ()
@@ -625,6 +647,20 @@ def scenario_from_table(raw: dict[str, Any], name: str, context: str,
         frame_drop_every=drop, sample_jitter_fraction=run["sample_jitter_fraction"],
         overrides=overrides.text,
     )
+
+
+def _check_box(qual: dict[str, Any], entry: dict[str, Any], context: str,
+               problems: list[str]) -> None:
+    """A box no deploy can be inside is bad input, not a run that fails: the canopy's
+    inflation floor at or above its ceiling, or the altitude floor at or above the entry."""
+    lo, hi = qual.get("min_dynamic_pressure"), qual.get("max_dynamic_pressure")
+    if lo is not None and hi is not None and lo >= hi:
+        problems.append(f"{context}: min_dynamic_pressure ({lo:.6g} Pa) is at or above "
+                        f"max_dynamic_pressure ({hi:.6g} Pa): no deploy can be inside the box")
+    floor, h0 = qual.get("min_altitude"), entry.get("altitude")
+    if floor is not None and h0 is not None and floor >= h0:
+        problems.append(f"{context}: min_altitude ({floor:.6g} m) is at or above the entry "
+                        f"altitude ({h0:.6g} m): no deploy can be inside the box")
 
 
 def scenario_schema() -> dict[str, list[Field]]:
