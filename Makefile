@@ -27,7 +27,7 @@ demo: $(STAMP)
 	$(BIN)/chute replay $(OUT)/hil/sil_nominal.tlog
 	$(BIN)/chute tlog export $(OUT)/hil/sil_nominal.tlog --out $(OUT)/hil/sil_nominal_messages.csv
 	mkdir -p $(OUT)/design
-	$(BIN)/chute fsw design --mission pathfinder-class --runs 100 --out $(OUT)/design/pathfinder_class.toml --plot $(OUT)/figures/design_pathfinder_sensitivity.png
+	$(BIN)/chute fsw design --mission pathfinder-class --runs 100 --preliminary --out $(OUT)/design/pathfinder_class.toml --plot $(OUT)/figures/design_pathfinder_sensitivity.png
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

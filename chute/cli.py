@@ -28,6 +28,7 @@ from chute.contract import (
     finite,
     float_list,
     history_target,
+    output_file,
     overrides_from_args,
     plot_target,
     preflight_warnings,
@@ -509,17 +510,12 @@ def _cmd_fsw_design(args: argparse.Namespace) -> int:
 
 def _fsw_design_mission(args: argparse.Namespace) -> int:
     """``fsw design --mission``: derive the set from the corridor, qualify it, write it."""
-    import tempfile
-
     from sim.campaign.design import (
-        DESIGNED,
+        MIN_QUALIFYING_RUNS,
         DesignInfeasibleError,
         design,
-        parameters_toml,
-        verify,
     )
     from sim.campaign.spec import load_campaign
-    from sim.files import OutputWriteError, write_atomic
 
     problems = []
     out = Path(args.out) if args.out else None
@@ -527,19 +523,28 @@ def _fsw_design_mission(args: argparse.Namespace) -> int:
         problems.append("--mission needs --out PARAMS.toml")
     elif out.suffix != ".toml":
         problems.append(f"--out {out}: the file name must end in .toml")
-    elif out.is_dir():
-        problems.append(f"--out {out}: is a directory")
-    elif not out.parent.is_dir():
-        problems.append(f"--out {out}: directory {out.parent} does not exist")
+    else:
+        output_file(out, "--out", problems)  # before the design runs, not after
     if args.max_deploy_velocity_mps is not None:
         problems.append("--max-deploy-velocity-mps and --mission are two designs; give one")
     if args.runs is not None and args.runs < 1:
         problems.append(f"--runs {args.runs}: must be >= 1")
     plot = plot_target(args.plot, problems)
-    if problems:
+    spec = None
+    try:
+        spec = load_campaign(args.mission, runs=args.runs, seed=args.seed)
+    except ConfigError as exc:
+        problems.extend(exc.problems)
+    if spec is not None and spec.runs < MIN_QUALIFYING_RUNS and not args.preliminary:
+        problems.append(
+            f"--runs {spec.runs}: the design's 3-sigma tails (p0.135, p99.865) need at least "
+            f"{MIN_QUALIFYING_RUNS} runs (1/0.00135: one run expected beyond each tail; fewer "
+            f"and the tail is the corridor's most extreme run); give --runs "
+            f"{MIN_QUALIFYING_RUNS} or more, or --preliminary for a draft that is not "
+            "qualified")
+    if problems or spec is None:
         raise ConfigError(problems)
     assert out is not None
-    spec = load_campaign(args.mission, runs=args.runs, seed=args.seed)
     progress = not args.json
     if progress:
         print(f"design: flying {spec.runs} corridor runs' truth ...", file=sys.stderr)
@@ -547,6 +552,33 @@ def _fsw_design_mission(args: argparse.Namespace) -> int:
         d = design(spec)
     except DesignInfeasibleError as exc:
         return _design_refused(args, exc.problems, exc.binding, exc.report)
+    except KeyboardInterrupt:
+        print("chute: interrupted; nothing written", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    try:
+        return _verify_design(args, spec, d, out, plot, progress)
+    except KeyboardInterrupt:
+        print("chute: interrupted; nothing written", file=sys.stderr)
+        return EXIT_INTERRUPTED
+
+
+def _verify_design(args: argparse.Namespace, spec: Any, d: Any, out: Path,
+                   plot: Path | None, progress: bool) -> int:
+    """Fly the designed and the starting sets through the corridor; write the designed set
+    if it qualifies (or, with ``--preliminary``, as a draft)."""
+    import tempfile
+
+    from sim.campaign.design import (
+        DESIGNED,
+        MIN_QUALIFYING_RUNS,
+        parameters_toml,
+        verification_problems,
+        verify,
+    )
+    from sim.campaign.spec import load_campaign
+    from sim.files import OutputWriteError, write_atomic
+
+    preliminary = spec.runs < MIN_QUALIFYING_RUNS
     with tempfile.TemporaryDirectory(prefix="chute-design-") as tmp:
         draft = Path(tmp) / "designed.toml"
         draft.write_text(parameters_toml(d.parameters, d, spec.name))
@@ -558,7 +590,6 @@ def _fsw_design_mission(args: argparse.Namespace) -> int:
         base = verify(spec)
     table = check.pop("table")
     base.pop("table")
-    bad = {k: m for k, m in check["margins"].items() if not m["margin"] >= 0.0}
     report = {"mission": spec.name, "runs": spec.runs, "seed": spec.seed,
               "parameters": {k: d.parameters[k] for k in d.parameters
                              if k != "description"},
@@ -569,27 +600,33 @@ def _fsw_design_mission(args: argparse.Namespace) -> int:
     from sim.campaign.sensitivity import plot_sensitivity, sensitivity_from_table
 
     report["sensitivity"] = sensitivity_from_table(table)
-    if plot is not None:
-        plot_sensitivity(report["sensitivity"], plot,
-                         f"{spec.name}: deploy sensitivity with the designed set "
-                         f"({spec.runs} runs)")
-        report["plot"] = str(plot)
-    if bad:
-        name = min(bad, key=lambda k: bad[k]["margin"])
-        m = bad[name]
-        return _design_refused(args, [
-            f"the designed set does not qualify in the closed-loop verification: "
-            f"{name}'s 3-sigma tail {m['tail']:.4g} against {m['limit']:.4g} "
-            f"({-m['margin']:.1%} beyond)"], name, report)
+    binding, problems = verification_problems(check)
+    if problems:
+        return _design_refused(args, problems, binding, report)
     try:
-        write_atomic(out, lambda p: p.write_text(parameters_toml(d.parameters, d, spec.name)))
-    except OutputWriteError as exc:
-        raise ConfigError(str(exc)) from None
+        if plot is not None:
+            plot_sensitivity(report["sensitivity"], plot,
+                             f"{spec.name}: deploy sensitivity with the designed set "
+                             f"({spec.runs} runs)")
+            report["plot"] = str(plot)
+        text = parameters_toml(d.parameters, d, spec.name, preliminary=preliminary,
+                               runs=spec.runs)
+        write_atomic(out, lambda p: p.write_text(text))
+    except OSError as exc:  # OutputWriteError included: a full disk after the design
+        text = str(exc) if isinstance(exc, OutputWriteError) else (exc.strerror or str(exc))
+        raise ConfigError(f"cannot write the design's outputs: {text}; the parameter file "
+                          "was not written") from None
     report["out"] = str(out)
+    report["qualified"] = not preliminary
+    report["preliminary"] = preliminary
     if args.json:
         print_json(report)
         return EXIT_OK
-    print(f"designed {out} for mission {spec.name} ({spec.runs} runs, seed {spec.seed})")
+    if preliminary:
+        print(f"chute: warning: {out} is a preliminary draft from {spec.runs} runs, not "
+              f"qualified (the 3-sigma tails need {MIN_QUALIFYING_RUNS})", file=sys.stderr)
+    print(f"designed {out} for mission {spec.name} ({spec.runs} runs, seed {spec.seed})"
+          + (" [preliminary, not qualified]" if preliminary else ""))
     for k in DESIGNED:
         if k in report["parameters"]:
             print(f"  {k:<34} {report['parameters'][k]!s:>12}   "
@@ -749,9 +786,21 @@ def _campaign_summary(args: argparse.Namespace) -> int:
                              overrides=parse_settings(manifest.get("overrides") or []))
         summary["plots"] = _campaign_plots(store.root, spec, Path(args.plots))
     if args.sensitivity:
-        from sim.campaign.sensitivity import plot_sensitivity, sensitivity_from_table
+        from sim.campaign.sensitivity import (
+            SensitivityError,
+            plot_sensitivity,
+            refusals,
+            sensitivity_from_table,
+        )
 
-        summary["sensitivity"] = sensitivity_from_table(table)
+        schema = manifest.get("schema_version")
+        try:
+            summary["sensitivity"] = sensitivity_from_table(table)
+        except SensitivityError as exc:
+            raise ConfigError(f"--sensitivity: {store.root} holds results of schema "
+                              f"{schema!r}: {exc}") from None
+        if refused := refusals(summary["sensitivity"]):
+            raise ConfigError([f"--sensitivity: {r}" for r in refused])
         if args.plots:
             png = Path(args.plots) / "sensitivity.png"
             plot_sensitivity(summary["sensitivity"], png,
@@ -944,7 +993,7 @@ def add_parsers(sub: Any) -> None:
     cp.add_argument("--plots", metavar="DIR", help="write the campaign's plots here")
     cp.add_argument("--sensitivity", action="store_true",
                     help="with summary: rank the dispersed inputs by their share of the "
-                    "variance of deploy velocity, altitude, Mach and q (95% bootstrap)")
+                    "variance of deploy velocity, altitude, Mach and q (95%% bootstrap)")
     cp.add_argument("--quiet", action="store_true", help="no progress on stderr")
     cp.add_argument("--json", action="store_true", help="print the summary as JSON")
     cp.set_defaults(func=_cmd_campaign)
@@ -968,6 +1017,9 @@ def add_parsers(sub: Any) -> None:
     fd.add_argument("--out", metavar="PARAMS.toml", help="where --mission writes the set")
     fd.add_argument("--plot", metavar="PNG", help="with --mission: the sensitivity plot of the "
                     "verification campaign")
+    fd.add_argument("--preliminary", action="store_true",
+                    help="with --mission: allow fewer runs than the 3-sigma tails need (741) "
+                    "and write the set as a draft, marked not qualified")
     fd.add_argument("--entry-velocity-mps", type=finite("--entry-velocity-mps"),
                     default=7620.0)
     fd.add_argument("--entry-velocity-uncertainty",

@@ -41,9 +41,15 @@ derived from the corridor by simulation, each by a stated rule:
 
 The designed set is then flown through the whole corridor by the campaign
 kernel (the verification), as is the starting set. A design qualifies when
-its deploy distribution at p0.135 / p99.865 sits inside every box limit, in
-the truth design and in the verification. Otherwise :class:`DesignInfeasibleError`
-names the binding limit and by how much.
+its deploy distribution at p0.135 / p99.865 sits inside every box limit
+(every row of the qualification's table, the canopy's inflation floor
+``min_dynamic_pressure_pa`` included), in the truth design and in the
+verification, when the verification's P(success) is at least
+:data:`MIN_SUCCESS_PROBABILITY` (0.9973, both 3-sigma tails), and when the
+corridor holds at least :data:`MIN_QUALIFYING_RUNS` runs (741: fewer, and a
+3-sigma tail is only the corridor's most extreme run; such a design is a
+draft). Otherwise :class:`DesignInfeasibleError` names the binding limit and by
+how much.
 """
 
 from __future__ import annotations
@@ -59,8 +65,8 @@ from flightsw.parameters import PARAMETERS_BY_NAME, build_params
 from flightsw.trigger import CommandId
 from sim.campaign.results import PERCENTILES, wilson_interval
 from sim.campaign.runner import compute_chunk
-from sim.campaign.spec import CampaignSpec, run_scenario
-from sim.closedloop.flight import scenario_plant
+from sim.campaign.spec import CampaignSpec, run_scenario, support_values
+from sim.closedloop.flight import QUALIFICATION_LIMITS, scenario_plant
 from sim.closedloop.scenario import Qualification, Scenario
 from sim.physics.dynamics import TrajectoryState, aero_conditions
 from sim.physics.heating import HeatingReference, heating_ratio, hyperflo_reference
@@ -77,11 +83,22 @@ DESIGNED = ("expected_entry_velocity_mps", "onset_threshold_mps2", "min_peak_mps
             "deploy_ratio", "backup_delay_s", "arm_timeout_s", "peak_window_min_s",
             "peak_window_max_s", "peak_velocity_loss_min_fraction",
             "peak_velocity_loss_max_fraction")
-#: Box limits: name, deploy column, kind ("max" ceiling or "min" floor).
-LIMITS = (("dynamic_pressure_pa", "deploy_dynamic_pressure_pa", "max"),
-          ("mach", "deploy_mach", "max"),
-          ("heating_ratio", "deploy_heating_ratio", "max"),
-          ("altitude_m", "deploy_altitude_m", "min"))
+#: Box limits, from the qualification's own table (:data:`QUALIFICATION_LIMITS`): the
+#: limit's name, its column of a deploy-state table (:func:`crossing_state`), its column of
+#: the results, its kind ("max" ceiling or "min" floor) and its Qualification field.
+LIMITS = tuple(
+    ("heating_ratio" if name == "heating" else name, column, f"deploy_{column}",
+     "max" if op == "<=" else "min", field)
+    for name, value, op, field in QUALIFICATION_LIMITS
+    for column in ("heating_ratio" if value == "heating" else value,))
+#: The share of the corridor that must succeed in the verification for a set to qualify:
+#: both 3-sigma tails of a normal (the same standard as the margins), 1 - 2 x 0.00135.
+MIN_SUCCESS_PROBABILITY = 1.0 - 2.0 * (LOW_TAIL / 100.0)
+#: The fewest runs whose 3-sigma tails are estimated rather than pinned at the corridor's
+#: most extreme run: 1 / 0.00135 = 740.7, so that the corridor holds, on average, one run
+#: beyond each tail. A design from fewer runs is a draft (``--preliminary``), never
+#: qualified.
+MIN_QUALIFYING_RUNS = math.ceil(100.0 / LOW_TAIL)
 
 
 class DesignInfeasibleError(Exception):
@@ -112,11 +129,6 @@ class RunTruth:
     decel_mps2: np.ndarray = field(repr=False)
     states: np.ndarray = field(repr=False)  # V, gamma, h per sample
     plant: tuple[Any, np.ndarray] = field(repr=False, default=None)  # type: ignore[assignment]
-
-
-def _box_limit(q: Qualification, name: str) -> float:
-    return {"dynamic_pressure_pa": q.max_dynamic_pressure_pa, "mach": q.max_mach,
-            "heating_ratio": q.max_heating_ratio, "altitude_m": q.min_altitude_m}[name]
 
 
 def _arm_time(sc: Scenario) -> float:
@@ -181,10 +193,12 @@ def detection_time(run: RunTruth, onset_mps2: float, onset_time_s: float) -> flo
 
 def margins(values: dict[str, np.ndarray], box: Qualification) -> dict[str, dict[str, float]]:
     """Normalised margins to each box limit at the 3-sigma tail (the value, the limit and
-    (limit - value) / limit for ceilings, (value - floor) / floor for the floor)."""
+    (limit - value) / limit for ceilings, (value - floor) / floor for the floors).
+
+    ``values`` holds each limit's deploy values by the limit's name (:data:`LIMITS`)."""
     out: dict[str, dict[str, float]] = {}
-    for name, _, kind in LIMITS:
-        limit = _box_limit(box, name)
+    for name, _, _, kind, field_name in LIMITS:
+        limit = getattr(box, field_name)
         x = values[name]
         x = x[np.isfinite(x)]
         if not x.size:
@@ -260,6 +274,12 @@ def design(spec: CampaignSpec) -> Design:
         raise DesignInfeasibleError(
             ["the design balances the box's ceilings against its altitude floor; the "
              "baseline's [qualification] min_altitude_m is 0"], "altitude_m", {})
+    entry_low = _lowest_entry_altitude(spec)
+    if box.min_altitude_m >= entry_low:
+        raise DesignInfeasibleError(
+            [f"the box's altitude floor ({box.min_altitude_m:.6g} m) is at or above the "
+             f"corridor's lowest entry altitude ({entry_low:.6g} m): every run starts below "
+             "the floor, so no deploy can be inside the box"], "altitude_m", {})
     heat_ref = hyperflo_reference()
     runs = [fly_truth(run_scenario(spec, i)) for i in range(spec.runs)]
     rationale: dict[str, dict[str, Any]] = {}
@@ -334,7 +354,7 @@ def design(spec: CampaignSpec) -> Design:
             true = [min(0.999, r * _true_ratio_factor(run, bias, q))
                     for run, q in zip(runs, q_dep, strict=True)]
             table, missed = _deploy_table(runs, true, box, heat_ref)
-            m = margins(table, box)
+            m = margins({name: table[column] for name, column, *_ in LIMITS}, box)
             name, worst = _binding(m)
             bounds = timer_bounds(table["time_s"])
             gap = min(hi - lo for lo, hi in bounds.values())
@@ -434,6 +454,15 @@ def design(spec: CampaignSpec) -> Design:
     return Design(values, start, rationale, info["margins"])
 
 
+def _lowest_entry_altitude(spec: CampaignSpec) -> float:
+    """The lowest entry altitude of the corridor, m (the baseline's unless dispersed)."""
+    values = [spec.baseline.case.entry_altitude_m]
+    values += [float(v) for d in spec.dispersions if d.column == "entry_altitude_m"
+               for v in support_values(d)]
+    values += [float(v) for a in spec.sweep if a.column == "entry_altitude_m" for v in a.values]
+    return min(values)
+
+
 def _velocity_loss(run: RunTruth, t_detect: float) -> float:
     """integral of the true D/m from detection to the peak, m/s (what the trigger senses)."""
     k = int(np.argmax(run.decel_mps2))
@@ -487,13 +516,14 @@ def verify(spec: CampaignSpec, parallel: bool = True) -> dict[str, Any]:
         "success", "deployed", "deploy_velocity_mps", "deploy_altitude_m", "deploy_mach",
         "deploy_dynamic_pressure_pa", "deploy_heating_ratio", "deploy_time_s")}
     reasons = np.asarray(table.column("deploy_reason").to_pylist(), object)
+    failure = np.asarray(table.column("failure_reason").to_pylist(), object)
     n = spec.runs
     ok = int(np.sum(cols["success"].astype(bool)))
     lo, hi = wilson_interval(ok, n)
     deployed = cols["deployed"].astype(bool)
     values = {name: np.where(deployed, cols[c].astype(float),
                              -math.inf if kind == "min" else math.inf)
-              for name, c, kind in LIMITS}
+              for name, _, c, kind, _ in LIMITS}
     pct = {}
     for c in ("deploy_velocity_mps", "deploy_altitude_m", "deploy_mach",
               "deploy_dynamic_pressure_pa", "deploy_heating_ratio", "deploy_time_s"):
@@ -503,14 +533,42 @@ def verify(spec: CampaignSpec, parallel: bool = True) -> dict[str, Any]:
             x, PERCENTILES), strict=True)} if x.size else {f"p{q:g}": None for q in PERCENTILES})
     return {"runs": n, "success_probability": ok / n, "success_interval_95": [lo, hi],
             "deploy_reasons": {str(k): int(np.sum(reasons == k))
-                               for k in sorted(set(reasons.tolist()))}, "percentiles": pct,
+                               for k in sorted(set(reasons.tolist()))},
+            "failures": {str(k): int(np.sum(failure == k))
+                         for k in sorted(set(failure.tolist()) - {""})}, "percentiles": pct,
             "margins": margins(values, spec.baseline.qualification), "table": table}
 
 
-def parameters_toml(values: dict[str, Any], design_: Design, mission: str) -> str:
-    """The designed set in the configs/fsw format, a comment on each derived value."""
-    lines = [f'description = "Designed by chute fsw design --mission {mission} (rules: '
-             'sim/campaign/design.py; the derived values say how)"']
+def verification_problems(check: dict[str, Any]) -> tuple[str, list[str]]:
+    """Why a verification (:func:`verify`) does not qualify its set: the binding limit and
+    the problems, or ``("", [])``. Every box limit's 3-sigma margin must be >= 0, and the
+    share of runs that succeed at least :data:`MIN_SUCCESS_PROBABILITY` (a run can fail in
+    ways the tails do not show: the margins and the verdicts are two counts of one box)."""
+    bad = {k: m for k, m in check["margins"].items() if not m["margin"] >= 0.0}
+    if bad:
+        name = min(bad, key=lambda k: bad[k]["margin"])
+        m = bad[name]
+        return name, [f"the designed set does not qualify in the closed-loop verification: "
+                      f"{name}'s 3-sigma tail {m['tail']:.4g} against {m['limit']:.4g} "
+                      f"({-m['margin']:.1%} beyond)"]
+    if not check["success_probability"] >= MIN_SUCCESS_PROBABILITY:
+        why = ", ".join(f"{k} {v}" for k, v in check.get("failures", {}).items()) or "none named"
+        return "success_probability", [
+            f"the designed set does not qualify in the closed-loop verification: P(success) "
+            f"= {check['success_probability']:.4f} is below {MIN_SUCCESS_PROBABILITY:.4f} "
+            f"(both 3-sigma tails); failed runs: {why}"]
+    return "", []
+
+
+def parameters_toml(values: dict[str, Any], design_: Design, mission: str,
+                    preliminary: bool = False, runs: int = 0) -> str:
+    """The designed set in the configs/fsw format, a comment on each derived value; a
+    ``preliminary`` set (from fewer runs than :data:`MIN_QUALIFYING_RUNS`) says so in its
+    description."""
+    status = (f"PRELIMINARY, not qualified: {runs} runs, the 3-sigma tails need "
+              f"{MIN_QUALIFYING_RUNS}; " if preliminary else "")
+    lines = [f'description = "{status}Designed by chute fsw design --mission {mission} '
+             '(rules: sim/campaign/design.py; the derived values say how)"']
     for p in PARAMETERS_BY_NAME.values():
         if p.name not in values or p.name == "description":
             continue

@@ -24,6 +24,11 @@ from typing import Any
 
 import numpy as np
 
+
+class SensitivityError(ValueError):
+    """A results table the ranking cannot be computed from (the message says why)."""
+
+
 #: The deploy quantities ranked.
 OUTPUTS = ("deploy_velocity_mps", "deploy_altitude_m", "deploy_mach",
            "deploy_dynamic_pressure_pa")
@@ -97,10 +102,19 @@ def sensitivity(inputs: dict[str, np.ndarray], outputs: dict[str, np.ndarray],
     for out_name, y_all in outputs.items():
         ok = np.isfinite(y_all)
         n = int(ok.sum())
-        if n < 10:
-            result["outputs"][out_name] = {"runs": n, "r2": None, "ranking": []}
-            continue
         xin = {k: v[ok] for k, v in inputs.items()}
+        need = runs_needed(xin)
+        if n < need:
+            # runs <= coefficients: the fit passes through every point (R^2 = 1, every
+            # share 0) and ranks nothing
+            result["outputs"][out_name] = {
+                "runs": n, "r2": None, "ranking": [], "runs_needed": need,
+                "refused": f"{n} runs with a finite {out_name} for {len(xin)} inputs "
+                           f"({need - 2} regression columns, a choice counting one per level "
+                           f"but its first): the fit needs at least {need} runs (the "
+                           "columns, the intercept and one degree of freedom for the "
+                           "residual)"}
+            continue
         y = y_all[ok].astype(float)
         point, r2 = shares(xin, y)
         boots = {k: [] for k in point}
@@ -117,10 +131,35 @@ def sensitivity(inputs: dict[str, np.ndarray], outputs: dict[str, np.ndarray],
     return result
 
 
+def runs_needed(inputs: dict[str, np.ndarray]) -> int:
+    """The fewest runs whose OLS fit over ``inputs`` has a residual: the design matrix's
+    columns (a choice contributes one per level but its first), the intercept and one
+    degree of freedom."""
+    x, _ = _design_matrix(inputs) if inputs else (np.zeros((0, 0)), [])
+    return x.shape[1] + 2
+
+
+def refusals(result: dict[str, Any]) -> list[str]:
+    """Why outputs of a :func:`sensitivity` result were not ranked (empty if all were)."""
+    return [r["refused"] for r in result["outputs"].values() if "refused" in r]
+
+
 def input_columns(table: Any) -> list[str]:
     """A results table's input columns: those between ``seed_stream_id`` and ``deployed``
-    (the schema's order, :func:`sim.campaign.runner.result_columns`)."""
+    (the schema's order, :func:`sim.campaign.runner.result_columns`).
+
+    Raises
+    ------
+    SensitivityError
+        The table lacks either column (results of another layout).
+    """
     names = list(table.column_names)
+    missing = [c for c in ("seed_stream_id", "deployed") if c not in names]
+    if missing:
+        raise SensitivityError(f"the results have no {' or '.join(missing)} column, which "
+                               "delimits their input columns in this version's schema: "
+                               "written by another version; run the campaign again to rank "
+                               "its inputs")
     return names[names.index("seed_stream_id") + 1:names.index("deployed")]
 
 

@@ -118,7 +118,7 @@ _FIELDS = [
           description="ballistic parameter m/(C_D A), constant C_D"),
     Field("mass_over_area", "mass_per_area", 0.0, 1e6, required=False, open_minimum=True,
           description="m/A, with cd_mach_table"),
-    Field("cd_mach_table", "table", 0.0, 10.0, required=False,
+    Field("cd_mach_table", "table", 0.0, 10.0, required=False, open_minimum=True,
           description="rows [Mach, C_D], Mach strictly increasing, C_D in (0, 10]"),
     Field("mass", "mass", 0.0, 1e7, required=False, open_minimum=True,
           description="entry mass, with diameter_* or reference_area_* (m/A derived)"),
@@ -273,7 +273,12 @@ def _held_below(mach: tuple[float, ...], cd: tuple[float, ...]) -> tuple[np.ndar
 def _aerodynamics(v: dict, table: object, context: str, problems: list[str]
                   ) -> tuple[tuple[float, ...] | None, str]:
     """(force-direction table, description) of the vehicle's aerodynamics, if declared."""
-    from sim.physics.aerodynamics import force_direction_table, sphere_cone_coefficients
+    from sim.physics.aerodynamics import (
+        FORCE_TABLE_ROWS,
+        FORCE_TABLE_STEP_DEG,
+        force_direction_table,
+        sphere_cone_coefficients,
+    )
 
     model = v.get("aero_model", "")
     n0 = len(problems)
@@ -322,6 +327,24 @@ def _aerodynamics(v: dict, table: object, context: str, problems: list[str]
         if len(problems) > n0:
             return None, ""
         alpha = np.radians(rows[:, 0])
+        # the drag, along the wind axis, at every row and at every angle the IMU's
+        # reading table samples (beyond the last row its coefficients hold): a drag that
+        # vanishes divides by zero, one that goes negative reads a peak that never was
+        at = np.unique(np.concatenate([alpha, np.minimum(np.radians(
+            np.arange(FORCE_TABLE_ROWS) * FORCE_TABLE_STEP_DEG), alpha[-1])]))
+        ca, cn = np.interp(at, alpha, rows[:, 1]), np.interp(at, alpha, rows[:, 2])
+        drag = ca * np.cos(at) + cn * np.sin(at)
+        # "vanishes" up to rounding: cos 45 - sin 45 is +1.1e-16 in doubles
+        gone = drag <= 1e-9 * (np.abs(ca) + np.abs(cn))
+        if np.any(gone):
+            k = int(np.argmax(gone))  # the first angle where it fails
+            top = (FORCE_TABLE_ROWS - 1) * FORCE_TABLE_STEP_DEG
+            problems.append(
+                f"{context}: aero_table's drag along the wind axis, C_A cos(alpha) + C_N "
+                f"sin(alpha), is {drag[k]:.4g} at alpha = {np.degrees(at[k]):.4g} deg; it "
+                f"must be > 0 at every angle flown (0 to {top:g} deg, the last row holding "
+                "beyond the table)")
+            return None, ""
 
         def interp(col: int) -> Callable[[float], float]:
             return lambda a: float(np.interp(a, alpha, rows[:, col]))

@@ -15,7 +15,9 @@ pytestmark = pytest.mark.slow
 
 
 def design(capfd: pytest.CaptureFixture[str], mission: str, out: Path, runs: int = 60,
-           extra: tuple[str, ...] = ()) -> tuple[int, dict]:
+           extra: tuple[str, ...] = ("--preliminary",)) -> tuple[int, dict]:
+    # fewer runs than the 3-sigma tails need (741): a draft (README's walkthrough flies
+    # the qualified one)
     rc = main(["fsw", "design", "--mission", mission, "--runs", str(runs), "--out", str(out),
                "--json", *extra])
     text = capfd.readouterr().out
@@ -29,6 +31,8 @@ def test_the_design_qualifies_the_example_corridors(capfd: pytest.CaptureFixture
     rc, rep = design(capfd, mission, out)
     assert rc == 0, rep.get("problems")
     assert out.is_file()
+    assert rep["preliminary"] is True and rep["qualified"] is False
+    assert "PRELIMINARY, not qualified: 60 runs" in out.read_text()
     v = rep["verification"]
     assert v["runs"] == 60 and v["success_probability"] == 1.0
     assert set(v["deploy_reasons"]) == {"ratio"}
