@@ -358,13 +358,15 @@ class FlightComputer:
     def clock_step(self, tick: int) -> list[tuple[str, Any]]:
         """Real time: step at the flight computer's tick with the frames received since the last.
 
-        A tick more than one after the last is a cycle slip (counted, one event).
+        A tick more than one after the last is a cycle slip (counted, one event); so is a
+        first step after tick 0 (the clock ran before the loop first stepped), so every
+        tick of the clock is either stepped or counted as slipped.
         """
         out: list[tuple[str, Any]] = []
         c = self.counters
         if tick <= self._last_clock_tick:
             return out
-        if self._last_clock_tick >= 0 and tick > self._last_clock_tick + 1:
+        if tick > self._last_clock_tick + 1:
             skipped = tick - self._last_clock_tick - 1
             c.cycle_slips += 1
             c.slipped_ticks += skipped

@@ -360,18 +360,30 @@ def _record(stamp: int) -> bytes:
         MAV.MAVLink_heartbeat_message(0, 0, 0, 0, 0, 3))
 
 
+#: Runs the console command and reports its own peak resident set: VmHWM of its memory
+#: map, which starts afresh at exec (ru_maxrss does not: it carries the forking
+#: process's peak, gigabytes for a test process that compiled the kernel).
+PEAK_RSS = """
+import sys
+from chute.cli import main
+try:
+    code = main(sys.argv[1:])
+finally:
+    hwm = [l for l in open("/proc/self/status") if l.startswith("VmHWM:")][0]
+    print("PEAK_KB", int(hwm.split()[1]), file=sys.stderr)
+sys.exit(code)
+"""
+
+
 def _peak_rss_mb(argv: list[str]) -> tuple[int, float, str]:
     """Run the console command in a child; its exit code, its own peak resident set (MB),
     its stderr."""
     env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[2]))
-    child = subprocess.Popen([sys.executable, "-m", "chute", *argv], stdout=subprocess.DEVNULL,
-                             stderr=subprocess.PIPE, env=env)
-    assert child.stderr is not None
-    err = child.stderr.read().decode()
-    # os.wait4 gives this child's own peak (RUSAGE_CHILDREN is the largest child so far)
-    _, status, usage = os.wait4(child.pid, 0)
-    child.returncode = os.waitstatus_to_exitcode(status)
-    return child.returncode, usage.ru_maxrss / 1024, err
+    r = subprocess.run([sys.executable, "-c", PEAK_RSS, *argv], capture_output=True,
+                       text=True, env=env, timeout=300)
+    peak = [line for line in r.stderr.splitlines() if line.startswith("PEAK_KB")]
+    assert peak, r.stderr
+    return r.returncode, int(peak[-1].split()[1]) / 1024, r.stderr
 
 
 def test_a_sparse_gigabyte_is_refused_at_its_first_record(tmp_path: Path) -> None:
@@ -426,3 +438,14 @@ def test_an_existing_log_is_refused_unless_asked_to_overwrite(
     assert main(["fsw", "--link", "udpin:127.0.0.1:0", "--max-run-s", "0.2", "--tlog", str(log),
                  "--overwrite-tlog"]) == 0
     assert log.read_bytes() != b"a previous flight" and log.stat().st_size > 0
+
+
+def test_every_tick_of_the_real_time_clock_is_stepped_or_counted_as_slipped() -> None:
+    core = FlightComputer({}, lockstep=False)
+    core.clock_step(3)  # the loop first stepped 3 ticks after its clock started
+    core.clock_step(4)
+    core.clock_step(9)
+    c = core.counters
+    assert (c.steps, c.cycle_slips, c.slipped_ticks) == (3, 2, 3 + 4)
+    assert c.steps + c.slipped_ticks == core.state.tick + 1
+    assert [e["name"] for e in core.fc_events] == ["CYCLE_SLIP", "CYCLE_SLIP"]

@@ -478,7 +478,14 @@ def test_real_time_watchdog_covers_a_sensor_that_never_speaks(
                          "--watchdog-s", "0.1", "--max-run-s", "0.5", "--json")
     assert code == 0 and rep["mode"] == "real_time"
     c = rep["counters"]
-    # at most 0.5 s of 100 Hz ticks from boot, each stepped or counted as slipped
-    assert c["steps"] >= 1 and c["steps"] + c["slipped_ticks"] <= 51
-    assert [e["name"] for e in rep["fc_events"]] == ["SENSOR_WATCHDOG"]
+    # every tick of the computer's clock from boot is stepped or counted as slipped, those
+    # before its first step included (how many there are depends on the host: on a loaded
+    # one the loop overruns its 0.5 s and the clock slips; this test used to bound both,
+    # and failed on a loaded machine)
+    assert c["steps"] >= 1 and c["steps"] + c["slipped_ticks"] == rep["last_tick"] + 1
+    assert rep["last_tick"] >= 10  # the 0.1 s watchdog's ticks at least
+    # the silent sensor trips the watchdog once; a loaded host may add cycle slips
+    names = [e["name"] for e in rep["fc_events"]]
+    assert [n for n in names if n != "CYCLE_SLIP"] == ["SENSOR_WATCHDOG"]
+    assert names.count("CYCLE_SLIP") == c["cycle_slips"]
     assert rep["invalid_samples"] == rep["counters"]["steps"]

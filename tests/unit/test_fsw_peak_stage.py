@@ -194,3 +194,21 @@ def test_a_rising_stream_holds_exactly_the_oldest_of_each_window() -> None:
             d.feed([50.0 + 0.5 * n])
             want = 50.0 + 0.5 * (n - ticks + 1) if n >= ticks else 0.0
             assert d.state.peak.held_peak_mps2 == want, (ticks, n)
+
+
+def test_the_deploy_threshold_is_a_fraction_of_the_saturation_floor_above_the_held_peak(
+        ) -> None:
+    # a peak clipped at full scale: the readings held are below what the sensor saw, so
+    # the ratio is taken of the floor (the mutant `filtered <= factor * held_peak` of
+    # issue 26, ignoring the floor, deployed late: at 50 instead of 75 m/s^2)
+    d = Driver(small_params(peak_persistence_s=0.2, deploy_ratio=0.5))
+    d.feed([20.0, 20.0, 20.0, 60.0, 60.0])  # entry, then a held 60
+    d.feed([150.0, 150.0], saturated=SAT3)  # clipped for the whole window: floor 150
+    d.feed([100.0, 100.0])  # the fall below 150 x 0.9 confirms the peak; held rises to 100
+    assert d.state.mode == Mode.PEAK_PASSED
+    assert (d.state.peak.held_peak_mps2, d.state.peak.sat_floor_mps2) == (100.0, 150.0)
+    d.feed([76.0, 76.0, 76.0])  # above 0.5 x 150: no vote
+    assert d.state.mode == Mode.PEAK_PASSED
+    d.feed([74.0, 74.0])  # at or below 75: two of three votes
+    assert d.state.mode == Mode.DEPLOY_COMMANDED
+    assert d.ticks_of(EventId.DEPLOY_RATIO) == [d.tick]
