@@ -223,6 +223,11 @@ class FlightComputer:
         self.readout: dict[str, list[float]] = {k: [] for k in READOUT_FIELDS}
         self.deploy_peak_mps2: float | None = None
         self.deploy_tick: int | None = None
+        #: the sensor tick of the newest sample the deploy was decided on: the deploy
+        #: tick itself in lockstep; in real time its frame's own stamp, which differs
+        #: from the flight computer's tick by the phase of the two clocks (None: decided
+        #: on a tick without a frame, a timer's)
+        self.deploy_sample_tick: int | None = None
         #: lockstep: frames waiting for the rest of their tick's channels, by tick, with
         #: the newest stamp among them
         self._pending: dict[int, tuple[dict[int, tuple[float, bool, bool]], int]] = {}
@@ -353,7 +358,7 @@ class FlightComputer:
         self._jump_reported = False
         # the reply echoes the newest stamp of the set (the simulator's own, when it
         # stamps every channel alike)
-        return self._step(tick, latest_us, frames)
+        return self._step(tick, latest_us, frames, tick)
 
     def clock_step(self, tick: int) -> list[tuple[str, Any]]:
         """Real time: step at the flight computer's tick with the frames received since the last.
@@ -373,13 +378,14 @@ class FlightComputer:
             out += self._fc_event("CYCLE_SLIP", tick, ticks=skipped)
         self._last_clock_tick = tick
         frames = {ch: (x, ok, sat) for ch, (_t, x, ok, sat) in self._latest.items()}
+        newest = max((t for t, *_ in self._latest.values()), default=None)
         self._latest.clear()
-        out += self._step(tick, self.time_usec_of(tick), frames)
+        out += self._step(tick, self.time_usec_of(tick), frames, newest)
         return out
 
     # ----------------------------------------------------------------- step
-    def _step(self, tick: int, time_usec: int,
-              frames: dict[int, tuple[float, bool, bool]]) -> list[tuple[str, Any]]:
+    def _step(self, tick: int, time_usec: int, frames: dict[int, tuple[float, bool, bool]],
+              sample_tick: int | None = None) -> list[tuple[str, Any]]:
         x = [0.0, 0.0, 0.0]
         ok = [False, False, False]
         sat = [False, False, False]
@@ -408,6 +414,7 @@ class FlightComputer:
                 self.readout[k].append(float(tick if k == "tick" else getattr(tel, k)))
         if deploy and self.deploy_tick is None:
             self.deploy_tick = int(self.state.deploy_tick)
+            self.deploy_sample_tick = sample_tick
             self.deploy_peak_mps2 = float(tel.peak_mps2)  # type: ignore[union-attr]
         flags = MAV.HIL_ACTUATOR_CONTROLS_FLAGS_LOCKSTEP if self.lockstep else 0
         reply = MAV.MAVLink_hil_actuator_controls_message(
@@ -476,7 +483,7 @@ class FlightComputer:
     def _fc_event(self, name: str, tick: int, **fields: Any) -> list[tuple[str, Any]]:
         severity, fmt = FC_EVENTS[name]
         text = fmt.format(tick=tick, **fields)
-        self.fc_events.append({"tick": tick, "name": name, "message": text})
+        self.fc_events.append({"tick": tick, "name": name, "message": text, **fields})
         return self._statustext(severity, text)
 
     def _statustext(self, severity: int, text: str) -> list[tuple[str, Any]]:
@@ -672,6 +679,7 @@ class FlightComputer:
         tel = telemetry(st, self.params)
         return {
             "deploy_tick": self.deploy_tick,
+            "deploy_sample_tick": self.deploy_sample_tick,
             "deploy_reason": int(st.deploy_reason),
             "deploy_peak_mps2": self.deploy_peak_mps2,
             "final_mode": int(st.mode),

@@ -16,6 +16,7 @@ import sys
 import tempfile
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -48,43 +49,74 @@ def _f11_link() -> list[Check]:
                record["simulator"]["dropped_by_scenario"],
                record["simulator"]["dropped_by_scenario"] == 148),
     ]
-    # Real time over a shared host is not lockstep: a scheduling stall of a few ms at 5x
-    # (2 ms a tick) delays frames past their tick, which the scenario does not model. A
-    # logic error shows in every attempt and the lockstep check above is exact, so the
-    # real-time leg is judged on the first of up to 3 attempts that meets its bounds,
-    # and every attempt is reported.
-    attempts: list[tuple[int | None, int | None]] = []
-    for _ in range(F11_REAL_TIME_ATTEMPTS):
-        tick, plant_tick = _f11_real_time(sc)
-        attempts.append((tick, plant_tick))
-        if _f11_real_time_ok(tick, plant_tick, ref.deploy_tick):
-            break
-    tick, plant_tick = attempts[-1]
-    tried = "; ".join(f"deploy tick {t}, plant {p}" for t, p in attempts)
-    lag = None if tick is None or plant_tick is None else plant_tick - tick
-    checks += [
-        _check("real time over a pty pair (5x): the flight computer's deploy tick is within "
-               f"1 period of the in-process run (first of up to {F11_REAL_TIME_ATTEMPTS} "
-               "attempts that meets both real-time bounds)", f"{ref.deploy_tick} +- 1",
-               f"{tick} ({len(attempts)} attempt(s): {tried})",
-               tick is not None and abs(tick - ref.deploy_tick) <= 1),
-        _check("real time: the plant acts on the deploy within 1 more period", "0..2 ticks",
-               lag, lag is not None and 0 <= lag <= 2),
+    report, plant_tick = _f11_real_time(sc)
+    return checks + real_time_checks(report, plant_tick, ref.deploy_tick, sc.fsw)
+
+
+@dataclass(frozen=True)
+class DecisionTiming:
+    """How a real-time flight computer's deploy decision met the host's timing.
+
+    ``sample_tick`` is the sensor tick of the newest sample it decided on and
+    ``fc_tick`` its own clock's tick then; ``lost`` counts the samples of the
+    decision window (the vote window and the filter before it) that the host's
+    timing took from the trigger (a frame superseded before use, a tick slipped),
+    and ``stall`` the ticks slipped at the deciding step itself.
+    """
+
+    sample_tick: int | None
+    fc_tick: int | None
+    lost: int
+    stall: int
+
+
+def decision_timing(report: dict[str, Any], params: Any) -> DecisionTiming:
+    """:class:`DecisionTiming` of a flight computer's report (``FlightComputer.report``)."""
+    tick = report.get("deploy_tick")
+    if tick is None:
+        return DecisionTiming(None, None, 0, 0)
+    window = params.deploy_vote_n + params.filter_length
+    lo = tick - window
+    late = {e["tick"] for e in report["fc_events"]
+            if e["name"] == "LATE_FRAME" and lo <= e["tick"] <= tick}
+    slipped = {e["tick"]: e["ticks"] for e in report["fc_events"]
+               if e["name"] == "CYCLE_SLIP" and lo <= e["tick"] <= tick}
+    return DecisionTiming(report.get("deploy_sample_tick"), tick,
+                          len(late) + sum(slipped.values()), slipped.get(tick, 0))
+
+
+def real_time_checks(report: dict[str, Any], plant_tick: int | None, ref_tick: int,
+                     params: Any) -> list[Check]:
+    """The real-time oracle of F11, bounded by what the code guarantees on a shared host.
+
+    The flight computer's own tick carries the phase between its clock and the
+    sensor's (where its clock started), which a scheduling stall at the first
+    frame shifts by ticks: the decision is judged on the sample it was made on.
+    That sample is within one period of the in-process deploy tick, plus one for
+    each sample of the decision window the host's timing took away (counted by the
+    flight computer as late frames and slipped ticks); the plant acts on it after
+    the sample was sent (causality) and within two periods of it, plus any ticks
+    the deciding step itself slipped.
+    """
+    t = decision_timing(report, params)
+    s = t.sample_tick
+    lag = None if s is None or plant_tick is None else plant_tick - s
+    return [
+        _check("real time (5x): the deploy is decided on a sample within 1 period of the "
+               "in-process deploy tick, plus one per sample of the decision window the "
+               "host's timing took (late frames, slipped ticks)",
+               f"{ref_tick} +- {1 + t.lost}",
+               f"sample {s} (flight computer tick {t.fc_tick}, {t.lost} lost)",
+               s is not None and abs(s - ref_tick) <= 1 + t.lost),
+        _check("real time: the plant acts on the deploy after its sample and within 2 periods "
+               "of it, plus the ticks the deciding step slipped", f"0..{2 + t.stall} ticks",
+               lag, lag is not None and 0 <= lag <= 2 + t.stall),
     ]
-    return checks
 
 
-F11_REAL_TIME_ATTEMPTS = 3
-
-
-def _f11_real_time_ok(tick: int | None, plant_tick: int | None, ref_tick: int) -> bool:
-    """Both real-time bounds: the deploy within 1 period, the plant acting within 2."""
-    return (tick is not None and plant_tick is not None and abs(tick - ref_tick) <= 1
-            and 0 <= plant_tick - tick <= 2)
-
-
-def _f11_real_time(sc: Scenario) -> tuple[int | None, int | None]:
-    """One real-time run over a pty pair at 5x: the computer's and the plant's deploy ticks."""
+def _f11_real_time(sc: Scenario) -> tuple[dict[str, Any], int | None]:
+    """One real-time run over a pty pair at 5x: the computer's report and the plant's deploy
+    tick."""
     with tempfile.TemporaryDirectory(prefix="chute-f11-") as tmp:
         pty = Path(tmp) / "fc.pty"
         env = dict(os.environ)
@@ -108,8 +140,9 @@ def _f11_real_time(sc: Scenario) -> tuple[int | None, int | None]:
         finally:
             fc.send_signal(signal.SIGINT)
             out, _err = fc.communicate(timeout=30)
-    report = json.loads(out) if fc.returncode == 0 and out.strip() else {}
-    return report.get("deploy_tick"), hil.outcome.deploy_tick
+    report = json.loads(out) if fc.returncode == 0 and out.strip() else {
+        "deploy_tick": None, "fc_events": []}
+    return report, hil.outcome.deploy_tick
 
 
 def _f14() -> list[Check]:

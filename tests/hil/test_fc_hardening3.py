@@ -449,3 +449,31 @@ def test_every_tick_of_the_real_time_clock_is_stepped_or_counted_as_slipped() ->
     assert (c.steps, c.cycle_slips, c.slipped_ticks) == (3, 2, 3 + 4)
     assert c.steps + c.slipped_ticks == core.state.tick + 1
     assert [e["name"] for e in core.fc_events] == ["CYCLE_SLIP", "CYCLE_SLIP"]
+
+
+def test_the_real_time_oracle_widens_only_by_what_the_host_took() -> None:
+    from flightsw.parameters import build_params
+    from hil.link_faults import real_time_checks
+
+    params = build_params({})  # a 5-sample vote window, a 5-sample filter
+
+    def report(sample: int, fc: int, events: list[dict]) -> dict:
+        return {"deploy_tick": fc, "deploy_sample_tick": sample, "fc_events": events}
+
+    def passed(rep: dict, plant: int) -> list[bool]:
+        return [c.passed for c in real_time_checks(rep, plant, 5423, params)]
+
+    # the clock's phase alone (its tick two off, its sample on time) is no failure
+    assert passed(report(5423, 5421, []), 5424) == [True, True]
+    # a decision three samples off with nothing lost fails; with two samples of its
+    # window lost (two late ticks) it is within bounds, with two outside the window not
+    assert passed(report(5426, 5426, []), 5427) == [False, True]
+    late = [{"tick": t, "name": "LATE_FRAME"} for t in (5420, 5424)]
+    assert passed(report(5426, 5426, late), 5427) == [True, True]
+    far = [{"tick": t, "name": "LATE_FRAME"} for t in (5300, 5310)]
+    assert passed(report(5426, 5426, far), 5427) == [False, True]
+    # the plant cannot act before the sample; late by a stall of the deciding step only
+    assert passed(report(5423, 5423, []), 5422)[1] is False
+    assert passed(report(5423, 5423, []), 5428)[1] is False
+    slip = [{"tick": 5423, "name": "CYCLE_SLIP", "ticks": 3}]
+    assert passed(report(5423, 5423, slip), 5428) == [True, True]

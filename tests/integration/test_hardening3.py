@@ -501,3 +501,28 @@ def test_integers_beyond_a_float_are_bad_input_in_every_file(
     err = capsys.readouterr().err
     assert "error" in err and "Traceback" not in err
     assert not (tmp_path / "o").exists()
+
+
+def test_the_campaign_hash_covers_every_input_files_contents(tmp_path: Path) -> None:
+    camp = _mission(tmp_path)
+    before = load_campaign(camp)
+    veh = camp.parent / "veh.toml"
+    veh.write_text(veh.read_text() + "# a comment only\n")
+    edited = load_campaign(camp)
+    assert edited.config_hash != before.config_hash
+    # where the files are is no part of it
+    moved = tmp_path / "moved"
+    shutil.copytree(camp.parent, moved)
+    assert load_campaign(moved / "camp.toml").config_hash == edited.config_hash
+    # every atmosphere a run may fly is an input, not only the first one probed
+    demo = load_campaign("kaplan-demo", runs=10)
+    assert {Path(p).stem for p, _ in demo.inputs} >= {"G", "H", "I", "J", "kaplan-demo"}
+
+
+def test_a_dispersed_entry_below_the_altitude_floor_is_named_before_any_run(
+        tmp_path: Path, capfd: pytest.CaptureFixture[str]) -> None:
+    camp = _corridor(tmp_path, "min_altitude_km = 100.0")
+    camp.write_text(camp.read_text() + 'entry_altitude_km = { distribution = "uniform", '
+                    "low = 90.0, high = 130.0 }\n")
+    rc, _, err = _design(capfd, camp, tmp_path / "p.toml", "--runs", "800")
+    assert rc == 1 and "at or above the corridor's lowest entry altitude (90000 m)" in err
