@@ -549,15 +549,12 @@ def _fsw_design_mission(args: argparse.Namespace) -> int:
     if progress:
         print(f"design: flying {spec.runs} corridor runs' truth ...", file=sys.stderr)
     try:
-        d = design(spec)
-    except DesignInfeasibleError as exc:
-        return _design_refused(args, exc.problems, exc.binding, exc.report)
-    except KeyboardInterrupt:
-        print("chute: interrupted; nothing written", file=sys.stderr)
-        return EXIT_INTERRUPTED
-    try:
+        try:
+            d = design(spec)
+        except DesignInfeasibleError as exc:
+            return _design_refused(args, exc.problems, exc.binding, exc.report)
         return _verify_design(args, spec, d, out, plot, progress)
-    except KeyboardInterrupt:
+    except KeyboardInterrupt:  # the output is written last, atomically: nothing yet
         print("chute: interrupted; nothing written", file=sys.stderr)
         return EXIT_INTERRUPTED
 
@@ -1018,8 +1015,8 @@ def add_parsers(sub: Any) -> None:
     fd.add_argument("--plot", metavar="PNG", help="with --mission: the sensitivity plot of the "
                     "verification campaign")
     fd.add_argument("--preliminary", action="store_true",
-                    help="with --mission: allow fewer runs than the 3-sigma tails need (741) "
-                    "and write the set as a draft, marked not qualified")
+                    help="with --mission: allow fewer runs than the 3-sigma tails need and "
+                    "write the set as a draft, marked not qualified")
     fd.add_argument("--entry-velocity-mps", type=finite("--entry-velocity-mps"),
                     default=7620.0)
     fd.add_argument("--entry-velocity-uncertainty",

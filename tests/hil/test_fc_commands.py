@@ -7,7 +7,13 @@ import pytest
 from hilkit import arm, command, of_type, param_set, sensor, text_of, wire
 
 from flightsw.parameters import PARAMETERS
-from hil.flight_computer import FlightComputer
+from hil.flight_computer import (
+    PARAM_ERROR_PERMISSION_DENIED,
+    PARAM_ERROR_TYPE_MISMATCH,
+    TO_GCS,
+    TO_SIM,
+    FlightComputer,
+)
 from hil.mavlink import MAV
 
 BY_NAME = {p.name: p for p in PARAMETERS}
@@ -164,3 +170,53 @@ def test_a_new_command_replaces_the_remembered_answer() -> None:
     again = fc.handle(command(MAV.MAV_CMD_COMPONENT_ARM_DISARM, 1.0, confirmation=1))
     assert [m.result for m in of_type(again, "COMMAND_ACK")] == [
         MAV.MAV_RESULT_TEMPORARILY_REJECTED]
+
+
+def test_a_param_set_of_another_type_is_answered_with_param_error() -> None:
+    fc = core()
+    out = fc.handle(param_set(b"FSW_BACKUP_S", 40.0, kind=MAV.MAV_PARAM_TYPE_INT32), TO_GCS)
+    # the reason is a STATUSTEXT in MAVLink 2 chunks (it is over 50 characters)
+    assert [(dest, m.get_type()) for dest, m in out[:3]] == [
+        (TO_GCS, "PARAM_ERROR"), (TO_GCS, "PARAM_VALUE"), (TO_GCS, "STATUSTEXT")]
+    assert {m.get_type() for _, m in out[2:]} == {"STATUSTEXT"}
+    err = out[0][1]
+    index = PARAMETERS.index(BY_NAME["backup_delay_s"])
+    assert (err.target_system, err.target_component, err.param_id, err.param_index,
+            err.error) == (255, 1, "FSW_BACKUP_S", index, PARAM_ERROR_TYPE_MISMATCH)
+    assert out[1][1].param_index == index and out[1][1].param_value == 25.0
+    assert text_of(out) == ("PARAM_SET FSW_BACKUP_S: sent as INT32, the parameter is REAL32; "
+                            "refused, not reinterpreted")
+    assert fc.counters.params_refused == 1 and "backup_delay_s" not in fc.values
+
+
+def test_the_rate_is_refused_from_the_first_frame_received() -> None:
+    fc = core()
+    fc.handle(sensor(0, 1.0, 0))  # one channel of three: received, nothing stepped yet
+    out = fc.handle(param_set(b"FSW_RATE_HZ", 50.0), TO_GCS)
+    assert [m.get_type() for _, m in out[:3]] == ["PARAM_ERROR", "PARAM_VALUE", "STATUSTEXT"]
+    err = out[0][1]
+    assert (err.param_id, err.error) == ("FSW_RATE_HZ", PARAM_ERROR_PERMISSION_DENIED)
+    assert text_of(out) == ("PARAM_SET FSW_RATE_HZ: the sensor clock's rate cannot change "
+                            "once the sensor stream has begun (restart the flight computer "
+                            "with the new rate)")
+    assert fc.rate_hz == 100.0
+
+
+@pytest.mark.parametrize("source", [TO_SIM, TO_GCS])
+def test_every_answer_goes_to_the_link_its_request_came_on(source: str) -> None:
+    fc = core()
+    reqs = [wire(MAV.MAVLink_param_request_read_message(1, 161, b"FSW_RATIO", -1), system=255),
+            wire(MAV.MAVLink_param_request_list_message(1, 161), system=255),
+            param_set(b"FSW_RATIO", 0.2), param_set(b"FSW_RATIO", 12.0),
+            param_set(b"FSW_VOTE_N", 2.0, kind=MAV.MAV_PARAM_TYPE_REAL32),
+            command(MAV.MAV_CMD_NAV_TAKEOFF, 0.0),
+            command(MAV.MAV_CMD_COMPONENT_ARM_DISARM, 1.0, target=(1, 0)),
+            command(MAV.MAV_CMD_COMPONENT_ARM_DISARM, 7.0)]
+    for msg in reqs:
+        out = fc.handle(msg, source)
+        assert out and {d for d, m in out if m.get_type() != "STATUSTEXT"} == {source}, msg
+    # a queued command is acknowledged at the step that applies it, on its own link, not
+    # the sensor link whose frame triggered the step
+    assert fc.handle(command(MAV.MAV_CMD_COMPONENT_ARM_DISARM, 1.0), source) == []
+    acks = [(d, m) for d, m in step(fc, 0) if m.get_type() == "COMMAND_ACK"]
+    assert [(d, m.result) for d, m in acks] == [(source, MAV.MAV_RESULT_ACCEPTED)]

@@ -196,3 +196,32 @@ def test_whole_numbers_are_ints_and_the_rest_floats() -> None:
     assert p.deploy_vote_m == 2 and isinstance(p.deploy_vote_m, int)
     assert isinstance(p.deploy_ratio, float)
     assert build_params({"deploy_vote_n": 7.0}).deploy_vote_n == 7
+
+
+def test_a_long_integer_is_shown_by_its_digits() -> None:
+    from flightsw.parameters import shown
+
+    assert shown(10**30 - 1) == repr(10**30 - 1)  # 30 digits: as it is
+    assert shown(10**30) == "an integer of 31 digits"
+    assert shown(-(10**30)) == "a negative integer of 31 digits"
+    assert shown(7 * 10**400) == "an integer of 401 digits"
+    # past Python's 4,300-digit conversion limit, counted by the logarithm
+    assert shown(10**5000) == "an integer of 5001 digits"
+    assert shown(-(10**5000)) == "a negative integer of 5001 digits"
+    assert shown(True) == "True" and shown(1.5e300) == "1.5e+300"
+
+
+@pytest.mark.parametrize("value", [10**400, -(10**400), 10**30])
+def test_an_integer_beyond_a_float_is_out_of_range_not_an_error(value: int) -> None:
+    with pytest.raises(ParameterError) as err:
+        build_params({"n_channels": value, "deploy_ratio": value})
+    text = str(err.value)
+    assert "'n_channels' = " in text and "'deploy_ratio' = " in text
+    assert "integer of" in text and "is out of range" in text
+
+
+def test_the_percentage_hint_is_for_ratios_written_as_percents() -> None:
+    with pytest.raises(ParameterError, match=r"a percentage\? give 0.015 for 1.5%"):
+        build_params({"deploy_ratio": 1.5})
+    # an int parameter keeps its type
+    assert isinstance(build_params({"deploy_vote_n": 7.0}).deploy_vote_n, int)
