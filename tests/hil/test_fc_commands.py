@@ -194,6 +194,7 @@ def test_the_rate_is_refused_from_the_first_frame_received() -> None:
     fc.handle(sensor(0, 1.0, 0))  # one channel of three: received, nothing stepped yet
     out = fc.handle(param_set(b"FSW_RATE_HZ", 50.0), TO_GCS)
     assert [m.get_type() for _, m in out[:3]] == ["PARAM_ERROR", "PARAM_VALUE", "STATUSTEXT"]
+    assert [d for d, m in out if m.get_type() != "STATUSTEXT"] == [TO_GCS, TO_GCS]
     err = out[0][1]
     assert (err.param_id, err.error) == ("FSW_RATE_HZ", PARAM_ERROR_PERMISSION_DENIED)
     assert text_of(out) == ("PARAM_SET FSW_RATE_HZ: the sensor clock's rate cannot change "
