@@ -633,7 +633,7 @@ def _verify_design(args: argparse.Namespace, spec: Any, d: Any, out: Path,
         print(f"  {label}: success {v['success_probability']:.4f} [{lo:.4f}, {hi:.4f}]  "
               f"deploys {v['deploy_reasons']}")
         for name, m in v["margins"].items():
-            print(f"      {name:<20} 3-sigma tail {m['tail']:>10.4g}  limit {m['limit']:>9.4g}"
+            print(f"      {name:<24} 3-sigma tail {m['tail']:>10.4g}  limit {m['limit']:>9.4g}"
                   f"  margin {m['margin']:+.1%}")
     return EXIT_OK
 
