@@ -68,14 +68,18 @@ from sim.campaign.runner import compute_chunk
 from sim.campaign.spec import CampaignSpec, run_scenario, support_values
 from sim.closedloop.flight import QUALIFICATION_LIMITS, scenario_plant
 from sim.closedloop.scenario import Qualification, Scenario
+from sim.jit import compile_function
 from sim.physics.dynamics import TrajectoryState, aero_conditions
 from sim.physics.heating import HeatingReference, heating_ratio, hyperflo_reference
 from sim.physics.trajectory import integrate_fixed
+from sim.sensors.imu import cycle_mean_factors
 
 #: Tails the box is checked at: 3-sigma of a normal, one-sided.
 LOW_TAIL, HIGH_TAIL = 0.135, 99.865
 #: The onset threshold as a fraction of the corridor's lowest peak (rule 3).
 ONSET_PEAK_FRACTION = 0.10
+#: Midpoint-rule points of the cycle-mean reading factor (rule 5).
+CYCLE_PHASES = 256
 #: The deploy-ratio grid searched (log-spaced).
 RATIO_GRID = tuple(float(x) for x in np.geomspace(0.005, 0.6, 120))
 #: The parameters :func:`design` derives (the rest keep the starting set's values).
@@ -129,6 +133,18 @@ class RunTruth:
     decel_mps2: np.ndarray = field(repr=False)
     states: np.ndarray = field(repr=False)  # V, gamma, h per sample
     plant: tuple[Any, np.ndarray] = field(repr=False, default=None)  # type: ignore[assignment]
+    #: the oscillation's parameters and its cycle-mean reading factor at the peak's q
+    aoa_params: Any = field(repr=False, default=None)
+    peak_factor: float = 1.0
+    #: the sample of the peak, and -min(D/m) from it to each later sample: nondecreasing,
+    #: so the first post-peak sample at or below a level is one binary search away
+    peak_index: int = field(init=False, repr=False)
+    falling_floor: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        self.peak_index = int(np.argmax(self.decel_mps2))
+        # fmin: a NaN sample never counts as at or below a level (as in a comparison)
+        self.falling_floor = -np.fmin.accumulate(self.decel_mps2[self.peak_index:])
 
 
 def _arm_time(sc: Scenario) -> float:
@@ -155,32 +171,87 @@ def fly_truth(sc: Scenario) -> RunTruth:
     q_pk = aero_conditions(pk_state, params, tables).dynamic_pressure_pa
     noise = max((abs(c.bias_mps2) + 5.0 * c.noise_density_mps2_rthz * math.sqrt(rate)
                  for c in sc.imu_channels), default=0.0)
+    aoa = sc.aoa.params()
     return RunTruth(sc, sc.case.entry_velocity_mps, float(decel[k]), float(t[k]), q_pk,
                     _arm_time(sc), float(t[-1]), traj.end_reason == "ground", noise,
-                    t, decel, states, (params, tables))
+                    t, decel, states, (params, tables), aoa,
+                    float(compile_function(cycle_mean_factors)(aoa, np.array([q_pk]),
+                                                               CYCLE_PHASES)[0]))
+
+
+#: Columns of a deploy-state table (:func:`crossing_states`).
+STATE_COLUMNS = ("time_s", "velocity_mps", "altitude_m", "mach", "dynamic_pressure_pa",
+                 "heating_ratio")
 
 
 def crossing_state(run: RunTruth, ratio: float, heat_ref: HeatingReference,
                    exponent: float) -> dict[str, float] | None:
     """The state where the true D/m first falls to ``ratio`` x peak after the peak
     (linear between samples), or None if the trajectory reaches the floor first."""
-    k = int(np.argmax(run.decel_mps2))
-    level = ratio * run.peak_mps2
-    after = np.nonzero(run.decel_mps2[k:] <= level)[0]
-    if after.size == 0:
+    cols, reached = crossing_states(run, np.array([ratio], dtype=np.float64), heat_ref,
+                                    exponent, compiled=False)
+    if not reached[0]:
         return None
-    j = k + int(after[0])
+    return {k: float(v[0]) for k, v in cols.items()}
+
+
+def crossing_states(run: RunTruth, ratios: np.ndarray, heat_ref: HeatingReference,
+                    exponent: float, compiled: bool = True,
+                    ) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """:func:`crossing_state` at each of an array of ratios: the columns of
+    :data:`STATE_COLUMNS` (NaN where the ratio is never reached) and the reached mask.
+
+    The first post-peak sample at or below ``ratio`` x peak is the first at which the
+    running minimum of D/m from the peak is (the running minimum reaches a level exactly
+    where the samples first do), found by binary search; the interpolation and the
+    conditions are the scalar arithmetic, element by element.
+    """
+    levels = ratios * run.peak_mps2
+    at = np.searchsorted(run.falling_floor, -levels, side="left")
+    reached = at < run.falling_floor.size
+    j = run.peak_index + at[reached]
+    level = levels[reached]
     d0, d1 = run.decel_mps2[j - 1], run.decel_mps2[j]
-    w = 0.0 if d0 == d1 else (d0 - level) / (d0 - d1)
-    s = run.states[j - 1] + w * (run.states[j] - run.states[j - 1])
-    t = run.time_s[j - 1] + w * (run.time_s[j] - run.time_s[j - 1])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        w = np.where(d0 == d1, 0.0, (d0 - level) / (d0 - d1))
+    s0, s1 = run.states[j - 1], run.states[j]
+    state = s0 + w[:, None] * (s1 - s0)
+    t0, t1 = run.time_s[j - 1], run.time_s[j]
     params, tables = run.plant
-    aero = aero_conditions(TrajectoryState(float(s[0]), float(s[1]), float(s[2]), 0.0),
-                           params, tables)
-    return {"time_s": float(t), "velocity_mps": float(s[0]), "altitude_m": float(s[2]),
-            "mach": aero.mach, "dynamic_pressure_pa": aero.dynamic_pressure_pa,
-            "heating_ratio": heating_ratio(aero.density_kg_m3, float(s[0]), exponent,
-                                           heat_ref)}
+    conditions = compile_function(deploy_conditions) if compiled else deploy_conditions
+    mach, q, heating = conditions(np.ascontiguousarray(state[:, 0]),
+                                  np.ascontiguousarray(state[:, 1]),
+                                  np.ascontiguousarray(state[:, 2]), params, tables,
+                                  float(exponent), heat_ref)
+    cols = {k: np.full(ratios.size, np.nan) for k in STATE_COLUMNS}
+    for name, values in (("time_s", t0 + w * (t1 - t0)), ("velocity_mps", state[:, 0]),
+                         ("altitude_m", state[:, 2]), ("mach", mach),
+                         ("dynamic_pressure_pa", q), ("heating_ratio", heating)):
+        cols[name][reached] = values
+    return cols, reached
+
+
+def deploy_conditions(velocity_mps: np.ndarray, flight_path_angle_rad: np.ndarray,
+                      altitude_m: np.ndarray, params: Any, tables: np.ndarray,
+                      exponent: float, reference: HeatingReference,
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Mach, dynamic pressure (Pa) and heating ratio (Eq 4) at each of an array of states.
+
+    The plant's own :func:`sim.physics.dynamics.aero_conditions`, compiled by
+    :func:`crossing_states` (``sim.jit.compile_function``) so that a run's whole ratio
+    grid costs one call.
+    """
+    n = velocity_mps.size
+    mach = np.empty(n)
+    q = np.empty(n)
+    heating = np.empty(n)
+    for i in range(n):
+        aero = aero_conditions(TrajectoryState(velocity_mps[i], flight_path_angle_rad[i],
+                                               altitude_m[i], 0.0), params, tables)
+        mach[i] = aero.mach
+        q[i] = aero.dynamic_pressure_pa
+        heating[i] = heating_ratio(aero.density_kg_m3, velocity_mps[i], exponent, reference)
+    return mach, q, heating
 
 
 def detection_time(run: RunTruth, onset_mps2: float, onset_time_s: float) -> float:
@@ -219,30 +290,28 @@ def _binding(m: dict[str, dict[str, float]]) -> tuple[str, float]:
     return name, m[name]["margin"]
 
 
-def _deploy_table(runs: list[RunTruth], ratios: list[float], box: Qualification,
-                  heat_ref: HeatingReference) -> tuple[dict[str, np.ndarray], int]:
-    """Deploy states of each run at its own true ratio (NaN state where it never gets there:
-    counted against the floor)."""
-    cols: dict[str, list[float]] = {k: [] for k in ("time_s", "velocity_mps", "altitude_m",
-                                                    "mach", "dynamic_pressure_pa",
-                                                    "heating_ratio")}
-    missed = 0
-    for run, r in zip(runs, ratios, strict=True):
-        s = crossing_state(run, r, heat_ref, box.heating_exponent)
-        if s is None:
-            missed += 1
-            s = dict.fromkeys(cols, math.nan)
-            s["altitude_m"] = -math.inf  # below the floor: the box is lost
-        for k in cols:
-            cols[k].append(s[k])
-    return {k: np.array(v) for k, v in cols.items()}, missed
+def _deploy_table(cols: dict[str, np.ndarray], reached: np.ndarray,
+                  ) -> tuple[dict[str, np.ndarray], int]:
+    """One ratio's deploy states over the corridor (a row of :func:`crossing_states`'s
+    columns, runs along it): a run that never gets there has a NaN state, counted against
+    the floor (altitude -inf: the box is lost)."""
+    table = {k: v.copy() for k, v in cols.items()}
+    table["altitude_m"][~reached] = -math.inf
+    return table, int(np.count_nonzero(~reached))
 
 
-def _true_ratio_factor(run: RunTruth, bias: float, q_deploy: float) -> float:
-    """r_true / r = (1 - b) F_pk / F_dep (module docstring, rule 5)."""
-    aoa = run.scenario.aoa
-    return (1.0 - bias) * aoa.cycle_mean_reading(run.peak_q_pa) / aoa.cycle_mean_reading(
-        q_deploy)
+def _ratio_scan(runs: list[RunTruth], ratios: np.ndarray, heat_ref: HeatingReference,
+                exponent: float) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """Every run's crossing states at its own row of ``ratios`` (runs x grid): the columns
+    as (grid x runs) arrays and the reached mask."""
+    cols = {k: np.empty((ratios.shape[1], len(runs))) for k in STATE_COLUMNS}
+    reached = np.empty((ratios.shape[1], len(runs)), dtype=bool)
+    for i, run in enumerate(runs):
+        c, hit = crossing_states(run, ratios[i], heat_ref, exponent)
+        for k in STATE_COLUMNS:
+            cols[k][:, i] = c[k]
+        reached[:, i] = hit
+    return cols, reached
 
 
 def _quantile(x: np.ndarray, p: float) -> float:
@@ -314,9 +383,14 @@ def design(spec: CampaignSpec) -> Design:
                                   "lowest_peak_mps2": float(peaks.min()),
                                   "highest_peak_mps2": float(peaks.max())}
 
+    # every run's crossings of the ratio grid: rule 6's start, the box's entry, and the
+    # deploy q each grid ratio's reading factor is taken at (below)
+    grid = np.array(RATIO_GRID)
+    at_grid, hit_grid = _ratio_scan(runs, np.tile(grid, (len(runs), 1)), heat_ref,
+                                    box.heating_exponent)
     # rule 6's starting point: Eq 7 at the nominal run's speed where it enters the box
-    nominal = runs[int(np.argsort(peaks)[len(runs) // 2])]
-    r0 = _eq7_start(nominal, box, heat_ref, ve)
+    nominal = int(np.argsort(peaks)[len(runs) // 2])
+    r0 = _eq7_start(at_grid, hit_grid, nominal, box, ve)
 
     onset_s = float(start.get("onset_time_s", PARAMETERS_BY_NAME["onset_time_s"].default))
     t_det = np.array([detection_time(r, p["onset_threshold_mps2"], onset_s) for r in runs])
@@ -324,7 +398,7 @@ def design(spec: CampaignSpec) -> Design:
     t_arm = np.array([r.arm_time_s for r in runs])
     # when each run's truth first satisfies every ceiling after the peak (the largest grid
     # ratio whose crossing is inside them): an arm-timeout deploy must not come earlier
-    t_box = np.array([_box_entry_time(run, box, heat_ref) for run in runs])
+    t_box = np.array([_box_entry_time(at_grid, hit_grid, i, box) for i in range(len(runs))])
     timers = (("backup_delay_s", t_det, "entry detection"), ("arm_timeout_s", t_arm, "arming"))
 
     def timer_bounds(t_dep: np.ndarray) -> dict[str, tuple[float, float]]:
@@ -341,19 +415,24 @@ def design(spec: CampaignSpec) -> Design:
         return out
 
     # rules 5 and 6 together: b depends on the deploy q, the deploy on b; a ratio is
-    # admissible only if both backup timers fit between its deploys and the box's floor
+    # admissible only if both backup timers fit between its deploys and the box's floor.
+    # The reading factor at each grid ratio's crossing does not depend on b: it is taken
+    # once, and each pass finds only the crossings at the true ratios
+    q_grid = np.where(hit_grid, at_grid["dynamic_pressure_pa"],
+                      np.array([run.peak_q_pa for run in runs]) * grid[:, None])
+    f_peak = np.array([run.peak_factor for run in runs])
+    f_dep = np.column_stack([_cycle_means(run, q_grid[:, i]) for i, run in enumerate(runs)])
     bias = 0.0
     best: tuple[float, float, dict[str, Any]] | None = None
     biases: list[float] = []
     for _ in range(3):
+        factor = grid[:, None] * ((1.0 - bias) * f_peak / f_dep)
+        true = np.where(factor < 0.999, factor, 0.999)
+        cols, hit = _ratio_scan(runs, np.ascontiguousarray(true.T), heat_ref,
+                                box.heating_exponent)
         scored = []
-        for r in RATIO_GRID:
-            states = [crossing_state(run, r, heat_ref, box.heating_exponent) for run in runs]
-            q_dep = [s["dynamic_pressure_pa"] if s else run.peak_q_pa * r
-                     for s, run in zip(states, runs, strict=True)]
-            true = [min(0.999, r * _true_ratio_factor(run, bias, q))
-                    for run, q in zip(runs, q_dep, strict=True)]
-            table, missed = _deploy_table(runs, true, box, heat_ref)
+        for g, r in enumerate(RATIO_GRID):
+            table, missed = _deploy_table({k: v[g] for k, v in cols.items()}, hit[g])
             m = margins({name: table[column] for name, column, *_ in LIMITS}, box)
             name, worst = _binding(m)
             bounds = timer_bounds(table["time_s"])
@@ -378,9 +457,9 @@ def design(spec: CampaignSpec) -> Design:
             score, r_best, info = max(inside, key=lambda c: finite(c[2]["gap"]))
         best = (score, r_best, info)
         q_at = info["table"]["dynamic_pressure_pa"]
-        biases = [1.0 - run.scenario.aoa.cycle_mean_reading(q) /
-                  run.scenario.aoa.cycle_mean_reading(run.peak_q_pa)
-                  for run, q in zip(runs, q_at, strict=True) if math.isfinite(q)]
+        biases = [float(1.0 - f / run.peak_factor)
+                  for run, q in zip(runs, q_at, strict=True) if math.isfinite(q)
+                  for f in _cycle_means(run, np.array([q]))]
         new_bias = float(np.median(biases)) if biases else 0.0
         if abs(new_bias - bias) < 1e-4:
             break
@@ -473,33 +552,45 @@ def _velocity_loss(run: RunTruth, t_detect: float) -> float:
     return float(np.sum(run.decel_mps2[j:k]) * dt)
 
 
-def _box_entry_time(run: RunTruth, box: Qualification, heat_ref: HeatingReference) -> float:
+def _inside_ceilings(at_grid: dict[str, np.ndarray], hit_grid: np.ndarray, run: int,
+                     box: Qualification) -> int | None:
+    """The largest grid ratio (its index) whose crossing on a run's truth satisfies every
+    ceiling: where the run first enters them after the peak, to the grid's resolution;
+    None if it never does above the floor."""
+    for g in reversed(range(len(RATIO_GRID))):
+        if not hit_grid[g, run]:
+            return None  # a larger ratio is crossed earlier: no smaller one is reached
+        if (at_grid["dynamic_pressure_pa"][g, run] <= box.max_dynamic_pressure_pa
+                and at_grid["mach"][g, run] <= box.max_mach
+                and at_grid["heating_ratio"][g, run] <= box.max_heating_ratio):
+            return g
+    return None
+
+
+def _box_entry_time(at_grid: dict[str, np.ndarray], hit_grid: np.ndarray, run: int,
+                    box: Qualification) -> float:
     """When the run's truth, after the peak, first satisfies every ceiling (to the ratio
     grid's resolution), s; inf if it never does above the floor."""
-    for r in reversed(RATIO_GRID):
-        s = crossing_state(run, r, heat_ref, box.heating_exponent)
-        if s is None:
-            return math.inf
-        if (s["dynamic_pressure_pa"] <= box.max_dynamic_pressure_pa and s["mach"] <= box.max_mach
-                and s["heating_ratio"] <= box.max_heating_ratio):
-            return s["time_s"]
-    return math.inf
+    g = _inside_ceilings(at_grid, hit_grid, run, box)
+    return math.inf if g is None else float(at_grid["time_s"][g, run])
 
 
-def _eq7_start(run: RunTruth, box: Qualification, heat_ref: HeatingReference,
-               ve: float) -> float:
+def _eq7_start(at_grid: dict[str, np.ndarray], hit_grid: np.ndarray, run: int,
+               box: Qualification, ve: float) -> float:
     """Eq 7's ratio at the nominal run's speed where its truth first satisfies every ceiling."""
-    for r in reversed(RATIO_GRID):
-        s = crossing_state(run, r, heat_ref, box.heating_exponent)
-        if s is None:
-            continue
-        if (s["dynamic_pressure_pa"] <= box.max_dynamic_pressure_pa and s["mach"] <= box.max_mach
-                and s["heating_ratio"] <= box.max_heating_ratio):
-            x = s["velocity_mps"] / ve
-            if x < math.exp(-0.5):
-                return deceleration_ratio(x)
-            return deceleration_ratio(post_peak_velocity_ratio(0.999))
-    return math.nan
+    g = _inside_ceilings(at_grid, hit_grid, run, box)
+    if g is None:
+        return math.nan
+    x = float(at_grid["velocity_mps"][g, run]) / ve
+    if x < math.exp(-0.5):
+        return deceleration_ratio(x)
+    return deceleration_ratio(post_peak_velocity_ratio(0.999))
+
+
+def _cycle_means(run: RunTruth, dynamic_pressures_pa: np.ndarray) -> np.ndarray:
+    """The run's cycle-mean reading factor at each dynamic pressure (compiled)."""
+    return compile_function(cycle_mean_factors)(run.aoa_params, dynamic_pressures_pa,
+                                                CYCLE_PHASES)
 
 
 def _round_sig(x: float, digits: int = 3) -> float:

@@ -110,15 +110,12 @@ class AoaModel:
         """The reading factor averaged over one oscillation cycle at a dynamic pressure:
         (1 / 2 pi) int f(A(q) sin phi) dphi (midpoint rule over ``phases`` points,
         exact to rounding for the smooth laws and ~1e-5 at the tabulated law's kinks)."""
-        params = imu_params(ImuModel((ChannelModel(),), 1.0, self), 0, 0)
-        if params.aoa_amplitude_rad == 0.0:
-            return 1.0
-        amp = oscillation_amplitude(params, dynamic_pressure_pa)
-        total = 0.0
-        for k in range(phases):
-            alpha = amp * math.sin(2.0 * math.pi * (k + 0.5) / phases)
-            total += _law_factor(params, alpha)
-        return total / phases
+        return cycle_mean_factor(self.params(), dynamic_pressure_pa, phases)
+
+    def params(self) -> ImuParams:
+        """The oscillation's :class:`ImuParams` (one ideal channel): what
+        :func:`cycle_mean_factor` and :func:`cycle_mean_factors` take."""
+        return imu_params(ImuModel((ChannelModel(),), 1.0, self), 0, 0)
 
 
 @dataclass(frozen=True)
@@ -294,6 +291,50 @@ def oscillation_amplitude(params: ImuParams, dynamic_pressure_pa: float) -> floa
     a = params.aoa_amplitude_rad * (params.aoa_reference_q_pa
                                     / dynamic_pressure_pa) ** params.aoa_q_exponent
     return min(a, params.aoa_max_amplitude_rad)
+
+
+def cycle_mean_factor(params: ImuParams, dynamic_pressure_pa: float, phases: int) -> float:
+    """The reading factor averaged over one oscillation cycle at a dynamic pressure.
+
+    (1 / 2 pi) int_0^{2 pi} f(A(q) sin phi) dphi by the midpoint rule over ``phases``
+    points: spectrally accurate for the smooth laws (a periodic analytic integrand),
+    ~1e-5 at the tabulated law's 1-degree kinks.
+
+    Parameters
+    ----------
+    params : ImuParams
+        The oscillation and its law (:meth:`AoaModel.params`).
+    dynamic_pressure_pa : float
+        q, Pa (sets the amplitude A(q)).
+    phases : int
+        Midpoint-rule points over one cycle.
+
+    Returns
+    -------
+    float
+        The cycle-mean reading over the true D/m (1 without oscillation).
+    """
+    if params.aoa_amplitude_rad == 0.0:
+        return 1.0
+    amp = oscillation_amplitude(params, dynamic_pressure_pa)
+    total = 0.0
+    for k in range(phases):
+        alpha = amp * math.sin(2.0 * math.pi * (k + 0.5) / phases)
+        total += _law_factor(params, alpha)
+    return total / phases
+
+
+def cycle_mean_factors(params: ImuParams, dynamic_pressures_pa: np.ndarray,
+                       phases: int) -> np.ndarray:
+    """:func:`cycle_mean_factor` at each of an array of dynamic pressures (Pa).
+
+    The loop the design's deploy-ratio scan compiles (``sim.jit.compile_function``):
+    one call per run covers every ratio of its grid.
+    """
+    out = np.empty(dynamic_pressures_pa.size)
+    for i in range(dynamic_pressures_pa.size):
+        out[i] = cycle_mean_factor(params, dynamic_pressures_pa[i], phases)
+    return out
 
 
 def reading_factor(params: ImuParams, time_s: float, dynamic_pressure_pa: float) -> float:
