@@ -71,9 +71,49 @@ def _r2(x: np.ndarray, y: np.ndarray) -> float:
     return 1.0 - float(np.sum(resid ** 2)) / total if total > 0 else 0.0
 
 
+#: The smallest eigenvalue of the standardised inputs' correlation matrix, over its
+#: largest, below which :func:`shares` refits each reduced model by least squares
+#: instead of reading the drops from one factorisation (collinear or rank-deficient
+#: inputs, as in a bootstrap resample of barely more runs than columns).
+WELL_CONDITIONED = 1e-8
+
+
 def shares(inputs: dict[str, np.ndarray], y: np.ndarray) -> tuple[dict[str, float], float]:
-    """(share of each input, R^2 of the full regression): the estimator above."""
+    """(share of each input, R^2 of the full regression): the estimator above.
+
+    One factorisation serves every input: with centred y and the standardised (so
+    centred) design X, the fit is b = G^-1 X'y with G = X'X, R^2 = b'X'y / S_yy, and
+    dropping input j's columns J raises the residual sum of squares by
+    b_J' [(G^-1)_JJ]^-1 b_J (the partitioned-inverse form of the extra sum of squares,
+    Seber and Lee, *Linear Regression Analysis*, 2003, section 4.5), so
+    share_j = that / S_yy. Where G is near singular each reduced model is fitted
+    again by least squares (:data:`WELL_CONDITIONED`).
+    """
     x, spans = _design_matrix(inputs)
+    yc = y - y.mean()
+    total = float(yc @ yc)
+    if x.shape[1] == 0 or not total > 0:
+        return dict.fromkeys((name for name, _ in spans), 0.0), 0.0
+    g = x.T @ x
+    scale = np.linalg.eigvalsh(g)
+    if not scale[0] > WELL_CONDITIONED * scale[-1]:
+        return _refitted_shares(x, spans, y)
+    chol = np.linalg.cholesky(g)
+    inverse = np.linalg.inv(chol)
+    g_inv = inverse.T @ inverse
+    b = g_inv @ (x.T @ yc)
+    full = float(b @ (x.T @ yc)) / total
+    out = {}
+    for name, span in spans:
+        bj = b[span]
+        drop = float(bj @ np.linalg.solve(g_inv[span, span], bj)) / total
+        out[name] = max(0.0, drop)
+    return out, full
+
+
+def _refitted_shares(x: np.ndarray, spans: list[tuple[str, slice]],
+                     y: np.ndarray) -> tuple[dict[str, float], float]:
+    """:func:`shares` by one least-squares fit per reduced model (any rank)."""
     full = _r2(x, y)
     out = {}
     for name, span in spans:

@@ -6,6 +6,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from sim.campaign.sensitivity import sensitivity, shares
 
@@ -80,3 +82,62 @@ def test_the_plot_takes_an_interval_that_misses_its_point(tmp_path: Path) -> Non
     png = tmp_path / "s.png"
     plot_sensitivity(res, png, "test")
     assert png.stat().st_size > 1000
+
+
+def refitted(inputs: dict[str, np.ndarray], y: np.ndarray) -> tuple[dict[str, float], float]:
+    """The oracle: R^2 of the full fit minus R^2 of the fit without each input, every fit a
+    least-squares solve of its own (what each bootstrap resample did before issue 27)."""
+    def r2(cols: list[np.ndarray]) -> float:
+        a = np.column_stack([np.ones(len(y)), *cols])
+        coef, *_ = np.linalg.lstsq(a, y, rcond=None)
+        return 1.0 - float(np.sum((y - a @ coef) ** 2)) / float(np.sum((y - y.mean()) ** 2))
+
+    def columns(name: str) -> list[np.ndarray]:
+        x = inputs[name]
+        if x.dtype == object:
+            return [(x == v).astype(float) for v in sorted(set(x.tolist()))[1:]]
+        return [x.astype(float)]
+
+    full = r2([c for k in inputs for c in columns(k)])
+    return {j: max(0.0, full - r2([c for k in inputs if k != j for c in columns(k)]))
+            for j in inputs}, full
+
+
+@settings(max_examples=60, deadline=None)
+@given(n=st.integers(30, 400), p=st.integers(1, 8), seed=st.integers(0, 2**32 - 1),
+       levels=st.integers(0, 4), offset=st.floats(-1e4, 1e4), spread=st.floats(1e-3, 1e3))
+def test_shares_from_one_factorisation_equal_a_fit_per_input(n, p, seed, levels, offset,
+                                                             spread) -> None:
+    """The extra sum of squares read from one factorisation is each refit's drop in R^2,
+    within 1e-9, whatever the inputs' offsets and scales (standardised first)."""
+    rng = np.random.default_rng(seed)
+    inputs = {f"x{i}": offset + spread * rng.normal(size=n) for i in range(p)}
+    if levels >= 2:
+        inputs["choice"] = rng.choice(np.array([f"L{i}" for i in range(levels)], dtype=object),
+                                      n)
+    y = rng.normal(size=n) + sum(rng.normal() * (v - offset) / spread
+                                 for k, v in inputs.items() if k != "choice")
+    got, r2 = shares(inputs, y)
+    want, r2_want = refitted(inputs, y)
+    if "choice" in inputs and len(set(inputs["choice"].tolist())) < 2:
+        want.pop("choice")  # one level drawn: no column, no share
+    assert r2 == pytest.approx(r2_want, abs=1e-9)
+    assert set(got) == set(want)
+    for k in want:
+        assert got[k] == pytest.approx(want[k], abs=1e-9), k
+
+
+def test_collinear_inputs_are_refitted_not_inverted() -> None:
+    """A resample of barely more runs than columns (repeated rows, collinear columns) has a
+    singular cross-product: each reduced model is fitted again, as before."""
+    rng = np.random.default_rng(5)
+    n = 12
+    base = rng.normal(size=n)
+    inputs = {"a": base, "b": 2.0 * base + 1.0, "c": rng.normal(size=n)}
+    y = base + rng.normal(size=n)
+    got, r2 = shares(inputs, y)
+    want, r2_want = refitted(inputs, y)
+    assert r2 == pytest.approx(r2_want, abs=1e-9)
+    for k in want:
+        assert got[k] == pytest.approx(want[k], abs=1e-9), k
+    assert got["a"] == pytest.approx(0.0, abs=1e-9)  # b says the same: a explains nothing more
