@@ -8,15 +8,18 @@ its own compiled clone, recursively, then compiles the clone. The source stays
 plain Python (``flightsw`` keeps importing only the standard library) and the
 interpreted and compiled runs execute the same code.
 
-Compiled code is cached on disk (:func:`cache_key`, :func:`cache_dir`) under
-a key that covers every source file of the packages the call tree lives in
-(``sim/``, ``flightsw/``), numba's and llvmlite's versions, the Python version
-and the CPU (name and features). numba's own cache key covers only the
-function's own file and bytecode, so an edited callee could load stale code;
-here any edit to any file of those packages is a new key, so stale code can
-never load (a conservative key: an edit to a module outside the compiled tree
-also recompiles, once). ``CHUTE_CACHE_DIR`` moves the cache; ``CHUTE_NO_CACHE=1``
-turns it off.
+Compiled code is cached on disk (:func:`cache_dir`, one directory per
+:func:`cache_key`: numba's and llvmlite's versions, the Python version, the CPU's
+name and features and every ``NUMBA_*`` setting). Each compiled function's code
+is stamped with :func:`call_tree_stamp`: the source files of every function of
+its call tree, of every project class it uses, this module's own, and the value
+of every other global the tree reads (numba freezes those into the code, so a
+constant imported from a file outside the tree is covered by its value). numba's
+own cache key covers only the function's own file and bytecode, so an edited
+callee could load stale code; here an edit to any file the tree reads is a new
+stamp, so stale code can never load, and an edit outside it (the CLI, the
+design, the summaries) leaves the compiled kernel loadable. ``CHUTE_CACHE_DIR``
+moves the cache; ``CHUTE_NO_CACHE=1`` turns it off.
 
 Every file is verified before it is used (:class:`_VerifiedCacheFile`): the
 index carries the sha256 of its own contents and of each compiled-code file it
@@ -105,7 +108,8 @@ def compile_function(fn: types.FunctionType, _inline: bool = False,
             try:
                 # what Dispatcher.enable_caching sets; the tag keeps parallel and serial apart
                 compiled._cache = _keyed_cache(clone, f"{fn.__module__}.{fn.__qualname__}"
-                                               + (".parallel" if parallel else ""))
+                                               + (".parallel" if parallel else ""),
+                                               call_tree_stamp(fn))
             except OSError as exc:  # an unusable cache directory: compile in memory
                 _note_problem(f"compile cache {cache_dir()} unusable: {exc}")
     _cache[key] = compiled
@@ -139,21 +143,14 @@ def caching_enabled() -> bool:
 
 @cache
 def cache_key() -> str:
-    """The on-disk cache key: sources, numba, llvmlite, Python and the CPU (hex sha256).
-
-    Every ``*.py`` file under the ``sim`` and ``flightsw`` package directories
-    is hashed with its relative path, in sorted order, and so is every
-    ``NUMBA_*`` environment setting.
-    """
+    """The cache directory's key: numba, llvmlite, Python, the CPU and every ``NUMBA_*``
+    environment setting (hex sha256); the sources are each function's
+    :func:`call_tree_stamp`."""
     import llvmlite
     import llvmlite.binding as llvm
     import numba
 
-    from sim.files import source_digest
-
     h = hashlib.sha256()
-    h.update(source_digest().encode())
-    h.update(b"\0")
     features = llvm.get_host_cpu_features().flatten()
     # every NUMBA_* setting (optimisation level, CPU name, debug info, ...) can change the code
     numba_env = ";".join(f"{k}={v}" for k, v in sorted(os.environ.items())
@@ -162,6 +159,82 @@ def cache_key() -> str:
                  features, numba_env):
         h.update(part.encode())
         h.update(b"\0")
+    return h.hexdigest()
+
+
+def _project_module(obj: object) -> str | None:
+    """The name of the project module a module, class or function comes from (None for
+    the standard library's, numpy's, numba's)."""
+    name = obj.__name__ if isinstance(obj, types.ModuleType) else getattr(obj, "__module__", "")
+    return name if isinstance(name, str) and name.startswith(_PROJECT_PREFIXES) else None
+
+
+def _code_objects(code: types.CodeType) -> list[types.CodeType]:
+    """A code object and every code object nested in it (comprehensions, closures)."""
+    out = [code]
+    for const in code.co_consts:
+        if isinstance(const, types.CodeType):
+            out += _code_objects(const)
+    return out
+
+
+def _value_text(value: object) -> str:
+    """A global's value as the stamp holds it: what numba would freeze into the code."""
+    if isinstance(value, (bool, int, float, complex, str, bytes, tuple, frozenset)) or (
+            value is None):
+        return repr(value)
+    if hasattr(value, "tobytes") and hasattr(value, "dtype"):  # a numpy array or scalar
+        return f"{value.dtype}:{getattr(value, 'shape', ())}:{value.tobytes().hex()}"
+    if callable(value):  # a library function (math.sin, np.empty, a numba intrinsic)
+        return f"{getattr(value, '__module__', '')}.{getattr(value, '__qualname__', '')}"
+    text = repr(value)
+    # an object whose repr is its address is not a value numba can freeze: its type says
+    # what it is without making every process's stamp new
+    return type(value).__qualname__ if " at 0x" in text else text
+
+
+def call_tree_stamp(fn: types.FunctionType) -> str:
+    """What a compiled function's cached code is valid for (hex sha256).
+
+    The traversal :func:`compile_function` makes: ``fn`` and every project function it
+    calls, recursively. Hashed: the source file of the module of each (by module name),
+    of each project class or module they name, and of this module; ``name=value`` of
+    every other global they read (:func:`_value_text`); and :func:`cache_key`.
+    """
+    modules: set[str] = {__name__}
+    values: set[str] = set()
+    seen: set[types.FunctionType] = set()
+    todo = [fn]
+    while todo:
+        f = todo.pop()
+        if f in seen:
+            continue
+        seen.add(f)
+        modules.add(f.__module__)
+        for code in _code_objects(f.__code__):
+            for name in code.co_names:
+                if name not in f.__globals__:
+                    continue  # an attribute's name, or a builtin
+                obj = f.__globals__[name]
+                if _is_project_function(obj):
+                    todo.append(obj)
+                    continue
+                module = _project_module(obj if isinstance(obj, (type, types.ModuleType))
+                                         else type(obj))
+                if module is not None:  # a project module, class, or an instance of one
+                    modules.add(module)
+                if not isinstance(obj, (type, types.ModuleType)):
+                    values.add(f"{f.__module__}.{name}={_value_text(obj)}")
+    h = hashlib.sha256()
+    for module in sorted(modules):
+        h.update(module.encode())
+        h.update(b"\0")
+        h.update(Path(sys.modules[module].__file__).read_bytes())
+        h.update(b"\0")
+    for text in sorted(values):
+        h.update(text.encode())
+        h.update(b"\0")
+    h.update(cache_key().encode())
     return h.hexdigest()
 
 
@@ -180,7 +253,7 @@ KEEP_CACHE_KEYS = 8
 
 def prune_cache() -> None:
     """Remove all but the :data:`KEEP_CACHE_KEYS` most recently used key directories
-    (each edit of the sources makes a new one; a stale one can never load)."""
+    (each numba, Python or CPU makes a new one; a stale one can never load)."""
     import shutil
 
     here = cache_dir()
@@ -290,10 +363,10 @@ def _split_index(raw: bytes) -> tuple[Any, bytes]:
     return version, raw[f.tell():]
 
 
-def _keyed_cache(py_func: types.FunctionType, tag: str) -> Any:
+def _keyed_cache(py_func: types.FunctionType, tag: str, stamp: str) -> Any:
     """A numba FunctionCache whose files live in :func:`cache_dir`, whose index stamp is
-    the full :func:`cache_key` (a different key never loads) and whose files are
-    verified before use; a load or a save that fails never fails the caller."""
+    the function's :func:`call_tree_stamp` (a different one never loads) and whose files
+    are verified before use; a load or a save that fails never fails the caller."""
     from numba.core.caching import CompileResultCacheImpl, FunctionCache, _CacheLocator
 
     class KeyedLocator(_CacheLocator):
@@ -304,7 +377,7 @@ def _keyed_cache(py_func: types.FunctionType, tag: str) -> Any:
             return self._path
 
         def get_source_stamp(self) -> str:
-            return cache_key()
+            return stamp
 
         def get_disambiguator(self) -> str:
             return hashlib.sha256(tag.encode()).hexdigest()[:12]

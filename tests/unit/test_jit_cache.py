@@ -1,4 +1,5 @@
-"""The on-disk compile cache: a warm process loads, an edited callee never does.
+"""The on-disk compile cache: a warm process loads, an edited callee never does, an edit
+outside the call tree keeps it.
 
 Each test works on a copy of the ``sim`` and ``flightsw`` packages in a
 temporary directory, run in fresh interpreters with that copy first on the
@@ -27,7 +28,7 @@ from sim.physics.atmosphere import load_atmosphere
 from sim.physics.dynamics import TrajectoryState, rk4_step
 from sim.physics.entry import EntryCase
 from sim.jit import (cache_dir, cache_key, cache_notes, cache_problem, cache_stats,
-                     compile_function)
+                     call_tree_stamp, compile_function)
 from sim.physics.vehicle import constant_cd_vehicle
 case = EntryCase(load_atmosphere("J"), constant_cd_vehicle(31.4), 7000.0, -0.6, 9.0e4)
 params, tables = case.plant()
@@ -35,7 +36,8 @@ step = compile_function(rk4_step)
 state = step(TrajectoryState(6000.0, -0.6, 60e3, 0.0), 0.01, params, tables)
 hits, misses = cache_stats(step)
 print(json.dumps({"velocity": state.velocity_mps, "hits": hits, "misses": misses,
-                  "key": cache_key(), "dir": str(cache_dir()), "problem": cache_problem(),
+                  "key": cache_key(), "stamp": call_tree_stamp(rk4_step),
+                  "dir": str(cache_dir()), "problem": cache_problem(),
                   "notes": cache_notes()}))
 """
 
@@ -80,7 +82,7 @@ def test_second_process_loads_and_an_edited_callee_never_loads_stale(
     assert line in text
     atm.write_text(text.replace(line, line + "    sound_speed = 2.0 * sound_speed\n"))
     edited = probe(project_copy, cache)
-    assert edited["key"] != cold["key"]
+    assert edited["stamp"] != cold["stamp"] and edited["key"] == cold["key"]
     assert (edited["hits"], edited["misses"]) == (0, 1)  # compiled again, not loaded
     again = probe(project_copy, cache)
     assert (again["hits"], again["misses"]) == (1, 0)
@@ -89,20 +91,64 @@ def test_second_process_loads_and_an_edited_callee_never_loads_stale(
 
 def test_a_stamp_that_does_not_match_is_never_loaded(project_copy: Path,
                                                       tmp_path: Path) -> None:
-    """Even files put by hand under the right directory load only with the full key."""
+    """Code compiled from other sources, in the same directory under the same name, is
+    never loaded: a comment-only edit of a file of the tree is a new stamp."""
     cache = tmp_path / "cache"
     cold = probe(project_copy, cache)
-    # a comment-only edit changes the key: a new directory, the old one left alone
     dyn = project_copy / "sim" / "physics" / "dynamics.py"
-    dyn.write_text(dyn.read_text() + "\n# edited\n")
+    original = dyn.read_text()
+    dyn.write_text(original + "\n# edited\n")
     moved = probe(project_copy, cache)
-    assert moved["dir"] != cold["dir"] and (moved["hits"], moved["misses"]) == (0, 1)
-    # copy the old key's files into the new key's directory: the index stamp
-    # (the full key) does not match, so numba ignores them and compiles
-    shutil.rmtree(moved["dir"])
-    shutil.copytree(cold["dir"], moved["dir"])
-    forged = probe(project_copy, cache)
-    assert (forged["hits"], forged["misses"]) == (0, 1)
+    assert moved["dir"] == cold["dir"] and moved["stamp"] != cold["stamp"]
+    assert (moved["hits"], moved["misses"]) == (0, 1)
+    # back to the first sources: the files now hold the edited tree's code, not theirs
+    dyn.write_text(original)
+    back = probe(project_copy, cache)
+    assert back["stamp"] == cold["stamp"] and (back["hits"], back["misses"]) == (0, 1)
+
+
+def test_an_edit_outside_the_call_tree_keeps_the_compiled_code(project_copy: Path,
+                                                               tmp_path: Path) -> None:
+    """Before issue 27 any edit under sim/ or flightsw/ recompiled everything (a cold
+    start each time); files the tree does not read leave its code loadable."""
+    cache = tmp_path / "cache"
+    cold = probe(project_copy, cache)
+    for rel in ("sim/campaign/sensitivity.py", "sim/campaign/design.py", "flightsw/design.py"):
+        path = project_copy / rel
+        path.write_text(path.read_text() + "\n# edited\n")
+    warm = probe(project_copy, cache)
+    assert warm["stamp"] == cold["stamp"] and (warm["hits"], warm["misses"]) == (1, 0)
+
+
+CONSTANT_PROBE = """
+import json
+from sim.jit import cache_stats, compile_function
+from sim.probe_user import scaled
+f = compile_function(scaled)
+value = f(2.0)
+print(json.dumps({"value": value, "hits": cache_stats(f)[0], "misses": cache_stats(f)[1]}))
+"""
+
+
+def test_a_constant_imported_from_outside_the_tree_is_part_of_its_stamp(
+        project_copy: Path, tmp_path: Path) -> None:
+    """numba freezes a global's value into the code: a constant imported from a file the
+    tree does not otherwise read is stamped by its value, so editing it recompiles."""
+    (project_copy / "sim" / "probe_constants.py").write_text("GAIN = 3.0\n")
+    (project_copy / "sim" / "probe_user.py").write_text(
+        "from sim.probe_constants import GAIN\n\n\ndef scaled(x):\n    return GAIN * x\n")
+    env = dict(os.environ, PYTHONPATH=str(project_copy), CHUTE_CACHE_DIR=str(tmp_path / "c"))
+    env.pop("CHUTE_NO_CACHE", None)
+
+    def run() -> dict:
+        out = subprocess.run([sys.executable, "-c", CONSTANT_PROBE], env=env, check=True,
+                             capture_output=True, text=True, cwd=project_copy)
+        return json.loads(out.stdout.strip().splitlines()[-1])
+
+    assert run() == {"value": 6.0, "hits": 0, "misses": 1}
+    assert run() == {"value": 6.0, "hits": 1, "misses": 0}
+    (project_copy / "sim" / "probe_constants.py").write_text("GAIN = 5.0\n")
+    assert run() == {"value": 10.0, "hits": 0, "misses": 1}
 
 
 def test_an_unusable_cache_directory_compiles_in_memory(project_copy: Path,
