@@ -66,6 +66,7 @@ from sim.sensors.imu import imu_initial_state, imu_sample
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from lean_scipy import lean_rate
+from machine import compiled_libm_ns
 
 _TICK = OUTCOME_COLUMNS.index("deploy_tick")
 _LAST = OUTCOME_COLUMNS.index("last_tick")
@@ -116,13 +117,6 @@ def same_work_run(flight: PreparedFlight) -> tuple[int, int]:
 
 # ---- per-tick breakdown: each stage compiled alone in a loop of its own -----------------
 
-def _libm_reference(n: int) -> float:
-    x = 0.1
-    for _ in range(n):
-        x = math.sin(x) * 1.0000001 + math.exp(-x) * 1e-3 + 0.1
-    return x
-
-
 def _rk4_loop(state: TrajectoryState, params, tables, n: int) -> TrajectoryState:
     for _ in range(n):
         state = rk4_step(state, 0.01, params, tables)
@@ -149,7 +143,7 @@ def _step_loop(st, p, n: int) -> float:
     return acc
 
 
-for _f in (_libm_reference, _rk4_loop, _imu_loop, _step_loop):
+for _f in (_rk4_loop, _imu_loop, _step_loop):
     _f.__module__ = "sim.benchmark"  # compile_function compiles project functions only
 
 
@@ -194,7 +188,7 @@ def main() -> None:
     flights = [prepare(run_scenario(spec, i)) for i in range(args.runs)]
 
     compile_s = warm_up(parallel=True)
-    libm_ns = _ns_per_iteration(_libm_reference, (1_000_000,), 1_000_000)
+    libm_ns = compiled_libm_ns()
     best = math.inf
     for _ in range(3):
         t = time.perf_counter()

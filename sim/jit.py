@@ -36,6 +36,7 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import itertools
+import marshal
 import os
 import sys
 import types
@@ -201,7 +202,9 @@ def call_tree_stamp(fn: types.FunctionType) -> str:
     of each project class or module they name, and of this module; ``name=value`` of
     every other global they read (:func:`_value_text`); and :func:`cache_key`.
     """
-    modules: set[str] = {__name__}
+    # module name -> its source file (a function's own file: a benchmark's functions
+    # carry a project module name they were not imported under)
+    modules: dict[str, str] = {__name__: __file__}
     values: set[str] = set()
     seen: set[types.FunctionType] = set()
     todo = [fn]
@@ -210,7 +213,13 @@ def call_tree_stamp(fn: types.FunctionType) -> str:
         if f in seen:
             continue
         seen.add(f)
-        modules.add(f.__module__)
+        if os.path.isfile(f.__code__.co_filename):
+            modules[f.__module__] = f.__code__.co_filename
+        else:  # generated (sim.rows): its code itself, and the generator's file
+            values.add(f"{f.__module__}.{f.__qualname__} code="
+                       f"{hashlib.sha256(marshal.dumps(f.__code__)).hexdigest()}")
+            if f.__module__ in sys.modules:
+                modules.setdefault(f.__module__, sys.modules[f.__module__].__file__)
         for code in _code_objects(f.__code__):
             for name in code.co_names:
                 if name not in f.__globals__:
@@ -221,15 +230,15 @@ def call_tree_stamp(fn: types.FunctionType) -> str:
                     continue
                 module = _project_module(obj if isinstance(obj, (type, types.ModuleType))
                                          else type(obj))
-                if module is not None:  # a project module, class, or an instance of one
-                    modules.add(module)
+                if module is not None and module in sys.modules:  # a project module,
+                    modules.setdefault(module, sys.modules[module].__file__)  # class, instance
                 if not isinstance(obj, (type, types.ModuleType)):
                     values.add(f"{f.__module__}.{name}={_value_text(obj)}")
     h = hashlib.sha256()
-    for module in sorted(modules):
+    for module, path in sorted(modules.items()):
         h.update(module.encode())
         h.update(b"\0")
-        h.update(Path(sys.modules[module].__file__).read_bytes())
+        h.update(Path(path).read_bytes())
         h.update(b"\0")
     for text in sorted(values):
         h.update(text.encode())
