@@ -78,7 +78,14 @@ def _r2(x: np.ndarray, y: np.ndarray) -> float:
 WELL_CONDITIONED = 1e-8
 
 
-def shares(inputs: dict[str, np.ndarray], y: np.ndarray) -> tuple[dict[str, float], float]:
+#: How :func:`shares` computes: ``"factored"`` (one factorisation for every input) or
+#: ``"refitted"`` (a least-squares fit per reduced model: the reference, and what each
+#: resample did before issue 27).
+METHODS = ("factored", "refitted")
+
+
+def shares(inputs: dict[str, np.ndarray], y: np.ndarray,
+           method: str = "factored") -> tuple[dict[str, float], float]:
     """(share of each input, R^2 of the full regression): the estimator above.
 
     One factorisation serves every input: with centred y and the standardised (so
@@ -87,9 +94,14 @@ def shares(inputs: dict[str, np.ndarray], y: np.ndarray) -> tuple[dict[str, floa
     b_J' [(G^-1)_JJ]^-1 b_J (the partitioned-inverse form of the extra sum of squares,
     Seber and Lee, *Linear Regression Analysis*, 2003, section 4.5), so
     share_j = that / S_yy. Where G is near singular each reduced model is fitted
-    again by least squares (:data:`WELL_CONDITIONED`).
+    again by least squares (:data:`WELL_CONDITIONED`), as ``method="refitted"`` does
+    for every input.
     """
+    if method not in METHODS:
+        raise ValueError(f"unknown method {method!r}; known: {', '.join(METHODS)}")
     x, spans = _design_matrix(inputs)
+    if method == "refitted":
+        return _refitted_shares(x, spans, y)
     yc = y - y.mean()
     total = float(yc @ yc)
     if x.shape[1] == 0 or not total > 0:
@@ -124,7 +136,8 @@ def _refitted_shares(x: np.ndarray, spans: list[tuple[str, slice]],
 
 
 def sensitivity(inputs: dict[str, np.ndarray], outputs: dict[str, np.ndarray],
-                resamples: int = BOOTSTRAP_RESAMPLES) -> dict[str, Any]:
+                resamples: int = BOOTSTRAP_RESAMPLES, method: str = "factored",
+                ) -> dict[str, Any]:
     """Per output: inputs ranked by share with 95% bootstrap intervals, R^2 and the
     runs used (finite outputs only).
 
@@ -134,6 +147,10 @@ def sensitivity(inputs: dict[str, np.ndarray], outputs: dict[str, np.ndarray],
         Each dispersed input, one value per run (numbers, or text for a choice).
     outputs : dict of arrays
         Each output, one value per run (NaN where the run did not deploy).
+    resamples : int
+        Bootstrap resamples.
+    method : str
+        How each (re)sample's shares are computed (:data:`METHODS`).
     """
     rng = np.random.default_rng(BOOTSTRAP_SEED)
     result: dict[str, Any] = {"estimator": "semi-partial R^2 of OLS on standardised inputs "
@@ -156,11 +173,11 @@ def sensitivity(inputs: dict[str, np.ndarray], outputs: dict[str, np.ndarray],
                            "residual)"}
             continue
         y = y_all[ok].astype(float)
-        point, r2 = shares(xin, y)
+        point, r2 = shares(xin, y, method)
         boots = {k: [] for k in point}
         for _ in range(resamples):
             idx = rng.integers(0, n, n)
-            s, _ = shares({k: v[idx] for k, v in xin.items()}, y[idx])
+            s, _ = shares({k: v[idx] for k, v in xin.items()}, y[idx], method)
             for k in boots:
                 boots[k].append(s.get(k, 0.0))
         ranking = [{"input": k, "share": v,
@@ -204,7 +221,8 @@ def input_columns(table: Any) -> list[str]:
 
 
 def sensitivity_from_table(table: Any, spec: Any = None,
-                           resamples: int = BOOTSTRAP_RESAMPLES) -> dict[str, Any]:
+                           resamples: int = BOOTSTRAP_RESAMPLES,
+                           method: str = "factored") -> dict[str, Any]:
     """:func:`sensitivity` of a campaign results table over its varying inputs."""
     inputs: dict[str, np.ndarray] = {}
     for c in input_columns(table):
@@ -217,7 +235,7 @@ def sensitivity_from_table(table: Any, spec: Any = None,
             inputs[c] = x
     outputs = {o: np.asarray(table.column(o).to_numpy(zero_copy_only=False), float)
                for o in OUTPUTS}
-    return sensitivity(inputs, outputs, resamples)
+    return sensitivity(inputs, outputs, resamples, method)
 
 
 def sensitivity_figure(result: dict[str, Any], title: str = "") -> Any:

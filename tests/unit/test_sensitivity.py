@@ -141,3 +141,22 @@ def test_collinear_inputs_are_refitted_not_inverted() -> None:
     for k in want:
         assert got[k] == pytest.approx(want[k], abs=1e-9), k
     assert got["a"] == pytest.approx(0.0, abs=1e-9)  # b says the same: a explains nothing more
+
+
+def test_the_bootstrap_gives_the_refits_shares_and_intervals_within_1e9() -> None:
+    """Same seed, same resamples: the factored bootstrap's every share and interval end is
+    the per-input refits' (what summaries printed before issue 27) within 1e-9."""
+    inputs, y = synthetic(600, seed=21)
+    outputs = {"deploy_velocity_mps": y, "deploy_mach": np.where(y > 8.0, np.nan, -0.5 * y)}
+    fast = sensitivity(inputs, outputs, resamples=40)
+    ref = sensitivity(inputs, outputs, resamples=40, method="refitted")
+    for name, want in ref["outputs"].items():
+        got = fast["outputs"][name]
+        assert got["runs"] == want["runs"]
+        assert got["r2"] == pytest.approx(want["r2"], abs=1e-9)
+        assert [e["input"] for e in got["ranking"]] == [e["input"] for e in want["ranking"]]
+        for g, w in zip(got["ranking"], want["ranking"], strict=True):
+            assert g["share"] == pytest.approx(w["share"], abs=1e-9)
+            assert g["interval_95"] == pytest.approx(w["interval_95"], abs=1e-9)
+    with pytest.raises(ValueError, match="unknown method"):
+        shares(inputs, y, method="exact")
