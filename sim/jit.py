@@ -34,11 +34,13 @@ code, so only the user who runs chute may be able to write the directory.
 from __future__ import annotations
 
 import contextlib
+import copy
 import hashlib
 import itertools
 import marshal
 import os
 import sys
+import threading
 import types
 from functools import cache
 from pathlib import Path
@@ -67,6 +69,56 @@ def _is_project_function(obj: object) -> bool:
 INLINE_MAX_BYTECODE = 20000
 
 
+_inlining = threading.local()
+
+
+def _share_scope_while_inlining() -> None:
+    """Let numba's inliner copy a project callee's IR without copying its scope per block.
+
+    numba inlines an ``inline="always"`` callee (``InlineWorker.inline_ir``) by deep-
+    copying its IR twice, one block at a time; every variable in a block refers to the
+    function's scope, which holds every variable of the function, so each block's copy
+    copies the whole scope again: the cost grows as blocks x variables, and in the
+    closed loop, whose callees arrive already inlined, it is most of the cold compile
+    (docs/campaigns.md, "Where users wait"). The callee IR being inlined is built
+    afresh for that one call site and dropped after it, so while a project callee is
+    inlined its copies share its scope instead (``Scope.__deepcopy__`` returns the
+    scope itself then, and only then). The code compiled is the same; the tests
+    compare it with the interpreted code bit for bit. Applied only where numba has the
+    methods it wraps, unchanged otherwise.
+    """
+    from numba.core import ir
+    from numba.core.inline_closurecall import InlineWorker
+
+    original = InlineWorker.inline_ir
+    if getattr(original, "chute_shares_scope", False) or hasattr(ir.Scope, "__deepcopy__"):
+        return
+
+    def inline_ir(self: Any, caller_ir: Any, block: Any, i: int, callee_ir: Any,
+                  callee_freevars: Any, arg_typs: Any = None) -> Any:
+        func = getattr(getattr(callee_ir, "func_id", None), "func", None)
+        if not _is_project_function(func) or arg_typs is not None:
+            return original(self, caller_ir, block, i, callee_ir, callee_freevars, arg_typs)
+        _inlining.active = True
+        try:
+            return original(self, caller_ir, block, i, callee_ir, callee_freevars, arg_typs)
+        finally:
+            _inlining.active = False
+
+    def scope_deepcopy(scope: Any, memo: dict[int, Any]) -> Any:
+        if getattr(_inlining, "active", False):
+            return scope
+        copied = ir.Scope.__new__(ir.Scope)  # the default deep copy, field by field
+        memo[id(scope)] = copied
+        for name, value in scope.__dict__.items():
+            setattr(copied, name, copy.deepcopy(value, memo))
+        return copied
+
+    inline_ir.chute_shares_scope = True  # type: ignore[attr-defined]
+    InlineWorker.inline_ir = inline_ir
+    ir.Scope.__deepcopy__ = scope_deepcopy
+
+
 def compile_function(fn: types.FunctionType, _inline: bool = False,
                      parallel: bool = False) -> Any:
     """Return ``numba.njit`` of ``fn`` with its project callees compiled too.
@@ -86,6 +138,7 @@ def compile_function(fn: types.FunctionType, _inline: bool = False,
     """
     import numba  # deferred: only compiled runs pay for the import
 
+    _share_scope_while_inlining()
     key = (fn, _inline, parallel)
     if key in _cache:
         return _cache[key]

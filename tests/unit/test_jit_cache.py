@@ -225,3 +225,26 @@ def test_a_cache_that_cannot_be_written_runs_compiled_in_memory(
     full = probe(src, tmp_path / "full", file_size_limit=1024)
     assert full["velocity"] == cold["velocity"] and full["hits"] == 0
     assert "could not save compiled code" in full["problem"], full["problem"]
+
+
+def test_the_inliner_shares_a_scope_only_while_it_inlines() -> None:
+    """sim.jit lets numba's inliner copy a project callee without copying its scope per
+    block (issue 27: the closed loop's cold compile 293 -> 148 s); every other deep copy
+    of numba IR still copies the scope, as numba's own passes expect."""
+    import copy
+
+    from numba.core import ir
+
+    from sim.jit import compile_function
+    from sim.physics.dynamics import rk4_step
+
+    compile_function(rk4_step)  # installs the hooks
+    loc = ir.Loc("f.py", 1)
+    scope = ir.Scope(None, loc)
+    block = ir.Block(scope, loc)
+    var = scope.define("x", loc)
+    block.append(ir.Assign(ir.Const(1.0, loc), var, loc))
+    copied = copy.deepcopy(block)
+    assert copied.scope is not scope and copied.scope == scope
+    assert copied.body[0].target.scope is copied.scope
+    assert "x" in copied.scope.localvars
