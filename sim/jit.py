@@ -157,7 +157,9 @@ def compile_function(fn: types.FunctionType, _inline: bool = False,
     if _inline:
         compiled = numba.njit(clone, inline="always")
     else:
-        compiled = numba.njit(clone, parallel=parallel)
+        # nogil: a compiled call leaves Python threads free to run beside it (the
+        # design flies its truth corridor on every core); the code is the same
+        compiled = numba.njit(clone, parallel=parallel, nogil=True)
         if caching_enabled():
             try:
                 # what Dispatcher.enable_caching sets; the tag keeps parallel and serial apart

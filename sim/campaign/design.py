@@ -55,6 +55,8 @@ how much.
 from __future__ import annotations
 
 import math
+import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -182,6 +184,21 @@ def fly_truth(sc: Scenario) -> RunTruth:
 #: Columns of a deploy-state table (:func:`crossing_states`).
 STATE_COLUMNS = ("time_s", "velocity_mps", "altitude_m", "mach", "dynamic_pressure_pa",
                  "heating_ratio")
+
+
+def fly_corridor(spec: CampaignSpec, threads: int | None = None) -> list[RunTruth]:
+    """Every run's truth (:func:`fly_truth`), in run order, on ``threads`` threads (default
+    every core): the compiled loop releases the GIL, and each run is a pure function of
+    the spec and its index, so the list is the same on any number of threads."""
+    if spec.runs == 0:
+        return []
+    first = fly_truth(run_scenario(spec, 0))  # compiles (or loads) once, before the threads
+    workers = max(1, min(threads or os.cpu_count() or 1, spec.runs - 1))
+    if workers == 1:
+        return [first, *(fly_truth(run_scenario(spec, i)) for i in range(1, spec.runs))]
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        rest = pool.map(lambda i: fly_truth(run_scenario(spec, i)), range(1, spec.runs))
+        return [first, *rest]
 
 
 def crossing_state(run: RunTruth, ratio: float, heat_ref: HeatingReference,
@@ -350,7 +367,7 @@ def design(spec: CampaignSpec) -> Design:
              f"corridor's lowest entry altitude ({entry_low:.6g} m): every run starts below "
              "the floor, so no deploy can be inside the box"], "altitude_m", {})
     heat_ref = hyperflo_reference()
-    runs = [fly_truth(run_scenario(spec, i)) for i in range(spec.runs)]
+    runs = fly_corridor(spec)
     rationale: dict[str, dict[str, Any]] = {}
     peaks = np.array([r.peak_mps2 for r in runs])
     p: dict[str, Any] = {}

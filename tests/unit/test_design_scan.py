@@ -145,3 +145,20 @@ DESIGNED_BEFORE = {
 def test_the_design_writes_what_the_interpreted_design_wrote(mission: str) -> None:
     d = design(load_campaign(mission, runs=60))
     assert {k: d.parameters[k] for k in DESIGNED_BEFORE[mission]} == DESIGNED_BEFORE[mission]
+
+
+def test_the_corridor_flown_on_threads_is_the_corridor_flown_in_order() -> None:
+    """The truth flights on every core (the compiled loop releases the GIL) give the runs
+    in run order, each to the bit, as one thread does."""
+    from sim.campaign.design import fly_corridor
+
+    spec = load_campaign("pathfinder-class", runs=9)
+    serial = fly_corridor(spec, threads=1)
+    threaded = fly_corridor(spec, threads=4)
+    assert len(serial) == len(threaded) == 9
+    for a, b in zip(serial, threaded, strict=True):
+        assert a.scenario == b.scenario
+        assert a.decel_mps2.tobytes() == b.decel_mps2.tobytes()
+        assert a.states.tobytes() == b.states.tobytes()
+        assert (a.peak_mps2, a.peak_q_pa, a.peak_factor, a.end_time_s) == (
+            b.peak_mps2, b.peak_q_pa, b.peak_factor, b.end_time_s)
