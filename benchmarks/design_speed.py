@@ -11,7 +11,8 @@ Printed, each beside its target:
   per-run, per-ratio scan the design made before (:func:`crossing_state` and
   :meth:`AoaModel.cycle_mean_reading` for each ratio): the ratio, and both give
   the same values to the bit;
-* the whole design in-process (``design``), its truth flights apart;
+* the whole design in-process (``design``), and its truth flights on every core
+  (:func:`fly_corridor`) against one core;
 * ``chute fsw design --mission pathfinder-class --runs N`` in a new process
   (design, verification of the designed and the starting sets, sensitivity):
   wall time and peak RSS [target <= 20 s at 1000 runs, warm compile cache];
@@ -44,7 +45,14 @@ from pathlib import Path
 import numpy as np
 import pyarrow.parquet as pq
 
-from sim.campaign.design import RATIO_GRID, crossing_state, crossing_states, design, fly_truth
+from sim.campaign.design import (
+    RATIO_GRID,
+    crossing_state,
+    crossing_states,
+    design,
+    fly_corridor,
+    fly_truth,
+)
 from sim.campaign.results import ResultStore
 from sim.campaign.sensitivity import BOOTSTRAP_RESAMPLES, sensitivity_from_table
 from sim.campaign.spec import load_campaign, run_scenario
@@ -140,14 +148,17 @@ def main() -> None:
 
     spec = load_campaign(MISSION, runs=args.runs)
     t = time.perf_counter()
-    for i in range(args.runs):
-        fly_truth(run_scenario(spec, i))
+    fly_corridor(spec, threads=1)
+    serial_s = time.perf_counter() - t
+    t = time.perf_counter()
+    fly_corridor(spec)
     truth_s = time.perf_counter() - t
     t = time.perf_counter()
     design(spec)
     design_s = time.perf_counter() - t
-    print(f"design in-process, {args.runs} runs: {design_s:.1f} s, of which the truth flights "
-          f"{truth_s:.1f} s ({truth_s / args.runs * 1e3:.1f} ms per run, one core)")
+    print(f"design in-process, {args.runs} runs: {design_s:.1f} s; its truth flights "
+          f"{truth_s:.1f} s on {os.cpu_count()} cores against {serial_s:.1f} s on one "
+          f"({serial_s / args.runs * 1e3:.1f} ms per run)")
 
     with tempfile.TemporaryDirectory(prefix="chute-bench-") as tmp:
         out = Path(tmp) / "designed.toml"
