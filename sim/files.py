@@ -16,9 +16,9 @@ from typing import Any
 def source_digest() -> str:
     """sha256 (hex) of the code that computes a flight: every ``*.py`` file of the ``sim``
     and ``flightsw`` packages, with its path relative to the package's parent, in sorted
-    order, read once per process (the code this process runs). What the compile cache
-    keys on and what a campaign's hash folds in, so an edit of that code is never mixed
-    with results of the old one."""
+    order, read once per process (the code this process runs). What a campaign's hash
+    folds in, so an edit of that code is never mixed with results of the old one (the
+    compile cache keys on each function's own call tree: ``sim.jit.call_tree_stamp``)."""
     import hashlib
 
     import flightsw
