@@ -177,8 +177,7 @@ def fly_truth(sc: Scenario) -> RunTruth:
     return RunTruth(sc, sc.case.entry_velocity_mps, float(decel[k]), float(t[k]), q_pk,
                     _arm_time(sc), float(t[-1]), traj.end_reason == "ground", noise,
                     t, decel, states, (params, tables), aoa,
-                    float(compile_function(cycle_mean_factors)(aoa, np.array([q_pk]),
-                                                               CYCLE_PHASES)[0]))
+                    float(_cycle_means(aoa, np.array([q_pk]))[0]))
 
 
 #: Columns of a deploy-state table (:func:`crossing_states`).
@@ -438,7 +437,8 @@ def design(spec: CampaignSpec) -> Design:
     q_grid = np.where(hit_grid, at_grid["dynamic_pressure_pa"],
                       np.array([run.peak_q_pa for run in runs]) * grid[:, None])
     f_peak = np.array([run.peak_factor for run in runs])
-    f_dep = np.column_stack([_cycle_means(run, q_grid[:, i]) for i, run in enumerate(runs)])
+    f_dep = np.column_stack([_cycle_means(run.aoa_params, q_grid[:, i])
+                             for i, run in enumerate(runs)])
     bias = 0.0
     best: tuple[float, float, dict[str, Any]] | None = None
     biases: list[float] = []
@@ -474,9 +474,8 @@ def design(spec: CampaignSpec) -> Design:
             score, r_best, info = max(inside, key=lambda c: finite(c[2]["gap"]))
         best = (score, r_best, info)
         q_at = info["table"]["dynamic_pressure_pa"]
-        biases = [float(1.0 - f / run.peak_factor)
-                  for run, q in zip(runs, q_at, strict=True) if math.isfinite(q)
-                  for f in _cycle_means(run, np.array([q]))]
+        biases = [float(1.0 - _cycle_means(run.aoa_params, np.array([q]))[0] / run.peak_factor)
+                  for run, q in zip(runs, q_at, strict=True) if math.isfinite(q)]
         new_bias = float(np.median(biases)) if biases else 0.0
         if abs(new_bias - bias) < 1e-4:
             break
@@ -561,7 +560,7 @@ def _lowest_entry_altitude(spec: CampaignSpec) -> float:
 
 def _velocity_loss(run: RunTruth, t_detect: float) -> float:
     """integral of the true D/m from detection to the peak, m/s (what the trigger senses)."""
-    k = int(np.argmax(run.decel_mps2))
+    k = run.peak_index
     j = int(np.searchsorted(run.time_s, t_detect))
     if not j < k:
         return math.nan
@@ -604,10 +603,10 @@ def _eq7_start(at_grid: dict[str, np.ndarray], hit_grid: np.ndarray, run: int,
     return deceleration_ratio(post_peak_velocity_ratio(0.999))
 
 
-def _cycle_means(run: RunTruth, dynamic_pressures_pa: np.ndarray) -> np.ndarray:
-    """The run's cycle-mean reading factor at each dynamic pressure (compiled)."""
-    return compile_function(cycle_mean_factors)(run.aoa_params, dynamic_pressures_pa,
-                                                CYCLE_PHASES)
+def _cycle_means(aoa: Any, dynamic_pressures_pa: np.ndarray) -> np.ndarray:
+    """An oscillation's cycle-mean reading factor (its ``ImuParams``) at each dynamic
+    pressure (compiled)."""
+    return compile_function(cycle_mean_factors)(aoa, dynamic_pressures_pa, CYCLE_PHASES)
 
 
 def _round_sig(x: float, digits: int = 3) -> float:
