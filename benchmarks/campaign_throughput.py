@@ -37,7 +37,6 @@ import argparse
 import json
 import math
 import os
-import subprocess
 import sys
 import tempfile
 import time
@@ -66,7 +65,7 @@ from sim.sensors.imu import imu_initial_state, imu_sample
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from lean_scipy import lean_rate
-from machine import compiled_libm_ns
+from machine import chute_process, compiled_libm_ns
 
 _TICK = OUTCOME_COLUMNS.index("deploy_tick")
 _LAST = OUTCOME_COLUMNS.index("last_tick")
@@ -160,19 +159,11 @@ def _ns_per_iteration(fn, args: tuple, n: int, repeat: int = 5) -> float:
 
 def _campaign_process(runs: int, out: Path, env: dict[str, str]) -> tuple[float, dict, int]:
     """Wall time, --json summary and peak RSS (kB) of one `chute campaign` process."""
-    t = time.perf_counter()
-    with tempfile.TemporaryFile("w+") as stdout:
-        proc = subprocess.Popen([sys.executable, "-m", "chute.cli", "campaign", "kaplan-demo",
-                                 "--runs", str(runs), "--out", str(out), "--json", "--quiet"],
-                                stdout=stdout, stderr=subprocess.DEVNULL, env=env)
-        _, status, usage = os.wait4(proc.pid, 0)  # this child's own rusage
-        proc.returncode = os.waitstatus_to_exitcode(status)
-        wall = time.perf_counter() - t
-        if proc.returncode != 0:
-            raise RuntimeError(f"chute campaign exited {proc.returncode}")
-        stdout.seek(0)
-        summary = json.loads(stdout.read())
-    return wall, summary, usage.ru_maxrss
+    wall, rss, text, code = chute_process(["campaign", "kaplan-demo", "--runs", str(runs),
+                                           "--out", str(out), "--json", "--quiet"], env)
+    if code != 0:
+        raise RuntimeError(f"chute campaign exited {code}")
+    return wall, json.loads(text), rss
 
 
 def main() -> None:

@@ -36,7 +36,6 @@ import argparse
 import json
 import math
 import os
-import subprocess
 import sys
 import tempfile
 import time
@@ -61,25 +60,17 @@ from sim.physics.heating import hyperflo_reference
 from sim.sensors.imu import cycle_mean_factors
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from machine import describe
+from machine import chute_process, describe
 
 MISSION = "pathfinder-class"
 
 
 def _process(argv: list[str]) -> tuple[float, int, str]:
-    """Wall time (s), peak RSS (kB) and stdout of one ``chute`` process."""
-    t = time.perf_counter()
-    with tempfile.TemporaryFile("w+") as stdout:
-        proc = subprocess.Popen([sys.executable, "-m", "chute.cli", *argv], stdout=stdout,
-                                stderr=subprocess.DEVNULL)
-        _, status, usage = os.wait4(proc.pid, 0)  # this child's own rusage
-        wall = time.perf_counter() - t
-        code = os.waitstatus_to_exitcode(status)
-        stdout.seek(0)
-        text = stdout.read()
+    """Wall time (s), peak RSS (kB) and stdout of one ``chute`` process (exit 0 or 1)."""
+    wall, rss, text, code = chute_process(argv)
     if code not in (0, 1):
         raise RuntimeError(f"chute {' '.join(argv)} exited {code}")
-    return wall, usage.ru_maxrss, text
+    return wall, rss, text
 
 
 def scan_speed(runs: int) -> tuple[float, float, int]:

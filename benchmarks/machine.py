@@ -3,13 +3,17 @@
 A figure measured on one machine holds on another of the same kind only beside
 what that machine costs for the simplest work of the same sort: a compiled
 scalar loop of libm calls (what the kernels are made of) and the same loop
-interpreted (what an uncompiled Python loop pays per iteration).
+interpreted (what an uncompiled Python loop pays per iteration). Also here: a
+``chute`` command timed in a process of its own (:func:`chute_process`).
 """
 
 from __future__ import annotations
 
 import math
 import os
+import subprocess
+import sys
+import tempfile
 import time
 
 from sim.jit import compile_function
@@ -52,3 +56,17 @@ def describe() -> str:
     return (f"machine: {os.cpu_count() or 1} cores; reference libm loop (sin + exp) "
             f"compiled {compiled_libm_ns():.1f} ns/iteration, interpreted "
             f"{interpreted_libm_ns():.0f} ns/iteration (one core)")
+
+
+def chute_process(argv: list[str], env: dict[str, str] | None = None,
+                  ) -> tuple[float, int, str, int]:
+    """Wall time (s), peak RSS (kB, this child's own rusage), stdout and exit code of one
+    ``python -m chute.cli ARGV`` process."""
+    t = time.perf_counter()
+    with tempfile.TemporaryFile("w+") as stdout:
+        proc = subprocess.Popen([sys.executable, "-m", "chute.cli", *argv], stdout=stdout,
+                                stderr=subprocess.DEVNULL, env=env)
+        _, status, usage = os.wait4(proc.pid, 0)
+        wall = time.perf_counter() - t
+        stdout.seek(0)
+        return wall, usage.ru_maxrss, stdout.read(), os.waitstatus_to_exitcode(status)
