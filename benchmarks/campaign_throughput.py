@@ -17,6 +17,10 @@ command. Printed, each beside its target (issue 13):
   dense output) of the project's right-hand side with the IMU and the trigger
   applied to its 100 Hz samples, one core: kernel / same-work (target >= 300x),
   and the deploy ticks of both compared;
+* reference counting (issue 27): the same runs on one core through the kernel's
+  ``fly`` (arrays reached through ``sim.jit.borrowed`` views) and through a copy
+  of it whose arrays numba reference-counts, alternated, ns per tick, their
+  ratio, and whether the outcomes are bit-identical;
 * a per-tick breakdown: RK4 step, IMU sample and trigger step, each compiled in
   a loop of its own;
 * with ``--command-runs N``: the whole ``chute campaign kaplan-demo --runs N``
@@ -40,6 +44,7 @@ import os
 import sys
 import tempfile
 import time
+import types
 from pathlib import Path
 
 import numpy as np
@@ -54,11 +59,11 @@ from flightsw.trigger import (
     initial_state,
     step,
 )
-from sim.campaign.kernel import OUTCOME_COLUMNS, run_block
+from sim.campaign.kernel import OUTCOME_COLUMNS, fly_run, pack_block, run_block
 from sim.campaign.runner import warm_up
 from sim.campaign.spec import load_campaign, run_scenario
-from sim.closedloop.flight import prepare
-from sim.closedloop.loop import PreparedFlight
+from sim.closedloop.flight import fly, prepare
+from sim.closedloop.loop import HISTORY_COLUMNS, PreparedFlight
 from sim.jit import compile_function
 from sim.physics.dynamics import TrajectoryState, aero_conditions, rhs, rk4_step
 from sim.sensors.imu import imu_initial_state, imu_sample
@@ -146,6 +151,44 @@ for _f in (_rk4_loop, _imu_loop, _step_loop):
     _f.__module__ = "sim.benchmark"  # compile_function compiles project functions only
 
 
+# ---- the kernel's reference counting: the same fly with the arrays counted ------------
+
+def _counted(array):
+    """What ``sim.jit.borrowed`` was before: the array itself, compiled too."""
+    return array
+
+
+_counted.__module__ = "sim.benchmark"
+
+
+def _clone(fn, name: str, **globals_):
+    clone = types.FunctionType(fn.__code__, {**fn.__globals__, **globals_}, name,
+                               fn.__defaults__, fn.__closure__)
+    clone.__qualname__ = name  # its own compile-cache entry beside the kernel's
+    clone.jit_inline = False
+    return clone
+
+
+def _counted_fly_run():
+    """:func:`sim.campaign.kernel.fly_run` over a ``fly`` whose arrays numba counts."""
+    counted_fly = _clone(fly, "fly_counted", borrowed=_counted)
+    return _clone(fly_run, "fly_run_counted", fly=counted_fly)
+
+
+def _one_core_ns(run_fn, block, ticks: float, repeat: int = 3) -> tuple[float, np.ndarray]:
+    """Best ns per trajectory-tick of compiled ``run_fn`` over a block, one core."""
+    outcomes = np.zeros((block.reals.shape[0], len(OUTCOME_COLUMNS)))
+    empty = np.zeros((0, len(HISTORY_COLUMNS)))
+    best = math.inf
+    for _ in range(repeat):
+        t = time.perf_counter()
+        for i in range(block.reals.shape[0]):
+            run_fn(block.reals[i], block.ints[i], block.spans[i], block.tables, block.faults,
+                   block.commands, outcomes[i], empty)
+        best = min(best, time.perf_counter() - t)
+    return best / ticks * 1e9, outcomes
+
+
 def _ns_per_iteration(fn, args: tuple, n: int, repeat: int = 5) -> float:
     compiled = compile_function(fn)
     compiled(*args[:-1], 10)
@@ -190,6 +233,22 @@ def main() -> None:
     kernel_rate = args.runs / kernel_s
     ns_tick = kernel_s * cores / ticks * 1e9
 
+    # the same runs on one core through fly with and without the borrowed views,
+    # alternated so that both see the same machine
+    block = pack_block(flights)
+    view_run = compile_function(fly_run)
+    counted_run = compile_function(_counted_fly_run())
+    t = time.perf_counter()
+    _one_core_ns(counted_run, pack_block(flights[:1]), 1.0, repeat=1)
+    counted_compile_s = time.perf_counter() - t
+    view_ns = counted_ns = math.inf
+    for _ in range(2):
+        ns, view_out = _one_core_ns(view_run, block, ticks)
+        view_ns = min(view_ns, ns)
+        ns, counted_out = _one_core_ns(counted_run, block, ticks)
+        counted_ns = min(counted_ns, ns)
+    same_bits = view_out.tobytes() == counted_out.tobytes() == out.tobytes()
+
     lean, _ = lean_rate(spec, args.lean_runs)
     t = time.perf_counter()
     base = [same_work_run(flights[i]) for i in range(args.baseline_runs)]
@@ -218,6 +277,10 @@ def main() -> None:
           f"{ns_tick:.0f} ns leaves {ns_tick - rk4_ns - imu_ns - step_ns:.0f} ns for the rest "
           "(tick aerodynamics, truth peak, commands, deploy and end checks)")
     print(f"the kernel costs {ns_tick / libm_ns:.1f} reference libm iterations per tick")
+    print(f"reference counting, one core, same runs: {view_ns:.0f} ns per trajectory-tick "
+          f"with the arrays borrowed (the kernel) against {counted_ns:.0f} ns with numba "
+          f"counting them = {counted_ns / view_ns:.2f}x; outcomes bit-identical: {same_bits} "
+          f"(counted variant compiled in {counted_compile_s:.1f} s)")
 
     env = dict(os.environ)
     with tempfile.TemporaryDirectory(prefix="chute-bench-") as tmp:

@@ -119,6 +119,78 @@ def _share_scope_while_inlining() -> None:
     ir.Scope.__deepcopy__ = scope_deepcopy
 
 
+def borrowed(array: Any) -> Any:
+    """``array`` itself; compiled, a view of it that numba does not reference-count.
+
+    numba reference-counts an array each time a compiled function binds it, and in
+    the closed loop, whose stages are inlined into one body, that is every inlined
+    call that takes the plant's tables: 32 increments and 108 decrements in the
+    compiled tick, each an atomic instruction (docs/campaigns.md). The compiled
+    counterpart returns the same data, shape and strides as a
+    :class:`BorrowedArray`, whose layout has no reference count for numba to
+    change. It is valid only while ``array`` itself is alive, so a function borrows
+    its own arguments (which its caller holds) and never returns or stores the view.
+    Interpreted, there is nothing to count: the array is returned as it is, so both
+    paths read the same numbers.
+    """
+    return array
+
+
+@cache
+def _borrow_intrinsic() -> Any:
+    """The compiled :func:`borrowed` (numba imported only when code is compiled)."""
+    from numba import types as nbtypes
+    from numba.core import cgutils
+    from numba.extending import intrinsic, models, register_model
+
+    class BorrowedArray(nbtypes.Array):
+        """An array type whose data model holds no reference count (:func:`borrowed`)."""
+
+        def __init__(self, dtype: Any, ndim: int, layout: str, readonly: bool = False,
+                     aligned: bool = True) -> None:
+            kind = "readonly borrowed array" if readonly else "borrowed array"
+            super().__init__(dtype, ndim, layout, readonly=readonly, aligned=aligned,
+                             name=f"{kind}({dtype}, {ndim}d, {layout})")
+
+    @register_model(BorrowedArray)
+    class BorrowedArrayModel(models.StructModel):
+        """numba's array layout with the meminfo field an untracked pointer."""
+
+        def __init__(self, dmm: Any, fe_type: Any) -> None:
+            members = [
+                ("meminfo", nbtypes.voidptr),
+                ("parent", nbtypes.pyobject),
+                ("nitems", nbtypes.intp),
+                ("itemsize", nbtypes.intp),
+                ("data", nbtypes.CPointer(fe_type.dtype)),
+                ("shape", nbtypes.UniTuple(nbtypes.intp, fe_type.ndim)),
+                ("strides", nbtypes.UniTuple(nbtypes.intp, fe_type.ndim)),
+            ]
+            super().__init__(dmm, fe_type, members)
+
+    @intrinsic
+    def borrow(typingctx: Any, array: Any) -> Any:
+        if not isinstance(array, nbtypes.Array):
+            return None
+        if isinstance(array, BorrowedArray):
+            return array(array), lambda context, builder, sig, args: args[0]
+        view = BorrowedArray(array.dtype, array.ndim, array.layout,
+                             readonly=not array.mutable, aligned=array.aligned)
+
+        def codegen(context: Any, builder: Any, sig: Any, args: Any) -> Any:
+            src = context.make_array(sig.args[0])(context, builder, value=args[0])
+            dst = context.make_array(sig.return_type)(context, builder)
+            dst.meminfo = cgutils.get_null_value(dst.meminfo.type)
+            dst.parent = cgutils.get_null_value(dst.parent.type)
+            for field in ("nitems", "itemsize", "data", "shape", "strides"):
+                setattr(dst, field, getattr(src, field))
+            return dst._getvalue()
+
+        return view(array), codegen
+
+    return borrow
+
+
 def compile_function(fn: types.FunctionType, _inline: bool = False,
                      parallel: bool = False) -> Any:
     """Return ``numba.njit`` of ``fn`` with its project callees compiled too.
@@ -145,7 +217,9 @@ def compile_function(fn: types.FunctionType, _inline: bool = False,
     env = dict(fn.__globals__)
     for name in fn.__code__.co_names:
         obj = env.get(name)
-        if _is_project_function(obj) and obj is not fn:
+        if obj is borrowed:
+            env[name] = _borrow_intrinsic()
+        elif _is_project_function(obj) and obj is not fn:
             small = (len(obj.__code__.co_code) <= INLINE_MAX_BYTECODE
                      and getattr(obj, "jit_inline", True))
             env[name] = compile_function(obj, _inline=small)

@@ -49,7 +49,7 @@ from sim.closedloop.loop import (
 from sim.closedloop.onboard import ONBOARD, onboard_computer
 from sim.closedloop.scenario import Scenario
 from sim.closedloop.threedof import THREE_DOF, three_dof_plant
-from sim.jit import compile_function
+from sim.jit import borrowed, compile_function
 from sim.physics.dynamics import DynamicsParams
 from sim.physics.heating import HeatingReference, hyperflo_reference
 from sim.physics.trajectory import integrate_fixed
@@ -246,8 +246,11 @@ def fly(setup: FlightSetup, tables: np.ndarray, imu_faults: np.ndarray, commands
     source for single runs (interpreted or :func:`compiled_fly`) and the
     campaign kernel.
     """
+    # the loop reads the arrays its caller holds through views without a reference
+    # count (sim.jit.borrowed): the tick's inlined stages bind them dozens of times
     return fly_three_dof(three_dof_plant(setup.plant, setup.initial), onboard_computer(setup.fsw),
-                         setup, tables, imu_faults, commands, history, event_log)
+                         setup, borrowed(tables), borrowed(imu_faults), borrowed(commands),
+                         borrowed(history), borrowed(event_log))
 
 
 # the campaign kernel's prange body calls fly: inlined there, numba's parallel array
