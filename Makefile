@@ -1,5 +1,5 @@
-# Quick start: `make demo` and `make test` each create .venv and install the
-# pinned dependencies on first use; nothing else needs setting up.
+# Quick start: `make demo` and `make test` each create .venv, install the pinned
+# dependencies and compile the kernels on first use; nothing else needs setting up.
 PYTHON ?= $(shell command -v python3.11 || command -v python3)
 VENV := .venv
 BIN := $(VENV)/bin
@@ -14,6 +14,9 @@ $(STAMP): requirements.lock pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --disable-pip-version-check -q -r requirements.lock
 	$(BIN)/python -m pip install --disable-pip-version-check -q --no-deps --no-build-isolation -e .
+	# compile ahead of time (docs/campaigns.md): a first campaign, run or design loads its
+	# kernel from the cache instead of compiling it for minutes
+	$(BIN)/chute compile
 	touch $(STAMP)
 
 demo: $(STAMP)

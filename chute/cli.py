@@ -11,6 +11,7 @@ import math
 import os
 import shlex
 import sys
+import time
 from pathlib import Path
 from typing import Any
 
@@ -894,9 +895,54 @@ def _cmd_configs(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _cmd_compile(args: argparse.Namespace) -> int:
+    """``compile``: fill the compile cache with every compiled path (sim.campaign.precompile)."""
+    from sim.campaign.precompile import precompile
+    from sim.jit import cache_dir, cache_notes, cache_problem, caching_enabled
+
+    if not caching_enabled():
+        text = ("compile cache off (CHUTE_NO_CACHE is set): compiled code would not be kept, "
+                "so nothing was compiled")
+        if args.json:
+            print_json({"cache": "off", "cache_dir": None, "stages": [], "seconds": 0.0,
+                        "notes": [text]})
+        else:
+            print(f"chute compile: {text}")
+        return EXIT_OK
+    t = time.perf_counter()
+
+    def shown(r: Any) -> None:
+        if not args.json:
+            print(f"  {r.name}: {r.seconds:.1f} s (compiled {r.compiled}, loaded {r.loaded})",
+                  flush=True)
+
+    if not args.json:
+        print(f"chute compile: into {cache_dir()}", flush=True)
+    try:
+        results = precompile(on_stage=shown)
+    except KeyboardInterrupt:  # what was compiled is stored; nothing is half-written
+        print("chute: interrupted; the stages finished so far are stored", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    seconds = time.perf_counter() - t
+    problem = cache_problem()
+    notes = [*cache_notes(), *([problem] if problem else [])]
+    if args.json:
+        print_json({"cache": "unavailable" if problem else "on", "cache_dir": str(cache_dir()),
+                    "stages": [{"name": r.name, "seconds": r.seconds, "loaded": r.loaded,
+                                "compiled": r.compiled} for r in results],
+                    "seconds": seconds, "notes": notes})
+    else:
+        for note in notes:
+            print(f"  note: {note}")
+        print(f"chute compile: {seconds:.1f} s; {sum(r.compiled for r in results)} compiled, "
+              f"{sum(r.loaded for r in results)} loaded")
+    return EXIT_OK
+
+
 def add_parsers(sub: Any) -> None:
     """``paper``, ``atmosphere``, ``trajectory``, ``run``, ``scenario``, ``campaign``,
-    ``fsw``, ``aoa-study`` and ``crosscheck`` on the top-level subparsers."""
+    ``fsw``, ``aoa-study``, ``configs``, ``compile`` and ``crosscheck`` on the top-level
+    subparsers."""
 
     paper = sub.add_parser("paper", help="reproduce the 1965 note's tables and figures")
     psub = paper.add_subparsers(dest="paper_cmd", required=True, parser_class=Parser)
@@ -1034,6 +1080,11 @@ def add_parsers(sub: Any) -> None:
     cf = sub.add_parser("configs", help="the config files' keys (docs/configs.md)")
     cf.add_argument("--markdown", action="store_true", help="print docs/configs.md")
     cf.set_defaults(func=_cmd_configs)
+
+    co = sub.add_parser("compile", help="compile every compiled path into the on-disk cache "
+                        "ahead of time (make install runs it), so a first command loads it")
+    co.add_argument("--json", action="store_true")
+    co.set_defaults(func=_cmd_compile)
 
     xc = sub.add_parser("crosscheck", help="the 3-DOF simulator against JSBSim, same physics")
     xc.add_argument("backend", choices=("jsbsim",))

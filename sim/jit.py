@@ -575,3 +575,15 @@ def cache_stats(dispatcher: Any) -> tuple[int, int]:
     """(hits, misses) of a compiled function's on-disk cache in this process."""
     st = dispatcher.stats
     return sum(st.cache_hits.values()), sum(st.cache_misses.values())
+
+
+def cache_totals() -> tuple[int, int]:
+    """(loaded, compiled) signatures over every function :func:`compile_function` made in
+    this process: those loaded from the on-disk cache and those compiled (a miss)."""
+    loaded = compiled = 0
+    for dispatcher in list(_cache.values()):
+        stats = getattr(dispatcher, "stats", None)
+        if stats is not None:
+            loaded += sum(stats.cache_hits.values())
+            compiled += sum(stats.cache_misses.values())
+    return loaded, compiled
