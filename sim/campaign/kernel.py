@@ -127,9 +127,10 @@ def fly_run(reals: np.ndarray, ints: np.ndarray, span: np.ndarray, tables: np.nd
     """Fly one run of a block (its setup rows and span) into its outcome row and history."""
     setup = unpack_setup(reals, ints)
     # private copies, allocated here and not in the prange body (where numba may hoist
-    # an allocation out of the loop and share it): the compiled loop increfs its arrays
-    # every tick, and a reference count shared by two threads ping-pongs one cache line
-    # between the cores
+    # an allocation out of the loop and share it). They date from when the loop
+    # reference-counted its arrays every tick (a count shared by two threads ping-pongs
+    # one cache line between the cores); fly now reads them through sim.jit.borrowed
+    # views, and a copy per run still keeps each thread's data on its own lines
     log = np.zeros((0, len(EVENT_COLUMNS)))
     out = fly(setup, tables[span[0]:span[1]].copy(), faults[span[2]:span[3]].copy(),
               commands[span[4]:span[5]].copy(), history.copy() if history.shape[0] == 0
