@@ -50,6 +50,7 @@ def configs_markdown() -> str:
     from sim.campaign.spec import DISTRIBUTIONS, campaign_schema
     from sim.closedloop.scenario import SETTABLE_TOP, scenario_schema
     from sim.physics.atmosphere import atmosphere_schemas
+    from sim.physics.planet import planet_schema
     from sim.physics.vehicle import vehicle_schema
 
     out = [
@@ -86,6 +87,20 @@ def configs_markdown() -> str:
     ]
     for kind, fields in atmosphere_schemas().items():
         out += [f"### kind = \"{kind}\"", "", *_HEAD, *(_row(f) for f in fields), ""]
+    out += [
+        "## Planets (`configs/planets/`)",
+        "",
+        "An atmosphere names its planet. The 3-DOF flies over the sphere of `radius`,",
+        "planar and not rotating: `rotation_rate` and `j2` are read and checked, and",
+        "`sim.physics.frames` converts an inertial entry state to the planet-relative",
+        "one with the rotation rate, but no scenario flies them yet. `mars.toml` is the",
+        "1965 note's Mars (not rotating); `mars_mean.toml` carries Mars's IAU rotation",
+        "and J2 with their sources.",
+        "",
+        *_HEAD,
+        *(_row(f) for f in planet_schema()),
+        "",
+    ]
     out += [
         "## Scenarios (`configs/scenarios/`)",
         "",

@@ -94,5 +94,6 @@ UNIT_FAMILIES: dict[str, dict[str, float]] = {
     "area": {"m2": 1.0, "ft2": FT_M * FT_M},
     "mass": {"kg": 1.0, "slug": SLUG_KG},
     "frequency": {"hz": 1.0},
+    "angular_rate": {"rad_s": 1.0, "deg_s": math.pi / 180.0, "deg_day": math.pi / 180.0 / 86400.0},
     "dimensionless": {"": 1.0},
 }

@@ -9,7 +9,11 @@ from sim.config import ConfigError, Field, configs_dir, load_toml, parse_table
 
 @dataclass(frozen=True)
 class Planet:
-    """A spherical, non-rotating planet.
+    """A spherical planet, with its rotation and oblateness where its file gives them.
+
+    The 3-DOF flies over the sphere without rotation (the planar model);
+    :mod:`sim.physics.frames` uses the rotation rate to convert an inertial entry
+    state to the planet-relative one.
 
     Attributes
     ----------
@@ -22,19 +26,35 @@ class Planet:
         atmosphere models hydrostatic.
     description : str
         Provenance.
+    rotation_rate_rad_s : float
+        Sidereal rotation rate, rad/s, eastward positive (0: not rotating, as the
+        1965 note's Mars).
+    j2 : float
+        Second zonal harmonic of gravity, dimensionless (0: a point mass).
     """
 
     name: str
     radius_m: float
     surface_gravity_mps2: float
     description: str = ""
+    rotation_rate_rad_s: float = 0.0
+    j2: float = 0.0
 
 
 _FIELDS = [
     Field("radius", "length", 1e5, 1e8, description="mean radius"),
     Field("surface_gravity", "acceleration", 0.0, 100.0, open_minimum=True),
     Field("description", "text", required=False, default=""),
+    Field("rotation_rate", "angular_rate", -1e-2, 1e-2, required=False, default=0.0,
+          description="sidereal rotation rate, eastward positive (absent: not rotating)"),
+    Field("j2", "dimensionless", 0.0, 0.1, required=False, default=0.0,
+          description="second zonal harmonic of gravity (absent: 0)"),
 ]
+
+
+def planet_schema() -> list[Field]:
+    """The keys of a planet file, for the configs reference (``docs/configs.md``)."""
+    return list(_FIELDS)
 
 
 def available_planets() -> list[str]:
@@ -62,4 +82,6 @@ def load_planet(name: str) -> Planet:
     v = parse_table(load_toml(path), _FIELDS, f"planet '{name}' ({path})", problems)
     if problems:
         raise ConfigError(problems)
-    return Planet(name, v["radius"], v["surface_gravity"], v["description"])
+    return Planet(name=name, radius_m=v["radius"], surface_gravity_mps2=v["surface_gravity"],
+                  description=v["description"], rotation_rate_rad_s=v["rotation_rate"],
+                  j2=v["j2"])
