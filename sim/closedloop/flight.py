@@ -47,10 +47,11 @@ from sim.closedloop.loop import (
     specialise,
 )
 from sim.closedloop.onboard import ONBOARD, onboard_computer
-from sim.closedloop.scenario import Scenario
+from sim.closedloop.scenario import Scenario, relative_entry
 from sim.closedloop.threedof import THREE_DOF, three_dof_plant
 from sim.jit import borrowed, compile_function
 from sim.physics.dynamics import DynamicsParams
+from sim.physics.frames import relative_to_inertial
 from sim.physics.heating import HeatingReference, hyperflo_reference
 from sim.physics.trajectory import integrate_fixed
 from sim.rows import row_reader
@@ -187,6 +188,8 @@ class RunResult:
     entry_velocity_mps: float = math.nan
     entry_flight_path_angle_deg: float = math.nan
     entry_altitude_m: float = math.nan
+    #: the entry state in both frames (:func:`entry_state_record`)
+    entry_state: dict[str, Any] = field(default_factory=dict)
 
     @property
     def passed(self) -> bool:
@@ -373,7 +376,45 @@ def result_from_outcome(scenario: Scenario, out: FlightOutcome, log: np.ndarray 
         entry_velocity_mps=scenario.case.entry_velocity_mps,
         entry_flight_path_angle_deg=math.degrees(scenario.case.entry_flight_path_angle_rad),
         entry_altitude_m=scenario.case.entry_altitude_m,
+        entry_state=entry_state_record(scenario),
     )
+
+
+def entry_state_record(scenario: Scenario) -> dict[str, Any]:
+    """The entry state in both frames, as ``chute run --json`` reports it (``entry_state``).
+
+    Keys: ``frame`` (the one the scenario gives), ``relative_velocity_mps``,
+    ``relative_flight_path_angle_deg`` and ``relative_heading_deg`` (what the 3-DOF
+    flies), ``inertial_velocity_mps``, ``latitude_deg``, ``longitude_deg`` and
+    ``radius_m`` (from the planet's centre). A value that needs a latitude or a heading
+    the scenario does not give is None; over a planet that does not rotate the two
+    frames' speeds are the same.
+    """
+    given, case = scenario.entry, scenario.case
+    planet = case.atmosphere.planet
+    radius = planet.radius_m + case.entry_altitude_m
+    located = given.latitude_rad is not None and given.heading_rad is not None
+    relative = relative_entry(given, planet, case.entry_altitude_m) if given.frame == (
+        "inertial") else None
+    heading = (relative.heading_rad if relative is not None else given.heading_rad)
+    if given.frame == "inertial":
+        inertial: float | None = given.velocity_mps
+    elif planet.rotation_rate_rad_s == 0.0:
+        inertial = case.entry_velocity_mps
+    elif located:
+        inertial = relative_to_inertial(relative_entry(given, planet, case.entry_altitude_m),
+                                        planet.rotation_rate_rad_s).speed_mps
+    else:
+        inertial = None
+
+    def degrees(x: float | None) -> float | None:
+        return None if x is None else math.degrees(x)
+
+    return {"frame": given.frame, "relative_velocity_mps": case.entry_velocity_mps,
+            "relative_flight_path_angle_deg": math.degrees(case.entry_flight_path_angle_rad),
+            "relative_heading_deg": degrees(heading), "inertial_velocity_mps": inertial,
+            "latitude_deg": degrees(given.latitude_rad),
+            "longitude_deg": degrees(given.longitude_rad), "radius_m": radius}
 
 
 #: The qualification box's verdicts after "deployed": (verdict, deploy value it tests,

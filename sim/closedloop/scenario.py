@@ -35,7 +35,9 @@ from sim.config import (
 from sim.fsw_config import check_fsw_values, load_fsw_values
 from sim.physics.atmosphere import load_atmosphere
 from sim.physics.entry import EntryCase, entry_state_problems
+from sim.physics.frames import EntryState, inertial_to_relative
 from sim.physics.perturbation import DensityPerturbation
+from sim.physics.planet import Planet
 from sim.physics.vehicle import Vehicle, load_vehicle
 from sim.sensors.imu import AOA_LAWS, FAULT_KINDS, AoaModel, ChannelModel
 from sim.units import UNIT_FAMILIES
@@ -56,6 +58,9 @@ _TOP = [
     Field("seed", "dimensionless", 0, 2**63 - 1, required=False, default=1, integer=True),
     Field("run", "dimensionless", 0, 2**31 - 1, required=False, default=0, integer=True),
 ]
+#: The frames an ``[entry]`` state may be given in.
+ENTRY_FRAMES = ("relative", "inertial")
+
 _ENTRY = [
     Field("velocity", "velocity", 0.0, 2.0e4, required=False, default=25_000 * 0.3048,
           open_minimum=True, description="entry velocity V_E"),
@@ -65,6 +70,16 @@ _ENTRY = [
           open_minimum=True, description="entry altitude"),
     Field("gravity_model", "text", required=False, default="inverse_square",
           choices=("inverse_square", "constant", "none")),
+    Field("frame", "text", required=False, default="relative", choices=ENTRY_FRAMES,
+          description="the frame velocity, flight_path_angle and heading are given in "
+                      "(inertial: converted to planet-relative with the planet's rotation)"),
+    Field("latitude", "angle", -math.pi / 2, math.pi / 2, required=False, default=None,
+          description="planetocentric latitude at entry (needed with frame = inertial)"),
+    Field("longitude", "angle", -2 * math.pi, 2 * math.pi, required=False, default=None,
+          description="body-fixed longitude at entry, east positive (recorded)"),
+    Field("heading", "angle", -2 * math.pi, 2 * math.pi, required=False, default=None,
+          description="azimuth of the velocity, clockwise from north (needed with "
+                      "frame = inertial)"),
 ]
 _PLANT = [
     Field("density_scale", "dimensionless", 0.0, 10.0, required=False, default=1.0,
@@ -185,6 +200,78 @@ class FaultSpec:
 
 
 @dataclass(frozen=True)
+class EntryFrame:
+    """The ``[entry]`` state as the scenario gives it, before any conversion.
+
+    The 3-DOF flies the planet-relative state (``Scenario.case``): with
+    ``frame = "inertial"`` the given speed and angle are converted with the
+    planet's rotation at the given latitude and heading
+    (:func:`sim.physics.frames.inertial_to_relative`).
+
+    Attributes
+    ----------
+    frame : str
+        ``"relative"`` or ``"inertial"``.
+    velocity_mps, flight_path_angle_rad : float
+        As given, in ``frame``.
+    latitude_rad, longitude_rad, heading_rad : float or None
+        As given (None: not given).
+    """
+
+    frame: str = "relative"
+    velocity_mps: float = math.nan
+    flight_path_angle_rad: float = math.nan
+    latitude_rad: float | None = None
+    longitude_rad: float | None = None
+    heading_rad: float | None = None
+
+
+def entry_frame_problems(frame: EntryFrame, planet: Planet) -> list[str]:
+    """What keeps ``frame`` from being converted over ``planet`` (empty: nothing)."""
+    if frame.frame != "inertial":
+        return []
+    problems = [f"frame = \"inertial\" needs {key} (the rotation's effect depends on it)"
+                for key, value in (("latitude_deg", frame.latitude_rad),
+                                   ("heading_deg", frame.heading_rad)) if value is None]
+    if planet.rotation_rate_rad_s == 0.0:
+        problems.append(
+            f"frame = \"inertial\" over planet '{planet.name}', which does not rotate (no "
+            "rotation_rate in its file): the inertial and relative states would be the "
+            "same; give frame = \"relative\", or an atmosphere over a rotating planet "
+            "(configs/planets/mars_mean.toml)")
+    return problems
+
+
+def relative_entry(frame: EntryFrame, planet: Planet, altitude_m: float) -> EntryState:
+    """The planet-relative entry state the 3-DOF flies, from the state as given.
+
+    Parameters
+    ----------
+    frame : EntryFrame
+        The given state (:func:`entry_frame_problems` must be empty).
+    planet : Planet
+        Its radius (r = R + h) and rotation rate.
+    altitude_m : float
+        Entry altitude above the sphere, m.
+
+    Returns
+    -------
+    EntryState
+        Relative speed, flight-path angle and heading; a missing latitude, longitude
+        or heading is 0 in the state (none of them changes a relative state).
+    """
+    state = EntryState(radius_m=planet.radius_m + altitude_m,
+                       latitude_rad=frame.latitude_rad or 0.0,
+                       longitude_rad=frame.longitude_rad or 0.0,
+                       speed_mps=frame.velocity_mps,
+                       flight_path_angle_rad=frame.flight_path_angle_rad,
+                       heading_rad=frame.heading_rad or 0.0)
+    if frame.frame == "inertial":
+        return inertial_to_relative(state, planet.rotation_rate_rad_s)
+    return state
+
+
+@dataclass(frozen=True)
 class Scenario:
     """Everything one closed-loop run needs, validated."""
 
@@ -214,6 +301,8 @@ class Scenario:
     density_perturbation: DensityPerturbation | None = None
     #: the settings laid over the file (``--set``, ``--vehicle``, ...), as given
     overrides: tuple[str, ...] = ()
+    #: the [entry] state as given (``case`` holds the planet-relative one it flies)
+    entry: EntryFrame = EntryFrame()
 
     def with_overrides(self, **changes: Any) -> Scenario:
         """A copy with fields replaced (entry changes go through :meth:`with_entry`)."""
@@ -224,9 +313,14 @@ class Scenario:
         """A copy with another atmosphere, entry angle or entry velocity (validated;
         every problem named at once)."""
         c = self.case
-        velocity = entry_velocity_mps if entry_velocity_mps is not None else c.entry_velocity_mps
+        # velocity and angle are in the frame the scenario gives its entry in
+        given = self.entry if self.entry.frame == "inertial" else replace(
+            self.entry, velocity_mps=c.entry_velocity_mps,
+            flight_path_angle_rad=c.entry_flight_path_angle_rad)
+        velocity = entry_velocity_mps if entry_velocity_mps is not None else given.velocity_mps
         angle = (math.radians(entry_angle_deg) if entry_angle_deg is not None
-                 else c.entry_flight_path_angle_rad)
+                 else given.flight_path_angle_rad)
+        given = replace(given, velocity_mps=velocity, flight_path_angle_rad=angle)
         atm = c.atmosphere
         if atmosphere:
             try:
@@ -234,16 +328,20 @@ class Scenario:
             except ConfigError as exc:
                 raise ConfigError([*exc.problems, *entry_state_problems(velocity, angle)]
                                   ) from None
+        problems = entry_frame_problems(given, atm.planet)
+        if problems:
+            raise ConfigError(problems)
+        flown = relative_entry(given, atm.planet, c.entry_altitude_m)
         case = EntryCase(
             atmosphere=atm,
             vehicle=c.vehicle,
-            entry_velocity_mps=velocity,
-            entry_flight_path_angle_rad=angle,
+            entry_velocity_mps=flown.speed_mps,
+            entry_flight_path_angle_rad=flown.flight_path_angle_rad,
             entry_altitude_m=c.entry_altitude_m,
             gravity_model=c.gravity_model,
             flat_planet=c.flat_planet,
         )
-        return replace(self, case=case)
+        return replace(self, case=case, entry=given)
 
 
 #: The scenario's tables (each a ``[section]`` of its file).
@@ -599,12 +697,25 @@ def scenario_from_table(raw: dict[str, Any], name: str, context: str,
             vehicle = replace(vehicle, lift_to_drag=plant["lift_to_drag"])
     except ConfigError as exc:
         problems.extend(exc.problems)
+    given = EntryFrame()
+    if len(entry) == len(_ENTRY):
+        given = EntryFrame(frame=entry["frame"], velocity_mps=entry["velocity"],
+                           flight_path_angle_rad=entry["flight_path_angle"],
+                           latitude_rad=entry["latitude"], longitude_rad=entry["longitude"],
+                           heading_rad=entry["heading"])
     if atm is not None and vehicle is not None and len(entry) == len(_ENTRY):
+        frame_problems = entry_frame_problems(given, atm.planet)
+        problems.extend(f"{context} [entry]: {p}" for p in frame_problems)
         try:
-            case = EntryCase(atm, vehicle, entry["velocity"], entry["flight_path_angle"],
-                             entry["altitude"], entry["gravity_model"])
+            flown = (relative_entry(given, atm.planet, entry["altitude"]) if not frame_problems
+                     else None)
+            if flown is not None:
+                case = EntryCase(atm, vehicle, flown.speed_mps, flown.flight_path_angle_rad,
+                                 entry["altitude"], entry["gravity_model"])
         except ConfigError as exc:
             problems.extend(f"{context} [entry]: {p}" for p in exc.problems)
+        except ValueError as exc:  # a state that moves with the surface has no direction
+            problems.append(f"{context} [entry]: {exc}")
     # whole-number fields (Field.integer) arrive checked and exact, or None when refused
     seed = int(top.get("seed") or 0)
     run_index = int(top.get("run") or 0)
@@ -645,7 +756,7 @@ def scenario_from_table(raw: dict[str, Any], name: str, context: str,
         rk4_substeps=substeps, max_time_s=run["max_time"],
         stop_after_deploy_s=run["stop_after_deploy"], stop_altitude_m=run["stop_altitude"],
         frame_drop_every=drop, sample_jitter_fraction=run["sample_jitter_fraction"],
-        overrides=overrides.text,
+        overrides=overrides.text, entry=given,
     )
 
 

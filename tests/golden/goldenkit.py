@@ -156,7 +156,8 @@ VERDICTS_ADDED_SINCE = frozenset({"min_dynamic_pressure_pa"})
 #: flown, the vehicle/atmosphere/entry named, flight-path angle, Mach and q per tick):
 #: records of the same flight, left out of the digest likewise.
 FIELDS_ADDED_SINCE = frozenset({"overrides", "vehicle", "atmosphere", "entry_velocity_mps",
-                                "entry_flight_path_angle_deg", "entry_altitude_m"})
+                                "entry_flight_path_angle_deg", "entry_altitude_m",
+                                "entry_state"})  # issue 28: the entry in both frames
 HISTORY_ADDED_SINCE = frozenset({"flight_path_angle_rad", "mach", "dynamic_pressure_pa"})
 
 
