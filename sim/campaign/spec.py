@@ -65,6 +65,7 @@ from sim.closedloop.scenario import (
     NO_OVERRIDES,
     Overrides,
     Scenario,
+    flown_case,
     overlay,
     read_scenario_table,
     scenario_from_table,
@@ -78,7 +79,6 @@ from sim.config import (
     relative_to_file,
 )
 from sim.physics.atmosphere import Atmosphere, available_atmospheres, load_atmosphere
-from sim.physics.entry import EntryCase
 from sim.physics.perturbation import MAX_SIGMA, NODES_PER_LENGTH, DensityPerturbation
 from sim.physics.vehicle import Vehicle
 from sim.rng import uniform
@@ -793,8 +793,9 @@ def run_inputs(spec: CampaignSpec, run: int) -> dict[str, Any]:
     case = base.case
     ch = base.imu_channels
     vals: dict[str, Any] = {
-        "entry_flight_path_angle_deg": math.degrees(case.entry_flight_path_angle_rad),
-        "entry_velocity_mps": case.entry_velocity_mps,
+        # the entry columns are in the frame the baseline gives its entry in
+        "entry_flight_path_angle_deg": math.degrees(base.entry.flight_path_angle_rad),
+        "entry_velocity_mps": base.entry.velocity_mps,
         "entry_altitude_m": case.entry_altitude_m,
         mass_column(case.vehicle): case.vehicle.mass_over_area_kg_m2,
         "lift_to_drag": case.vehicle.lift_to_drag,
@@ -857,11 +858,10 @@ def run_scenario(spec: CampaignSpec, run: int, inputs: dict[str, Any] | None = N
                           lift_to_drag=float(v["lift_to_drag"]))
     atm = case.atmosphere if v["atmosphere"] == case.atmosphere.name else _atmosphere(
         v["atmosphere"])
-    new_case = EntryCase(
-        atmosphere=atm, vehicle=vehicle, entry_velocity_mps=float(v["entry_velocity_mps"]),
-        entry_flight_path_angle_rad=math.radians(v["entry_flight_path_angle_deg"]),
-        entry_altitude_m=float(v["entry_altitude_m"]), gravity_model=case.gravity_model,
-        flat_planet=case.flat_planet)
+    given = replace(base.entry, velocity_mps=float(v["entry_velocity_mps"]),
+                    flight_path_angle_rad=math.radians(v["entry_flight_path_angle_deg"]))
+    new_case = flown_case(given, atm, vehicle, float(v["entry_altitude_m"]), case.gravity_model,
+                          case.flat_planet)
     channels = tuple(
         replace(m, bias_mps2=float(v[f"accel_bias_mps2_ch{c}"]),
                 scale_factor_error=float(v[f"accel_scale_factor_error_ch{c}"]),
@@ -886,7 +886,7 @@ def run_scenario(spec: CampaignSpec, run: int, inputs: dict[str, Any] | None = N
             raise ConfigError(exc.problems) from None
     perturbation = next((d.params["model"] for d in spec.dispersions
                          if d.distribution == "gaussian_process"), None)
-    return replace(base, case=new_case, imu_channels=channels, aoa=aoa,
+    return replace(base, case=new_case, entry=given, imu_channels=channels, aoa=aoa,
                    density_scale=float(v["density_scale"]), fsw=fsw, fsw_values=fsw_values,
                    seed=spec.seed, run=run, density_perturbation=perturbation)
 

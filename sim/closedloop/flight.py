@@ -392,18 +392,14 @@ def entry_state_record(scenario: Scenario) -> dict[str, Any]:
     """
     given, case = scenario.entry, scenario.case
     planet = case.atmosphere.planet
-    radius = planet.radius_m + case.entry_altitude_m
-    located = given.latitude_rad is not None and given.heading_rad is not None
-    relative = relative_entry(given, planet, case.entry_altitude_m) if given.frame == (
-        "inertial") else None
-    heading = (relative.heading_rad if relative is not None else given.heading_rad)
+    flown = relative_entry(given, planet, case.entry_altitude_m)
+    heading = None if given.heading_rad is None else flown.heading_rad
     if given.frame == "inertial":
         inertial: float | None = given.velocity_mps
     elif planet.rotation_rate_rad_s == 0.0:
         inertial = case.entry_velocity_mps
-    elif located:
-        inertial = relative_to_inertial(relative_entry(given, planet, case.entry_altitude_m),
-                                        planet.rotation_rate_rad_s).speed_mps
+    elif given.latitude_rad is not None and given.heading_rad is not None:
+        inertial = relative_to_inertial(flown, planet.rotation_rate_rad_s).speed_mps
     else:
         inertial = None
 
@@ -414,7 +410,7 @@ def entry_state_record(scenario: Scenario) -> dict[str, Any]:
             "relative_flight_path_angle_deg": math.degrees(case.entry_flight_path_angle_rad),
             "relative_heading_deg": degrees(heading), "inertial_velocity_mps": inertial,
             "latitude_deg": degrees(given.latitude_rad),
-            "longitude_deg": degrees(given.longitude_rad), "radius_m": radius}
+            "longitude_deg": degrees(given.longitude_rad), "radius_m": flown.radius_m}
 
 
 #: The qualification box's verdicts after "deployed": (verdict, deploy value it tests,

@@ -33,7 +33,7 @@ from sim.config import (
     relative_to_file,
 )
 from sim.fsw_config import check_fsw_values, load_fsw_values
-from sim.physics.atmosphere import load_atmosphere
+from sim.physics.atmosphere import Atmosphere, load_atmosphere
 from sim.physics.entry import EntryCase, entry_state_problems
 from sim.physics.frames import EntryState, inertial_to_relative
 from sim.physics.perturbation import DensityPerturbation
@@ -271,6 +271,32 @@ def relative_entry(frame: EntryFrame, planet: Planet, altitude_m: float) -> Entr
     return state
 
 
+def flown_case(given: EntryFrame, atmosphere: Atmosphere, vehicle: Vehicle, altitude_m: float,
+               gravity_model: str = "inverse_square", flat_planet: bool = False) -> EntryCase:
+    """The entry case the 3-DOF flies for an entry as given: the one place a given
+    state becomes the flown one (a scenario file, :meth:`Scenario.with_entry` and each
+    campaign run go through it).
+
+    Raises
+    ------
+    ConfigError
+        Every problem at once: the frame's (:func:`entry_frame_problems`), the state's
+        (:func:`sim.physics.entry.entry_state_problems`), a state moving with the surface.
+    """
+    problems = entry_frame_problems(given, atmosphere.planet)
+    if problems:
+        raise ConfigError([*problems, *entry_state_problems(given.velocity_mps,
+                                                             given.flight_path_angle_rad)])
+    try:
+        flown = relative_entry(given, atmosphere.planet, altitude_m)
+    except ValueError as exc:  # a state that moves with the surface has no direction
+        raise ConfigError([str(exc)]) from None
+    return EntryCase(atmosphere=atmosphere, vehicle=vehicle, entry_velocity_mps=flown.speed_mps,
+                     entry_flight_path_angle_rad=flown.flight_path_angle_rad,
+                     entry_altitude_m=altitude_m, gravity_model=gravity_model,
+                     flat_planet=flat_planet)
+
+
 @dataclass(frozen=True)
 class Scenario:
     """Everything one closed-loop run needs, validated."""
@@ -314,13 +340,11 @@ class Scenario:
         every problem named at once)."""
         c = self.case
         # velocity and angle are in the frame the scenario gives its entry in
-        given = self.entry if self.entry.frame == "inertial" else replace(
-            self.entry, velocity_mps=c.entry_velocity_mps,
-            flight_path_angle_rad=c.entry_flight_path_angle_rad)
-        velocity = entry_velocity_mps if entry_velocity_mps is not None else given.velocity_mps
+        velocity = (entry_velocity_mps if entry_velocity_mps is not None
+                    else self.entry.velocity_mps)
         angle = (math.radians(entry_angle_deg) if entry_angle_deg is not None
-                 else given.flight_path_angle_rad)
-        given = replace(given, velocity_mps=velocity, flight_path_angle_rad=angle)
+                 else self.entry.flight_path_angle_rad)
+        given = replace(self.entry, velocity_mps=velocity, flight_path_angle_rad=angle)
         atm = c.atmosphere
         if atmosphere:
             try:
@@ -328,19 +352,8 @@ class Scenario:
             except ConfigError as exc:
                 raise ConfigError([*exc.problems, *entry_state_problems(velocity, angle)]
                                   ) from None
-        problems = entry_frame_problems(given, atm.planet)
-        if problems:
-            raise ConfigError(problems)
-        flown = relative_entry(given, atm.planet, c.entry_altitude_m)
-        case = EntryCase(
-            atmosphere=atm,
-            vehicle=c.vehicle,
-            entry_velocity_mps=flown.speed_mps,
-            entry_flight_path_angle_rad=flown.flight_path_angle_rad,
-            entry_altitude_m=c.entry_altitude_m,
-            gravity_model=c.gravity_model,
-            flat_planet=c.flat_planet,
-        )
+        case = flown_case(given, atm, c.vehicle, c.entry_altitude_m, c.gravity_model,
+                          c.flat_planet)
         return replace(self, case=case, entry=given)
 
 
@@ -704,18 +717,10 @@ def scenario_from_table(raw: dict[str, Any], name: str, context: str,
                            latitude_rad=entry["latitude"], longitude_rad=entry["longitude"],
                            heading_rad=entry["heading"])
     if atm is not None and vehicle is not None and len(entry) == len(_ENTRY):
-        frame_problems = entry_frame_problems(given, atm.planet)
-        problems.extend(f"{context} [entry]: {p}" for p in frame_problems)
         try:
-            flown = (relative_entry(given, atm.planet, entry["altitude"]) if not frame_problems
-                     else None)
-            if flown is not None:
-                case = EntryCase(atm, vehicle, flown.speed_mps, flown.flight_path_angle_rad,
-                                 entry["altitude"], entry["gravity_model"])
+            case = flown_case(given, atm, vehicle, entry["altitude"], entry["gravity_model"])
         except ConfigError as exc:
             problems.extend(f"{context} [entry]: {p}" for p in exc.problems)
-        except ValueError as exc:  # a state that moves with the surface has no direction
-            problems.append(f"{context} [entry]: {exc}")
     # whole-number fields (Field.integer) arrive checked and exact, or None when refused
     seed = int(top.get("seed") or 0)
     run_index = int(top.get("run") or 0)

@@ -73,6 +73,22 @@ def test_a_dispersed_inertial_speed_is_converted_too() -> None:
     assert faster.case.entry_velocity_mps > 7300.0 + 200.0
 
 
+def test_a_campaigns_dispersed_inertial_speed_is_converted_per_run() -> None:
+    from sim.campaign.spec import load_campaign, run_inputs, run_scenario
+
+    spec = load_campaign("pathfinder-class", runs=4, overrides=parse_settings(list(INERTIAL)))
+    for run_index in range(4):
+        v = run_inputs(spec, run_index)
+        s = run_scenario(spec, run_index, v)
+        # the campaign file's speed dispersion (mean 7260 m/s) is read as inertial
+        assert abs(v["entry_velocity_mps"] - 7260.0) < 30.0
+        assert s.entry.frame == "inertial" and s.entry.velocity_mps == v["entry_velocity_mps"]
+        direct = spec.baseline.with_entry(entry_velocity_mps=v["entry_velocity_mps"],
+                                          entry_angle_deg=v["entry_flight_path_angle_deg"])
+        assert s.case.entry_velocity_mps == direct.case.entry_velocity_mps
+        assert s.case.entry_velocity_mps > v["entry_velocity_mps"] + 200.0
+
+
 def test_a_relative_entry_is_flown_as_before() -> None:
     s = load_scenario("nominal")
     r = run(s)

@@ -63,7 +63,6 @@ def test_after_compile_a_first_command_loads_every_compiled_path(tmp_path: Path)
     assert [s["name"] for s in report["stages"]] == [s.name for s in stages()]
     for stage in report["stages"]:
         assert stage["compiled"] == 0, stage  # everything the first run stored loads
-        assert stage["loaded"] >= 0
     assert report["stages"][0]["loaded"] > 0
     for mission in example_campaigns():
         run = _chute("campaign", mission, "--runs", "3", "--out", str(tmp_path / mission),
