@@ -20,14 +20,23 @@ Mechanics*, 1980), written with the heading measured clockwise from north:
                 + Omega^2 r sin(phi) cos(phi) sin(psi) / cos(gamma)
 
 The Omega terms are the Coriolis (linear in Omega) and centripetal (Omega^2)
-accelerations of the rotating frame. With Omega = 0 and the motion in one plane
-(along the equator, psi = 90 deg) the V, gamma and r equations are the planar
-model's (:func:`sim.physics.dynamics.rhs_from_aero`), which the tests check, as
-they check that a drag-free flight keeps the inertial energy and angular
-momentum of its Kepler orbit.
+accelerations of the rotating frame. An oblate planet's gravity has a northward
+part g_n beside the radial g (:func:`zonal_gravity`); projected on the velocity
+and its two normals it adds
 
-These are the equations only; the closed loop and the campaign kernel still fly
-the planar model (``docs/validation.md``).
+    dV/dt += g_n cos(gamma) cos(psi),   V dgamma/dt -= g_n sin(gamma) cos(psi),
+    V cos(gamma) dpsi/dt -= g_n sin(psi).
+
+With Omega = 0, no g_n and the motion in one plane (along the equator,
+psi = 90 deg) the V, gamma and r equations are the planar model's
+(:func:`sim.physics.dynamics.rhs_from_aero`), which the tests check, as they
+check that a drag-free flight keeps the inertial energy and angular momentum of
+its Kepler orbit, and over an oblate planet its energy and the angular momentum
+about the pole (the field is steady and axisymmetric in the inertial frame,
+rotating or not).
+
+The closed loop and the campaign kernel still fly the planar model;
+:mod:`sim.flown` flies these equations for a flown entry (``docs/validation.md``).
 """
 
 from __future__ import annotations
@@ -61,9 +70,38 @@ class RotatingState(NamedTuple):
     heading_rad: float
 
 
+def zonal_gravity(radius_m: float, latitude_rad: float, gm_m3_s2: float, j2: float,
+                  reference_radius_m: float) -> tuple[float, float]:
+    """Gravity of a planet with a second zonal harmonic: (radial, northward), m/s^2.
+
+    From the potential Phi = (GM / r) (1 - J2 (R / r)^2 P2(sin phi)), P2(x) = (3 x^2 - 1) / 2,
+
+        g   = GM / r^2 (1 - 3/2 J2 (R / r)^2 (3 sin^2 phi - 1))      (toward the centre)
+        g_n = -3 GM / r^2 J2 (R / r)^2 sin phi cos phi            (northward)
+
+    (Vinh, Busemann and Culp 1980, ch. 1); with ``j2 = 0`` a point mass.
+
+    Parameters
+    ----------
+    radius_m, latitude_rad : float
+        Position: distance from the centre, m; planetocentric latitude, rad.
+    gm_m3_s2 : float
+        The planet's GM, m^3/s^2.
+    j2 : float
+        Second zonal harmonic, dimensionless.
+    reference_radius_m : float
+        The radius J2 is normalised with, m.
+    """
+    s = math.sin(latitude_rad)
+    point = gm_m3_s2 / (radius_m * radius_m)
+    k = j2 * (reference_radius_m / radius_m) ** 2
+    return point * (1.0 - 1.5 * k * (3.0 * s * s - 1.0)), -3.0 * point * k * s * math.cos(
+        latitude_rad)
+
+
 def rotating_rhs(state: RotatingState, drag_per_mass_mps2: float, lift_per_mass_mps2: float,
                  bank_rad: float, gravity_mps2: float,
-                 rotation_rate_rad_s: float) -> RotatingState:
+                 rotation_rate_rad_s: float, gravity_north_mps2: float = 0.0) -> RotatingState:
     """Time derivative of a :class:`RotatingState` (the module docstring's equations).
 
     Parameters
@@ -75,9 +113,12 @@ def rotating_rhs(state: RotatingState, drag_per_mass_mps2: float, lift_per_mass_
     bank_rad : float
         Bank angle sigma, rad (0: lift in the vertical plane, upward).
     gravity_mps2 : float
-        g at ``state.radius_m``, m/s^2 (radial; J2 is not in these equations).
+        Radial gravity (toward the centre) at the state, m/s^2.
     rotation_rate_rad_s : float
         Omega, rad/s, eastward positive.
+    gravity_north_mps2 : float
+        Northward gravity, m/s^2 (an oblate planet's, :func:`zonal_gravity`; 0 for a
+        sphere).
 
     Returns
     -------
@@ -95,13 +136,14 @@ def rotating_rhs(state: RotatingState, drag_per_mass_mps2: float, lift_per_mass_
     dr = v * sin_g
     dtheta = v * cos_g * sin_h / (r * cos_p)
     dphi = v * cos_g * cos_h / r
-    dv = (-drag_per_mass_mps2 - gravity_mps2 * sin_g
+    g_n = gravity_north_mps2
+    dv = (-drag_per_mass_mps2 - gravity_mps2 * sin_g + g_n * cos_g * cos_h
           + centripetal * (sin_g * cos_p - cos_g * sin_p * cos_h))
     dgamma = (lift_per_mass_mps2 * math.cos(bank_rad) + (v * v / r - gravity_mps2) * cos_g
-              + 2.0 * w * v * cos_p * sin_h
+              - g_n * sin_g * cos_h + 2.0 * w * v * cos_p * sin_h
               + centripetal * (cos_g * cos_p + sin_g * sin_p * cos_h)) / v
     dpsi = (lift_per_mass_mps2 * math.sin(bank_rad) / cos_g
-            + v * v / r * cos_g * sin_h * sin_p / cos_p
+            + v * v / r * cos_g * sin_h * sin_p / cos_p - g_n * sin_h / cos_g
             - 2.0 * w * v * (sin_g / cos_g * cos_h * cos_p - sin_p)
             + centripetal * sin_p * sin_h / cos_g) / v
     return RotatingState(dr, dtheta, dphi, dv, dgamma, dpsi)

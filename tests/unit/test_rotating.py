@@ -17,7 +17,7 @@ from sim.physics.atmosphere import load_atmosphere
 from sim.physics.dynamics import AeroConditions, TrajectoryState, rhs_from_aero
 from sim.physics.entry import EntryCase
 from sim.physics.frames import MARS_ROTATION_RATE_RAD_S
-from sim.physics.rotating import RotatingState, rotating_rhs
+from sim.physics.rotating import RotatingState, rotating_rhs, zonal_gravity
 from sim.physics.vehicle import constant_cd_vehicle
 
 MU = 4.282837e13  # Mars GM, m^3/s^2 (NSSDCA)
@@ -64,6 +64,68 @@ def test_a_drag_free_flight_keeps_its_inertial_energy_and_angular_momentum(
     assert max(abs(e - energy[0]) for e in energy) < 1e-9 * energy_scale
     h0 = np.linalg.norm(momentum[0])
     assert max(np.linalg.norm(h - momentum[0]) for h in momentum) < 1e-9 * h0
+
+
+J2 = 1.96045e-3  # Mars (NSSDCA)
+R_J2 = 3396.2e3
+
+
+def _fly_oblate(y0: RotatingState, omega: float, j2: float, t_end: float,
+                north: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    def f(_t: float, y: np.ndarray) -> list[float]:
+        g, g_n = zonal_gravity(y[0], y[2], MU, j2, R_J2)
+        return list(rotating_rhs(RotatingState(*y), 0.0, 0.0, 0.0, g, omega,
+                                 g_n if north else 0.0))
+    sol = solve_ivp(f, (0.0, t_end), list(y0), method="DOP853", rtol=1e-12, atol=1e-9,
+                    t_eval=np.linspace(0.0, t_end, 41))
+    assert sol.success
+    return sol.t, sol.y
+
+
+def _oblate_invariants(t: np.ndarray, ys: np.ndarray, omega: float,
+                       j2: float) -> tuple[list[float], list[float]]:
+    energy, polar = [], []
+    for k in range(t.size):
+        pos, vel = _inertial(ys[:, k], t[k], omega)
+        r = float(np.linalg.norm(pos))
+        p2 = 1.5 * (pos[2] / r) ** 2 - 0.5
+        energy.append(0.5 * vel @ vel - MU / r * (1.0 - j2 * (R_J2 / r) ** 2 * p2))
+        polar.append(float(np.cross(pos, vel)[2]))
+    return energy, polar
+
+
+@settings(max_examples=20, deadline=None)
+@given(lat=st.floats(-1.2, 1.2), heading=st.floats(0.0, 6.2), gamma=st.floats(-0.4, 0.3),
+       speed=st.floats(2000.0, 6000.0), rotating=st.booleans())
+def test_over_an_oblate_planet_energy_and_polar_angular_momentum_are_kept(
+        lat: float, heading: float, gamma: float, speed: float, rotating: bool) -> None:
+    omega = MARS_ROTATION_RATE_RAD_S if rotating else 0.0
+    y0 = RotatingState(3522.2e3, 0.4, lat, speed, gamma, heading)
+    t, ys = _fly_oblate(y0, omega, J2, 400.0)
+    energy, polar = _oblate_invariants(t, ys, omega, J2)
+    assert max(abs(e - energy[0]) for e in energy) < 1e-9 * MU / 3522.2e3
+    assert max(abs(h - polar[0]) for h in polar) < 1e-9 * 3522.2e3 * speed
+
+
+def test_the_northward_gravity_matters_to_that_check() -> None:
+    # without the J2 field's northward part the energy of the oblate potential drifts
+    y0 = RotatingState(3522.2e3, 0.4, 0.5, 4000.0, -0.1, 0.3)
+    t, ys = _fly_oblate(y0, 0.0, J2, 400.0, north=False)
+    energy, _ = _oblate_invariants(t, ys, 0.0, J2)
+    assert max(abs(e - energy[0]) for e in energy) > 1e-6 * MU / 3522.2e3
+
+
+def test_zonal_gravity_at_the_equator_and_the_pole() -> None:
+    # g = GM / r^2 (1 + 3/2 J2) on the equator, (1 - 3 J2) at the pole, no northward part
+    r = 3500e3
+    g_eq, n_eq = zonal_gravity(r, 0.0, MU, J2, R_J2)
+    g_pole, n_pole = zonal_gravity(r, math.pi / 2, MU, J2, R_J2)
+    k = J2 * (R_J2 / r) ** 2
+    assert g_eq == pytest.approx(MU / r**2 * (1 + 1.5 * k), rel=1e-15)
+    assert g_pole == pytest.approx(MU / r**2 * (1 - 3 * k), rel=1e-15)
+    assert n_eq == 0.0 and abs(n_pole) < 1e-15 * g_pole
+    # toward the equator in both hemispheres
+    assert zonal_gravity(r, 0.5, MU, J2, R_J2)[1] < 0.0 < zonal_gravity(r, -0.5, MU, J2, R_J2)[1]
 
 
 def test_the_rotation_terms_matter_to_that_check() -> None:
