@@ -356,11 +356,30 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if args.plant == "jsbsim" and (plot is not None or history is not None):
         problems.append("--plot and --history need the 3-DOF plant's history; it is not "
                         "kept with --plant jsbsim")
+    record = None
+    if args.accel_record is not None:
+        from sim.sensors.record import read_accel_record
+
+        if args.plant == "jsbsim":
+            problems.append("--accel-record drives the 3-DOF run's trigger; give it without "
+                            "--plant jsbsim")
+        try:
+            record = read_accel_record(args.accel_record)
+            if args.accel_record_shift_s:
+                record = record._replace(time_s=record.time_s + args.accel_record_shift_s)
+        except ConfigError as exc:
+            problems.extend(f"--accel-record: {p}" for p in exc.problems)
+    elif args.accel_record_shift_s:
+        problems.append("--accel-record-shift-s shifts an --accel-record; give one")
     scenario = scenario_from_args(args, problems)
     if problems or scenario is None:
         raise ConfigError(problems)
     warnings = preflight_warnings(scenario, args.strict)
-    if args.plant == "jsbsim":
+    if record is not None:
+        from sim.closedloop.recorded import run_recorded
+
+        result = run_recorded(scenario, record, history=plot is not None or history is not None)
+    elif args.plant == "jsbsim":
         from sim.jsbsim.plant import run_jsbsim
 
         result = run_jsbsim(scenario)
@@ -1006,6 +1025,13 @@ def add_parsers(sub: Any) -> None:
     rn.add_argument("--history", metavar="FILE", help="per-tick time history, FILE.csv or "
                     "FILE.parquet (time, V, h, flight-path angle, Mach, q, true and sensed "
                     "deceleration, filtered value, held peak, threshold, mode)")
+    rn.add_argument("--accel-record", metavar="FILE", help="drive the flight software from a "
+                    "measured record instead of the IMU model: FILE.csv or FILE.parquet with "
+                    "time_s (the run's clock) and axial_mps2 (positive decelerating), read at "
+                    "each tick as the newest sample at or before it")
+    rn.add_argument("--accel-record-shift-s", type=finite("--accel-record-shift-s"),
+                    default=0.0, metavar="S", help="the run's clock is the record's time_s "
+                    "+ S (default 0: t = 0 is the scenario's entry state)")
     rn.set_defaults(func=_cmd_run)
 
     sc = sub.add_parser("scenario", help="the fault scenarios of FAULTS.md with their oracles")
@@ -1094,13 +1120,14 @@ def add_parsers(sub: Any) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser: every command group's ``add_parsers`` (for the docs and tests)."""
-    from chute import gas_cli, hil_cli
+    from chute import flown_cli, gas_cli, hil_cli
 
     p = Parser(prog="chute", description="Parachute deployment trigger: simulator and tools.")
     sub = p.add_subparsers(dest="command", required=True, parser_class=Parser)
     add_parsers(sub)
     hil_cli.add_parsers(sub)
     gas_cli.add_parsers(sub)
+    flown_cli.add_parsers(sub)
     return p
 
 

@@ -49,6 +49,7 @@ def configs_markdown() -> str:
     """The configs reference as Markdown (``docs/configs.md``)."""
     from sim.campaign.spec import DISTRIBUTIONS, campaign_schema
     from sim.closedloop.scenario import SETTABLE_TOP, scenario_schema
+    from sim.flown.data import flown_schema
     from sim.physics.atmosphere import atmosphere_schemas
     from sim.physics.planet import planet_schema
     from sim.physics.vehicle import vehicle_schema
@@ -90,12 +91,12 @@ def configs_markdown() -> str:
     out += [
         "## Planets (`configs/planets/`)",
         "",
-        "An atmosphere names its planet. The 3-DOF flies over the sphere of `radius`,",
-        "planar and not rotating: `rotation_rate` and `j2` are read and checked, and",
-        "`sim.physics.frames` converts an inertial entry state to the planet-relative",
-        "one with the rotation rate, but no scenario flies them yet. `mars.toml` is the",
-        "1965 note's Mars (not rotating); `mars_mean.toml` carries Mars's IAU rotation",
-        "and J2 with their sources.",
+        "An atmosphere names its planet. The closed loop's 3-DOF flies over the sphere",
+        "of `radius`, planar and not rotating; `sim.physics.frames` converts an inertial",
+        "entry state to the planet-relative one with `rotation_rate`, and `chute flown`",
+        "flies a flown entry over the rotating planet with `j2`. `mars.toml` is the 1965",
+        "note's Mars (not rotating); `mars_mean.toml` carries Mars's IAU rotation and J2",
+        "with their sources.",
         "",
         *_HEAD,
         *(_row(f) for f in planet_schema()),
@@ -126,6 +127,20 @@ def configs_markdown() -> str:
                  "faults": ["", "`channels` is `\"all\"` or a list of channel numbers."]}.get(
                      table, [])
         out += [f"### {title}", "", *_HEAD, *(_row(f) for f in fields), *extra, ""]
+    out += [
+        "## Flown entries (`configs/flown/NAME/`)",
+        "",
+        "A vehicle that flew, for `chute flown NAME`: `flight.toml` (below) and the two",
+        "CSV files it names. The acceleration record has columns `time_s`, `axial_mps2`",
+        "(positive decelerating) and an optional `replaced` (0/1); the reconstruction",
+        "`time_s`, `radius_km`, `density_kg_m3`, `pressure_pa`, `temperature_k`,",
+        "`speed_mps`; both on the archive's clock (`[datum]`), `#` lines are comments.",
+        "`chute run --accel-record` reads the same record format (CSV or Parquet).",
+        "",
+    ]
+    for table, fields in flown_schema().items():
+        out += [f"### {'Top level' if not table else f'[{table}]'}", "", *_HEAD,
+                *(_row(f) for f in fields), ""]
     c = campaign_schema()
     out += [
         "## Campaigns (`configs/campaigns/`)",

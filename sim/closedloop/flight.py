@@ -51,6 +51,7 @@ from sim.closedloop.scenario import Scenario, relative_entry
 from sim.closedloop.threedof import THREE_DOF, three_dof_plant
 from sim.jit import borrowed, compile_function
 from sim.physics.dynamics import DynamicsParams
+from sim.physics.frames import entry_state_record as state_record
 from sim.physics.frames import relative_to_inertial
 from sim.physics.heating import HeatingReference, hyperflo_reference
 from sim.physics.trajectory import integrate_fixed
@@ -190,6 +191,9 @@ class RunResult:
     entry_altitude_m: float = math.nan
     #: the entry state in both frames (:func:`entry_state_record`)
     entry_state: dict[str, Any] = field(default_factory=dict)
+    #: what the trigger read: the IMU model, or a measured record
+    #: (:func:`sim.closedloop.recorded.run_recorded`)
+    sensor_source: dict[str, Any] = field(default_factory=lambda: {"kind": "imu"})
 
     @property
     def passed(self) -> bool:
@@ -393,7 +397,6 @@ def entry_state_record(scenario: Scenario) -> dict[str, Any]:
     given, case = scenario.entry, scenario.case
     planet = case.atmosphere.planet
     flown = relative_entry(given, planet, case.entry_altitude_m)
-    heading = None if given.heading_rad is None else flown.heading_rad
     if given.frame == "inertial":
         inertial: float | None = given.velocity_mps
     elif planet.rotation_rate_rad_s == 0.0:
@@ -402,15 +405,11 @@ def entry_state_record(scenario: Scenario) -> dict[str, Any]:
         inertial = relative_to_inertial(flown, planet.rotation_rate_rad_s).speed_mps
     else:
         inertial = None
-
-    def degrees(x: float | None) -> float | None:
-        return None if x is None else math.degrees(x)
-
-    return {"frame": given.frame, "relative_velocity_mps": case.entry_velocity_mps,
-            "relative_flight_path_angle_deg": math.degrees(case.entry_flight_path_angle_rad),
-            "relative_heading_deg": degrees(heading), "inertial_velocity_mps": inertial,
-            "latitude_deg": degrees(given.latitude_rad),
-            "longitude_deg": degrees(given.longitude_rad), "radius_m": flown.radius_m}
+    # the 3-DOF flies the case's speed and angle (bit for bit what it flew before frames)
+    flown = flown._replace(speed_mps=case.entry_velocity_mps,
+                           flight_path_angle_rad=case.entry_flight_path_angle_rad)
+    return state_record(given.frame, flown, inertial, given.latitude_rad,
+                        given.longitude_rad, given.heading_rad is not None)
 
 
 #: The qualification box's verdicts after "deployed": (verdict, deploy value it tests,

@@ -30,7 +30,7 @@ orbit-determination entry state (Spencer et al. 1998, AAS 98-146, table 1) at
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 #: Mars's sidereal rotation rate, rad/s: 350.89198226 deg per day (IAU WGCCRE 2015,
 #: Archinal et al. 2018, Celest. Mech. Dyn. Astron. 130:22) = 7.0882181e-5 rad/s
@@ -118,3 +118,37 @@ def relative_to_inertial(state: EntryState, rotation_rate_rad_s: float) -> Entry
     east, north, up = _east_north_up(state)
     surface = surface_speed_mps(state.radius_m, state.latitude_rad, rotation_rate_rad_s)
     return _from_east_north_up(state, east + surface, north, up, surface)
+
+
+def entry_state_record(frame: str, relative: EntryState, inertial_speed_mps: float | None,
+                       latitude_rad: float | None, longitude_rad: float | None,
+                       heading_given: bool) -> dict[str, Any]:
+    """An entry state in both frames as the ``--json`` outputs report it (``entry_state``).
+
+    Keys: ``frame`` (the one the state was given in), ``relative_velocity_mps``,
+    ``relative_flight_path_angle_deg`` and ``relative_heading_deg`` (what is flown),
+    ``inertial_velocity_mps``, ``latitude_deg``, ``longitude_deg`` and ``radius_m``
+    (from the planet's centre). A value that was not given, or needs one that was not,
+    is None.
+
+    Parameters
+    ----------
+    frame : str
+        ``"relative"`` or ``"inertial"``: the frame the state was given in.
+    relative : EntryState
+        The planet-relative state.
+    inertial_speed_mps : float or None
+        The inertial speed, m/s (None: unknown).
+    latitude_rad, longitude_rad : float or None
+        As given.
+    heading_given : bool
+        Whether the heading was given (else ``relative_heading_deg`` is None).
+    """
+    def degrees(x: float | None) -> float | None:
+        return None if x is None else math.degrees(x)
+
+    return {"frame": frame, "relative_velocity_mps": relative.speed_mps,
+            "relative_flight_path_angle_deg": math.degrees(relative.flight_path_angle_rad),
+            "relative_heading_deg": math.degrees(relative.heading_rad) if heading_given else None,
+            "inertial_velocity_mps": inertial_speed_mps, "latitude_deg": degrees(latitude_rad),
+            "longitude_deg": degrees(longitude_rad), "radius_m": relative.radius_m}

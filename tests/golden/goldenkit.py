@@ -157,7 +157,8 @@ VERDICTS_ADDED_SINCE = frozenset({"min_dynamic_pressure_pa"})
 #: records of the same flight, left out of the digest likewise.
 FIELDS_ADDED_SINCE = frozenset({"overrides", "vehicle", "atmosphere", "entry_velocity_mps",
                                 "entry_flight_path_angle_deg", "entry_altitude_m",
-                                "entry_state"})  # issue 28: the entry in both frames
+                                # issue 28: the entry in both frames, the sensor source
+                                "entry_state", "sensor_source"})
 HISTORY_ADDED_SINCE = frozenset({"flight_path_angle_rad", "mach", "dynamic_pressure_pa"})
 
 

@@ -317,7 +317,7 @@ def test_an_empty_text_option_is_refused(path: list[str], option: str,
                                          capsys: pytest.CaptureFixture[str]) -> None:
     # the class: every text option of every command (--out "", --scenario "", --fault "")
     needed = {"campaign": ["kaplan-demo"], "replay": ["x.tlog"], "summary": ["x.tlog"],
-              "export": ["x.tlog"],
+              "export": ["x.tlog"], "flown": ["pathfinder"],
               "simulate": ["--link", "udpout:127.0.0.1:9"],
               "mhd": ["--profile", "odd", "--eps", "1", "--times", "1"]}
     argv = [*path, *needed.get(path[-1], []), option, ""]

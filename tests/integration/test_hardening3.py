@@ -280,7 +280,7 @@ PATHS = _command_paths()
 def test_the_walk_finds_every_command() -> None:
     names = {" ".join(p) for p in PATHS}
     assert {"", "run", "campaign", "fsw", "fsw design", "fsw params", "sil", "replay",
-            "tlog summary", "tlog export", "paper table1", "cone", "mhd"} <= names
+            "tlog summary", "tlog export", "paper table1", "cone", "mhd", "flown"} <= names
     assert len(PATHS) >= 25
 
 

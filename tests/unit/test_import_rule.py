@@ -62,7 +62,8 @@ def test_checker_catches_violations() -> None:
 
 #: Inside sim, each subpackage may import only the layers below it (and its own); the
 #: top-level modules (config, files, fsw_config, jit, rng, rows, units) are the bottom.
-SIM_LAYERS = ("top", "gas", "physics", "sensors", "closedloop", "jsbsim", "studies", "campaign")
+SIM_LAYERS = ("top", "gas", "physics", "sensors", "flown", "closedloop", "jsbsim", "studies",
+              "campaign")
 
 
 def sim_layer(module: str) -> str:
