@@ -372,6 +372,12 @@ def _cmd_run(args: argparse.Namespace) -> int:
     elif args.accel_record_shift_s:
         problems.append("--accel-record-shift-s shifts an --accel-record; give one")
     scenario = scenario_from_args(args, problems)
+    if scenario is not None and scenario.entry.model == "rotating" and (
+            args.plant == "jsbsim" or record is not None):
+        from sim.closedloop.scenario import planar_only_problem
+
+        problems.append(planar_only_problem(scenario, "--plant jsbsim" if args.plant == "jsbsim"
+                                            else "--accel-record"))
     if problems or scenario is None:
         raise ConfigError(problems)
     warnings = preflight_warnings(scenario, args.strict)

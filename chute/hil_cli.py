@@ -237,6 +237,10 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     key = _key(args.signing_key, problems)
     _check_tlog_target(args.tlog, args.overwrite_tlog, problems)
     scenario = scenario_from_args(args, problems)
+    from sim.closedloop.scenario import planar_only_problem
+
+    if scenario is not None and (problem := planar_only_problem(scenario, "chute simulate")):
+        problems.append(problem)
     if problems or scenario is None:
         raise ConfigError(problems)
     warnings = preflight_warnings(scenario, args.strict)
@@ -323,6 +327,10 @@ def _cmd_sil(args: argparse.Namespace) -> int:
     plot = plot_target(args.plot, problems)
     history = history_target(args.history, problems)
     scenario = scenario_from_args(args, problems)
+    from sim.closedloop.scenario import planar_only_problem
+
+    if scenario is not None and (problem := planar_only_problem(scenario, "chute sil")):
+        problems.append(problem)
     if problems or scenario is None:
         raise ConfigError(problems)
     warnings = preflight_warnings(scenario, args.strict)

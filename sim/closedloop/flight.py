@@ -36,6 +36,8 @@ from flightsw.trigger import (
     fault_names,
     format_event,
 )
+from sim.closedloop.globe import GLOBE, GlobeState, PlanetMotion, globe_initial, globe_plant
+from sim.closedloop.globe import planet_motion as motion_of
 from sim.closedloop.loop import (
     END_REASONS,
     EVENT_COLUMNS,
@@ -194,6 +196,12 @@ class RunResult:
     #: what the trigger read: the IMU model, or a measured record
     #: (:func:`sim.closedloop.recorded.run_recorded`)
     sensor_source: dict[str, Any] = field(default_factory=lambda: {"kind": "imu"})
+    #: the equations flown (``[entry] model``)
+    model: str = "planar"
+    #: where the deploy was commanded: ``downrange_m`` (ground distance from the entry
+    #: state), ``latitude_deg``, ``longitude_deg``, ``heading_deg`` (None where the model
+    #: flies no position on a globe); None without a deploy or a history to read it from
+    deploy_position: dict[str, float | None] | None = None
 
     @property
     def passed(self) -> bool:
@@ -274,6 +282,32 @@ def _heating_reference() -> HeatingReference:
     return _HEAT_REF[0]
 
 
+#: The closed loop with the rotating-planet plant and the on-board trigger.
+fly_globe_loop = specialise("fly_globe", GLOBE, ONBOARD)
+
+
+def fly_rotating(setup: FlightSetup, initial: GlobeState, motion: PlanetMotion,
+                 tables: np.ndarray, imu_faults: np.ndarray, commands: np.ndarray,
+                 history: np.ndarray, event_log: np.ndarray) -> FlightOutcome:
+    """:func:`fly` over the rotating planet (``[entry] model = "rotating"``): the same loop
+    and trigger, the plant of :mod:`sim.closedloop.globe` from ``initial``."""
+    return fly_globe_loop(globe_plant(setup.plant, initial, motion), onboard_computer(setup.fsw),
+                          setup, tables, imu_faults, commands, history, event_log)
+
+
+def deploy_position(history: np.ndarray, deploy_tick: int) -> dict[str, float | None] | None:
+    """The history's ground distance and track at the deploy tick (None: no deploy, or a
+    history that does not reach it)."""
+    if deploy_tick < 0 or deploy_tick >= history.shape[0]:
+        return None
+    row = dict(zip(HISTORY_COLUMNS, history[deploy_tick].tolist(), strict=True))
+
+    def value(name: str) -> float | None:
+        return None if math.isnan(row[name]) else row[name]
+    return {k: value(k) for k in ("downrange_m", "latitude_deg", "longitude_deg",
+                                  "heading_deg")}
+
+
 def compiled_fly() -> Callable[..., FlightOutcome]:
     """:func:`fly` compiled with numba (once per process)."""
     return compile_function(fly)
@@ -298,12 +332,26 @@ def run(scenario: Scenario, history: bool = False, compiled: bool = False) -> Ru
     """
     flight = prepare(scenario)
     opts = flight.setup.options
-    rows = opts.max_ticks + 1 if history else 0
+    rotating = scenario.entry.model == "rotating"
+    # a rotating run keeps its history for the deploy's position on the planet
+    rows = opts.max_ticks + 1 if history or rotating else 0
     hist = np.zeros((rows, len(HISTORY_COLUMNS)))
     # at most one event row per tick and per command
     log = np.zeros((opts.max_ticks + 2 + flight.commands.shape[0], len(EVENT_COLUMNS)))
-    out = (compiled_fly() if compiled else fly)(*flight, hist, log)
-    return result_from_outcome(scenario, out, log, hist if history else None)
+    if rotating:
+        if compiled:
+            raise ValueError("the compiled loop flies the planar model; a rotating run is "
+                             "interpreted")
+        planet = scenario.case.atmosphere.planet
+        start = relative_entry(scenario.entry, planet, scenario.case.entry_altitude_m)
+        out = fly_rotating(flight.setup, globe_initial(start),
+                           motion_of(flight.setup.plant, planet.rotation_rate_rad_s, planet.j2),
+                           flight.tables, flight.imu_faults, flight.commands, hist, log)
+    else:
+        out = (compiled_fly() if compiled else fly)(*flight, hist, log)
+    result = result_from_outcome(scenario, out, log, hist if history else None)
+    return replace(result, model=scenario.entry.model,
+                   deploy_position=deploy_position(hist, out.deploy_tick))
 
 
 def events_from_log(log: np.ndarray, count: int, rate_hz: float) -> list[dict[str, Any]]:

@@ -79,7 +79,8 @@ END_REASONS = tuple(r.label for r in EndReason)
 #: Columns of the history array.
 HISTORY_COLUMNS = ("time_s", "velocity_mps", "altitude_m", "true_decel_mps2", "reading_mps2",
                    "filtered_mps2", "peak_mps2", "threshold_mps2", "mode",
-                   "flight_path_angle_rad", "mach", "dynamic_pressure_pa")
+                   "flight_path_angle_rad", "mach", "dynamic_pressure_pa", "downrange_m",
+                   "latitude_deg", "longitude_deg", "heading_deg")
 #: Columns of the event log: the event's tick and id mask, then the telemetry frame.
 EVENT_COLUMNS = ("tick", "mask", *row_columns(Telemetry))
 store_telemetry = row_writer(Telemetry, offset=2)
@@ -185,6 +186,16 @@ class ComputerSummary(NamedTuple):
     events_logged: int
 
 
+class Track(NamedTuple):
+    """Where a vehicle is over its planet: planetocentric latitude, body-fixed longitude
+    and the heading of its relative velocity (clockwise from north), rad; NaN for a plant
+    that flies no position on a globe (the planar 3-DOF)."""
+
+    latitude_rad: float
+    longitude_rad: float
+    heading_rad: float
+
+
 class Plant(NamedTuple):
     """A plant's hooks (each a plain function; see :func:`closed_loop` for when each runs).
 
@@ -201,12 +212,15 @@ class Plant(NamedTuple):
     advance : callable
         ``advance(plant, state, aero, tables, canopy_changed, canopy_cda_over_mass_m2_kg,
         opts) -> plant``: the plant at t_{k+1}, the canopy's (C_D A)/m acting.
+    track : callable
+        ``track(plant) -> Track``: its position over the planet at t_k, for the history.
     """
 
     state: Callable[..., Any]
     aero: Callable[..., Any]
     sensed: Callable[..., Any]
     advance: Callable[..., Any]
+    track: Callable[..., Any]
 
 
 class Computer(NamedTuple):
@@ -337,6 +351,10 @@ def state_is_finite(state: TrajectoryState) -> bool:
 
 
 
+#: degrees per radian (the history's angles are in degrees)
+_DEG = 180.0 / math.pi
+
+
 def closed_loop(plant: Any, computer: Any, setup: FlightSetup, tables: np.ndarray,
                 imu_faults: np.ndarray, commands: np.ndarray, history: np.ndarray,
                 event_log: np.ndarray) -> FlightOutcome:
@@ -422,6 +440,11 @@ def closed_loop(plant: Any, computer: Any, setup: FlightSetup, tables: np.ndarra
             row[9] = state.flight_path_angle_rad
             row[10] = aero.mach
             row[11] = aero.dynamic_pressure_pa
+            row[12] = state.downrange_m
+            where = plant_track(plant)
+            row[13] = where.latitude_rad * _DEG
+            row[14] = where.longitude_rad * _DEG
+            row[15] = where.heading_rad * _DEG
         stop = end_check(state, k, deploy_tick, opts)
         if stop >= 0:
             end_reason = stop
@@ -479,6 +502,6 @@ def unbound_hook(*args: Any) -> Any:
                     "specialise), e.g. sim.closedloop.flight.fly")
 
 
-plant_state = plant_aero = plant_sensed = plant_advance = unbound_hook
+plant_state = plant_aero = plant_sensed = plant_advance = plant_track = unbound_hook
 computer_tick = computer_skip = computer_frame = computer_deployed = unbound_hook
 computer_deploy_tick = computer_peak = computer_readout = computer_summary = unbound_hook

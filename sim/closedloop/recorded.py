@@ -35,13 +35,21 @@ from sim.closedloop.flight import (
     reference_peak,
     result_from_outcome,
 )
-from sim.closedloop.loop import EVENT_COLUMNS, HISTORY_COLUMNS, FlightOptions, Plant, specialise
+from sim.closedloop.loop import (
+    EVENT_COLUMNS,
+    HISTORY_COLUMNS,
+    FlightOptions,
+    Plant,
+    Track,
+    specialise,
+)
 from sim.closedloop.onboard import ONBOARD, onboard_computer
 from sim.closedloop.scenario import Scenario
 from sim.closedloop.threedof import (
     ThreeDofPlant,
     plant_advance,
     plant_aero,
+    plant_track,
     three_dof_plant,
 )
 from sim.physics.dynamics import AeroConditions, TrajectoryState
@@ -104,8 +112,12 @@ def _advance(p: RecordedPlant, state: TrajectoryState, aero: AeroConditions,
                                           canopy_cda_over_mass_m2_kg, opts))
 
 
+def _track(p: RecordedPlant) -> Track:
+    return plant_track(p.plant)
+
+
 #: The 3-DOF plant whose sensor reads a record.
-RECORDED = Plant(state=_state, aero=_aero, sensed=_sensed, advance=_advance)
+RECORDED = Plant(state=_state, aero=_aero, sensed=_sensed, advance=_advance, track=_track)
 #: The closed loop with it and the on-board trigger.
 fly_recorded = specialise("fly_recorded", RECORDED, ONBOARD)
 

@@ -60,6 +60,8 @@ _TOP = [
 ]
 #: The frames an ``[entry]`` state may be given in.
 ENTRY_FRAMES = ("relative", "inertial")
+#: The equations a closed-loop run flies (``[entry] model``).
+ENTRY_MODELS = ("planar", "rotating")
 
 _ENTRY = [
     Field("velocity", "velocity", 0.0, 2.0e4, required=False, default=25_000 * 0.3048,
@@ -80,6 +82,10 @@ _ENTRY = [
     Field("heading", "angle", -2 * math.pi, 2 * math.pi, required=False, default=None,
           description="azimuth of the velocity, clockwise from north (needed with "
                       "frame = inertial)"),
+    Field("model", "text", required=False, default="planar", choices=ENTRY_MODELS,
+          description="the equations flown: planar (one plane over a sphere at rest) or "
+                      "rotating (the planet-relative equations over the rotating planet with "
+                      "its J2; needs latitude and heading; chute run only)"),
 ]
 _PLANT = [
     Field("density_scale", "dimensionless", 0.0, 10.0, required=False, default=1.0,
@@ -216,6 +222,8 @@ class EntryFrame:
         As given, in ``frame``.
     latitude_rad, longitude_rad, heading_rad : float or None
         As given (None: not given).
+    model : str
+        ``"planar"`` or ``"rotating"``: the equations the run flies.
     """
 
     frame: str = "relative"
@@ -224,15 +232,21 @@ class EntryFrame:
     latitude_rad: float | None = None
     longitude_rad: float | None = None
     heading_rad: float | None = None
+    model: str = "planar"
 
 
 def entry_frame_problems(frame: EntryFrame, planet: Planet) -> list[str]:
-    """What keeps ``frame`` from being converted over ``planet`` (empty: nothing)."""
+    """What keeps ``frame`` from being converted over ``planet``, or flown by its model
+    (empty: nothing)."""
+    problems = [f"model = \"rotating\" needs {key} (the equations fly a position and a "
+                "direction on the planet)" for key, value in (
+                    ("latitude_deg", frame.latitude_rad), ("heading_deg", frame.heading_rad))
+                if frame.model == "rotating" and value is None]
     if frame.frame != "inertial":
-        return []
-    problems = [f"frame = \"inertial\" needs {key} (the rotation's effect depends on it)"
-                for key, value in (("latitude_deg", frame.latitude_rad),
-                                   ("heading_deg", frame.heading_rad)) if value is None]
+        return problems
+    problems += [f"frame = \"inertial\" needs {key} (the rotation's effect depends on it)"
+                 for key, value in (("latitude_deg", frame.latitude_rad),
+                                    ("heading_deg", frame.heading_rad)) if value is None]
     if planet.rotation_rate_rad_s == 0.0:
         problems.append(
             f"frame = \"inertial\" over planet '{planet.name}', which does not rotate (no "
@@ -240,6 +254,16 @@ def entry_frame_problems(frame: EntryFrame, planet: Planet) -> list[str]:
             "same; give frame = \"relative\", or an atmosphere over a rotating planet "
             "(configs/planets/mars_mean.toml)")
     return problems
+
+
+def planar_only_problem(scenario: Scenario, what: str) -> str:
+    """Why ``what`` cannot fly ``scenario`` (empty: it can): only ``chute run`` flies
+    ``[entry] model = "rotating"`` so far; the rest fly the planar model and must not
+    fly a rotating scenario as a planar one without saying so."""
+    if scenario.entry.model != "rotating":
+        return ""
+    return (f"{what} flies the planar model; [entry] model = \"rotating\" is flown by "
+            "chute run only so far (set entry.model=planar to fly it planar)")
 
 
 def relative_entry(frame: EntryFrame, planet: Planet, altitude_m: float) -> EntryState:
@@ -715,7 +739,11 @@ def scenario_from_table(raw: dict[str, Any], name: str, context: str,
         given = EntryFrame(frame=entry["frame"], velocity_mps=entry["velocity"],
                            flight_path_angle_rad=entry["flight_path_angle"],
                            latitude_rad=entry["latitude"], longitude_rad=entry["longitude"],
-                           heading_rad=entry["heading"])
+                           heading_rad=entry["heading"], model=entry["model"])
+        if entry["model"] == "rotating" and entry["gravity_model"] != "inverse_square":
+            problems.append(f"{context} [entry]: model = \"rotating\" flies the planet's own "
+                            f"gravity (GM / r^2 with its J2); gravity_model = "
+                            f"\"{entry['gravity_model']}\" is for the planar model")
     if atm is not None and vehicle is not None and len(entry) == len(_ENTRY):
         try:
             case = flown_case(given, atm, vehicle, entry["altitude"], entry["gravity_model"])

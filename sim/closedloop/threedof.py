@@ -7,11 +7,12 @@ array is passed beside it).
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
 
-from sim.closedloop.loop import FlightOptions, Plant, sample_offset_s
+from sim.closedloop.loop import FlightOptions, Plant, Track, sample_offset_s
 from sim.physics.dynamics import (
     AeroConditions,
     DynamicsParams,
@@ -100,6 +101,12 @@ def rk4_steps(state: TrajectoryState, n: int, dt_s: float, plant: DynamicsParams
 # reference counting
 rk4_steps.jit_inline = False  # type: ignore[attr-defined]
 
+def plant_track(plant: ThreeDofPlant) -> Track:
+    """The planar plant flies no position on a globe: NaN (its ground distance is in the
+    state)."""
+    return Track(math.nan, math.nan, math.nan)
+
+
 #: The 3-DOF plant's hooks.
 THREE_DOF = Plant(state=plant_state, aero=plant_aero, sensed=plant_sensed,
-                  advance=plant_advance)
+                  advance=plant_advance, track=plant_track)

@@ -48,6 +48,7 @@ from sim.closedloop.loop import (
     FlightOutcome,
     Plant,
     PreparedFlight,
+    Track,
     specialise,
 )
 from sim.closedloop.onboard import ONBOARD, onboard_computer
@@ -405,8 +406,14 @@ def plant_advance(plant: JsbsimFlight, state: TrajectoryState, aero: AeroConditi
     return plant
 
 
+def plant_track(plant: JsbsimFlight) -> Track:
+    """JSBSim flies the planar cross-check's plane: no position on a globe (NaN)."""
+    return Track(math.nan, math.nan, math.nan)
+
+
 #: JSBSim's hooks for the closed loop.
-JSBSIM = Plant(state=plant_state, aero=plant_aero, sensed=plant_sensed, advance=plant_advance)
+JSBSIM = Plant(state=plant_state, aero=plant_aero, sensed=plant_sensed, advance=plant_advance,
+               track=plant_track)
 #: The closed loop with JSBSim as the plant and the on-board trigger.
 fly_jsbsim = specialise("fly_jsbsim", JSBSIM, ONBOARD)
 

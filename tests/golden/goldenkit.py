@@ -158,8 +158,11 @@ VERDICTS_ADDED_SINCE = frozenset({"min_dynamic_pressure_pa"})
 FIELDS_ADDED_SINCE = frozenset({"overrides", "vehicle", "atmosphere", "entry_velocity_mps",
                                 "entry_flight_path_angle_deg", "entry_altitude_m",
                                 # issue 28: the entry in both frames, the sensor source
-                                "entry_state", "sensor_source"})
-HISTORY_ADDED_SINCE = frozenset({"flight_path_angle_rad", "mach", "dynamic_pressure_pa"})
+                                "entry_state", "sensor_source", "model",
+                                "deploy_position"})
+HISTORY_ADDED_SINCE = frozenset({"flight_path_angle_rad", "mach", "dynamic_pressure_pa",
+                                 # issue 28: the ground distance and the track on the globe
+                                 "downrange_m", "latitude_deg", "longitude_deg", "heading_deg"})
 
 
 def result_digest(r) -> str:
