@@ -20,6 +20,7 @@ from chute.contract import (
     EXIT_INTERRUPTED,
     EXIT_OK,
     EXIT_USAGE,
+    INTERRUPT,
     Parser,
     Progress,
     add_override_args,
@@ -579,6 +580,7 @@ def _fsw_design_mission(args: argparse.Namespace) -> int:
             d = design(spec)
         except DesignInfeasibleError as exc:
             return _design_refused(args, exc.problems, exc.binding, exc.report)
+        INTERRUPT.check()
         return _verify_design(args, spec, d, out, plot, progress)
     except KeyboardInterrupt:  # the output is written last, atomically: nothing yet
         print("chute: interrupted; nothing written", file=sys.stderr)
@@ -610,6 +612,7 @@ def _verify_design(args: argparse.Namespace, spec: Any, d: Any, out: Path,
             print(f"design: verifying over {spec.runs} runs (designed and starting sets) ...",
                   file=sys.stderr)
         check = verify(designed_spec)
+        INTERRUPT.check()
         base = verify(spec)
     table = check.pop("table")
     base.pop("table")
@@ -626,6 +629,7 @@ def _verify_design(args: argparse.Namespace, spec: Any, d: Any, out: Path,
     binding, problems = verification_problems(check)
     if problems:
         return _design_refused(args, problems, binding, report)
+    INTERRUPT.check()  # the commit point: an interrupt a finalizer swallowed stops here
     try:
         if plot is not None:
             plot_sensitivity(report["sensitivity"], plot,
@@ -1144,7 +1148,8 @@ def main(argv: list[str] | None = None) -> int:
     # the command as typed, for the hints that repeat it (a campaign's resume)
     args.argv = list(sys.argv[1:] if argv is None else argv)
     try:
-        return int(args.func(args))
+        with INTERRUPT.installed():
+            return int(args.func(args))
     except ConfigError as exc:
         error(str(exc))
         return EXIT_USAGE

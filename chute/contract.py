@@ -15,12 +15,15 @@ which JSON cannot spell, is printed as ``null`` (:func:`json_safe`).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import os
+import signal
 import sys
+import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -30,6 +33,59 @@ EXIT_OK = 0
 EXIT_FAILED = 1
 EXIT_USAGE = 2
 EXIT_INTERRUPTED = 130
+
+
+class InterruptLatch:
+    """SIGINT that cannot be lost: the interrupt is remembered as well as raised.
+
+    Python raises ``KeyboardInterrupt`` wherever the main thread is when the signal
+    lands. Inside a finalizer (numba's LLVM objects are freed by ``__del__``) the
+    interpreter prints "Exception ignored" and goes on, so a command would finish and
+    write what the user interrupted. The latch keeps the interrupt: :meth:`check`
+    raises it again at the next commit point (before an output is written, at each
+    campaign progress report), and the swallowed one is not printed as a traceback.
+    """
+
+    def __init__(self) -> None:
+        self.requested = False
+        self._unraisable: Any = None
+
+    @contextlib.contextmanager
+    def installed(self) -> Iterator[None]:
+        """Take over SIGINT and the unraisable-exception hook for the block, then put
+        back what was there (a command run in-process, by a test, leaves no trace).
+        Off the main thread, where signals cannot be handled, the block runs as is."""
+        if threading.current_thread() is not threading.main_thread():
+            yield
+            return
+        self.requested = False
+        previous = signal.signal(signal.SIGINT, self._on_signal)
+        self._unraisable = sys.unraisablehook
+        sys.unraisablehook = self._on_unraisable
+        try:
+            yield
+        finally:
+            signal.signal(signal.SIGINT, previous)
+            sys.unraisablehook = self._unraisable
+            self.requested = False
+
+    def _on_signal(self, signum: int, frame: Any) -> None:
+        self.requested = True
+        raise KeyboardInterrupt
+
+    def _on_unraisable(self, unraisable: Any) -> None:
+        # the latch holds it: check() raises it where it can be handled
+        if not (self.requested and unraisable.exc_type is KeyboardInterrupt):
+            self._unraisable(unraisable)
+
+    def check(self) -> None:
+        """Raise ``KeyboardInterrupt`` if an interrupt arrived and was swallowed."""
+        if self.requested:
+            raise KeyboardInterrupt
+
+
+#: the process's one latch, installed by :func:`chute.cli.main`
+INTERRUPT = InterruptLatch()
 
 
 class Parser(argparse.ArgumentParser):
@@ -421,6 +477,7 @@ class Progress:
 
     def __call__(self, done: int, total: int, final: bool) -> None:
         """Report ``done`` of ``total`` runs (``final`` once, at the end)."""
+        INTERRUPT.check()  # an interrupt a finalizer swallowed stops the campaign here
         if sys.stderr.isatty():
             if self.bar is None:
                 from tqdm import tqdm

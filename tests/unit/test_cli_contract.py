@@ -67,3 +67,61 @@ def test_every_command_group_adds_its_parsers_and_shares_the_exit_codes() -> Non
         assert not dumps, f"{group.__name__} prints JSON itself"
     names = set(cli.build_parser()._subparsers._group_actions[0].choices)
     assert {"run", "campaign", "sil", "simulate", "replay", "cone", "mhd", "fsw"} <= names
+
+
+class _InterruptedFinalizer:
+    """An object whose finalizer is where SIGINT lands, as numba's LLVM objects are."""
+
+    def __del__(self) -> None:
+        import os
+        import signal
+
+        os.kill(os.getpid(), signal.SIGINT)
+        # the handler runs at the next bytecode, still inside the finalizer
+        for _ in range(1000):
+            pass
+
+
+def test_an_interrupt_a_finalizer_swallows_is_kept_and_raised_at_the_next_check(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    import gc
+    import signal
+    import sys
+
+    # the interpreter's hook prints "Exception ignored ... Traceback"; record instead
+    printed: list[type] = []
+    monkeypatch.setattr(sys, "unraisablehook", lambda u: printed.append(u.exc_type))
+    before_handler, before_hook = signal.getsignal(signal.SIGINT), sys.unraisablehook
+    latch = contract.InterruptLatch()
+    with latch.installed():
+        latch.check()  # nothing yet
+        obj = _InterruptedFinalizer()
+        del obj
+        gc.collect()
+        # the interpreter went on past the finalizer's KeyboardInterrupt ...
+        assert latch.requested
+        with pytest.raises(KeyboardInterrupt):
+            latch.check()  # ... and the commit point raises it again
+    # ... without an "Exception ignored" traceback
+    assert printed == []
+    # and the block leaves the process as it found it
+    assert signal.getsignal(signal.SIGINT) is before_handler
+    assert sys.unraisablehook is before_hook
+    assert not latch.requested
+
+
+def test_an_unrelated_finalizer_error_still_reaches_the_previous_hook(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    import sys
+
+    seen: list[type] = []
+    monkeypatch.setattr(sys, "unraisablehook", lambda u: seen.append(u.exc_type))
+
+    class Broken:
+        def __del__(self) -> None:
+            raise ValueError("not an interrupt")
+
+    with contract.InterruptLatch().installed():
+        obj = Broken()
+        del obj
+    assert seen == [ValueError]
