@@ -54,11 +54,7 @@ from sim.closedloop.threedof import (
 )
 from sim.physics.dynamics import AeroConditions, TrajectoryState
 from sim.sensors.imu import AoaModel, ChannelModel, ImuModel, imu_params
-from sim.sensors.record import AccelRecord
-
-#: How the record is read, as the results state it
-READING = ("zero-order hold at the trigger's rate: each tick reads the newest sample at or "
-           "before it, on every channel; NaN (an invalid sample) outside the record")
+from sim.sensors.record import HOLD_METHOD, AccelRecord, held_sample, record_end_s
 
 
 class RecordedPlant(NamedTuple):
@@ -72,23 +68,14 @@ class RecordedPlant(NamedTuple):
         Index of the record's first time in ``tables``; its values follow the times.
     rows : int
         Samples in the record.
+    end_s : float
+        The end of the record's span, s (:func:`sim.sensors.record.record_end_s`).
     """
 
     plant: ThreeDofPlant
     offset: int
     rows: int
-
-
-def record_reading(tables: np.ndarray, offset: int, rows: int, time_s: float) -> float:
-    """The record's newest sample at or before ``time_s`` (NaN before the first and after
-    the last sample's interval, the median spacing past it)."""
-    times = tables[offset:offset + rows]
-    k = int(np.searchsorted(times, time_s, side="right")) - 1
-    if k < 0:
-        return float("nan")
-    if k == rows - 1 and time_s > times[-1] + float(np.median(np.diff(times))):
-        return float("nan")
-    return float(tables[offset + rows + k])
+    end_s: float
 
 
 def _state(p: RecordedPlant) -> TrajectoryState:
@@ -101,7 +88,9 @@ def _aero(p: RecordedPlant, state: TrajectoryState, tables: np.ndarray) -> AeroC
 
 def _sensed(p: RecordedPlant, state: TrajectoryState, aero: AeroConditions, tables: np.ndarray,
             k: int, opts: FlightOptions) -> AeroConditions:
-    value = record_reading(tables, p.offset, p.rows, k / opts.sample_rate_hz)
+    value = held_sample(tables[p.offset:p.offset + p.rows],
+                        tables[p.offset + p.rows:p.offset + 2 * p.rows],
+                        k / opts.sample_rate_hz, p.end_s)
     return aero._replace(drag_per_mass_mps2=value, lift_per_mass_mps2=0.0)
 
 
@@ -157,11 +146,11 @@ def run_recorded(scenario: Scenario, record: AccelRecord, history: bool = False)
     hist = np.zeros((rows, len(HISTORY_COLUMNS)))
     log = np.zeros((opts.max_ticks + 2 + flight.commands.shape[0], len(EVENT_COLUMNS)))
     plant = RecordedPlant(plant=three_dof_plant(setup.plant, setup.initial), offset=offset,
-                          rows=int(record.time_s.size))
+                          rows=int(record.time_s.size), end_s=record_end_s(record.time_s))
     out = fly_recorded(plant, onboard_computer(setup.fsw), setup, tables, flight.imu_faults,
                        flight.commands, hist, log)
     result = result_from_outcome(scenario, out, log, hist if history else None)
     return dataclasses.replace(result, sensor_source={
         "kind": "record", "file": record.source, "samples": int(record.time_s.size),
         "from_s": float(record.time_s[0]), "to_s": float(record.time_s[-1]),
-        "reading": READING})
+        "reading": HOLD_METHOD})

@@ -29,16 +29,10 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from sim.config import ConfigError, Field, configs_dir, load_toml, parse_table
+from sim.csv_input import LISTED, check_increasing, numeric_columns, read_csv_rows
 from sim.physics.frames import EntryState, inertial_to_relative
 from sim.physics.planet import Planet, load_planet
-from sim.sensors.record import (
-    LISTED,
-    AccelRecord,
-    check_increasing,
-    numeric_columns,
-    read_accel_record,
-    read_rows,
-)
+from sim.sensors.record import AccelRecord, read_accel_record
 
 
 class Reconstruction(NamedTuple):
@@ -341,7 +335,7 @@ def read_reconstruction(path: str | Path) -> Reconstruction:
     """
     p = Path(path)
     problems: list[str] = []
-    header, rows = read_rows(p)
+    header, rows = read_csv_rows(p)
     names = ("time_s", "radius_km", "density_kg_m3", "pressure_pa", "temperature_k", "speed_mps")
     cols = numeric_columns(p, header, rows, dict.fromkeys(names, True), problems)
     if not problems:

@@ -5,14 +5,14 @@ set's rate, tick k at ``start_s + k / rate``, armed before the first tick. Every
 channel reads the same value, valid and not saturated (a record is one axis).
 
 A record sampled at another rate is read as a flight computer polling the sensor
-reads it (:func:`held_record`): at each tick, the newest sample taken at or before
-it (a zero-order hold). Nothing from the future is used, so the deploy tick is
-the one a computer reading that sensor would have commanded; it can be up to one
-sample interval later than with an interpolated reading.
+reads it (:func:`held_record`, :func:`sim.sensors.record.held_sample`): at each
+tick, the newest sample taken at or before it (a zero-order hold). A NaN reading
+(outside the record) is fed as an invalid sample.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from typing import NamedTuple
 
@@ -30,10 +30,7 @@ from flightsw.trigger import (
     step,
     telemetry,
 )
-
-#: The reading method :func:`held_record` implements, as the results state it
-HOLD_METHOD = ("zero-order hold at the trigger's rate: each tick reads the newest sample at "
-               "or before it, on every channel")
+from sim.sensors.record import held_sample, record_end_s
 
 
 class TriggerRun(NamedTuple):
@@ -71,11 +68,11 @@ class TriggerRun(NamedTuple):
 
 
 def held_record(time_s: np.ndarray, values: np.ndarray) -> Callable[[float], float]:
-    """t -> the newest sample at or before t (:data:`HOLD_METHOD`); before the first
-    sample, the first."""
+    """t -> the record read at t (:func:`sim.sensors.record.held_sample`)."""
+    end_s = record_end_s(time_s)
+
     def reading(t: float) -> float:
-        k = int(np.searchsorted(time_s, t, side="right")) - 1
-        return float(values[max(k, 0)])
+        return held_sample(time_s, values, t, end_s)
     return reading
 
 
@@ -105,7 +102,8 @@ def replay(params: Params, reading: Callable[[float], float], start_s: float, en
     for k in range(n):
         t = start_s + k / rate
         x = reading(t)
-        state, out = step(state, Inputs(k, (x, x, x), (True, True, True),
+        ok = not math.isnan(x)
+        state, out = step(state, Inputs(k, (x, x, x), (ok, ok, ok),
                                         (False, False, False)), params)
         tel = telemetry(state, params)
         for key, v in zip(cols, (t, x, tel.filtered_mps2, tel.peak_mps2, tel.threshold_mps2,

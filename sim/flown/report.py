@@ -30,8 +30,9 @@ import numpy as np
 from flightsw.parameters import Params
 from sim.flown.data import FlownEntry
 from sim.flown.reconstruct import FlownTrajectory, fly, model_atmosphere, peak
-from sim.flown.replay import HOLD_METHOD, TriggerRun, held_record, replay
+from sim.flown.replay import TriggerRun, held_record, replay
 from sim.physics.frames import entry_state_record, relative_to_inertial
+from sim.sensors.record import HOLD_METHOD
 
 #: The measured deceleration is compared where it exceeds 1 g, m/s^2 (standard gravity)
 COMPARE_ABOVE_MPS2 = 9.80665

@@ -26,8 +26,6 @@ Each two-layer model ``X`` also provides ``X-exp``: its stratosphere's
 
 from __future__ import annotations
 
-import csv
-import io
 import math
 import os
 from dataclasses import dataclass, field
@@ -37,7 +35,8 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from sim.config import ConfigError, Field, configs_dir, load_toml, note_input, parse_table
+from sim.config import ConfigError, Field, configs_dir, load_toml, parse_table
+from sim.csv_input import LISTED, check_increasing, numeric_columns, read_csv_rows
 from sim.physics.planet import Planet, load_planet
 from sim.units import UNIT_FAMILIES, UNIVERSAL_GAS_CONSTANT_J_KMOLK
 
@@ -677,27 +676,17 @@ def read_profile_csv(path: Path) -> dict[str, np.ndarray]:
     dict
         ``altitude_m``, ``density_kg_m3``, ``pressure_pa``, ``temperature_k`` arrays (SI).
     """
-    if not path.is_file():
-        raise ConfigError(f"profile CSV not found: {path}")
-    try:
-        data = path.read_bytes()
-        text = data.decode("utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{path}: cannot read: {exc}") from None
-    note_input(path, data)
-    rows = [r for r in csv.reader(io.StringIO(text, newline=""))
-            if r and not r[0].lstrip().startswith("#")]
-    if len(rows) < 3:
+    header, rows = read_csv_rows(path)
+    if len(rows) < 2:
         raise ConfigError(f"{path}: need a header and at least two rows")
-    header = [h.strip() for h in rows[0]]
-    factors: dict[str, tuple[int, float]] = {}
+    columns: dict[str, tuple[str, float]] = {}
     problems: list[str] = []
-    for col, name in enumerate(header):
+    for name in header:
         for base, family in _CSV_COLUMNS.items():
             if name.startswith(base + "_"):
                 suffix = name[len(base) + 1:]
                 if suffix in UNIT_FAMILIES[family]:
-                    factors[base] = (col, UNIT_FAMILIES[family][suffix])
+                    columns[base] = (name, UNIT_FAMILIES[family][suffix])
                     break
                 problems.append(
                     f"{path}: column '{name}' has unknown unit '{suffix}'; allowed: "
@@ -708,32 +697,23 @@ def read_profile_csv(path: Path) -> dict[str, np.ndarray]:
             problems.append(f"{path}: unknown column '{name}'; need altitude, density, "
                             "pressure, temperature with unit suffixes")
     for base in _CSV_COLUMNS:
-        if base not in factors and not any(f"column '{base}_" in p for p in problems):
+        if base not in columns and not any(f"column '{base}_" in p for p in problems):
             problems.append(f"{path}: missing column '{base}_<unit>'")
     if problems:
         raise ConfigError(problems)
-    out: dict[str, list[float]] = {b: [] for b in _CSV_COLUMNS}
-    for line_no, row in enumerate(rows[1:], start=2):
-        if len(row) != len(header):
-            problems.append(f"{path}: row {line_no} has {len(row)} fields, header has "
-                            f"{len(header)}")
-            continue
-        for base, (col, factor) in factors.items():
-            try:
-                v = float(row[col]) * factor
-            except ValueError:
-                problems.append(f"{path}: row {line_no} column {header[col]}: "
-                                f"{row[col]!r} is not a number")
-                continue
-            if not math.isfinite(v) or (base != "altitude" and v <= 0.0):
-                problems.append(f"{path}: row {line_no} column {header[col]} = {row[col]} must "
-                                "be finite" + ("" if base == "altitude" else " and positive"))
-            out[base].append(v)
+    raw = numeric_columns(path, header, rows, {name: True for name, _ in columns.values()},
+                          problems)
+    out = {base: raw[name] * factor for base, (name, factor) in columns.items()}
+    for base in ("density", "pressure", "temperature"):
+        name = columns[base][0]
+        for k in np.flatnonzero(out[base] <= 0.0)[:LISTED]:  # NaN: already named
+            problems.append(f"{path}: line {rows[k][0]} {name} = {raw[name][k]:g} must be "
+                            "positive")
+    if np.all(np.isfinite(out["altitude"])):
+        check_increasing(path, out["altitude"], rows, problems, what="altitude", unit="m")
     if problems:
         raise ConfigError(problems)
-    alt = np.array(out["altitude"])
-    if np.any(np.diff(alt) <= 0.0):
-        raise ConfigError(f"{path}: altitudes must be strictly increasing")
+    alt = out["altitude"]
     return {
         "altitude_m": alt,
         "density_kg_m3": np.array(out["density"]),

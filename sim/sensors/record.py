@@ -8,8 +8,6 @@ conversion filled in). Every problem is named, the first of each kind by line.
 
 from __future__ import annotations
 
-import csv
-import io
 import math
 from pathlib import Path
 from typing import NamedTuple
@@ -17,10 +15,12 @@ from typing import NamedTuple
 import numpy as np
 
 from sim.config import ConfigError, note_input
+from sim.csv_input import LISTED, check_increasing, numeric_columns, read_csv_rows
 
-#: Problems listed one by one before the rest are counted (a bad file of 5,000 rows
-#: says what is wrong without 5,000 lines)
-LISTED = 12
+#: How a record is read at the trigger's rate (:func:`held_sample`), as results state it
+HOLD_METHOD = ("zero-order hold at the trigger's rate: each tick reads the newest sample at or "
+               "before it, on every channel; NaN (an invalid sample) before the first sample "
+               "and after the last one's interval")
 
 
 class AccelRecord(NamedTuple):
@@ -45,6 +45,39 @@ class AccelRecord(NamedTuple):
     source: str
 
 
+def record_end_s(time_s: np.ndarray) -> float:
+    """Where a record stops being read: its last sample's time plus the median spacing, s
+    (the last sample holds for one interval, as every other does)."""
+    return float(time_s[-1] + np.median(np.diff(time_s))) if time_s.size > 1 else float(
+        time_s[-1])
+
+
+def held_sample(time_s: np.ndarray, values: np.ndarray, t: float, end_s: float) -> float:
+    """A record read as a computer polling its sensor reads it (:data:`HOLD_METHOD`).
+
+    Parameters
+    ----------
+    time_s, values : numpy.ndarray
+        The sample times (s, strictly increasing) and values.
+    t : float
+        The reading's time, s, on the record's clock.
+    end_s : float
+        The end of the record's span, s (:func:`record_end_s`, computed once).
+
+    Returns
+    -------
+    float
+        The newest sample at or before ``t``; NaN before the first sample or after
+        ``end_s``. Nothing from the future is read, so a deploy tick is the one a
+        flight computer on that sensor would have commanded (up to one sample
+        interval later than with an interpolated reading).
+    """
+    k = int(np.searchsorted(time_s, t, side="right")) - 1
+    if k < 0 or t > end_s:
+        return math.nan
+    return float(values[k])
+
+
 def read_accel_record(path: str | Path) -> AccelRecord:
     """Read a measured axial acceleration record.
 
@@ -63,7 +96,7 @@ def read_accel_record(path: str | Path) -> AccelRecord:
     if p.suffix.lower() == ".parquet":
         cols, rows = _parquet_columns(p, wanted, problems)
     elif p.suffix.lower() == ".csv":
-        header, rows = read_rows(p)
+        header, rows = read_csv_rows(p)
         cols = numeric_columns(p, header, rows, wanted, problems)
     else:
         raise ConfigError(f"{p}: an acceleration record is *.csv or *.parquet")
@@ -114,62 +147,3 @@ def _parquet_columns(p: Path, wanted: dict[str, bool], problems: list[str]
             problems.append(f"{p}: and {bad.size - LISTED} more values not finite in {n}")
     rows = [(k + 1, []) for k in range(table.num_rows)]
     return cols, rows
-
-
-def read_rows(path: Path) -> tuple[list[str], list[tuple[int, list[str]]]]:
-    """Header and (line number, cells) of a CSV file with ``#`` comments."""
-    if not path.is_file():
-        raise ConfigError(f"{path}: no such file")
-    try:
-        data = path.read_bytes()
-        text = data.decode("utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{path}: cannot read: {exc}") from None
-    note_input(path, data)
-    rows = [(n, r) for n, r in enumerate(csv.reader(io.StringIO(text, newline="")), start=1)
-            if r and not r[0].lstrip().startswith("#")]
-    if not rows:
-        raise ConfigError(f"{path}: no header row")
-    return [h.strip() for h in rows[0][1]], rows[1:]
-
-
-def numeric_columns(path: Path, header: list[str], rows: list[tuple[int, list[str]]],
-             wanted: dict[str, bool], problems: list[str]) -> dict[str, np.ndarray]:
-    """The ``wanted`` columns (name -> required) as float arrays; problems appended, the
-    first :data:`LISTED` named and the rest counted."""
-    index = {name: i for i, name in enumerate(header)}
-    missing = [n for n, req in wanted.items() if req and n not in index]
-    if missing:
-        problems.append(f"{path}: missing column(s) {', '.join(missing)}; the header is "
-                        f"{','.join(header)}")
-        return {}
-    out = {n: np.empty(len(rows)) for n in wanted if n in index}
-    bad: list[str] = []
-    for k, (line, cells) in enumerate(rows):
-        if len(cells) != len(header):
-            bad.append(f"line {line} has {len(cells)} fields, the header {len(header)}")
-            continue
-        for name, col in out.items():
-            cell = cells[index[name]].strip()
-            try:
-                v = float(cell)
-            except ValueError:
-                bad.append(f"line {line} {name}: {cell!r} is not a number")
-                continue
-            if not math.isfinite(v):
-                bad.append(f"line {line} {name} = {cell} is not finite")
-            col[k] = v
-    problems.extend(f"{path}: {b}" for b in bad[:LISTED])
-    if len(bad) > LISTED:
-        problems.append(f"{path}: and {len(bad) - LISTED} more such problems")
-    return out
-
-
-def check_increasing(path: Path, t: np.ndarray, rows: list[tuple[int, list[str]]],
-                problems: list[str]) -> None:
-    bad = np.flatnonzero(~(np.diff(t) > 0.0))
-    for k in bad[:LISTED]:
-        problems.append(f"{path}: line {rows[k + 1][0]}: time {t[k + 1]:g} s does not come "
-                        f"after {t[k]:g} s (times must increase)")
-    if bad.size > LISTED:
-        problems.append(f"{path}: and {bad.size - LISTED} more times out of order")

@@ -13,13 +13,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from chute.cli import main
 from sim.closedloop.flight import run
-from sim.closedloop.recorded import record_reading, run_recorded
+from sim.closedloop.recorded import run_recorded
 from sim.closedloop.scenario import load_scenario, parse_settings
 from sim.files import write_table_atomic
-from sim.sensors.record import AccelRecord
+from sim.sensors.record import AccelRecord, held_sample, record_end_s
 
 ONE_CHANNEL = ("fsw.n_channels=1",)
 
@@ -66,11 +68,27 @@ def test_outside_the_record_the_samples_are_invalid(imu_run) -> None:
 
 def test_the_reading_is_the_newest_sample_at_or_before_the_tick() -> None:
     times = np.array([0.0, 0.1, 0.25, 0.3])
-    tables = np.concatenate([[7.0, 8.0], times, [1.0, 2.0, 3.0, 4.0]])
-    read = [record_reading(tables, 2, 4, t) for t in (-0.01, 0.0, 0.09, 0.1, 0.26, 0.3, 0.35)]
+    values = np.array([1.0, 2.0, 3.0, 4.0])
+    end = record_end_s(times)
+    assert end == pytest.approx(0.4)  # the last sample holds for the median spacing
+    read = [held_sample(times, values, t, end) for t in (-0.01, 0.0, 0.09, 0.1, 0.26, 0.3, 0.4)]
     assert np.isnan(read[0])
     assert read[1:] == [1.0, 1.0, 2.0, 3.0, 4.0, 4.0]
-    assert np.isnan(record_reading(tables, 2, 4, 0.5))  # past the last sample's interval
+    assert np.isnan(held_sample(times, values, 0.41, end))  # past the last sample's interval
+
+
+@given(st.lists(st.floats(0.0, 100.0, allow_nan=False), min_size=2, max_size=30, unique=True),
+       st.floats(-5.0, 205.0, allow_nan=False))
+def test_the_held_record_never_reads_a_later_sample(times: list[float], t: float) -> None:
+    ts = np.array(sorted(times))
+    end = record_end_s(ts)
+    x = held_sample(ts, np.arange(ts.size, dtype=float), t, end)
+    if t < ts[0] or t > end:
+        assert np.isnan(x)
+        return
+    k = int(x)
+    assert ts[k] <= t  # never a later sample ...
+    assert k == ts.size - 1 or ts[k + 1] > t  # ... and never an older one than the newest
 
 
 @pytest.mark.parametrize("suffix", [".csv", ".parquet"])
@@ -101,4 +119,4 @@ def test_bad_records_are_refused_naming_every_problem(tmp_path: Path,
     assert "shifts an --accel-record" in capsys.readouterr().err
     path.write_text("time_s,axial_mps2\n0.0,1.0\n0.0,2.0\n")
     assert main(["run", "--accel-record", str(path)]) == 2
-    assert "times must increase" in capsys.readouterr().err
+    assert "times must be strictly increasing" in capsys.readouterr().err

@@ -25,8 +25,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import given
-from hypothesis import strategies as st
 
 from chute.cli import main
 from sim.config import ConfigError
@@ -135,7 +133,7 @@ def test_a_damaged_folder_is_refused_naming_every_problem(tmp_path: Path) -> Non
         load_flown(folder)
     text = str(err.value)
     assert "'abc' is not a number" in text and "inf is not finite" in text
-    with pytest.raises(ConfigError, match="times must increase"):
+    with pytest.raises(ConfigError, match="times must be strictly increasing"):
         read_accel_record(_without(folder / "acceleration.csv", "abc", "inf"))
 
 
@@ -143,16 +141,6 @@ def _without(path: Path, *bad: str) -> Path:
     lines = [line for line in path.read_text().splitlines() if not any(b in line for b in bad)]
     path.write_text("\n".join(lines) + "\n")
     return path
-
-
-@given(st.lists(st.floats(0.0, 100.0, allow_nan=False), min_size=2, max_size=30, unique=True),
-       st.floats(-5.0, 105.0, allow_nan=False))
-def test_the_held_record_never_reads_a_later_sample(times: list[float], t: float) -> None:
-    ts = np.array(sorted(times))
-    values = np.arange(ts.size, dtype=float)
-    k = int(held_record(ts, values)(t))
-    assert ts[k] <= t or k == 0
-    assert k == ts.size - 1 or ts[k + 1] > t
 
 
 # ------------------------------------------------------------------ the flight
