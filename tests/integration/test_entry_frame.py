@@ -20,13 +20,38 @@ from sim.config import ConfigError
 from sim.physics.frames import EntryState, inertial_to_relative
 from sim.physics.planet import load_planet
 
+ROOT = Path(__file__).resolve().parents[2]
+
 INERTIAL = ("entry.frame=inertial", "entry.velocity_mps=7264.2",
             "entry.flight_path_angle_deg=-14.0610", "entry.latitude_deg=22.6303",
             "entry.longitude_deg=338.1691", "entry.heading_deg=253.1479")
 
 
-def _scenario(*settings: str, name: str = "pathfinder_class"):
+def _scenario(*settings: str, name: str | Path = "pathfinder_class"):
     return load_scenario(name, overrides=parse_settings(list(settings)))
+
+
+@pytest.fixture()
+def unlocated(tmp_path: Path) -> Path:
+    """The Pathfinder-class scenario with its entry's frame, latitude, longitude and
+    heading taken out: a relative entry over the rotating planet, placed nowhere."""
+    text = (ROOT / "configs/scenarios/pathfinder_class.toml").read_text()
+    keys = ("frame", "latitude_deg", "longitude_deg", "heading_deg")
+    path = tmp_path / "unlocated.toml"
+    path.write_text("\n".join(line for line in text.splitlines()
+                              if line.split("=")[0].strip() not in keys) + "\n")
+    return path
+
+
+def test_the_example_missions_state_their_frame_and_are_converted() -> None:
+    # the published inertial values, converted, not flown as if relative (issue 28)
+    for name, inertial, relative, angle in (("pathfinder_class", 7260.0, 7473.96, -13.650),
+                                            ("viking_class", 4700.0, 4515.59, -17.717)):
+        s = load_scenario(name)
+        assert s.entry.frame == "inertial" and s.entry.velocity_mps == inertial
+        assert s.case.entry_velocity_mps == pytest.approx(relative, abs=0.01)
+        assert math.degrees(s.case.entry_flight_path_angle_rad) == pytest.approx(angle,
+                                                                                abs=1e-3)
 
 
 def test_an_inertial_entry_flies_its_relative_state() -> None:
@@ -44,7 +69,7 @@ def test_an_inertial_entry_flies_its_relative_state() -> None:
 
 def test_converted_not_reinterpreted_the_same_flight_as_its_relative_state() -> None:
     s = _scenario(*INERTIAL)
-    same = _scenario(f"entry.velocity_mps={s.case.entry_velocity_mps!r}",
+    same = _scenario("entry.frame=relative", f"entry.velocity_mps={s.case.entry_velocity_mps!r}",
                      f"entry.flight_path_angle_deg="
                      f"{math.degrees(s.case.entry_flight_path_angle_rad)!r}")
     assert same.case.entry_flight_path_angle_rad == pytest.approx(
@@ -52,7 +77,7 @@ def test_converted_not_reinterpreted_the_same_flight_as_its_relative_state() -> 
     a, b = run(s), run(same)
     assert a.deploy_tick == b.deploy_tick and a.deploy_velocity_mps == pytest.approx(
         b.deploy_velocity_mps, rel=1e-9)
-    reinterpreted = run(_scenario("entry.velocity_mps=7264.2",
+    reinterpreted = run(_scenario("entry.frame=relative", "entry.velocity_mps=7264.2",
                                   "entry.flight_path_angle_deg=-14.0610"))
     assert reinterpreted.deploy_tick != a.deploy_tick  # what the old planar reading flew
     st = a.entry_state
@@ -100,9 +125,9 @@ def test_a_relative_entry_is_flown_as_before() -> None:
     assert r.entry_state["relative_heading_deg"] is None
 
 
-def test_refusals_name_every_missing_key_at_once() -> None:
+def test_refusals_name_every_missing_key_at_once(unlocated: Path) -> None:
     with pytest.raises(ConfigError) as exc:
-        _scenario("entry.frame=inertial")
+        _scenario("entry.frame=inertial", name=unlocated)
     text = "\n".join(exc.value.problems)
     assert "needs latitude_deg" in text and "needs heading_deg" in text
     with pytest.raises(ConfigError) as exc:  # the nominal flies the note's Mars, not rotating
@@ -112,7 +137,7 @@ def test_refusals_name_every_missing_key_at_once() -> None:
 
 
 def test_the_cli_reports_the_entry_state_and_refuses_with_exit_2(
-        capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+        capsys: pytest.CaptureFixture[str], unlocated: Path) -> None:
     code = main(["run", "--scenario", "pathfinder_class", "--json",
                  *[a for s in INERTIAL for a in ("--set", s)]])
     assert code in (0, 1)  # the shipped set's verdicts are not what this checks
@@ -122,6 +147,6 @@ def test_the_cli_reports_the_entry_state_and_refuses_with_exit_2(
         "relative_heading_deg", "inertial_velocity_mps", "latitude_deg", "longitude_deg",
         "radius_m"}
     assert out["entry_state"]["relative_velocity_mps"] == pytest.approx(7478.6, abs=6.0)
-    assert main(["run", "--scenario", "pathfinder_class", "--set", "entry.frame=inertial"]) == 2
+    assert main(["run", "--scenario", str(unlocated), "--set", "entry.frame=inertial"]) == 2
     err = capsys.readouterr().err
     assert "latitude_deg" in err and "heading_deg" in err and "Traceback" not in err

@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 
 from sim.campaign.design import crossing_states, design
 from sim.campaign.spec import load_campaign, run_scenario
-from sim.closedloop.scenario import load_scenario
+from sim.closedloop.scenario import load_scenario, parse_settings
 from sim.jit import compile_function
 from sim.physics.dynamics import TrajectoryState, aero_conditions
 from sim.physics.heating import heating_ratio, hyperflo_reference
@@ -123,7 +123,9 @@ def test_the_compiled_cycle_mean_equals_the_interpreted_one(law: str) -> None:
 
 
 #: What the per-run, per-ratio interpreted design (before issue 27) wrote for the example
-#: corridors at 60 runs: every designed value, to its digits in the file.
+#: corridors at 60 runs: every designed value, to its digits in the file. Their entries
+#: were then flown as given (relative); issue 28 converts them from inertial, so the pin
+#: flies them as they were (:data:`CORRIDOR_AS_PINNED`).
 DESIGNED_BEFORE = {
     "pathfinder-class": {
         "aoa_bias": -0.0007, "arm_timeout_s": 167.9, "backup_delay_s": 130.9,
@@ -140,10 +142,16 @@ DESIGNED_BEFORE = {
 }
 
 
+#: The settings that fly each corridor as it was when :data:`DESIGNED_BEFORE` was written
+CORRIDOR_AS_PINNED = {"pathfinder-class": ("entry.frame=relative",),
+                      "viking-class": ("entry.frame=relative",)}
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("mission", sorted(DESIGNED_BEFORE))
 def test_the_design_writes_what_the_interpreted_design_wrote(mission: str) -> None:
-    d = design(load_campaign(mission, runs=60))
+    d = design(load_campaign(mission, runs=60,
+                             overrides=parse_settings(list(CORRIDOR_AS_PINNED[mission]))))
     assert {k: d.parameters[k] for k in DESIGNED_BEFORE[mission]} == DESIGNED_BEFORE[mission]
 
 
