@@ -746,6 +746,8 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
         return EXIT_INTERRUPTED
     summary["warnings"] = warnings
     summary["overrides"] = list(spec.baseline.overrides)
+    # deploy altitudes are above the datum; the floor was applied above this ground
+    summary["site_elevation_m"] = spec.baseline.case.ground_altitude_m
     if plots is not None:
         summary["plots"] = _campaign_plots(out, spec, plots)
     if args.json:

@@ -442,8 +442,10 @@ def print_run(r: Any) -> None:
           f"{r.true_peak_time_s:.2f} s")
     if r.deployed:
         heat = ", ".join(f"{k} {v:.3f}" for k, v in r.deploy_heating_ratio.items())
+        ground = (f" ({r.deploy_altitude_above_ground_m:.0f} m above the site's ground at "
+                  f"{r.site_elevation_m:.0f} m)" if r.site_elevation_m else "")
         print(f"  DEPLOY ({r.deploy_reason}) at tick {r.deploy_tick} = {r.deploy_time_s:.2f} s: "
-              f"V = {r.deploy_velocity_mps:.2f} m/s, h = {r.deploy_altitude_m:.0f} m, "
+              f"V = {r.deploy_velocity_mps:.2f} m/s, h = {r.deploy_altitude_m:.0f} m{ground}, "
               f"Mach {r.deploy_mach:.3f}, q = {r.deploy_dynamic_pressure_pa:.0f} Pa, "
               f"heating ratio {heat}; held peak {r.peak_decel_mps2:.1f} m/s^2 "
               f"({r.peak_decel_mps2 / G0_MPS2:.1f} g)")

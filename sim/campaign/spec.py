@@ -864,7 +864,7 @@ def run_scenario(spec: CampaignSpec, run: int, inputs: dict[str, Any] | None = N
     given = replace(base.entry, velocity_mps=float(v["entry_velocity_mps"]),
                     flight_path_angle_rad=math.radians(v["entry_flight_path_angle_deg"]))
     new_case = flown_case(given, atm, vehicle, float(v["entry_altitude_m"]), case.gravity_model,
-                          case.flat_planet)
+                          case.flat_planet, case.ground_altitude_m)
     channels = tuple(
         replace(m, bias_mps2=float(v[f"accel_bias_mps2_ch{c}"]),
                 scale_factor_error=float(v[f"accel_scale_factor_error_ch{c}"]),

@@ -202,6 +202,11 @@ class RunResult:
     #: state), ``latitude_deg``, ``longitude_deg``, ``heading_deg`` (None where the model
     #: flies no position on a globe); None without a deploy or a history to read it from
     deploy_position: dict[str, float | None] | None = None
+    #: the ground at the site above the datum, m (``[site] elevation``); every
+    #: ``*_altitude_m`` is above the datum
+    site_elevation_m: float = 0.0
+    #: the deploy altitude above the ground at the site, m (None without a deploy)
+    deploy_altitude_above_ground_m: float | None = None
 
     @property
     def passed(self) -> bool:
@@ -429,6 +434,9 @@ def result_from_outcome(scenario: Scenario, out: FlightOutcome, log: np.ndarray 
         entry_flight_path_angle_deg=math.degrees(scenario.case.entry_flight_path_angle_rad),
         entry_altitude_m=scenario.case.entry_altitude_m,
         entry_state=entry_state_record(scenario),
+        site_elevation_m=scenario.case.ground_altitude_m,
+        deploy_altitude_above_ground_m=when(
+            out.deploy_altitude_m - scenario.case.ground_altitude_m),
     )
 
 

@@ -93,6 +93,13 @@ _PLANT = [
     Field("lift_to_drag", "dimensionless", -2.0, 2.0, required=False, default=None,
           description="override the vehicle's L/D"),
 ]
+_SITE = [
+    Field("elevation", "length", -1.0e4, 3.0e4, required=False, default=0.0,
+          description="the ground at the landing site above the atmosphere's datum (for "
+                      "Mars-GRAM, the areoid): the run ends there, and the [qualification] "
+                      "altitude floor and the reported above-ground altitudes are measured "
+                      "from it"),
+]
 _RUN = [
     Field("rk4_substeps", "dimensionless", 1, 100, required=False, default=1, integer=True,
           description="RK4 steps per sample tick"),
@@ -148,7 +155,9 @@ _QUAL = [
     Field("max_heating_ratio", "dimensionless", 0.0, 100.0, required=False, default=1.0,
           open_minimum=True, description="Eq 4 heating over the Hyperflo point"),
     Field("heating_exponent", "dimensionless", 3.0, 3.5, required=False, default=3.5),
-    Field("min_altitude", "length", 0.0, 1.0e6, required=False, default=5000.0),
+    Field("min_altitude", "length", 0.0, 1.0e6, required=False, default=5000.0,
+          description="the deploy's altitude floor above the ground at the site ([site] "
+                      "elevation; without one, above the datum)"),
     Field("min_dynamic_pressure", "pressure", 0.0, 1.0e7, required=False,
           default=MIN_DYNAMIC_PRESSURE_PA,
           description="the canopy cannot inflate below this (a deploy in near vacuum fails)"),
@@ -181,15 +190,29 @@ class Parachute:
 
 @dataclass(frozen=True)
 class Qualification:
-    """The parachute's qualification box (deploy limits)."""
+    """The parachute's qualification box (deploy limits).
+
+    Every altitude the simulator flies and reports is above the atmosphere's datum, so
+    the floor is held that way too: ``min_altitude_m`` is the ``[qualification]``
+    floor (given above the ground at the site) plus the site's elevation, and every
+    check compares like with like. ``min_altitude_above_ground_m`` is the floor as given.
+    """
 
     max_dynamic_pressure_pa: float
     max_mach: float
     max_heating_ratio: float
     heating_exponent: float
+    #: the altitude floor above the datum, m (the given floor plus the site elevation)
     min_altitude_m: float
     #: the least dynamic pressure the canopy inflates in, Pa (:data:`MIN_DYNAMIC_PRESSURE_PA`)
     min_dynamic_pressure_pa: float = 0.0
+    #: the site's ground above the datum, m (``[site] elevation``)
+    site_elevation_m: float = 0.0
+
+    @property
+    def min_altitude_above_ground_m(self) -> float:
+        """The altitude floor as the ``[qualification]`` table gives it, m above ground."""
+        return self.min_altitude_m - self.site_elevation_m
 
 
 @dataclass(frozen=True)
@@ -296,7 +319,8 @@ def relative_entry(frame: EntryFrame, planet: Planet, altitude_m: float) -> Entr
 
 
 def flown_case(given: EntryFrame, atmosphere: Atmosphere, vehicle: Vehicle, altitude_m: float,
-               gravity_model: str = "inverse_square", flat_planet: bool = False) -> EntryCase:
+               gravity_model: str = "inverse_square", flat_planet: bool = False,
+               ground_altitude_m: float = 0.0) -> EntryCase:
     """The entry case the 3-DOF flies for an entry as given: the one place a given
     state becomes the flown one (a scenario file, :meth:`Scenario.with_entry` and each
     campaign run go through it).
@@ -318,7 +342,7 @@ def flown_case(given: EntryFrame, atmosphere: Atmosphere, vehicle: Vehicle, alti
     return EntryCase(atmosphere=atmosphere, vehicle=vehicle, entry_velocity_mps=flown.speed_mps,
                      entry_flight_path_angle_rad=flown.flight_path_angle_rad,
                      entry_altitude_m=altitude_m, gravity_model=gravity_model,
-                     flat_planet=flat_planet)
+                     flat_planet=flat_planet, ground_altitude_m=ground_altitude_m)
 
 
 @dataclass(frozen=True)
@@ -377,12 +401,12 @@ class Scenario:
                 raise ConfigError([*exc.problems, *entry_state_problems(velocity, angle)]
                                   ) from None
         case = flown_case(given, atm, c.vehicle, c.entry_altitude_m, c.gravity_model,
-                          c.flat_planet)
+                          c.flat_planet, c.ground_altitude_m)
         return replace(self, case=case, entry=given)
 
 
 #: The scenario's tables (each a ``[section]`` of its file).
-SECTIONS = ("entry", "plant", "run", "imu", "aoa", "parachute", "qualification")
+SECTIONS = ("entry", "site", "plant", "run", "imu", "aoa", "parachute", "qualification")
 #: Top-level keys a ``--set`` may change (``base`` is the file's own business).
 SETTABLE_TOP = ("atmosphere", "vehicle", "fsw", "seed", "description")
 
@@ -638,6 +662,7 @@ def scenario_from_table(raw: dict[str, Any], name: str, context: str,
                       ignore=(*sections, "commands", "faults"))
     tables = {s: _table(raw, s, context, problems) for s in sections}
     entry = parse_table(tables["entry"], _ENTRY, f"{context} [entry]", problems)
+    site = parse_table(tables["site"], _SITE, f"{context} [site]", problems)
     plant = parse_table(tables["plant"], _PLANT, f"{context} [plant]", problems)
     run = parse_table(tables["run"], _RUN, f"{context} [run]", problems)
     imu_raw = dict(tables["imu"])
@@ -646,7 +671,7 @@ def scenario_from_table(raw: dict[str, Any], name: str, context: str,
     aoa = parse_table(tables["aoa"], _AOA, f"{context} [aoa]", problems)
     chute = parse_table(tables["parachute"], _PARACHUTE, f"{context} [parachute]", problems)
     qual = parse_table(tables["qualification"], _QUAL, f"{context} [qualification]", problems)
-    _check_box(qual, entry, f"{context} [qualification]", problems)
+    _check_box(qual, entry, site, f"{context} [qualification]", problems)
 
     fsw_params = None
     fsw_values: dict[str, Any] = {}
@@ -746,7 +771,8 @@ def scenario_from_table(raw: dict[str, Any], name: str, context: str,
                             f"\"{entry['gravity_model']}\" is for the planar model")
     if atm is not None and vehicle is not None and len(entry) == len(_ENTRY):
         try:
-            case = flown_case(given, atm, vehicle, entry["altitude"], entry["gravity_model"])
+            case = flown_case(given, atm, vehicle, entry["altitude"], entry["gravity_model"],
+                              ground_altitude_m=site.get("elevation", 0.0))
         except ConfigError as exc:
             problems.extend(f"{context} [entry]: {p}" for p in exc.problems)
     # whole-number fields (Field.integer) arrive checked and exact, or None when refused
@@ -784,7 +810,9 @@ def scenario_from_table(raw: dict[str, Any], name: str, context: str,
                             chute["inflation_time"]),
         qualification=Qualification(qual["max_dynamic_pressure"], qual["max_mach"],
                                     qual["max_heating_ratio"], qual["heating_exponent"],
-                                    qual["min_altitude"], qual["min_dynamic_pressure"]),
+                                    qual["min_altitude"] + site["elevation"],
+                                    qual["min_dynamic_pressure"],
+                                    site_elevation_m=site["elevation"]),
         commands=tuple(sorted(commands, key=lambda c: c[0])), seed=seed, run=run_index,
         rk4_substeps=substeps, max_time_s=run["max_time"],
         stop_after_deploy_s=run["stop_after_deploy"], stop_altitude_m=run["stop_altitude"],
@@ -793,23 +821,26 @@ def scenario_from_table(raw: dict[str, Any], name: str, context: str,
     )
 
 
-def _check_box(qual: dict[str, Any], entry: dict[str, Any], context: str,
-               problems: list[str]) -> None:
+def _check_box(qual: dict[str, Any], entry: dict[str, Any], site: dict[str, Any],
+               context: str, problems: list[str]) -> None:
     """A box no deploy can be inside is bad input, not a run that fails: the canopy's
-    inflation floor at or above its ceiling, or the altitude floor at or above the entry."""
+    inflation floor at or above its ceiling, or the altitude floor (above the ground at
+    the site) at or above the entry."""
     lo, hi = qual.get("min_dynamic_pressure"), qual.get("max_dynamic_pressure")
     if lo is not None and hi is not None and lo >= hi:
         problems.append(f"{context}: min_dynamic_pressure ({lo:.6g} Pa) is at or above "
                         f"max_dynamic_pressure ({hi:.6g} Pa): no deploy can be inside the box")
-    floor, h0 = qual.get("min_altitude"), entry.get("altitude")
-    if floor is not None and h0 is not None and floor >= h0:
-        problems.append(f"{context}: min_altitude ({floor:.6g} m) is at or above the entry "
-                        f"altitude ({h0:.6g} m): no deploy can be inside the box")
+    floor, h0, ground = qual.get("min_altitude"), entry.get("altitude"), site.get("elevation")
+    if floor is not None and h0 is not None and ground is not None and floor + ground >= h0:
+        where = f" + the site's elevation {ground:.6g} m" if ground else ""
+        problems.append(f"{context}: min_altitude ({floor:.6g} m{where}) is at or above the "
+                        f"entry altitude ({h0:.6g} m): no deploy can be inside the box")
 
 
 def scenario_schema() -> dict[str, list[Field]]:
     """The keys of a scenario file by table (``""``: top level; ``imu.channels``, each
     ``[[imu.channels]]`` entry, takes the ``imu`` keys), for the configs reference."""
-    return {"": _TOP, "entry": _ENTRY, "plant": _PLANT, "run": _RUN, "imu": _IMU, "aoa": _AOA,
-            "parachute": _PARACHUTE, "qualification": _QUAL, "commands": _COMMAND,
+    return {"": _TOP, "entry": _ENTRY, "site": _SITE, "plant": _PLANT, "run": _RUN,
+            "imu": _IMU, "aoa": _AOA, "parachute": _PARACHUTE, "qualification": _QUAL,
+            "commands": _COMMAND,
             "faults": _FAULT}

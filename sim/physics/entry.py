@@ -64,6 +64,8 @@ class EntryCase:
     entry_altitude_m: float
     gravity_model: str = "inverse_square"
     flat_planet: bool = False
+    #: the ground at the site above the atmosphere's datum, m (``[site] elevation``)
+    ground_altitude_m: float = 0.0
 
     def __post_init__(self) -> None:
         problems = entry_state_problems(self.entry_velocity_mps,
@@ -71,11 +73,14 @@ class EntryCase:
         v = self.entry_velocity_mps
         h = self.entry_altitude_m
         a = self.atmosphere
-        if not (math.isfinite(h) and max(0.0, a.min_altitude_m) < h <= a.max_altitude_m):
+        low = max(self.ground_altitude_m, a.min_altitude_m)
+        if not (math.isfinite(h) and low < h <= a.max_altitude_m):
             problems.append(
                 f"entry_altitude = {h!r} m is out of range for atmosphere '{a.name}'; allowed "
-                f"({max(0.0, a.min_altitude_m):.6g}, {a.max_altitude_m:.6g}] m"
-                + (" (below the surface)" if math.isfinite(h) and h <= 0.0 else "")
+                f"({low:.6g}, {a.max_altitude_m:.6g}] m"
+                + (" (below the surface)" if math.isfinite(h) and h <= 0.0
+                   else " (at or below the ground at the site)"
+                   if math.isfinite(h) and h <= self.ground_altitude_m else "")
             )
         if self.gravity_model not in GRAVITY_MODELS:
             problems.append(
@@ -90,9 +95,11 @@ class EntryCase:
 
     @property
     def floor_altitude_m(self) -> float:
-        """Lowest altitude a run may reach: the surface, or the bottom of a
-        tabulated atmosphere that starts above it (never extrapolated), m."""
-        return max(0.0, self.atmosphere.min_altitude_m)
+        """Lowest altitude a run may reach: the ground at the site
+        (:attr:`ground_altitude_m`, the datum's surface unless a site says otherwise),
+        or the bottom of a tabulated atmosphere that starts above it (never
+        extrapolated), m above the datum."""
+        return max(self.ground_altitude_m, self.atmosphere.min_altitude_m)
 
     def tables(self) -> np.ndarray:
         """The flat tables :meth:`params` points into (atmosphere rows, then C_D)."""

@@ -159,7 +159,9 @@ FIELDS_ADDED_SINCE = frozenset({"overrides", "vehicle", "atmosphere", "entry_vel
                                 "entry_flight_path_angle_deg", "entry_altitude_m",
                                 # issue 28: the entry in both frames, the sensor source
                                 "entry_state", "sensor_source", "model",
-                                "deploy_position"})
+                                "deploy_position",
+                                # issue 28: the site's ground and the deploy above it
+                                "site_elevation_m", "deploy_altitude_above_ground_m"})
 HISTORY_ADDED_SINCE = frozenset({"flight_path_angle_rad", "mach", "dynamic_pressure_pa",
                                  # issue 28: the ground distance and the track on the globe
                                  "downrange_m", "latitude_deg", "longitude_deg", "heading_deg"})
