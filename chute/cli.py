@@ -436,21 +436,38 @@ def _cmd_aoa_study(args: argparse.Namespace) -> int:
 
 
 def _cmd_crosscheck(args: argparse.Namespace) -> int:
-    from sim.jsbsim.crosscheck import LIMITS, compare, default_cases
+    from sim.jsbsim import crosscheck as xc
 
-    results = [compare(c) for c in default_cases()]
+    if args.rotating:
+        return _crosscheck_report(
+            args, "rotating 3-DOF RK4 vs JSBSim 1.3.3 (AB4, its inertial frame) over the same "
+            "rotating sphere, with and without J2", xc.ROTATING_LIMITS,
+            [xc.compare_rotating(c) for c in xc.rotating_cases()],
+            (("peak rel", "peak_rel"), ("V rel", "velocity_rel"), ("r m", "radius_m"),
+             ("ground m", "ground_m"), ("gamma deg", "flight_path_angle_deg"),
+             ("psi deg", "heading_deg")))
+    return _crosscheck_report(
+        args, "3-DOF RK4 vs JSBSim 1.3.3 (AB4), same planet, atmosphere, vehicle and step",
+        xc.LIMITS, [xc.compare(c) for c in xc.default_cases()],
+        (("peak rel", "peak_rel"), ("t_peak s", "peak_time_s"),
+         ("V12 m/s", "velocity_at_12pct_mps"), ("t_M2 s", "mach2_time_s"),
+         ("V rel", "velocity_rel"), ("h m", "altitude_m")))
+
+
+def _crosscheck_report(args: argparse.Namespace, title: str, limits: dict[str, float],
+                       results: list[dict[str, Any]], columns: tuple[tuple[str, str], ...]
+                       ) -> int:
+    """The cross-check's results as JSON or a table (one row per case, a column per
+    compared quantity); exit 1 if any case misses a limit."""
     if args.json:
         print_json(results)
     else:
-        print("3-DOF RK4 vs JSBSim 1.3.3 (AB4), same planet, atmosphere, vehicle and step; "
-              "limits: " + ", ".join(f"{k} {v:g}" for k, v in LIMITS.items()))
-        print(f"  {'case':<20} {'peak rel':>10} {'t_peak s':>9} {'V12 m/s':>9} "
-              f"{'t_M2 s':>9} {'V rel':>9} {'h m':>9}")
+        print(f"{title}; limits: " + ", ".join(f"{k} {v:g}" for k, v in limits.items()))
+        width = max(len(r["name"]) for r in results)
+        print(f"  {'case':<{width}} " + " ".join(f"{h:>10}" for h, _ in columns))
         for r in results:
-            print(f"  {r['name']:<20} {r['peak_rel']:>10.2e} {r['peak_time_s']:>9.2e} "
-                  f"{r['velocity_at_12pct_mps']:>9.2e} {r['mach2_time_s']:>9.2e} "
-                  f"{r['velocity_rel']:>9.2e} {r['altitude_m']:>9.2e}  "
-                  f"{'pass' if r['passed'] else 'FAIL'}")
+            print(f"  {r['name']:<{width}} " + " ".join(f"{r[k]:>10.2e}" for _, k in columns)
+                  + f"  {'pass' if r['passed'] else 'FAIL'}")
     return EXIT_OK if all(r["passed"] for r in results) else EXIT_FAILED
 
 
@@ -1126,6 +1143,9 @@ def add_parsers(sub: Any) -> None:
 
     xc = sub.add_parser("crosscheck", help="the 3-DOF simulator against JSBSim, same physics")
     xc.add_argument("backend", choices=("jsbsim",))
+    xc.add_argument("--rotating", action="store_true",
+                    help="the rotating-planet equations (with and without J2) against JSBSim "
+                    "over the same rotating sphere, on the example missions' entries")
     xc.add_argument("--json", action="store_true")
     xc.set_defaults(func=_cmd_crosscheck)
 

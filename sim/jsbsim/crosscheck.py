@@ -6,6 +6,13 @@ Adams-Bashforth 4), both to Mach 1.5 or the ground, and compares, sample by
 sample: the peak of the sensed D/m (relative) and its time, the velocity at the
 post-peak 12% crossing, the time of Mach 2, and the largest differences in
 velocity (relative) and altitude. Limits are the issue's.
+
+The rotating cross-check (:func:`compare_rotating`, issue 28) flies a scenario's
+entry over its rotating planet, with and without J2: the project's rotating
+equations (:mod:`sim.closedloop.globe`, RK4) against JSBSim integrating in its
+inertial frame over the same rotating sphere (JSBSim's own Coriolis and centripetal
+terms, its J2 gravity model). It compares the same peak and velocity, and the
+position and direction on the globe (:data:`ROTATING_LIMITS`).
 """
 
 from __future__ import annotations
@@ -16,6 +23,15 @@ from typing import Any
 
 import numpy as np
 
+from sim.closedloop.globe import (
+    GlobeState,
+    globe_initial,
+    globe_rhs,
+    globe_rk4_from,
+    planar_view,
+    planet_motion,
+)
+from sim.closedloop.scenario import load_scenario, parse_settings, relative_entry
 from sim.jsbsim.plant import JsbsimPlant
 from sim.physics.atmosphere import load_atmosphere
 from sim.physics.dynamics import TrajectoryState, aero_conditions, rk4_step
@@ -155,3 +171,119 @@ def compare(case: CrossCase) -> dict[str, Any]:
     return {"name": case.name, "passed": passed, **got, "limits": LIMITS,
             "peak_decel_mps2": float(da[ia]), "velocity_at_12pct_3dof_mps": v12a,
             "mach2_time_3dof_s": m2a, "samples": n}
+
+
+#: The rotating cross-check's limits: the planar check's on what both share (peak,
+#: velocity, altitude as radius), and the position on the globe held to the altitude's
+#: 1.5 m; the flight-path angle and heading to 1e-4 deg (a 1e-4 deg turn held over the
+#: 100 km a Pathfinder-class entry flies after its peak moves it 0.2 m)
+ROTATING_LIMITS = {"peak_rel": 1e-4, "peak_time_s": 0.01, "velocity_rel": 1e-4,
+                   "radius_m": 1.5, "ground_m": 1.5, "flight_path_angle_deg": 1e-4,
+                   "heading_deg": 1e-4}
+
+
+@dataclass(frozen=True)
+class RotatingCase:
+    """One rotating comparison: a scenario's entry (with settings laid over it), at a
+    sample rate, with or without the planet's J2."""
+
+    scenario: str
+    rate_hz: float = 100.0
+    j2: bool = True
+    settings: tuple[str, ...] = ()
+
+    @property
+    def name(self) -> str:
+        """``pathfinder_class J2 100 Hz``."""
+        extra = "".join(f" {s}" for s in self.settings)
+        return f"{self.scenario}{extra} {'J2' if self.j2 else 'no J2'} {self.rate_hz:g} Hz"
+
+
+def rotating_cases() -> list[RotatingCase]:
+    """The example missions' converted entries (west-south-west at 22.6 N, east-north-east
+    at 22.3 N), with and without J2, and one northbound at 60 N where the Coriolis term
+    turns the track most."""
+    return [RotatingCase("pathfinder_class"), RotatingCase("pathfinder_class", j2=False),
+            RotatingCase("viking_class"),
+            RotatingCase("pathfinder_class",
+                         settings=("entry.latitude_deg=60", "entry.heading_deg=0"))]
+
+
+def fly_rotating_pair(case: RotatingCase, jsbsim_rotation: bool = True, jsbsim_j2: bool = True
+                      ) -> tuple[np.ndarray, np.ndarray, float]:
+    """Both flights of ``case``: rows of (t, r, lon, lat, V, gamma, psi, D/m, Mach), ours
+    then JSBSim's, to Mach 1.5 or the ground, and the planet's radius. With
+    ``jsbsim_rotation`` or ``jsbsim_j2`` False JSBSim's planet leaves that term out (the
+    check's controls: each must fail it)."""
+    sc = load_scenario(case.scenario, overrides=parse_settings(list(case.settings)))
+    params, tables = sc.case.plant()
+    planet = sc.case.atmosphere.planet
+    j2 = planet.j2 if case.j2 else 0.0
+    motion = planet_motion(params, planet.rotation_rate_rad_s, j2)
+    start = relative_entry(sc.entry, planet, sc.case.entry_altitude_m)
+    dt = 1.0 / case.rate_hz
+    floor = sc.case.floor_altitude_m
+
+    def row(t: float, g: tuple[float, ...], d: float, m: float) -> list[float]:
+        return [t, *g, d, m]
+
+    ours: list[list[float]] = []
+    s: GlobeState = globe_initial(start)
+    for k in range(10_000_000):
+        a = aero_conditions(planar_view(s, params), params, tables)
+        ours.append(row(k * dt, tuple(s)[:6], a.drag_per_mass_mps2, a.mach))
+        if a.mach < STOP_MACH or s.radius_m - params.planet_radius_m <= floor:
+            break
+        s = globe_rk4_from(s, globe_rhs(s, params, motion, tables), dt, params, motion, tables)
+    s0 = planar_view(globe_initial(start), params)
+    plant = JsbsimPlant(params, tables, s0, dt, s0.altitude_m,
+                        rotation_rate_rad_s=planet.rotation_rate_rad_s if jsbsim_rotation
+                        else 0.0, j2=j2 if jsbsim_j2 else 0.0, latitude_rad=start.latitude_rad,
+                        longitude_rad=start.longitude_rad, heading_rad=start.heading_rad)
+    a0 = aero_conditions(s0, params, tables)
+    theirs: list[list[float]] = []
+    try:
+        for k in range(len(ours)):
+            d = plant.drag_per_mass_mps2() if k else a0.drag_per_mass_mps2
+            m = plant.mach() if k else a0.mach
+            theirs.append(row(k * dt, plant.globe(), d, m))
+            plant.step()
+    finally:
+        plant.close()
+    return np.array(ours), np.array(theirs), params.planet_radius_m
+
+
+def _wrapped(x: np.ndarray) -> np.ndarray:
+    """An angle difference in (-pi, pi]."""
+    return (x + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def rotating_differences(a: np.ndarray, b: np.ndarray, radius_m: float) -> dict[str, float]:
+    """The largest differences between two flights' rows (:func:`fly_rotating_pair`)."""
+    ia, ib = int(np.argmax(a[:, 7])), int(np.argmax(b[:, 7]))
+    lat_a, lat_b = a[:, 3], b[:, 3]
+    dlon = _wrapped(b[:, 2] - a[:, 2])
+    # great-circle distance between the two positions (haversine: exact for small angles)
+    h = (np.sin(0.5 * (lat_b - lat_a)) ** 2
+         + np.cos(lat_a) * np.cos(lat_b) * np.sin(0.5 * dlon) ** 2)
+    ground = 2.0 * radius_m * np.arcsin(np.sqrt(np.clip(h, 0.0, 1.0)))
+    return {
+        "peak_rel": float(abs(b[ib, 7] / a[ia, 7] - 1.0)),
+        "peak_time_s": float(abs(b[ib, 0] - a[ia, 0])),
+        "velocity_rel": float(np.max(np.abs(b[:, 4] / a[:, 4] - 1.0))),
+        "radius_m": float(np.max(np.abs(b[:, 1] - a[:, 1]))),
+        "ground_m": float(np.max(ground)),
+        "flight_path_angle_deg": float(np.degrees(np.max(np.abs(b[:, 5] - a[:, 5])))),
+        "heading_deg": float(np.degrees(np.max(np.abs(_wrapped(b[:, 6] - a[:, 6]))))),
+    }
+
+
+def compare_rotating(case: RotatingCase) -> dict[str, Any]:
+    """The rotating case's measured differences, limits and verdict."""
+    a, b, radius = fly_rotating_pair(case)
+    got = rotating_differences(a, b, radius)
+    passed = all(math.isfinite(v) and v <= ROTATING_LIMITS[k] for k, v in got.items())
+    ia = int(np.argmax(a[:, 7]))
+    return {"name": case.name, "passed": passed, **got, "limits": ROTATING_LIMITS,
+            "peak_decel_mps2": float(a[ia, 7]), "peak_time_3dof_s": float(a[ia, 0]),
+            "samples": int(a.shape[0]), "flown_s": float(a[-1, 0])}

@@ -3,7 +3,8 @@
 From the project's own planet, atmosphere and vehicle it writes, into a
 temporary directory:
 
-* a **planet file** (spherical, GM = g0 R^2, no rotation, J2 = 0) whose
+* a **planet file** (spherical, GM = g0 R^2; no rotation and J2 = 0 for the
+  planar cross-check, the planet's own rotation rate and J2 for the rotating one) whose
   ``atmosphere/override/{density,pressure,temperature}`` are functions of
   altitude, tabulated from our atmosphere model every ``table_step_m``:
   ln rho and ln p interpolate linearly (exact for an isothermal layer), T
@@ -176,9 +177,10 @@ def _adaptive_grid(row: Any, top_m: float, step_m: float, tol: float = 1e-9,
 
 
 def planet_xml(params: DynamicsParams, tables: np.ndarray, top_altitude_m: float,
-               table_step_m: float = 25.0
+               table_step_m: float = 25.0, rotation_rate_rad_s: float = 0.0, j2: float = 0.0
                ) -> str:
-    """The planet file: sphere, GM, no rotation, our atmosphere as override functions."""
+    """The planet file: sphere, GM, rotation and J2 (none by default), our atmosphere as
+    override functions."""
     from sim.physics.atmosphere import atmosphere_state
     from sim.physics.dynamics import perturbation_at
 
@@ -211,8 +213,8 @@ def planet_xml(params: DynamicsParams, tables: np.ndarray, top_altitude_m: float
     return (f'<planet name="chute">\n'
             f'  <equatorial_radius unit="FT">{r_ft!r}</equatorial_radius>\n'
             f'  <polar_radius unit="FT">{r_ft!r}</polar_radius>\n'
-            f'  <rotation_rate unit="RAD/SEC">0.0</rotation_rate>\n'
-            f'  <GM unit="FT3/SEC2">{gm_ft!r}</GM>\n  <J2>0.0</J2>\n'
+            f'  <rotation_rate unit="RAD/SEC">{float(rotation_rate_rad_s)!r}</rotation_rate>\n'
+            f'  <GM unit="FT3/SEC2">{gm_ft!r}</GM>\n  <J2>{float(j2)!r}</J2>\n'
             + _table("atmosphere/override/density", h_ft, ln_rho, True, alt)
             + _table("atmosphere/override/pressure", h_ft, ln_p, True, alt)
             + _table("atmosphere/override/temperature", h_ft, t_r, False, alt)
@@ -280,6 +282,12 @@ class JsbsimPlant:
         Step, s.
     top_altitude_m : float
         Highest altitude the atmosphere tables must cover (the entry altitude).
+    rotation_rate_rad_s, j2 : float
+        The planet's rotation and J2 (0: the planar cross-check's planet at rest). With
+        J2, JSBSim's J2 gravity model (``simulation/gravity-model`` 1) is selected.
+    latitude_rad, longitude_rad, heading_rad : float
+        Where the entry starts and its planet-relative heading (azimuth from north);
+        the planar cross-check flies east along the equator.
     """
 
     params: DynamicsParams
@@ -287,6 +295,11 @@ class JsbsimPlant:
     initial: TrajectoryState
     dt_s: float
     top_altitude_m: float
+    rotation_rate_rad_s: float = 0.0
+    j2: float = 0.0
+    latitude_rad: float = 0.0
+    longitude_rad: float = 0.0
+    heading_rad: float = 0.5 * math.pi
 
     def __post_init__(self) -> None:
         check_representable(self.params, self.tables)
@@ -294,7 +307,9 @@ class JsbsimPlant:
         self._dir = tempfile.TemporaryDirectory(prefix="chute-jsbsim-")
         root = Path(self._dir.name)
         (root / "aircraft" / "chute_capsule").mkdir(parents=True)
-        (root / "planet.xml").write_text(planet_xml(self.params, self.tables, self.top_altitude_m))
+        (root / "planet.xml").write_text(planet_xml(
+            self.params, self.tables, self.top_altitude_m,
+            rotation_rate_rad_s=self.rotation_rate_rad_s, j2=self.j2))
         (root / "aircraft" / "chute_capsule" / "chute_capsule.xml").write_text(
             aircraft_xml(self.params, self.tables))
         with quiet_stdout():
@@ -313,9 +328,12 @@ class JsbsimPlant:
         fdm["ic/vt-fps"] = s.velocity_mps / FT_M
         fdm["ic/gamma-deg"] = math.degrees(s.flight_path_angle_rad)
         fdm["ic/theta-deg"] = math.degrees(s.flight_path_angle_rad)
-        fdm["ic/psi-true-deg"] = 90.0
-        fdm["ic/lat-geod-deg"] = 0.0
-        fdm["ic/long-gc-deg"] = 0.0
+        fdm["ic/psi-true-deg"] = math.degrees(self.heading_rad)
+        # the planet is a sphere: geodetic and geocentric latitudes are the same
+        fdm["ic/lat-geod-deg"] = math.degrees(self.latitude_rad)
+        fdm["ic/long-gc-deg"] = math.degrees(self.longitude_rad)
+        if self.j2 != 0.0:
+            fdm["simulation/gravity-model"] = 1  # J2 (JSBSim's "WGS84" gravity)
         fdm.set_dt(self.dt_s)
         for k in ("rate/translational", "position/translational", "rate/rotational",
                   "position/rotational"):
@@ -346,6 +364,18 @@ class JsbsimPlant:
         return TrajectoryState(f["velocities/vt-fps"] * FT_M,
                                math.radians(f["flight-path/gamma-deg"]),
                                f["position/h-sl-ft"] * FT_M, lon * self._r0)
+
+    def globe(self) -> tuple[float, float, float, float, float, float]:
+        """The planet-relative state on the globe: radius (m), longitude, latitude (rad),
+        speed (m/s), flight-path angle and heading (rad), as
+        :class:`sim.physics.rotating.RotatingState` orders them."""
+        f = self._fdm
+        return (f["position/radius-to-vehicle-ft"] * FT_M,
+                math.radians(f["position/long-gc-deg"]), math.radians(f["position/lat-gc-deg"]),
+                f["velocities/vt-fps"] * FT_M, math.radians(f["flight-path/gamma-deg"]),
+                # the track's azimuth from the planet-relative north and east velocities
+                math.atan2(f["velocities/v-east-fps"], f["velocities/v-north-fps"])
+                % (2.0 * math.pi))
 
     def drag_per_mass_mps2(self) -> float:
         """Aerodynamic drag over mass in this frame (what an axial accelerometer senses)."""

@@ -72,3 +72,41 @@ def test_flat_planet_is_refused_before_running() -> None:
     p = case.params()._replace(flat_planet=True)
     with pytest.raises(ConfigError, match="spherical planet"):
         check_representable(p, case.tables())
+
+
+# ------------------------------------------------------------------ the rotating planet
+
+
+def test_the_rotating_equations_agree_with_jsbsim_over_a_rotating_planet(
+        capfd: pytest.CaptureFixture[str]) -> None:
+    from sim.jsbsim.crosscheck import ROTATING_LIMITS
+
+    assert main(["crosscheck", "jsbsim", "--rotating", "--json"]) == 0
+    results = json.loads(capfd.readouterr().out)
+    assert len(results) == 4 and all(r["passed"] for r in results)
+    for r in results:
+        for key, limit in ROTATING_LIMITS.items():
+            assert r[key] <= limit, (r["name"], key)
+        # the entry flew through its peak to Mach 1.5 (not a short, easy stretch)
+        assert r["peak_decel_mps2"] > 100.0 and r["flown_s"] > 120.0
+
+
+@pytest.mark.parametrize("left_out", ["rotation", "j2"])
+def test_the_rotating_check_fails_when_jsbsim_leaves_a_term_out(left_out: str) -> None:
+    # the check can fail: JSBSim without the planet's rotation, or without J2, against
+    # our equations with both
+    from sim.jsbsim.crosscheck import (
+        ROTATING_LIMITS,
+        RotatingCase,
+        fly_rotating_pair,
+        rotating_differences,
+    )
+
+    a, b, radius = fly_rotating_pair(RotatingCase("pathfinder_class"),
+                                     jsbsim_rotation=left_out != "rotation",
+                                     jsbsim_j2=left_out != "j2")
+    got = rotating_differences(a, b, radius)
+    failing = {k for k, v in got.items() if v > ROTATING_LIMITS[k]}
+    assert "radius_m" in failing and "ground_m" in failing
+    if left_out == "rotation":
+        assert got["velocity_rel"] > 0.1  # 214 m/s of the planet's surface speed
