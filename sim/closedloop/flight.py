@@ -349,9 +349,12 @@ def run(scenario: Scenario, history: bool = False, compiled: bool = False) -> Ru
                              "interpreted")
         planet = scenario.case.atmosphere.planet
         start = relative_entry(scenario.entry, planet, scenario.case.entry_altitude_m)
-        out = fly_rotating(flight.setup, globe_initial(start),
-                           motion_of(flight.setup.plant, planet.rotation_rate_rad_s, planet.j2),
-                           flight.tables, flight.imu_faults, flight.commands, hist, log)
+        # the wind profile's rows after the plant's own tables (whose offsets stay)
+        tables = np.concatenate([flight.tables, np.asarray(scenario.wind, float).ravel()])
+        motion = motion_of(flight.setup.plant, planet.rotation_rate_rad_s, planet.j2,
+                           wind_offset=flight.tables.size, wind_rows=len(scenario.wind))
+        out = fly_rotating(flight.setup, globe_initial(start), motion, tables,
+                           flight.imu_faults, flight.commands, hist, log)
     else:
         out = (compiled_fly() if compiled else fly)(*flight, hist, log)
     result = result_from_outcome(scenario, out, log, hist if history else None)

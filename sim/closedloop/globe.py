@@ -13,7 +13,10 @@ planar plant (:mod:`sim.closedloop.threedof`), on
 * the same drag, lift, Mach and q as the planar plant (:func:`sim.physics.dynamics.
   aero_conditions` of the relative speed and the height above the sphere), so a
   scenario's atmosphere, vehicle, canopy and perturbations fly unchanged;
-* the ground distance dx/dt = V cos(gamma) R / r, as the planar model's.
+* the ground distance dx/dt = V cos(gamma) R / r, as the planar model's;
+* with a wind profile (``[wind]``), the aerodynamics at the air-relative speed and
+  the drag along -(V - W) (:func:`sim.physics.rotating.drag_in_wind`): what the IMU
+  senses and the deploy's Mach and q are the air's, the state the ground's.
 
 To the loop it shows the planar state (:func:`plant_state`: V, gamma, h, the
 ground distance), so every stage after it (the IMU, the deploy latch, the end
@@ -37,7 +40,15 @@ from sim.physics.dynamics import (
     with_canopy,
 )
 from sim.physics.frames import EntryState
-from sim.physics.rotating import RotatingState, rotating_rhs, zonal_gravity
+from sim.physics.rotating import (
+    AirRelative,
+    RotatingState,
+    air_relative,
+    drag_in_wind,
+    rotating_rhs,
+    wind_at,
+    zonal_gravity,
+)
 
 
 class GlobeState(NamedTuple):
@@ -53,11 +64,14 @@ class GlobeState(NamedTuple):
 
 
 class PlanetMotion(NamedTuple):
-    """What the rotating equations add to the planar plant's parameters."""
+    """What the rotating equations add to the planar plant's parameters (and where the
+    wind profile's rows of (altitude, east, north) sit in the tables; none: 0 rows)."""
 
     rotation_rate_rad_s: float
     gm_m3_s2: float
     j2: float
+    wind_offset: int = 0
+    wind_rows: int = 0
 
 
 class GlobePlant(NamedTuple):
@@ -76,10 +90,12 @@ def globe_initial(entry: EntryState) -> GlobeState:
                       entry.flight_path_angle_rad, entry.heading_rad, 0.0)
 
 
-def planet_motion(body: DynamicsParams, rotation_rate_rad_s: float, j2: float) -> PlanetMotion:
-    """The planet's rotation and J2, and GM = g0 R^2 of the planar plant's planet."""
+def planet_motion(body: DynamicsParams, rotation_rate_rad_s: float, j2: float,
+                  wind_offset: int = 0, wind_rows: int = 0) -> PlanetMotion:
+    """The planet's rotation and J2, GM = g0 R^2 of the planar plant's planet, and the
+    wind profile's place in the tables."""
     return PlanetMotion(rotation_rate_rad_s, body.surface_gravity_mps2 * body.planet_radius_m ** 2,
-                        j2)
+                        j2, wind_offset, wind_rows)
 
 
 def globe_plant(body: DynamicsParams, initial: GlobeState, motion: PlanetMotion) -> GlobePlant:
@@ -93,15 +109,36 @@ def planar_view(s: GlobeState, params: DynamicsParams) -> TrajectoryState:
                            s.radius_m - params.planet_radius_m, s.downrange_m)
 
 
+def _rotating(s: GlobeState) -> RotatingState:
+    return RotatingState(s.radius_m, s.longitude_rad, s.latitude_rad, s.velocity_mps,
+                         s.flight_path_angle_rad, s.heading_rad)
+
+
+def _air(s: GlobeState, params: DynamicsParams, motion: PlanetMotion,
+         tables: np.ndarray) -> AirRelative:
+    east, north = wind_at(tables, motion.wind_offset, motion.wind_rows,
+                          s.radius_m - params.planet_radius_m)
+    return air_relative(_rotating(s), east, north)
+
+
+def globe_aero(s: GlobeState, params: DynamicsParams, motion: PlanetMotion,
+               tables: np.ndarray) -> AeroConditions:
+    """The state's aerodynamics: at its speed, or in a wind at the air-relative speed."""
+    view = planar_view(s, params)
+    if motion.wind_rows > 0:
+        view = view._replace(velocity_mps=_air(s, params, motion, tables).speed_mps)
+    return aero_conditions(view, params, tables)
+
+
 def globe_rhs_from_aero(s: GlobeState, aero: AeroConditions, params: DynamicsParams,
-                        motion: PlanetMotion) -> GlobeState:
+                        motion: PlanetMotion, tables: np.ndarray) -> GlobeState:
     """The state's rate given its aerodynamics (module docstring)."""
     g, g_north = zonal_gravity(s.radius_m, s.latitude_rad, motion.gm_m3_s2, motion.j2,
                                params.planet_radius_m)
-    d = rotating_rhs(RotatingState(s.radius_m, s.longitude_rad, s.latitude_rad, s.velocity_mps,
-                                   s.flight_path_angle_rad, s.heading_rad),
-                     aero.drag_per_mass_mps2, aero.lift_per_mass_mps2, 0.0, g,
-                     motion.rotation_rate_rad_s, g_north)
+    drag, lift, bank = aero.drag_per_mass_mps2, aero.lift_per_mass_mps2, 0.0
+    if motion.wind_rows > 0:  # a lifting vehicle is refused a wind ([wind])
+        drag, lift, bank = drag_in_wind(_air(s, params, motion, tables), drag)
+    d = rotating_rhs(_rotating(s), drag, lift, bank, g, motion.rotation_rate_rad_s, g_north)
     ground = s.velocity_mps * math.cos(s.flight_path_angle_rad) * params.planet_radius_m / (
         s.radius_m)
     return GlobeState(d.radius_m, d.longitude_rad, d.latitude_rad, d.velocity_mps,
@@ -111,8 +148,8 @@ def globe_rhs_from_aero(s: GlobeState, aero: AeroConditions, params: DynamicsPar
 def globe_rhs(s: GlobeState, params: DynamicsParams, motion: PlanetMotion,
               tables: np.ndarray) -> GlobeState:
     """The state's rate."""
-    return globe_rhs_from_aero(s, aero_conditions(planar_view(s, params), params, tables),
-                               params, motion)
+    return globe_rhs_from_aero(s, globe_aero(s, params, motion, tables), params, motion,
+                               tables)
 
 
 def globe_advance(s: GlobeState, rate: GlobeState, dt_s: float) -> GlobeState:
@@ -154,7 +191,7 @@ def plant_state(plant: GlobePlant) -> TrajectoryState:
 
 def plant_aero(plant: GlobePlant, state: TrajectoryState, tables: np.ndarray) -> AeroConditions:
     """The truth's aerodynamics at t_k with the canopy acting now."""
-    return aero_conditions(state, plant.acting, tables)
+    return globe_aero(plant.state, plant.acting, plant.motion, tables)
 
 
 def plant_sensed(plant: GlobePlant, state: TrajectoryState, aero: AeroConditions,
@@ -165,7 +202,7 @@ def plant_sensed(plant: GlobePlant, state: TrajectoryState, aero: AeroConditions
         dt = sample_offset_s(k, opts)
         later = globe_rk4_from(s, globe_rhs(s, plant.acting, plant.motion, tables), dt,
                                plant.acting, plant.motion, tables)
-        return aero_conditions(planar_view(later, plant.acting), plant.acting, tables)
+        return globe_aero(later, plant.acting, plant.motion, tables)
     return aero
 
 
@@ -180,7 +217,7 @@ def plant_advance(plant: GlobePlant, state: TrajectoryState, aero: AeroCondition
     dt = 1.0 / (opts.sample_rate_hz * opts.rk4_substeps)
     s = plant.state
     k1 = (globe_rhs(s, acting, plant.motion, tables) if canopy_changed
-          else globe_rhs_from_aero(s, aero, acting, plant.motion))
+          else globe_rhs_from_aero(s, aero, acting, plant.motion, tables))
     s = globe_rk4_from(s, k1, dt, acting, plant.motion, tables)
     for _ in range(opts.rk4_substeps - 1):
         s = globe_rk4_from(s, globe_rhs(s, acting, plant.motion, tables), dt, acting,

@@ -377,6 +377,8 @@ class Scenario:
     overrides: tuple[str, ...] = ()
     #: the [entry] state as given (``case`` holds the planet-relative one it flies)
     entry: EntryFrame = EntryFrame()
+    #: the wind profile: rows of (altitude m above the datum, east m/s, north m/s); none: ()
+    wind: tuple[tuple[float, float, float], ...] = ()
 
     def with_overrides(self, **changes: Any) -> Scenario:
         """A copy with fields replaced (entry changes go through :meth:`with_entry`)."""
@@ -406,7 +408,7 @@ class Scenario:
 
 
 #: The scenario's tables (each a ``[section]`` of its file).
-SECTIONS = ("entry", "site", "plant", "run", "imu", "aoa", "parachute", "qualification")
+SECTIONS = ("entry", "site", "wind", "plant", "run", "imu", "aoa", "parachute", "qualification")
 #: Top-level keys a ``--set`` may change (``base`` is the file's own business).
 SETTABLE_TOP = ("atmosphere", "vehicle", "fsw", "seed", "description")
 
@@ -663,6 +665,7 @@ def scenario_from_table(raw: dict[str, Any], name: str, context: str,
     tables = {s: _table(raw, s, context, problems) for s in sections}
     entry = parse_table(tables["entry"], _ENTRY, f"{context} [entry]", problems)
     site = parse_table(tables["site"], _SITE, f"{context} [site]", problems)
+    wind = wind_profile(tables["wind"], f"{context} [wind]", problems)
     plant = parse_table(tables["plant"], _PLANT, f"{context} [plant]", problems)
     run = parse_table(tables["run"], _RUN, f"{context} [run]", problems)
     imu_raw = dict(tables["imu"])
@@ -790,6 +793,8 @@ def scenario_from_table(raw: dict[str, Any], name: str, context: str,
                             "aero_model = \"sphere_cone\" or \"table\")")
         else:
             force_table = case.vehicle.force_direction
+    if wind and case is not None:
+        problems.extend(wind_problems(wind, case, given.model, f"{context} [wind]"))
     if problems or case is None or fsw_params is None:
         raise ConfigError(problems)
     return Scenario(
@@ -817,8 +822,71 @@ def scenario_from_table(raw: dict[str, Any], name: str, context: str,
         rk4_substeps=substeps, max_time_s=run["max_time"],
         stop_after_deploy_s=run["stop_after_deploy"], stop_altitude_m=run["stop_altitude"],
         frame_drop_every=drop, sample_jitter_fraction=run["sample_jitter_fraction"],
-        overrides=overrides.text, entry=given,
+        overrides=overrides.text, entry=given, wind=wind,
     )
+
+
+#: The keys of ``[wind]``: the profile, altitudes in km or m
+WIND_KEYS = {"table_km": 1000.0, "table_m": 1.0}
+
+
+def wind_profile(raw: dict[str, Any], context: str, problems: list[str]
+                 ) -> tuple[tuple[float, float, float], ...]:
+    """``[wind] table_km = [[altitude, east m/s, north m/s], ...]`` (or ``table_m``) as
+    rows in metres, every problem appended: a row not three finite numbers, altitudes
+    not increasing."""
+    unknown = sorted(set(raw) - set(WIND_KEYS))
+    if unknown:
+        problems.append(f"{context}: unknown key(s) {', '.join(unknown)}; [wind] takes one of "
+                        + ", ".join(WIND_KEYS) + " = [[altitude, east_mps, north_mps], ...]")
+    given = [k for k in WIND_KEYS if k in raw]
+    if len(given) > 1:
+        problems.append(f"{context}: give one of {', '.join(given)}")
+    if len(given) != 1:
+        return ()
+    key = given[0]
+    table = raw[key]
+    if not isinstance(table, list) or len(table) < 2:
+        problems.append(f"{context}: {key} must be a list of at least two "
+                        "[altitude, east_mps, north_mps] rows")
+        return ()
+    rows: list[tuple[float, float, float]] = []
+    n_before = len(problems)
+    for i, row in enumerate(table):
+        ok = (isinstance(row, list) and len(row) == 3
+              and all(isinstance(x, int | float) and not isinstance(x, bool)
+                      and math.isfinite(x) for x in row))
+        if not ok:
+            problems.append(f"{context}: {key} row {i + 1} = {row!r} is not three finite "
+                            "numbers [altitude, east_mps, north_mps]")
+            continue
+        rows.append((float(row[0]) * WIND_KEYS[key], float(row[1]), float(row[2])))
+    if len(problems) == n_before:
+        bad = [i + 2 for i in range(len(rows) - 1) if not rows[i + 1][0] > rows[i][0]]
+        if bad:
+            problems.append(f"{context}: {key} altitudes must be strictly increasing (rows "
+                            f"{', '.join(map(str, bad))})")
+    return tuple(rows) if len(problems) == n_before else ()
+
+
+def wind_problems(wind: tuple[tuple[float, float, float], ...], case: EntryCase, model: str,
+                  context: str) -> list[str]:
+    """What keeps a wind profile from being flown: the planar model (it has no east or
+    north), a lifting vehicle (its lift with a wind is not modelled), a profile that
+    does not cover the flight (nothing is extrapolated)."""
+    out = []
+    if model != "rotating":
+        out.append(f"{context}: a wind needs [entry] model = \"rotating\" (the planar model "
+                   "has no east or north to blow along)")
+    if case.vehicle.lift_to_drag != 0.0:
+        out.append(f"{context}: vehicle '{case.vehicle.name}' has lift (L/D = "
+                   f"{case.vehicle.lift_to_drag:g}); lift in a wind is not modelled, only drag")
+    low, high = case.floor_altitude_m, case.entry_altitude_m
+    if wind[0][0] > low or wind[-1][0] < high:
+        out.append(f"{context}: the profile spans {wind[0][0]:.6g} .. {wind[-1][0]:.6g} m; the "
+                   f"flight reaches {low:.6g} .. {high:.6g} m (the ground or the atmosphere's "
+                   "bottom to the entry), and a wind is not extrapolated")
+    return out
 
 
 def _check_box(qual: dict[str, Any], entry: dict[str, Any], site: dict[str, Any],

@@ -25,6 +25,7 @@ import numpy as np
 
 from sim.closedloop.globe import (
     GlobeState,
+    globe_aero,
     globe_initial,
     globe_rhs,
     globe_rk4_from,
@@ -191,35 +192,46 @@ class RotatingCase:
     rate_hz: float = 100.0
     j2: bool = True
     settings: tuple[str, ...] = ()
+    #: a uniform wind (east, north), m/s: a [wind] profile for ours, JSBSim's own for it
+    wind_mps: tuple[float, float] = (0.0, 0.0)
 
     @property
     def name(self) -> str:
         """``pathfinder_class J2 100 Hz``."""
         extra = "".join(f" {s}" for s in self.settings)
+        if self.wind_mps != (0.0, 0.0):
+            extra += f" wind E {self.wind_mps[0]:g} N {self.wind_mps[1]:g} m/s"
         return f"{self.scenario}{extra} {'J2' if self.j2 else 'no J2'} {self.rate_hz:g} Hz"
 
 
 def rotating_cases() -> list[RotatingCase]:
     """The example missions' converted entries (west-south-west at 22.6 N, east-north-east
-    at 22.3 N), with and without J2, and one northbound at 60 N where the Coriolis term
-    turns the track most."""
+    at 22.3 N), with and without J2, one northbound at 60 N where the Coriolis term
+    turns the track most, and one in a 47 m/s wind blowing across its track."""
     return [RotatingCase("pathfinder_class"), RotatingCase("pathfinder_class", j2=False),
             RotatingCase("viking_class"),
             RotatingCase("pathfinder_class",
-                         settings=("entry.latitude_deg=60", "entry.heading_deg=0"))]
+                         settings=("entry.latitude_deg=60", "entry.heading_deg=0")),
+            RotatingCase("pathfinder_class", wind_mps=(-40.0, 25.0))]
 
 
-def fly_rotating_pair(case: RotatingCase, jsbsim_rotation: bool = True, jsbsim_j2: bool = True
-                      ) -> tuple[np.ndarray, np.ndarray, float]:
+def fly_rotating_pair(case: RotatingCase, jsbsim_rotation: bool = True, jsbsim_j2: bool = True,
+                      jsbsim_wind: bool = True) -> tuple[np.ndarray, np.ndarray, float]:
     """Both flights of ``case``: rows of (t, r, lon, lat, V, gamma, psi, D/m, Mach), ours
     then JSBSim's, to Mach 1.5 or the ground, and the planet's radius. With
-    ``jsbsim_rotation`` or ``jsbsim_j2`` False JSBSim's planet leaves that term out (the
-    check's controls: each must fail it)."""
-    sc = load_scenario(case.scenario, overrides=parse_settings(list(case.settings)))
+    ``jsbsim_rotation``, ``jsbsim_j2`` or ``jsbsim_wind`` False JSBSim leaves that term
+    out (the check's controls: each must fail it)."""
+    east, north = case.wind_mps
+    wind = () if (east, north) == (0.0, 0.0) else (
+        f"wind.table_km=[[0, {east!r}, {north!r}], [1000, {east!r}, {north!r}]]",
+        "entry.model=rotating")
+    sc = load_scenario(case.scenario, overrides=parse_settings([*case.settings, *wind]))
     params, tables = sc.case.plant()
     planet = sc.case.atmosphere.planet
     j2 = planet.j2 if case.j2 else 0.0
-    motion = planet_motion(params, planet.rotation_rate_rad_s, j2)
+    offset = tables.size
+    tables = np.concatenate([tables, np.asarray(sc.wind, float).ravel()])
+    motion = planet_motion(params, planet.rotation_rate_rad_s, j2, offset, len(sc.wind))
     start = relative_entry(sc.entry, planet, sc.case.entry_altitude_m)
     dt = 1.0 / case.rate_hz
     floor = sc.case.floor_altitude_m
@@ -230,7 +242,7 @@ def fly_rotating_pair(case: RotatingCase, jsbsim_rotation: bool = True, jsbsim_j
     ours: list[list[float]] = []
     s: GlobeState = globe_initial(start)
     for k in range(10_000_000):
-        a = aero_conditions(planar_view(s, params), params, tables)
+        a = globe_aero(s, params, motion, tables)
         ours.append(row(k * dt, tuple(s)[:6], a.drag_per_mass_mps2, a.mach))
         if a.mach < STOP_MACH or s.radius_m - params.planet_radius_m <= floor:
             break
@@ -239,8 +251,10 @@ def fly_rotating_pair(case: RotatingCase, jsbsim_rotation: bool = True, jsbsim_j
     plant = JsbsimPlant(params, tables, s0, dt, s0.altitude_m,
                         rotation_rate_rad_s=planet.rotation_rate_rad_s if jsbsim_rotation
                         else 0.0, j2=j2 if jsbsim_j2 else 0.0, latitude_rad=start.latitude_rad,
-                        longitude_rad=start.longitude_rad, heading_rad=start.heading_rad)
-    a0 = aero_conditions(s0, params, tables)
+                        longitude_rad=start.longitude_rad, heading_rad=start.heading_rad,
+                        wind_east_mps=east if jsbsim_wind else 0.0,
+                        wind_north_mps=north if jsbsim_wind else 0.0)
+    a0 = globe_aero(globe_initial(start), params, motion, tables)
     theirs: list[list[float]] = []
     try:
         for k in range(len(ours)):

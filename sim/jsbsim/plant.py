@@ -288,6 +288,9 @@ class JsbsimPlant:
     latitude_rad, longitude_rad, heading_rad : float
         Where the entry starts and its planet-relative heading (azimuth from north);
         the planar cross-check flies east along the equator.
+    wind_east_mps, wind_north_mps : float
+        A uniform wind (JSBSim's ``atmosphere/wind-*-fps``, set after the initial
+        conditions so that the entry state stays the planet-relative one).
     """
 
     params: DynamicsParams
@@ -300,6 +303,8 @@ class JsbsimPlant:
     latitude_rad: float = 0.0
     longitude_rad: float = 0.0
     heading_rad: float = 0.5 * math.pi
+    wind_east_mps: float = 0.0
+    wind_north_mps: float = 0.0
 
     def __post_init__(self) -> None:
         check_representable(self.params, self.tables)
@@ -340,6 +345,11 @@ class JsbsimPlant:
             fdm[f"simulation/integrator/{k}"] = 5  # Adams-Bashforth 4
         if not fdm.run_ic():
             raise JsbsimError("JSBSim could not initialise the entry state")
+        if self.wind_east_mps or self.wind_north_mps:
+            # after the initial conditions, which are set without wind, so that the entry
+            # state is the planet-relative one (JSBSim's IC would read vt-fps as airspeed)
+            fdm["atmosphere/wind-north-fps"] = self.wind_north_mps / FT_M
+            fdm["atmosphere/wind-east-fps"] = self.wind_east_mps / FT_M
         self._fdm = fdm
         self._r0 = self.params.planet_radius_m
 
@@ -370,12 +380,14 @@ class JsbsimPlant:
         speed (m/s), flight-path angle and heading (rad), as
         :class:`sim.physics.rotating.RotatingState` orders them."""
         f = self._fdm
+        # the planet-relative velocity, north, east, down (vt-fps is the airspeed)
+        vn, ve, vd = (f["velocities/v-north-fps"], f["velocities/v-east-fps"],
+                      f["velocities/v-down-fps"])
+        horizontal = math.hypot(vn, ve)
         return (f["position/radius-to-vehicle-ft"] * FT_M,
                 math.radians(f["position/long-gc-deg"]), math.radians(f["position/lat-gc-deg"]),
-                f["velocities/vt-fps"] * FT_M, math.radians(f["flight-path/gamma-deg"]),
-                # the track's azimuth from the planet-relative north and east velocities
-                math.atan2(f["velocities/v-east-fps"], f["velocities/v-north-fps"])
-                % (2.0 * math.pi))
+                math.hypot(horizontal, vd) * FT_M, math.atan2(-vd, horizontal),
+                math.atan2(ve, vn) % (2.0 * math.pi))
 
     def drag_per_mass_mps2(self) -> float:
         """Aerodynamic drag over mass in this frame (what an axial accelerometer senses)."""

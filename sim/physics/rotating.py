@@ -35,14 +35,21 @@ its Kepler orbit, and over an oblate planet its energy and the angular momentum
 about the pole (the field is steady and axisymmetric in the inertial frame,
 rotating or not).
 
-The closed loop and the campaign kernel still fly the planar model;
-:mod:`sim.flown` flies these equations for a flown entry (``docs/validation.md``).
+A horizontal wind W (east, north; :func:`wind_at`) moves the air: drag, Mach and q
+are taken at the air-relative speed |V - W| and the drag acts along -(V - W)
+(:func:`air_relative`, :func:`drag_in_wind`), while the state stays the
+planet-relative one. The closed loop flies these equations with
+``[entry] model = "rotating"`` (:mod:`sim.closedloop.globe`); :mod:`sim.flown`
+flies them for a flown entry (``docs/validation.md``); the campaign kernel flies
+the planar model.
 """
 
 from __future__ import annotations
 
 import math
 from typing import NamedTuple
+
+import numpy as np
 
 
 class RotatingState(NamedTuple):
@@ -147,3 +154,77 @@ def rotating_rhs(state: RotatingState, drag_per_mass_mps2: float, lift_per_mass_
             - 2.0 * w * v * (sin_g / cos_g * cos_h * cos_p - sin_p)
             + centripetal * sin_p * sin_h / cos_g) / v
     return RotatingState(dr, dtheta, dphi, dv, dgamma, dpsi)
+
+
+class AirRelative(NamedTuple):
+    """The velocity relative to the air, in the ground velocity's frame.
+
+    Attributes
+    ----------
+    speed_mps : float
+        |V - W|, the speed drag, Mach and q are taken at, m/s.
+    along_mps, normal_mps, lateral_mps : float
+        (V - W) along the ground velocity, along its upward normal in the vertical
+        plane (the direction gamma increases) and along its horizontal normal (the
+        direction psi increases), m/s.
+    """
+
+    speed_mps: float
+    along_mps: float
+    normal_mps: float
+    lateral_mps: float
+
+
+def wind_at(tables: np.ndarray, offset: int, rows: int, altitude_m: float
+            ) -> tuple[float, float]:
+    """The wind (east, north), m/s, at ``altitude_m``: linear between the profile's rows.
+
+    The profile is ``rows`` rows of (altitude m, east m/s, north m/s) from
+    ``tables[offset]`` on, altitudes increasing; a scenario's profile covers every
+    altitude its flight can reach (``[wind]``, checked when it is read), so nothing is
+    extrapolated.
+    """
+    h = tables[offset:offset + 3 * rows:3]
+    east = tables[offset + 1:offset + 3 * rows:3]
+    north = tables[offset + 2:offset + 3 * rows:3]
+    return float(np.interp(altitude_m, h, east)), float(np.interp(altitude_m, h, north))
+
+
+def air_relative(state: RotatingState, wind_east_mps: float, wind_north_mps: float
+                 ) -> AirRelative:
+    """The air-relative velocity V - W of a planet-relative state in a horizontal wind W.
+
+    With the ground velocity's unit vector u_V = (cos g sin p, cos g cos p, sin g) in
+    (east, north, up), its normals u_g = (-sin g sin p, -sin g cos p, cos g) and
+    u_p = (cos p, -sin p, 0) (g the flight-path angle, p the heading) and
+    W = (W_e, W_n, 0):
+
+        (V - W) . u_V = V - cos g (W_e sin p + W_n cos p)
+        (V - W) . u_g = sin g (W_e sin p + W_n cos p)
+        (V - W) . u_p = -(W_e cos p - W_n sin p)
+    """
+    sin_g, cos_g = math.sin(state.flight_path_angle_rad), math.cos(state.flight_path_angle_rad)
+    sin_h, cos_h = math.sin(state.heading_rad), math.cos(state.heading_rad)
+    along_track = wind_east_mps * sin_h + wind_north_mps * cos_h
+    along = state.velocity_mps - cos_g * along_track
+    normal = sin_g * along_track
+    lateral = -(wind_east_mps * cos_h - wind_north_mps * sin_h)
+    return AirRelative(math.sqrt(along * along + normal * normal + lateral * lateral), along,
+                       normal, lateral)
+
+
+def drag_in_wind(air: AirRelative, drag_per_mass_mps2: float) -> tuple[float, float, float]:
+    """Drag along -(V - W), as :func:`rotating_rhs` takes its forces: (D_V, L, sigma).
+
+    The drag's components along -u_V, u_g and u_p are D (V-W).u / |V-W|; the first is
+    the equations' drag, the other two a force normal to the ground velocity, given as
+    a lift L = hypot of the two at bank sigma = atan2(lateral, normal) (so that
+    L cos(sigma) and L sin(sigma) are the two components). No wind: (D, 0, 0).
+    """
+    if air.speed_mps <= 0.0:
+        return 0.0, 0.0, 0.0
+    scale = drag_per_mass_mps2 / air.speed_mps
+    normal, lateral = -scale * air.normal_mps, -scale * air.lateral_mps
+    if normal == 0.0 and lateral == 0.0:  # atan2(-0, -0) would give a bank of pi
+        return scale * air.along_mps, 0.0, 0.0
+    return scale * air.along_mps, math.hypot(normal, lateral), math.atan2(lateral, normal)

@@ -83,7 +83,7 @@ def test_the_rotating_equations_agree_with_jsbsim_over_a_rotating_planet(
 
     assert main(["crosscheck", "jsbsim", "--rotating", "--json"]) == 0
     results = json.loads(capfd.readouterr().out)
-    assert len(results) == 4 and all(r["passed"] for r in results)
+    assert len(results) == 5 and all(r["passed"] for r in results)
     for r in results:
         for key, limit in ROTATING_LIMITS.items():
             assert r[key] <= limit, (r["name"], key)
@@ -91,10 +91,10 @@ def test_the_rotating_equations_agree_with_jsbsim_over_a_rotating_planet(
         assert r["peak_decel_mps2"] > 100.0 and r["flown_s"] > 120.0
 
 
-@pytest.mark.parametrize("left_out", ["rotation", "j2"])
+@pytest.mark.parametrize("left_out", ["rotation", "j2", "wind"])
 def test_the_rotating_check_fails_when_jsbsim_leaves_a_term_out(left_out: str) -> None:
-    # the check can fail: JSBSim without the planet's rotation, or without J2, against
-    # our equations with both
+    # the check can fail: JSBSim without the planet's rotation, without J2, or without
+    # the wind, against our equations with all three
     from sim.jsbsim.crosscheck import (
         ROTATING_LIMITS,
         RotatingCase,
@@ -102,9 +102,10 @@ def test_the_rotating_check_fails_when_jsbsim_leaves_a_term_out(left_out: str) -
         rotating_differences,
     )
 
-    a, b, radius = fly_rotating_pair(RotatingCase("pathfinder_class"),
+    a, b, radius = fly_rotating_pair(RotatingCase("pathfinder_class", wind_mps=(-40.0, 25.0)),
                                      jsbsim_rotation=left_out != "rotation",
-                                     jsbsim_j2=left_out != "j2")
+                                     jsbsim_j2=left_out != "j2",
+                                     jsbsim_wind=left_out != "wind")
     got = rotating_differences(a, b, radius)
     failing = {k for k, v in got.items() if v > ROTATING_LIMITS[k]}
     assert "radius_m" in failing and "ground_m" in failing

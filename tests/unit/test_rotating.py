@@ -165,3 +165,47 @@ def test_without_rotation_in_one_plane_it_is_the_planar_model() -> None:
         # downrange along the surface is R dtheta/dt
         assert radius * rot.longitude_rad == pytest.approx(planar.downrange_m, rel=1e-13)
         assert rot.latitude_rad == pytest.approx(0.0, abs=1e-12) and rot.heading_rad == 0.0
+
+
+# ------------------------------------------------------------------ wind
+
+
+@given(st.floats(-1.4, 1.4), st.floats(0.0, 6.28), st.floats(100.0, 8000.0),
+       st.floats(-150.0, 150.0), st.floats(-150.0, 150.0), st.floats(0.0, 500.0))
+def test_the_drag_in_a_wind_is_the_drag_along_the_air_relative_velocity(
+        gamma: float, psi: float, v: float, east: float, north: float, d: float) -> None:
+    from sim.physics.rotating import air_relative, drag_in_wind
+
+    s = RotatingState(3.5e6, 0.3, 0.2, v, gamma, psi)
+    air = air_relative(s, east, north)
+    # the ground velocity and the air-relative one in east, north, up
+    u_v = np.array([math.cos(gamma) * math.sin(psi), math.cos(gamma) * math.cos(psi),
+                    math.sin(gamma)])
+    va = v * u_v - np.array([east, north, 0.0])
+    assert air.speed_mps == pytest.approx(float(np.linalg.norm(va)), rel=1e-12, abs=1e-9)
+    # the force the equations are given, rebuilt from its three components ...
+    drag, lift, bank = drag_in_wind(air, d)
+    u_g = np.array([-math.sin(gamma) * math.sin(psi), -math.sin(gamma) * math.cos(psi),
+                    math.cos(gamma)])
+    u_p = np.array([math.cos(psi), -math.sin(psi), 0.0])
+    force = -drag * u_v + lift * math.cos(bank) * u_g + lift * math.sin(bank) * u_p
+    # ... is D along -(V - W)
+    np.testing.assert_allclose(force, -d * va / np.linalg.norm(va), rtol=1e-9, atol=1e-9 * d)
+
+
+def test_no_wind_leaves_the_drag_as_it_was() -> None:
+    from sim.physics.rotating import air_relative, drag_in_wind
+
+    air = air_relative(RotatingState(3.5e6, 0.3, 0.2, 7000.0, -0.2, 4.4), 0.0, 0.0)
+    assert air.speed_mps == 7000.0
+    assert drag_in_wind(air, 123.0) == (123.0, 0.0, 0.0)
+
+
+def test_the_wind_profile_is_linear_between_its_rows() -> None:
+    from sim.physics.rotating import wind_at
+
+    tables = np.array([9.0, 9.0, 0.0, 10.0, -5.0, 1000.0, 30.0, 5.0, 3000.0, 30.0, 45.0])
+    assert wind_at(tables, 2, 3, 0.0) == (10.0, -5.0)
+    assert wind_at(tables, 2, 3, 500.0) == (20.0, 0.0)
+    assert wind_at(tables, 2, 3, 2000.0) == (30.0, 25.0)
+    assert wind_at(tables, 2, 3, 3000.0) == (30.0, 45.0)
