@@ -126,7 +126,9 @@ def globe_aero(s: GlobeState, params: DynamicsParams, motion: PlanetMotion,
     """The state's aerodynamics: at its speed, or in a wind at the air-relative speed."""
     view = planar_view(s, params)
     if motion.wind_rows > 0:
-        view = view._replace(velocity_mps=_air(s, params, motion, tables).speed_mps)
+        # built whole: the compiled loop has no NamedTuple._replace
+        view = TrajectoryState(_air(s, params, motion, tables).speed_mps,
+                               view.flight_path_angle_rad, view.altitude_m, view.downrange_m)
     return aero_conditions(view, params, tables)
 
 
