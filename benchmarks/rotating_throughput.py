@@ -5,7 +5,7 @@ trigger, three noisy channels, the oscillation), compiled with numba, on the
 Pathfinder-class scenario with Pathfinder's published inertial entry state, the
 designed parameter set, each run stopped after its deploy: the planar plant
 (:func:`sim.closedloop.flight.fly`, the planar reading of the converted state) and
-the rotating one (:func:`sim.closedloop.flight.fly_rotating`,
+the rotating one (:func:`sim.closedloop.flight.fly_globe`, what the campaign kernel flies,
 ``[entry] model = "rotating"``). Printed: the machine's reference costs, each
 loop's ms per run and ns per tick (one core, compile excluded, the best of
 alternated blocks), their ratio
@@ -26,11 +26,15 @@ from pathlib import Path
 
 import numpy as np
 
-from sim.closedloop.flight import compiled_fly, fly_rotating, prepare
-from sim.closedloop.globe import globe_initial, planet_motion
+from sim.closedloop.flight import (
+    compiled_fly,
+    compiled_fly_globe,
+    flight_setup,
+    fly_globe,
+    prepare_flight,
+)
 from sim.closedloop.loop import EVENT_COLUMNS, HISTORY_COLUMNS
-from sim.closedloop.scenario import load_scenario, parse_settings, relative_entry
-from sim.jit import compile_function
+from sim.closedloop.scenario import load_scenario, parse_settings
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from machine import describe
@@ -43,17 +47,11 @@ INERTIAL = ["entry.frame=inertial", "entry.velocity_mps=7264.2",
 def _args(model: str) -> tuple[tuple, int]:
     s = load_scenario("pathfinder_class", fsw="pathfinder_class_designed",
                       overrides=parse_settings([*INERTIAL, f"entry.model={model}"]))
-    flight = prepare(s)
-    opts = flight.setup.options
+    flight = prepare_flight(s)
+    opts = flight_setup(flight.setup).options
     hist = np.zeros((0, len(HISTORY_COLUMNS)))
     log = np.zeros((opts.max_ticks + 2 + flight.commands.shape[0], len(EVENT_COLUMNS)))
-    if model == "planar":
-        return (*flight, hist, log), opts.max_ticks
-    planet = s.case.atmosphere.planet
-    start = globe_initial(relative_entry(s.entry, planet, s.case.entry_altitude_m))
-    motion = planet_motion(flight.setup.plant, planet.rotation_rate_rad_s, planet.j2)
-    return (flight.setup, start, motion, flight.tables, flight.imu_faults, flight.commands,
-            hist, log), opts.max_ticks
+    return (*flight, hist, log), opts.max_ticks
 
 
 def _time(fn, args: tuple, seconds: float) -> float:
@@ -78,10 +76,10 @@ def main() -> None:
     planar(*planar_args)
     print(f"compile planar loop: {time.perf_counter() - t0:.1f} s (0 when cached)")
     t0 = time.perf_counter()
-    rotating = compile_function(fly_rotating)
+    rotating = compiled_fly_globe()
     out = rotating(*rotating_args)
-    print(f"compile rotating loop: {time.perf_counter() - t0:.1f} s")
-    ref = fly_rotating(*rotating_args)
+    print(f"compile rotating loop: {time.perf_counter() - t0:.1f} s (0 when cached)")
+    ref = fly_globe(*rotating_args)
     same = all(x == y or (x != x and y != y) for x, y in zip(out, ref, strict=True))
     print(f"compiled rotating loop bit-identical to the interpreted one: {same}")
     loops = (("planar", planar, planar_args), ("rotating", rotating, rotating_args))

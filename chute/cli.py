@@ -560,6 +560,7 @@ def _fsw_design_mission(args: argparse.Namespace) -> int:
         design,
     )
     from sim.campaign.spec import load_campaign
+    from sim.closedloop.scenario import planar_only_problem
 
     problems = []
     out = Path(args.out) if args.out else None
@@ -579,6 +580,9 @@ def _fsw_design_mission(args: argparse.Namespace) -> int:
         spec = load_campaign(args.mission, runs=args.runs, seed=args.seed)
     except ConfigError as exc:
         problems.extend(exc.problems)
+    if spec is not None and (rotating := planar_only_problem(spec.baseline, "fsw design "
+                                                              "(its truth corridor)")):
+        problems.append(rotating)
     if spec is not None and spec.runs < MIN_QUALIFYING_RUNS and not args.preliminary:
         problems.append(
             f"--runs {spec.runs}: the design's 3-sigma tails (p0.135, p99.865) need at least "
@@ -821,6 +825,8 @@ def _campaign_summary(args: argparse.Namespace) -> int:
     summary.update({"overrides": manifest.get("overrides", []),
                     "warnings": manifest.get("warnings", []),
                     "campaign": manifest.get("campaign"), "root_seed": manifest.get("root_seed"),
+                    # a directory written before the rotating kernel flew the planar model
+                    "model": manifest.get("model", "planar"),
                     "config_hash": manifest.get("config_hash"),
                     "code_version": manifest.get("code_version"),
                     "results": str(store.results_path), "manifest": str(store.manifest_path)})
@@ -898,6 +904,9 @@ def _print_campaign_summary(s: dict[str, Any]) -> None:
     lo, hi = s["success_interval_95"]
     print(f"campaign {s.get('campaign')}: {s['runs']} runs, {s['successes']} successes, "
           f"P(success) = {s['success_probability']:.4f} (95% Wilson [{lo:.4f}, {hi:.4f}])")
+    if s.get("model") == "rotating":
+        print("  flown over the rotating planet ([entry] model = rotating): deploy speeds "
+              "planet-relative, Mach and q of the air")
     if s.get("runs_per_second"):
         print(f"  kernel {s['runs_per_second']:.1f} runs/s over {s['runs_computed']} runs "
               f"(compile {s['compile_seconds']:.1f} s, kernel {s.get('compile_cache', '?')}; "

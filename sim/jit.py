@@ -191,6 +191,34 @@ def _borrow_intrinsic() -> Any:
     return borrow
 
 
+def rebound(fn: types.FunctionType, name: str, names: dict[str, Any]) -> types.FunctionType:
+    """``fn``'s code under another name, with the globals in ``names`` resolving to others.
+
+    The one way a skeleton is specialised here (the closed loop's hooks, the campaign
+    kernel's per-run flight, a compiled clone's callees): the code object is shared,
+    not copied, so an edit to ``fn`` reaches every specialisation; only what the names
+    resolve to differs. ``jit_inline`` (a compile hint) carries over.
+
+    Parameters
+    ----------
+    fn : function
+        The skeleton.
+    name : str
+        The new function's ``__name__`` and ``__qualname__`` (the compile cache keys on it).
+    names : dict
+        Global name -> the object it resolves to in the new function.
+    """
+    env = dict(fn.__globals__)
+    env.update(names)
+    out = types.FunctionType(fn.__code__, env, name, fn.__defaults__, fn.__closure__)
+    out.__qualname__ = name
+    out.__doc__ = fn.__doc__
+    out.__annotations__ = dict(fn.__annotations__)
+    if hasattr(fn, "jit_inline"):
+        out.jit_inline = fn.jit_inline  # type: ignore[attr-defined]
+    return out
+
+
 def compile_function(fn: types.FunctionType, _inline: bool = False,
                      parallel: bool = False) -> Any:
     """Return ``numba.njit`` of ``fn`` with its project callees compiled too.
@@ -214,17 +242,17 @@ def compile_function(fn: types.FunctionType, _inline: bool = False,
     key = (fn, _inline, parallel)
     if key in _cache:
         return _cache[key]
-    env = dict(fn.__globals__)
+    env: dict[str, Any] = {}
     for name in fn.__code__.co_names:
-        obj = env.get(name)
+        obj = fn.__globals__.get(name)
         if obj is borrowed:
             env[name] = _borrow_intrinsic()
         elif _is_project_function(obj) and obj is not fn:
             small = (len(obj.__code__.co_code) <= INLINE_MAX_BYTECODE
                      and getattr(obj, "jit_inline", True))
             env[name] = compile_function(obj, _inline=small)
-    clone = types.FunctionType(fn.__code__, env, fn.__name__, fn.__defaults__, fn.__closure__)
-    clone.__doc__ = fn.__doc__
+    clone = rebound(fn, fn.__name__, env)
+    clone.__qualname__ = fn.__qualname__
     # callees are inlined at numba-IR level (INLINE_MAX_BYTECODE): numba's calls pass
     # NamedTuples by value and reference-count every array argument, and LLVM did not
     # inline them itself (docs/campaigns.md)

@@ -69,7 +69,8 @@ from sim.campaign.results import PERCENTILES, wilson_interval
 from sim.campaign.runner import compute_chunk
 from sim.campaign.spec import CampaignSpec, run_scenario, support_values
 from sim.closedloop.flight import QUALIFICATION_LIMITS, scenario_plant
-from sim.closedloop.scenario import Qualification, Scenario
+from sim.closedloop.scenario import Qualification, Scenario, planar_only_problem
+from sim.config import ConfigError
 from sim.jit import compile_function
 from sim.physics.dynamics import TrajectoryState, aero_conditions
 from sim.physics.heating import HeatingReference, heating_ratio, hyperflo_reference
@@ -353,6 +354,8 @@ def design(spec: CampaignSpec) -> Design:
     DesignInfeasibleError
         If a rule's bounds cross or the best deploy ratio leaves a box limit violated.
     """
+    if problem := planar_only_problem(spec.baseline, "the design's truth corridor"):
+        raise ConfigError([problem])
     box = spec.baseline.qualification
     start = dict(spec.baseline.fsw_values)
     if not box.min_altitude_m > 0.0:

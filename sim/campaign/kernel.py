@@ -11,6 +11,13 @@ with ``numba.prange``) or serial (one block per Dask worker thread: numba's
 default threading layer must not be entered from two threads at once). Each
 run writes only its own rows, so the result does not depend on the number of
 threads.
+
+The skeleton is written once and specialised per model (:data:`KERNELS`): the
+planar kernel is :func:`fly_block` itself; the rotating-planet one
+(``[entry] model = "rotating"``) is the same code with its per-run flight bound to
+:func:`sim.closedloop.flight.fly_globe` and its rows laid out as a
+:class:`sim.closedloop.globe.GlobeSetup` (:func:`sim.jit.rebound`). :func:`run_block`
+sends each flight to its model's kernel.
 """
 
 from __future__ import annotations
@@ -21,9 +28,10 @@ from typing import Any, NamedTuple
 import numpy as np
 from numba import prange
 
-from sim.closedloop.flight import fly
+from sim.closedloop.flight import fly, fly_globe
+from sim.closedloop.globe import GlobeSetup
 from sim.closedloop.loop import EVENT_COLUMNS, HISTORY_COLUMNS, FlightOutcome, FlightSetup
-from sim.jit import compile_function
+from sim.jit import compile_function, rebound
 from sim.rows import RowLayout, row_writer
 from sim.sensors.imu import FAULT_COLUMNS
 
@@ -68,10 +76,15 @@ def pack_block(flights: Sequence[Any]) -> Block:
     """Lay out prepared flights (:class:`sim.closedloop.loop.PreparedFlight`) as a :class:`Block`.
 
     Runs whose tables are equal share one copy (a campaign over four
-    atmospheres packs four tables, whatever its size).
+    atmospheres packs four tables, whatever its size). The flights are all of one
+    model (:func:`kernel_for`), whose layout the setup rows follow.
     """
     n = len(flights)
-    reals, ints = SETUP_LAYOUT.pack_many([f.setup for f in flights])
+    kinds = {kernel_for(f.setup).name for f in flights}
+    if len(kinds) > 1:
+        raise ValueError(f"a block flies one model; these flights are {sorted(kinds)}")
+    layout = kernel_for(flights[0].setup).layout if flights else SETUP_LAYOUT
+    reals, ints = layout.pack_many([f.setup for f in flights])
     spans = np.zeros((n, len(SPAN_COLUMNS)), dtype=np.int64)
     table_parts: list[np.ndarray] = []
     seen: dict[bytes, tuple[int, int]] = {}
@@ -142,24 +155,86 @@ def fly_run(reals: np.ndarray, ints: np.ndarray, span: np.ndarray, tables: np.nd
 fly_run.jit_inline = False  # type: ignore[attr-defined]
 
 
-def compiled_block(parallel: bool = True) -> Any:
-    """:func:`fly_block` compiled (once per process and mode)."""
-    return compile_function(fly_block, parallel=parallel)
+class BlockKernel(NamedTuple):
+    """The kernel for one model: :func:`fly_block` specialised to fly its setups.
+
+    Attributes
+    ----------
+    name : str
+        The model (``[entry] model``).
+    setup_class : type
+        The setup its rows hold.
+    layout : RowLayout
+        Their layout.
+    block : function
+        :func:`fly_block` itself (planar) or specialised (:func:`sim.jit.rebound`).
+    """
+
+    name: str
+    setup_class: type
+    layout: RowLayout
+    block: Any
+
+
+def _specialised(name: str, setup_class: type, flight: Any) -> BlockKernel:
+    """:func:`fly_block` and its :func:`fly_run` with ``flight`` flying each run's setup of
+    ``setup_class`` (the skeleton's code shared, not copied)."""
+    layout = RowLayout(setup_class)
+    per_run = rebound(fly_run, f"fly_run_{name}", {"fly": flight,
+                                                    "unpack_setup": layout.unpacker()})
+    return BlockKernel(name, setup_class, layout,
+                       rebound(fly_block, f"fly_block_{name}", {"fly_run": per_run}))
+
+
+#: The kernels by model: the planar one is the skeleton itself (what ``chute compile``
+#: stores), the rotating one flies :func:`sim.closedloop.flight.fly_globe`.
+KERNELS = (BlockKernel("planar", FlightSetup, SETUP_LAYOUT, fly_block),
+           _specialised("rotating", GlobeSetup, fly_globe))
+
+
+def kernel_for(setup: Any) -> BlockKernel:
+    """The kernel that flies a prepared flight's setup."""
+    for k in KERNELS:
+        if isinstance(setup, k.setup_class):
+            return k
+    raise TypeError(f"no campaign kernel flies a {type(setup).__name__}")
+
+
+def compiled_block(parallel: bool = True, model: str = "planar") -> Any:
+    """:func:`fly_block` for ``model`` compiled (once per process and mode)."""
+    kernel = next((k for k in KERNELS if k.name == model), None)
+    if kernel is None:
+        raise ValueError(f"no campaign kernel for model {model!r}: one of "
+                         f"{[k.name for k in KERNELS]}")
+    return compile_function(kernel.block, parallel=parallel)
 
 
 def run_block(flights: Sequence[Any], parallel: bool = True, keep_history: int = 0,
               history_rows: int = 0) -> tuple[np.ndarray, np.ndarray]:
     """Fly a block of prepared flights with the compiled kernel.
 
+    Flights of each model go through that model's kernel (:data:`KERNELS`), in
+    their order; the rows come back in the flights' order.
+
     Returns
     -------
     (outcomes, histories)
-        ``outcomes`` has one row per flight; ``histories`` one (rows, 9) array
-        per kept run.
+        ``outcomes`` has one row per flight; ``histories`` one (rows, columns) array
+        per kept run (the first ``keep_history`` flights).
     """
     outcomes = np.full((len(flights), len(OUTCOME_COLUMNS)), np.nan)
     keep = min(keep_history, len(flights))
     histories = np.zeros((keep, history_rows if keep else 0, len(HISTORY_COLUMNS)))
-    if flights:
-        compiled_block(parallel)(*pack_block(flights), outcomes, histories)
+    for kernel in KERNELS:
+        which = [i for i, f in enumerate(flights) if kernel_for(f.setup) is kernel]
+        if not which:
+            continue
+        kept = [i for i in which if i < keep]
+        part = np.full((len(which), len(OUTCOME_COLUMNS)), np.nan)
+        part_hist = np.zeros((len(kept), histories.shape[1], len(HISTORY_COLUMNS)))
+        compiled_block(parallel, kernel.name)(*pack_block([flights[i] for i in which]), part,
+                                              part_hist)
+        outcomes[which] = part
+        for row, i in enumerate(kept):  # kept flights come first, so first in their part
+            histories[i] = part_hist[row]
     return outcomes, histories

@@ -14,6 +14,8 @@ The stages, in order (each a :class:`Stage`):
 - the campaign kernel, parallel and serial (``sim.campaign.runner.warm_up``:
   the nominal scenario's types), which also compiles
   ``sim.closedloop.flight.run(..., compiled=True)`` (the same ``fly``);
+- the rotating-planet kernel, parallel (``[entry] model = "rotating"`` campaigns; its
+  serial twin, for ``--only`` and Dask workers, compiles on first use);
 - for every example campaign shipped in ``configs/campaigns/``: a few runs of
   it through the kernel (its vehicle's and atmosphere's types), and its design's
   truth corridor and ratio scan (``sim.campaign.design.design`` on a few runs;
@@ -70,11 +72,11 @@ class StageResult:
     compiled: int
 
 
-def _campaign_kernel(parallel: bool) -> Callable[[], Any]:
+def _campaign_kernel(parallel: bool, model: str = "planar") -> Callable[[], Any]:
     def run() -> Any:
         from sim.campaign.runner import warm_up
 
-        return warm_up(parallel=parallel)
+        return warm_up(parallel=parallel, model=model)
     return run
 
 
@@ -113,7 +115,9 @@ def stages() -> list[Stage]:
     out = [Stage(name="campaign kernel (parallel)",
                  run=_campaign_kernel(True)),
            Stage(name="campaign kernel (serial: --only, Dask workers)",
-                 run=_campaign_kernel(False))]
+                 run=_campaign_kernel(False)),
+           Stage(name="campaign kernel over the rotating planet ([entry] model = rotating)",
+                 run=_campaign_kernel(True, "rotating"))]
     for name in example_campaigns():
         out.append(Stage(name=f"{name}: its runs through the kernel", run=_mission_kernel(name)))
         out.append(Stage(name=f"{name}: its design's corridor and ratio scan",

@@ -25,7 +25,8 @@ from sim.campaign.spec import CampaignSpec, run_inputs, run_scenario
 from sim.closedloop.flight import (
     QUALIFICATION_LIMITS,
     RunResult,
-    prepare,
+    flight_setup,
+    prepare_flight,
     qualification_verdicts,
 )
 from sim.closedloop.loop import END_REASONS, HISTORY_COLUMNS
@@ -191,13 +192,14 @@ def compute_chunk(spec: CampaignSpec, start: int, stop: int, parallel: bool = Tr
     for j, i in enumerate(range(start, stop)):
         try:
             s = run_scenario(spec, i, inputs[j])
-            setups.append(prepare(s))
+            setups.append(prepare_flight(s))
             scenarios.append(s)
         except (ConfigError, ValueError) as exc:
             errors[j] = str(exc)
             scenarios.append(None)
     keep = max(0, min(keep_history, stop) - start)
-    rows_hist = max((su.setup.options.max_ticks + 1 for su in setups), default=0)
+    rows_hist = max((flight_setup(su.setup).options.max_ticks + 1 for su in setups),
+                    default=0)
     # kept runs go first in the block so their history slots line up
     order = [j for j in range(stop - start) if j not in errors]
     kept = [j for j in order if j < keep]
@@ -238,21 +240,27 @@ def _remote_chunk(spec: CampaignSpec, start: int, stop: int, keep_history: int
     return compute_chunk(spec, start, stop, parallel=False, keep_history=keep_history)
 
 
-def warm_up(parallel: bool = True) -> float:
-    """Compile the kernel, or load it from the on-disk cache (by flying one tiny
-    block); returns the seconds it took."""
-    from sim.closedloop.scenario import load_scenario
+#: What :func:`warm_up` flies for each model: the nominal scenario (over the note's Mars,
+#: at rest; rotating along the equator), for a twentieth of a second.
+WARM_UP_SETTINGS = {"planar": (), "rotating": ("entry.model=rotating", "entry.latitude_deg=0",
+                                               "entry.heading_deg=90")}
+
+
+def warm_up(parallel: bool = True, model: str = "planar") -> float:
+    """Compile the kernel of ``model`` (``[entry] model``), or load it from the on-disk
+    cache (by flying one tiny block); returns the seconds it took."""
+    from sim.closedloop.scenario import load_scenario, parse_settings
 
     t0 = time.perf_counter()
-    s = load_scenario("nominal")
+    s = load_scenario("nominal", overrides=parse_settings(list(WARM_UP_SETTINGS[model])))
     s = s.with_overrides(max_time_s=0.05)
-    run_block([prepare(s)], parallel=parallel)
+    run_block([prepare_flight(s)], parallel=parallel)
     return time.perf_counter() - t0
 
 
-def kernel_cache_state(parallel: bool = True) -> str:
-    """How this process got its kernel: ``"loaded"`` from the on-disk cache,
-    ``"compiled"`` (and stored), ``"off"`` (``CHUTE_NO_CACHE``) or
+def kernel_cache_state(parallel: bool = True, model: str = "planar") -> str:
+    """How this process got its kernel (of ``model``): ``"loaded"`` from the on-disk
+    cache, ``"compiled"`` (and stored), ``"off"`` (``CHUTE_NO_CACHE``) or
     ``"unavailable"`` (the cache directory cannot be used; see
     :func:`sim.jit.cache_problem`)."""
     from sim.campaign.kernel import compiled_block
@@ -262,7 +270,7 @@ def kernel_cache_state(parallel: bool = True) -> str:
         return "off"
     if cache_problem():
         return "unavailable"
-    hits, misses = cache_stats(compiled_block(parallel))
+    hits, misses = cache_stats(compiled_block(parallel, model))
     return "loaded" if hits and not misses else "compiled"
 
 
@@ -300,6 +308,7 @@ def run_campaign(spec: CampaignSpec, out: Path, workers: int | None = None,
         "seed_streams": "Philox4x32-10, key = root seed; counter = (tick, stream, run index)",
         "fsw": spec.baseline.fsw_name, "fsw_hash": fsw_hash(spec.baseline.fsw_values),
         "overrides": list(spec.baseline.overrides), "warnings": list(warnings or []),
+        "model": spec.baseline.entry.model,
         "sweep_columns": [a.column for a in spec.sweep],
         "input_files": inputs, "code_sha256": spec.code,
     }
@@ -323,6 +332,7 @@ def run_campaign(spec: CampaignSpec, out: Path, workers: int | None = None,
     compile_s = 0.0
     kernel_s = 0.0
     cache_state = "none"  # nothing to compute
+    model = spec.baseline.entry.model  # a campaign flies its baseline's model
 
     def finish(a: int, b: int, table: Any, hist: Any) -> None:
         nonlocal done
@@ -340,8 +350,8 @@ def run_campaign(spec: CampaignSpec, out: Path, workers: int | None = None,
 
         numba.set_num_threads(max(1, min(workers or numba.config.NUMBA_NUM_THREADS,
                                          numba.config.NUMBA_NUM_THREADS)))
-        compile_s = warm_up(parallel=True)
-        cache_state = kernel_cache_state(parallel=True)
+        compile_s = warm_up(parallel=True, model=model)
+        cache_state = kernel_cache_state(parallel=True, model=model)
         for a, b in todo:
             t0 = time.perf_counter()
             table, hist = compute_chunk(spec, a, b, parallel=True, keep_history=keep_history)
@@ -356,9 +366,9 @@ def run_campaign(spec: CampaignSpec, out: Path, workers: int | None = None,
             raise CampaignIOError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
         try:
             t_c = time.perf_counter()
-            client.run(warm_up, False)  # compile on every worker before timing
+            client.run(warm_up, False, model)  # compile on every worker before timing
             compile_s = time.perf_counter() - t_c
-            states = set(client.run(kernel_cache_state, False).values())
+            states = set(client.run(kernel_cache_state, False, model).values())
             cache_state = states.pop() if len(states) == 1 else "mixed"
             t0 = time.perf_counter()
             futures = {client.submit(_remote_chunk, spec, a, b, keep_history, pure=False): (a, b)
@@ -384,7 +394,7 @@ def run_campaign(spec: CampaignSpec, out: Path, workers: int | None = None,
         "fsw": spec.baseline.fsw_name, "fsw_hash": fsw_hash(spec.baseline.fsw_values),
         "runs_computed": computed,
         "runs_per_second": computed / kernel_s if kernel_s > 0 else None,
-        "compile_seconds": compile_s, "compile_cache": cache_state,
+        "model": model, "compile_seconds": compile_s, "compile_cache": cache_state,
         "compile_cache_notes": [*([cache_problem()] if cache_problem() else []),
                                 *cache_notes()],
         "kernel_seconds": kernel_s,

@@ -67,7 +67,6 @@ from sim.closedloop.scenario import (
     Scenario,
     flown_case,
     overlay,
-    planar_only_problem,
     read_scenario_table,
     scenario_from_table,
 )
@@ -640,8 +639,6 @@ def _read_campaign(name_or_path: str | Path, runs: int | None, seed: int | None,
                                            overrides)
         except ConfigError as exc:
             problems.extend(f"scenario {scen_name}: {p}" for p in exc.problems)
-    if baseline is not None and (problem := planar_only_problem(baseline, "a campaign")):
-        problems.append(problem)
     if baseline is not None:
         _check_against_baseline(baseline, dispersions, axes, problems)
         dispersions = [_with_reference_altitude(d, baseline, problems) for d in dispersions]

@@ -36,7 +36,14 @@ from flightsw.trigger import (
     fault_names,
     format_event,
 )
-from sim.closedloop.globe import GLOBE, GlobeState, PlanetMotion, globe_initial, globe_plant
+from sim.closedloop.globe import (
+    GLOBE,
+    GlobeSetup,
+    GlobeState,
+    PlanetMotion,
+    globe_initial,
+    globe_plant,
+)
 from sim.closedloop.globe import planet_motion as motion_of
 from sim.closedloop.loop import (
     END_REASONS,
@@ -296,8 +303,45 @@ def fly_rotating(setup: FlightSetup, initial: GlobeState, motion: PlanetMotion,
                  history: np.ndarray, event_log: np.ndarray) -> FlightOutcome:
     """:func:`fly` over the rotating planet (``[entry] model = "rotating"``): the same loop
     and trigger, the plant of :mod:`sim.closedloop.globe` from ``initial``."""
+    # borrowed views, as in fly: the inlined stages bind the arrays dozens of times a tick
     return fly_globe_loop(globe_plant(setup.plant, initial, motion), onboard_computer(setup.fsw),
-                          setup, tables, imu_faults, commands, history, event_log)
+                          setup, borrowed(tables), borrowed(imu_faults), borrowed(commands),
+                          borrowed(history), borrowed(event_log))
+
+
+def fly_globe(setup: GlobeSetup, tables: np.ndarray, imu_faults: np.ndarray,
+              commands: np.ndarray, history: np.ndarray, event_log: np.ndarray) -> FlightOutcome:
+    """:func:`fly_rotating` with :func:`fly`'s arguments (``fly_globe(*prepare_flight(s),
+    history, event_log)`` for a rotating scenario): the campaign kernel's flight over the
+    rotating planet, one source with ``chute run``'s."""
+    return fly_rotating(setup.flight, setup.initial, setup.motion, tables, imu_faults, commands,
+                        history, event_log)
+
+
+# its own compiled function in the campaign kernel, as fly is (see there)
+fly_globe.jit_inline = False  # type: ignore[attr-defined]
+
+
+def prepare_flight(scenario: Scenario, ref: ReferencePeak | None = None) -> PreparedFlight:
+    """:func:`prepare` for the scenario's model: planar, or (``[entry] model = "rotating"``)
+    with a :class:`sim.closedloop.globe.GlobeSetup` and the wind profile's rows after the
+    plant's own tables (whose offsets stay), for :func:`fly_globe`."""
+    flight = prepare(scenario, ref)
+    if scenario.entry.model != "rotating":
+        return flight
+    planet = scenario.case.atmosphere.planet
+    start = relative_entry(scenario.entry, planet, scenario.case.entry_altitude_m)
+    tables = np.ascontiguousarray(np.concatenate([flight.tables,
+                                                  np.asarray(scenario.wind, float).ravel()]))
+    motion = motion_of(flight.setup.plant, planet.rotation_rate_rad_s, planet.j2,
+                       wind_offset=flight.tables.size, wind_rows=len(scenario.wind))
+    return flight._replace(setup=GlobeSetup(flight=flight.setup, initial=globe_initial(start),
+                                            motion=motion), tables=tables)
+
+
+def flight_setup(setup: FlightSetup | GlobeSetup) -> FlightSetup:
+    """The planar flight's scalars of a prepared setup (its options, IMU, trigger)."""
+    return setup.flight if isinstance(setup, GlobeSetup) else setup
 
 
 def deploy_position(history: np.ndarray, deploy_tick: int) -> dict[str, float | None] | None:
@@ -318,6 +362,11 @@ def compiled_fly() -> Callable[..., FlightOutcome]:
     return compile_function(fly)
 
 
+def compiled_fly_globe() -> Callable[..., FlightOutcome]:
+    """:func:`fly_globe` compiled with numba (once per process)."""
+    return compile_function(fly_globe)
+
+
 def run(scenario: Scenario, history: bool = False, compiled: bool = False) -> RunResult:
     """Fly one closed-loop run.
 
@@ -335,28 +384,19 @@ def run(scenario: Scenario, history: bool = False, compiled: bool = False) -> Ru
     -------
     RunResult
     """
-    flight = prepare(scenario)
-    opts = flight.setup.options
-    rotating = scenario.entry.model == "rotating"
+    flight = prepare_flight(scenario)
+    opts = flight_setup(flight.setup).options
+    rotating = isinstance(flight.setup, GlobeSetup)
     # a rotating run keeps its history for the deploy's position on the planet
     rows = opts.max_ticks + 1 if history or rotating else 0
     hist = np.zeros((rows, len(HISTORY_COLUMNS)))
     # at most one event row per tick and per command
     log = np.zeros((opts.max_ticks + 2 + flight.commands.shape[0], len(EVENT_COLUMNS)))
     if rotating:
-        if compiled:
-            raise ValueError("the compiled loop flies the planar model; a rotating run is "
-                             "interpreted")
-        planet = scenario.case.atmosphere.planet
-        start = relative_entry(scenario.entry, planet, scenario.case.entry_altitude_m)
-        # the wind profile's rows after the plant's own tables (whose offsets stay)
-        tables = np.concatenate([flight.tables, np.asarray(scenario.wind, float).ravel()])
-        motion = motion_of(flight.setup.plant, planet.rotation_rate_rad_s, planet.j2,
-                           wind_offset=flight.tables.size, wind_rows=len(scenario.wind))
-        out = fly_rotating(flight.setup, globe_initial(start), motion, tables,
-                           flight.imu_faults, flight.commands, hist, log)
+        fly_fn = compiled_fly_globe() if compiled else fly_globe
     else:
-        out = (compiled_fly() if compiled else fly)(*flight, hist, log)
+        fly_fn = compiled_fly() if compiled else fly
+    out = fly_fn(*flight, hist, log)
     result = result_from_outcome(scenario, out, log, hist if history else None)
     return replace(result, model=scenario.entry.model,
                    deploy_position=deploy_position(hist, out.deploy_tick))

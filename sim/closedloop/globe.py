@@ -31,7 +31,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from sim.closedloop.loop import FlightOptions, Plant, Track, sample_offset_s
+from sim.closedloop.loop import FlightOptions, FlightSetup, Plant, Track, sample_offset_s
 from sim.physics.dynamics import (
     AeroConditions,
     DynamicsParams,
@@ -81,6 +81,16 @@ class GlobePlant(NamedTuple):
     state: GlobeState
     body: DynamicsParams
     acting: DynamicsParams
+    motion: PlanetMotion
+
+
+class GlobeSetup(NamedTuple):
+    """The scalars of one flight over the rotating planet: the planar flight's (its loop
+    options, IMU, trigger, vehicle; ``flight.initial`` is the planar reading of the
+    entry) and the state and motion the rotating plant starts from."""
+
+    flight: FlightSetup
+    initial: GlobeState
     motion: PlanetMotion
 
 

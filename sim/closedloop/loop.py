@@ -50,6 +50,7 @@ import numpy as np
 
 from flightsw.parameters import Params
 from flightsw.trigger import Telemetry
+from sim.jit import rebound
 from sim.physics.dynamics import AeroConditions, DynamicsParams, TrajectoryState
 from sim.physics.heating import HeatingReference, heating_ratio
 from sim.rng import STREAM_TIMING, uniform
@@ -486,14 +487,8 @@ def specialise(name: str, plant: Plant, computer: Computer) -> types.FunctionTyp
     specialisation) and differs only in what its hook names resolve to.
     """
     parts = {"plant": plant, "computer": computer}
-    env = dict(closed_loop.__globals__)
-    env.update({hook: getattr(parts[owner], field) for hook, (owner, field) in HOOKS.items()})
-    fn = types.FunctionType(closed_loop.__code__, env, name, closed_loop.__defaults__,
-                            closed_loop.__closure__)
-    fn.__qualname__ = name
-    fn.__doc__ = closed_loop.__doc__
-    fn.__annotations__ = dict(closed_loop.__annotations__)
-    return fn
+    return rebound(closed_loop, name, {hook: getattr(parts[owner], field)
+                                       for hook, (owner, field) in HOOKS.items()})
 
 
 def unbound_hook(*args: Any) -> Any:

@@ -85,7 +85,7 @@ _ENTRY = [
     Field("model", "text", required=False, default="planar", choices=ENTRY_MODELS,
           description="the equations flown: planar (one plane over a sphere at rest) or "
                       "rotating (the planet-relative equations over the rotating planet with "
-                      "its J2; needs latitude and heading; chute run only)"),
+                      "its J2; needs latitude and heading; chute run and campaigns)"),
 ]
 _PLANT = [
     Field("density_scale", "dimensionless", 0.0, 10.0, required=False, default=1.0,
@@ -280,13 +280,14 @@ def entry_frame_problems(frame: EntryFrame, planet: Planet) -> list[str]:
 
 
 def planar_only_problem(scenario: Scenario, what: str) -> str:
-    """Why ``what`` cannot fly ``scenario`` (empty: it can): only ``chute run`` flies
-    ``[entry] model = "rotating"`` so far; the rest fly the planar model and must not
-    fly a rotating scenario as a planar one without saying so."""
+    """Why ``what`` cannot fly ``scenario`` (empty: it can): ``chute run`` and campaigns
+    (the compiled kernel) fly ``[entry] model = "rotating"``; the rest fly the planar
+    model and must not fly a rotating scenario as a planar one without saying so."""
     if scenario.entry.model != "rotating":
         return ""
     return (f"{what} flies the planar model; [entry] model = \"rotating\" is flown by "
-            "chute run only so far (set entry.model=planar to fly it planar)")
+            "chute run and chute campaign only so far (set entry.model=planar to fly it "
+            "planar)")
 
 
 def relative_entry(frame: EntryFrame, planet: Planet, altitude_m: float) -> EntryState:

@@ -116,8 +116,6 @@ def test_the_command_reports_the_model_and_the_deploy_position(
     (["run", *SET_EQUATOR, "--plant", "jsbsim"],
      "--plant jsbsim flies the planar model"),
     (["sil", *SET_EQUATOR], "chute sil flies the planar model"),
-    (["campaign", "kaplan-demo", "--runs", "2", *SET_EQUATOR],
-     "a campaign flies the planar model"),
 ])
 def test_what_flies_only_the_planar_model_refuses_a_rotating_scenario(
         argv: list[str], needle: str, capsys: pytest.CaptureFixture[str]) -> None:
@@ -126,6 +124,9 @@ def test_what_flies_only_the_planar_model_refuses_a_rotating_scenario(
     assert needle in err and "Traceback" not in err
 
 
-def test_the_compiled_loop_refuses_a_rotating_run() -> None:
-    with pytest.raises(ValueError, match="planar model"):
-        run(load_scenario("nominal", overrides=parse_settings(EQUATOR)), compiled=True)
+def test_the_compiled_rotating_loop_is_the_interpreted_one_bit_for_bit(rotating) -> None:
+    s, r = rotating
+    c = run(s, history=True, compiled=True)
+    assert c.as_dict() == r.as_dict()
+    for key, column in r.history.items():
+        np.testing.assert_array_equal(c.history[key], column, err_msg=key)
