@@ -594,9 +594,9 @@ def _fsw_design_mission(args: argparse.Namespace) -> int:
         raise ConfigError(problems)
     assert out is not None
     progress = not args.json
-    if progress:
-        print(f"design: flying {spec.runs} corridor runs' truth ...", file=sys.stderr)
     try:
+        if progress:  # inside: the interrupt that stops a design may land while it prints
+            print(f"design: flying {spec.runs} corridor runs' truth ...", file=sys.stderr)
         try:
             d = design(spec)
         except DesignInfeasibleError as exc:
@@ -1184,6 +1184,11 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as exc:
         error(str(exc))
         return EXIT_USAGE
+    except KeyboardInterrupt:
+        # one that landed outside a command's own handlers (while it printed, say): exit
+        # 130 as they do, not Python's death by SIGINT with a traceback
+        print("chute: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
     except BrokenPipeError:
         # the reader went away (`chute ... | head`): no traceback; stdout to devnull so the
         # interpreter's final flush does not raise again

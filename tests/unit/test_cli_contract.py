@@ -125,3 +125,19 @@ def test_an_unrelated_finalizer_error_still_reaches_the_previous_hook(
         obj = Broken()
         del obj
     assert seen == [ValueError]
+
+
+def test_an_interrupt_outside_a_commands_handlers_exits_130_without_a_traceback(
+        monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
+    # as when SIGINT lands while a command prints its first progress line
+    def interrupted(args: object) -> int:
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli, "_cmd_compile", interrupted)
+    try:
+        code = cli.main(["compile"])
+    except KeyboardInterrupt:  # caught here, so a broken guard fails this test, not the run
+        pytest.fail("the interrupt escaped chute.cli.main")
+    assert code == contract.EXIT_INTERRUPTED == 130
+    err = capsys.readouterr().err
+    assert "chute: interrupted" in err and "Traceback" not in err
