@@ -12,9 +12,16 @@ alternated blocks), their ratio
 against the issue's target (rotating within 25 % of planar), and whether the
 compiled rotating loop is bit-identical to the interpreted one.
 
+Then the campaign kernel itself (:func:`sim.campaign.kernel.run_block`, parallel, on
+every core): the first ``--campaign-runs`` runs of the Pathfinder-class campaign
+with the designed set, flown planar and rotating (the same draws), runs per second
+and ns per trajectory-tick of each, alternated blocks, the best of each, and their
+ratio.
+
 Usage::
 
     python benchmarks/rotating_throughput.py [--seconds 10] [--repeats 5]
+        [--campaign-runs 64]
 """
 
 from __future__ import annotations
@@ -26,6 +33,8 @@ from pathlib import Path
 
 import numpy as np
 
+from sim.campaign.kernel import OUTCOME_COLUMNS, run_block
+from sim.campaign.spec import load_campaign, run_scenario
 from sim.closedloop.flight import (
     compiled_fly,
     compiled_fly_globe,
@@ -54,6 +63,38 @@ def _args(model: str) -> tuple[tuple, int]:
     return (*flight, hist, log), opts.max_ticks
 
 
+def _campaign_flights(model: str, runs: int) -> list:
+    spec = load_campaign("pathfinder-class", runs=runs, fsw="pathfinder_class_designed",
+                         overrides=parse_settings([f"entry.model={model}"]))
+    return [prepare_flight(run_scenario(spec, i)) for i in range(runs)]
+
+
+def _campaign(runs: int, repeats: int) -> None:
+    """The campaign kernel over both models (module docstring)."""
+    flights = {m: _campaign_flights(m, runs) for m in ("planar", "rotating")}
+    last = OUTCOME_COLUMNS.index("last_tick")
+    ticks = {}
+    for m, f in flights.items():
+        t0 = time.perf_counter()
+        out, _ = run_block(f, parallel=True)
+        ticks[m] = float(np.sum(out[:, last] + 1))
+        print(f"campaign kernel, {m}: first block {time.perf_counter() - t0:.1f} s "
+              "(compile or cache load included)")
+    best = {m: float("inf") for m in flights}
+    for _ in range(repeats):
+        for m, f in flights.items():
+            t0 = time.perf_counter()
+            run_block(f, parallel=True)
+            best[m] = min(best[m], time.perf_counter() - t0)
+    for m in flights:
+        print(f"campaign kernel, {m:>8}: {runs / best[m]:7.1f} runs/s, "
+              f"{best[m] / ticks[m] * 1e9:6.0f} ns per trajectory-tick ({runs} runs, all "
+              f"cores, best of {repeats} blocks)")
+    ratio = (best["rotating"] / ticks["rotating"]) / (best["planar"] / ticks["planar"])
+    print(f"campaign kernel rotating / planar: {best['planar'] / best['rotating']:.2f} of "
+          f"the planar runs/s, {ratio:.2f}x per trajectory-tick (target <= 1.25x)")
+
+
 def _time(fn, args: tuple, seconds: float) -> float:
     """Seconds per run over about ``seconds`` of runs."""
     n, t0 = 0, time.perf_counter()
@@ -67,6 +108,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=10.0, help="timing per loop, s")
     ap.add_argument("--repeats", type=int, default=5, help="alternated blocks per loop")
+    ap.add_argument("--campaign-runs", type=int, default=64,
+                    help="campaign runs per kernel block (0: skip the campaign kernel)")
     a = ap.parse_args()
     print(describe())
     planar_args, _ = _args("planar")
@@ -94,6 +137,8 @@ def main() -> None:
         print(f"{name:>9}: {b * 1e3:8.2f} ms/run, {n} ticks, {pt * 1e9:7.0f} ns/tick "
               f"(one core, best of {a.repeats} blocks)")
     print(f"rotating / planar per tick: {per_tick[1] / per_tick[0]:.2f}x (target <= 1.25x)")
+    if a.campaign_runs > 0:
+        _campaign(a.campaign_runs, a.repeats)
 
 
 if __name__ == "__main__":
