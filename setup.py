@@ -1,5 +1,5 @@
 """Packaging beyond what pyproject.toml can declare: the repository's top-level
-``configs/`` (the design card's layout) ships inside the wheel as ``sim/configs``,
+``configs/`` (the repository's layout) ships inside the wheel as ``sim/configs``,
 where :func:`sim.config.configs_dir` finds it with importlib.resources when there
 is no checkout. Everything else is in pyproject.toml."""
 

@@ -1072,7 +1072,8 @@ def add_parsers(sub: Any) -> None:
                     "+ S (default 0: t = 0 is the scenario's entry state)")
     rn.set_defaults(func=_cmd_run)
 
-    sc = sub.add_parser("scenario", help="the fault scenarios of FAULTS.md with their oracles")
+    sc = sub.add_parser("scenario", help="the fault scenarios (docs/flight_software.md) "
+                        "with their oracles")
     sc.add_argument("id", help="list, all, or an id (F1..F15, F11-link)")
     sc.add_argument("--json", action="store_true")
     sc.set_defaults(func=_cmd_scenario)

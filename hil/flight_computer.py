@@ -1,7 +1,7 @@
 """The flight computer: :func:`flightsw.step` behind MAVLink (the core, without I/O).
 
 :class:`FlightComputer` turns received messages into ``flightsw`` calls and
-returns the messages to send; the process loop in :mod:`hil.processes` owns
+returns the messages to send; the process loop in :mod:`hil.fc_process` owns
 the links and the log, and replay (:mod:`hil.replay`) drives a fresh core from
 a log. Two clocks:
 

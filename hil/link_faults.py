@@ -1,4 +1,4 @@
-"""The fault scenarios of FAULTS.md that need the links: F11 over a real link, F14, F15.
+"""The fault scenarios (docs/hil.md) that need the links: F11 over a real link, F14, F15.
 
 Each oracle runs the real processes (``chute fsw`` as a child, loopback UDP or
 a pty pair) and returns :class:`sim.closedloop.fault_scenarios.Check` rows, as the in-process

@@ -1,8 +1,7 @@
 """Counter-based random numbers: Philox4x32-10, a pure function of (key, counter).
 
 Every random number in the project is a function of (root seed, run index,
-stream, tick), never of how many numbers were drawn before it (ARCHITECTURE.md:
-"randomness is a pure function of (root seed, run index, stream)"). A run is
+stream, tick), never of how many numbers were drawn before it. A run is
 then bit-identical alone, in any chunk, on any worker, skipped ticks and
 faults included, with no generator state to carry or to ship to a cluster.
 

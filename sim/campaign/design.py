@@ -68,8 +68,13 @@ from flightsw.trigger import CommandId
 from sim.campaign.results import PERCENTILES, wilson_interval
 from sim.campaign.runner import compute_chunk
 from sim.campaign.spec import CampaignSpec, run_scenario, support_values
-from sim.closedloop.flight import QUALIFICATION_LIMITS, scenario_plant
-from sim.closedloop.scenario import Qualification, Scenario, planar_only_problem
+from sim.closedloop.flight import scenario_plant
+from sim.closedloop.scenario import (
+    QUALIFICATION_TABLE,
+    Qualification,
+    Scenario,
+    planar_only_problem,
+)
 from sim.config import ConfigError
 from sim.jit import compile_function
 from sim.physics.dynamics import TrajectoryState, aero_conditions
@@ -90,14 +95,11 @@ DESIGNED = ("expected_entry_velocity_mps", "onset_threshold_mps2", "min_peak_mps
             "deploy_ratio", "backup_delay_s", "arm_timeout_s", "peak_window_min_s",
             "peak_window_max_s", "peak_velocity_loss_min_fraction",
             "peak_velocity_loss_max_fraction")
-#: Box limits, from the qualification's own table (:data:`QUALIFICATION_LIMITS`): the
+#: Box limits, from the qualification's own table (:data:`QUALIFICATION_TABLE`): the
 #: limit's name, its column of a deploy-state table (:func:`crossing_state`), its column of
 #: the results, its kind ("max" ceiling or "min" floor) and its Qualification field.
-LIMITS = tuple(
-    ("heating_ratio" if name == "heating" else name, column, f"deploy_{column}",
-     "max" if op == "<=" else "min", field)
-    for name, value, op, field in QUALIFICATION_LIMITS
-    for column in ("heating_ratio" if value == "heating" else value,))
+LIMITS = tuple((lim.name, lim.quantity, f"deploy_{lim.quantity}", lim.direction, lim.field)
+               for lim in QUALIFICATION_TABLE)
 #: The share of the corridor that must succeed in the verification for a set to qualify:
 #: both 3-sigma tails of a normal (the same standard as the margins), 1 - 2 x 0.00135.
 MIN_SUCCESS_PROBABILITY = 1.0 - 2.0 * (LOW_TAIL / 100.0)
@@ -285,20 +287,15 @@ def margins(values: dict[str, np.ndarray], box: Qualification) -> dict[str, dict
 
     ``values`` holds each limit's deploy values by the limit's name (:data:`LIMITS`)."""
     out: dict[str, dict[str, float]] = {}
-    for name, _, _, kind, field_name in LIMITS:
-        limit = getattr(box, field_name)
-        x = values[name]
+    for lim in box.limits:
+        limit = box.limit_value(lim)
+        x = values[lim.name]
         x = x[np.isfinite(x)]
         if not x.size:
-            out[name] = {"tail": math.nan, "limit": limit, "margin": -math.inf}
+            out[lim.name] = {"tail": math.nan, "limit": limit, "margin": -math.inf}
             continue
-        if kind == "max":
-            tail = float(np.percentile(x, HIGH_TAIL))
-            m = (limit - tail) / limit
-        else:
-            tail = float(np.percentile(x, LOW_TAIL))
-            m = (tail - limit) / limit if limit > 0 else math.inf
-        out[name] = {"tail": tail, "limit": limit, "margin": m}
+        tail = float(np.percentile(x, HIGH_TAIL if lim.direction == "max" else LOW_TAIL))
+        out[lim.name] = {"tail": tail, "limit": limit, "margin": lim.margin(tail, limit)}
     return out
 
 
@@ -579,9 +576,8 @@ def _inside_ceilings(at_grid: dict[str, np.ndarray], hit_grid: np.ndarray, run: 
     for g in reversed(range(len(RATIO_GRID))):
         if not hit_grid[g, run]:
             return None  # a larger ratio is crossed earlier: no smaller one is reached
-        if (at_grid["dynamic_pressure_pa"][g, run] <= box.max_dynamic_pressure_pa
-                and at_grid["mach"][g, run] <= box.max_mach
-                and at_grid["heating_ratio"][g, run] <= box.max_heating_ratio):
+        if all(lim.passes(at_grid[lim.quantity][g, run], box.limit_value(lim))
+               for lim in box.limits if lim.direction == "max"):
             return g
     return None
 

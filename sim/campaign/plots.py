@@ -9,18 +9,16 @@ from typing import Any
 import numpy as np
 
 from sim.campaign.results import DEPLOY_QUANTITIES
-from sim.closedloop.scenario import Scenario
+from sim.closedloop.scenario import QUALIFICATION_TABLE, Scenario
 
 _LABELS = {"deploy_velocity_mps": "deploy velocity, m/s", "deploy_altitude_m": "deploy altitude, m",
            "deploy_mach": "deploy Mach number (dimensionless)",
            "deploy_dynamic_pressure_pa": "deploy dynamic pressure q, Pa",
            "deploy_heating_ratio": "deploy heating ratio, Eq 4 (dimensionless)"}
-#: Each histogram's qualification limits: (Qualification field, label).
-_HIST_LIMITS = {"deploy_altitude_m": (("min_altitude_m", "altitude floor"),),
-                "deploy_mach": (("max_mach", "Mach limit"),),
-                "deploy_dynamic_pressure_pa": (("max_dynamic_pressure_pa", "q limit"),
-                                               ("min_dynamic_pressure_pa", "inflation floor")),
-                "deploy_heating_ratio": (("max_heating_ratio", "heating limit"),)}
+#: Each histogram's qualification limits: (Qualification field, label), by results column.
+_HIST_LIMITS: dict[str, list[tuple[str, str]]] = {}
+for _lim in QUALIFICATION_TABLE:
+    _HIST_LIMITS.setdefault(f"deploy_{_lim.quantity}", []).append((_lim.field, _lim.label))
 
 
 def _columns(table: Any) -> dict[str, np.ndarray]:

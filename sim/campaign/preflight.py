@@ -166,15 +166,8 @@ def preflight(scenario: Scenario) -> Preflight:
     if backup <= t_ratio:
         warnings.append(_timer_warning(run, "backup_delay_s", t_det, backup,
                                        "the ratio deploy on the nominal entry", t_ratio))
-    limits = (("max_mach", cross["mach"], box.max_mach, "<="),
-              ("max_dynamic_pressure_pa", cross["dynamic_pressure_pa"],
-               box.max_dynamic_pressure_pa, "<="),
-              ("max_heating_ratio", cross["heating_ratio"], box.max_heating_ratio, "<="),
-              ("min_altitude_m", cross["altitude_m"], box.min_altitude_m, ">="),
-              ("min_dynamic_pressure_pa", cross["dynamic_pressure_pa"],
-               box.min_dynamic_pressure_pa, ">="))
-    bad = [f"{name} {limit:.6g} ({value:.4g})" for name, value, limit, op in limits
-           if not (value <= limit if op == "<=" else value >= limit)]
+    bad = [f"{lim.field} {box.limit_value(lim):.6g} ({cross[lim.quantity]:.4g})"
+           for lim in box.limits if not lim.passes(cross[lim.quantity], box.limit_value(lim))]
     if bad:
         warnings.append(
             f"the nominal ratio deploy (deploy_ratio = {p.deploy_ratio:g}, at {t_ratio:.1f} s) "

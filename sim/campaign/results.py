@@ -29,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+from sim.closedloop.scenario import QUALIFICATION_TABLE
 from sim.files import OutputWriteError, write_atomic, write_json_atomic
 
 #: Percentiles of the summary (3-sigma, 1%, 5%, median and their mirrors).
@@ -343,11 +344,9 @@ def _counts(values: np.ndarray) -> dict[str, int]:
     return dict(sorted(out.items()))
 
 
-#: The verdict columns of the results and the limit each tests (a run may fail several).
-VERDICT_COLUMNS = (("verdict_dynamic_pressure", "max_dynamic_pressure_pa"),
-                   ("verdict_mach", "max_mach"), ("verdict_heating", "max_heating_ratio"),
-                   ("verdict_altitude", "min_altitude_m"),
-                   ("verdict_min_dynamic_pressure", "min_dynamic_pressure_pa"))
+#: The verdict columns of the results and the limit each tests (a run may fail several):
+#: the qualification table's (:data:`sim.closedloop.scenario.QUALIFICATION_TABLE`).
+VERDICT_COLUMNS = tuple((lim.verdict_column, lim.field) for lim in QUALIFICATION_TABLE)
 
 
 def summarise(table: Any, sweep_columns: tuple[str, ...] | list[str] = ()) -> dict[str, Any]:

@@ -23,14 +23,13 @@ from sim.campaign.kernel import OUTCOME_COLUMNS, run_block
 from sim.campaign.results import SCHEMA_VERSION, CampaignIOError, ResultStore, code_version
 from sim.campaign.spec import CampaignSpec, run_inputs, run_scenario
 from sim.closedloop.flight import (
-    QUALIFICATION_LIMITS,
     RunResult,
     flight_setup,
     prepare_flight,
     qualification_verdicts,
 )
 from sim.closedloop.loop import END_REASONS, HISTORY_COLUMNS
-from sim.closedloop.scenario import Scenario
+from sim.closedloop.scenario import QUALIFICATION_TABLE, Scenario
 from sim.config import ConfigError
 from sim.fsw_config import fsw_hash
 from sim.jit import cache_notes, cache_problem
@@ -73,13 +72,13 @@ def result_columns(runs: np.ndarray, inputs: dict[str, list[Any]], outcomes: np.
         return np.where(deployed, x, np.nan)
 
     heat3, heat35 = col["deploy_heating_ratio_n3"], col["deploy_heating_ratio_n3_5"]
-    limits = {field: np.array([getattr(q, field) if q else np.nan for q in qualifications])
-              for *_, field in QUALIFICATION_LIMITS}
+    limits = {lim.field: np.array([getattr(q, lim.field) if q else np.nan
+                                   for q in qualifications]) for lim in QUALIFICATION_TABLE}
     n_exp = np.array([q.heating_exponent if q else np.nan for q in qualifications])
     heat = np.where(n_exp == 3.0, heat3, np.where(n_exp == 3.5, heat35, np.nan))
     verdicts = qualification_verdicts(
         deployed, {"dynamic_pressure_pa": col["deploy_dynamic_pressure_pa"],
-                   "mach": col["deploy_mach"], "heating": heat,
+                   "mach": col["deploy_mach"], "heating_ratio": heat,
                    "altitude_m": col["deploy_altitude_m"]}, limits)
     passed = np.logical_and.reduce([v for _, v in verdicts])
     verdict = dict(verdicts)
@@ -88,11 +87,11 @@ def result_columns(runs: np.ndarray, inputs: dict[str, list[Any]], outcomes: np.
     reason_names = np.array([r.name.lower() for r in DeployReason], dtype=object)
     reason = np.where(deployed, reason_names[np.where(deployed, col["deploy_reason"], 0)
                                              .astype(np.int64)], "none")
-    heat_name = np.array([f"heating_ratio_n{x:g}" for x in n_exp], dtype=object)
     failure = np.full(n, "", dtype=object)
-    for name, v in reversed(verdicts[1:]):  # the first failing verdict wins
-        failure = np.where(deployed & ~v,
-                           "violates_" + (heat_name if name == "heating" else name), failure)
+    # the first failing limit wins
+    for lim, (_, v) in reversed(list(zip(QUALIFICATION_TABLE, verdicts[1:], strict=True))):
+        reason = np.array([lim.failure_reason(x) for x in n_exp], dtype=object)
+        failure = np.where(deployed & ~v, reason, failure)
     failure = np.where(ok & ~deployed, "no_deploy_" + end_names.astype(str), failure)
     failure = np.where(ok & (end_names == "numerical_failure"), "numerical_failure", failure)
     failure = np.where(err, "invalid_input", failure)
@@ -122,11 +121,7 @@ def result_columns(runs: np.ndarray, inputs: dict[str, list[Any]], outcomes: np.
         **counters,
         "end_reason": np.where(err, "invalid_input", end_names).astype(str).tolist(),
         "end_time_s": np.where(ok, col["last_tick"] / rates_hz, nan),
-        "verdict_dynamic_pressure": verdict["dynamic_pressure_pa"],
-        "verdict_mach": verdict["mach"],
-        "verdict_heating": verdict["heating"],
-        "verdict_altitude": verdict["altitude_m"],
-        "verdict_min_dynamic_pressure": verdict["min_dynamic_pressure_pa"],
+        **{lim.verdict_column: verdict[lim.name] for lim in QUALIFICATION_TABLE},
         "success": ok & passed,
         "failure_reason": failure.astype(str).tolist(),
         "error": list(errors),

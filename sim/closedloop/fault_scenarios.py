@@ -1,4 +1,4 @@
-"""The fault scenarios of FAULTS.md with their oracles (``chute scenario``).
+"""The fault scenarios (docs/flight_software.md) with their oracles (``chute scenario``).
 
 Each scenario id runs one or more scenario files of ``configs/scenarios`` and
 compares them with the nominal run (or a stated reference) through checks that
@@ -45,7 +45,7 @@ class Check:
 
 @dataclass(frozen=True)
 class FaultCase:
-    """A FAULTS.md row: id, origin and the oracle that judges it."""
+    """A fault scenario: id, origin and the oracle that judges it."""
 
     id: str
     title: str

@@ -21,6 +21,7 @@ import numpy as np
 
 from flightsw.trigger import Mode
 from sim.closedloop.flight import RunResult
+from sim.closedloop.scenario import QUALIFICATION_TABLE
 from sim.files import save_figure_atomic, write_table_atomic
 
 #: The export's columns, in order: (column, history key, factor to the column's unit).
@@ -124,14 +125,17 @@ def run_figure(result: RunResult, source: str = "") -> Any:
     ax.legend(fontsize=7, loc="lower center", bbox_to_anchor=(0.5, 1.0), ncol=3,
               frameon=False)
     limits = {v["name"]: v["limit"] for v in result.verdicts if v["name"] != "deployed"}
+
+    def box_lines(quantity: str, factor: float) -> tuple[tuple[str, float, str], ...]:
+        # the box's limits on this quantity, by their verdict names (the report's keys)
+        return tuple((lim.name, factor, lim.label) for lim in QUALIFICATION_TABLE
+                     if lim.quantity == quantity)
     series = (("velocity", h["velocity_mps"], "velocity, m/s", "C0", ()),
               ("altitude", h["altitude_m"] / 1000.0, "altitude, km", "C1",
-               (("min_altitude_m", 1e-3, "altitude floor"),)),
-              ("mach", h["mach"], "Mach number (dimensionless)", "C2",
-               (("mach", 1.0, "Mach limit"),)),
+               box_lines("altitude_m", 1e-3)),
+              ("mach", h["mach"], "Mach number (dimensionless)", "C2", box_lines("mach", 1.0)),
               ("q", h["dynamic_pressure_pa"], "dynamic pressure q, Pa", "C4",
-               (("dynamic_pressure_pa", 1.0, "q limit"),
-                ("min_dynamic_pressure_pa", 1.0, "inflation floor"))))
+               box_lines("dynamic_pressure_pa", 1.0)))
     for name, y, label, colour, lims in series:
         a = panels[name]
         a.plot(t, y, "-", color=colour, lw=1.0, label=label.split(",")[0].split(" (")[0])

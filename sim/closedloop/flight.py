@@ -1,4 +1,4 @@
-"""The closed loop of ARCHITECTURE.md: plant, IMU and flight software, tick by tick.
+"""The closed loop of docs/architecture.md: plant, IMU and flight software, tick by tick.
 
     for tick k (t = k / rate):
         sample_k = imu(truth_k, k)                          sim.sensors.imu
@@ -56,7 +56,7 @@ from sim.closedloop.loop import (
     specialise,
 )
 from sim.closedloop.onboard import ONBOARD, onboard_computer
-from sim.closedloop.scenario import Scenario, relative_entry
+from sim.closedloop.scenario import QUALIFICATION_TABLE, Scenario, relative_entry
 from sim.closedloop.threedof import THREE_DOF, three_dof_plant
 from sim.jit import borrowed, compile_function
 from sim.physics.dynamics import DynamicsParams
@@ -436,14 +436,14 @@ def result_from_outcome(scenario: Scenario, out: FlightOutcome, log: np.ndarray 
     if deployed:
         heat = {"n3": out.deploy_heating_ratio_n3, "n3.5": out.deploy_heating_ratio_n3_5}
         values = {"dynamic_pressure_pa": out.deploy_dynamic_pressure_pa,
-                  "mach": out.deploy_mach, "heating": heat[f"n{q.heating_exponent:g}"],
+                  "mach": out.deploy_mach, "heating_ratio": heat[f"n{q.heating_exponent:g}"],
                   "altitude_m": out.deploy_altitude_m}
-        for name, value_name, op, limit_field in QUALIFICATION_LIMITS:
-            limit = getattr(q, limit_field)
-            value = values[value_name]
-            verdicts.append({"name": f"heating_ratio_n{q.heating_exponent:g}"
-                             if name == "heating" else name, "limit": limit, "op": op,
-                             "value": value, "passed": bool(within(op, value, limit))})
+        for lim in q.limits:
+            limit = getattr(q, lim.field)
+            value = values[lim.quantity]
+            verdicts.append({"name": lim.verdict_name(q.heating_exponent), "limit": limit,
+                             "op": lim.op, "value": value,
+                             "passed": bool(lim.passes(value, limit))})
 
     def when(x: float) -> float | None:
         return float(x) if deployed else None
@@ -511,30 +511,14 @@ def entry_state_record(scenario: Scenario) -> dict[str, Any]:
                         given.longitude_rad, given.heading_rad is not None)
 
 
-#: The qualification box's verdicts after "deployed": (verdict, deploy value it tests,
-#: op, Qualification field). The last is the floor a canopy inflates in: without it a
-#: deploy in vacuum (q ~ 1e-11 Pa) would pass every ceiling.
-QUALIFICATION_LIMITS = (
-    ("dynamic_pressure_pa", "dynamic_pressure_pa", "<=", "max_dynamic_pressure_pa"),
-    ("mach", "mach", "<=", "max_mach"),
-    ("heating", "heating", "<=", "max_heating_ratio"),
-    ("altitude_m", "altitude_m", ">=", "min_altitude_m"),
-    ("min_dynamic_pressure_pa", "dynamic_pressure_pa", ">=", "min_dynamic_pressure_pa"),
-)
-
-
-def within(op: str, value: Any, limit: Any) -> Any:
-    """``value op limit`` for scalars or numpy arrays (NaN never passes)."""
-    return value <= limit if op == "<=" else value >= limit
-
-
 def qualification_verdicts(deployed: Any, values: dict[str, Any],
                            limits: dict[str, Any]) -> list[tuple[str, Any]]:
     """The verdicts of deploys, scalars or arrays: ("deployed", passed), then one
-    (name, passed) per :data:`QUALIFICATION_LIMITS` row, each False where nothing
-    deployed. ``values`` maps the rows' deploy values (``dynamic_pressure_pa``, ``mach``,
-    ``heating``, ``altitude_m``) and ``limits`` their Qualification fields."""
+    (name, passed) per :data:`sim.closedloop.scenario.QUALIFICATION_TABLE` limit, each
+    False where nothing deployed. ``values`` maps the limits' deploy quantities
+    (``dynamic_pressure_pa``, ``mach``, ``heating_ratio``, ``altitude_m``) and
+    ``limits`` their Qualification fields."""
     out = [("deployed", deployed)]
-    for name, value_name, op, limit_field in QUALIFICATION_LIMITS:
-        out.append((name, deployed & within(op, values[value_name], limits[limit_field])))
+    for lim in QUALIFICATION_TABLE:
+        out.append((lim.name, deployed & lim.passes(values[lim.quantity], limits[lim.field])))
     return out

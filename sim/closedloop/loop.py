@@ -1,4 +1,4 @@
-"""The closed loop of ARCHITECTURE.md, written once: :func:`closed_loop`.
+"""The closed loop of docs/architecture.md, written once: :func:`closed_loop`.
 
 Per tick k (t = k / rate), whatever the plant and the flight computer::
 

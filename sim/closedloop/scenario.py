@@ -10,7 +10,7 @@ problem in a file is reported at once (key, value, unit, allowed range).
 Fault windows may be timed from the entry state (``time_reference =
 "entry"``) or from the time of the true peak deceleration T_pk
 (``"peak"``), and a fault level may be a fraction of the true peak
-(``value_peak_fraction``): FAULTS.md states its injections that way. The runner
+(``value_peak_fraction``): the fault scenarios state their injections that way. The runner
 resolves them from a fault-free reference trajectory of the same case.
 """
 
@@ -213,6 +213,97 @@ class Qualification:
     def min_altitude_above_ground_m(self) -> float:
         """The altitude floor as the ``[qualification]`` table gives it, m above ground."""
         return self.min_altitude_m - self.site_elevation_m
+
+    @property
+    def limits(self) -> tuple[Limit, ...]:
+        """The box's limits (:data:`QUALIFICATION_TABLE`)."""
+        return QUALIFICATION_TABLE
+
+    def limit_value(self, limit: Limit) -> float:
+        """This box's value of ``limit``."""
+        return float(getattr(self, limit.field))
+
+
+@dataclass(frozen=True)
+class Limit:
+    """One limit of the qualification box: what it tests, how, and every name it goes by.
+
+    :data:`QUALIFICATION_TABLE` holds the box's limits; the run's verdicts, the campaign's
+    verdict columns and failure reasons, the summaries' violation counts, the design's
+    margins, the preflight check and the plots all iterate it, so a limit added there is
+    applied everywhere.
+
+    Attributes
+    ----------
+    field : str
+        Its :class:`Qualification` attribute (the summaries' ``violations`` key).
+    quantity : str
+        The deploy value it tests (a results column ``deploy_<quantity>``; the design's
+        deploy-state column).
+    direction : str
+        ``"max"`` (a ceiling: value <= limit passes) or ``"min"`` (a floor: >=).
+    name : str
+        The verdict's and the design margin's name.
+    verdict_column : str
+        The campaign results' boolean column.
+    unit : str
+        The limit's unit ("" for a ratio).
+    label : str
+        What a plot calls it.
+    per_heating_exponent : bool
+        The verdict is named for the box's heating exponent (``heating_ratio_n3``).
+    """
+
+    field: str
+    quantity: str
+    direction: str
+    name: str
+    verdict_column: str
+    unit: str
+    label: str
+    per_heating_exponent: bool = False
+
+    @property
+    def op(self) -> str:
+        """The comparison that passes: ``"<="`` for a ceiling, ``">="`` for a floor."""
+        return "<=" if self.direction == "max" else ">="
+
+    def verdict_name(self, heating_exponent: float) -> str:
+        """The verdict's name in a run's report (``heating_ratio_n3.5`` for heating)."""
+        return f"{self.name}_n{heating_exponent:g}" if self.per_heating_exponent else self.name
+
+    def failure_reason(self, heating_exponent: float) -> str:
+        """A failed run's ``failure_reason`` when this is its first failing limit."""
+        return "violates_" + self.verdict_name(heating_exponent)
+
+    def passes(self, value: Any, limit: Any) -> Any:
+        """``value op limit`` for scalars or numpy arrays (NaN never passes)."""
+        return value <= limit if self.direction == "max" else value >= limit
+
+    def margin(self, value: float, limit: float) -> float:
+        """The normalised margin of ``value`` to ``limit``: the fraction of the limit left
+        (a ceiling: (limit - value) / limit; a floor: (value - limit) / limit, infinite
+        for a floor of 0), negative beyond it."""
+        if self.direction == "min" and limit <= 0.0:
+            return math.inf  # a floor of 0 (none) is met by any deploy
+        room = limit - value if self.direction == "max" else value - limit
+        return room / limit
+
+
+#: The qualification box, limit by limit (order: the verdicts', the results' columns',
+#: the first failing limit's). The last is the floor a canopy inflates in: without it a
+#: deploy in vacuum (q ~ 1e-11 Pa) would pass every ceiling.
+QUALIFICATION_TABLE = (
+    Limit("max_dynamic_pressure_pa", "dynamic_pressure_pa", "max", "dynamic_pressure_pa",
+          "verdict_dynamic_pressure", "Pa", "q limit"),
+    Limit("max_mach", "mach", "max", "mach", "verdict_mach", "", "Mach limit"),
+    Limit("max_heating_ratio", "heating_ratio", "max", "heating_ratio", "verdict_heating", "",
+          "heating limit", per_heating_exponent=True),
+    Limit("min_altitude_m", "altitude_m", "min", "altitude_m", "verdict_altitude", "m",
+          "altitude floor"),
+    Limit("min_dynamic_pressure_pa", "dynamic_pressure_pa", "min", "min_dynamic_pressure_pa",
+          "verdict_min_dynamic_pressure", "Pa", "inflation floor"),
+)
 
 
 @dataclass(frozen=True)

@@ -1,4 +1,4 @@
-"""ARCHITECTURE.md's import rule, read from the source: flightsw imports only the
+"""docs/architecture.md's import rule, read from the source: flightsw imports only the
 standard library; sim may import flightsw; hil may import both; nothing imports
 hil except the CLI (package ``chute``)."""
 
