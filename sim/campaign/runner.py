@@ -9,7 +9,6 @@ chunk size, thread count and cluster placement cannot change a row.
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable
 from datetime import UTC, datetime
@@ -18,13 +17,15 @@ from typing import Any
 
 import numpy as np
 
-from flightsw.trigger import DeployReason, Fault, fault_names
+from flightsw.trigger import fault_names
 from sim.campaign.kernel import OUTCOME_COLUMNS, run_block
 from sim.campaign.results import SCHEMA_VERSION, CampaignIOError, ResultStore, code_version
 from sim.campaign.spec import CampaignSpec, run_inputs, run_scenario
 from sim.closedloop.flight import (
+    DEPLOY_REASONS,
     RunResult,
     flight_setup,
+    heating_for_exponent,
     prepare_flight,
     qualification_verdicts,
 )
@@ -75,7 +76,7 @@ def result_columns(runs: np.ndarray, inputs: dict[str, list[Any]], outcomes: np.
     limits = {lim.field: np.array([getattr(q, lim.field) if q else np.nan
                                    for q in qualifications]) for lim in QUALIFICATION_TABLE}
     n_exp = np.array([q.heating_exponent if q else np.nan for q in qualifications])
-    heat = np.where(n_exp == 3.0, heat3, np.where(n_exp == 3.5, heat35, np.nan))
+    heat = heating_for_exponent(heat3, heat35, n_exp)
     verdicts = qualification_verdicts(
         deployed, {"dynamic_pressure_pa": col["deploy_dynamic_pressure_pa"],
                    "mach": col["deploy_mach"], "heating_ratio": heat,
@@ -84,14 +85,14 @@ def result_columns(runs: np.ndarray, inputs: dict[str, list[Any]], outcomes: np.
     verdict = dict(verdicts)
     end_idx = np.where(ok, col["end_reason"], 0).astype(np.int64)
     end_names = np.array(END_REASONS, dtype=object)[end_idx]
-    reason_names = np.array([r.name.lower() for r in DeployReason], dtype=object)
+    reason_names = np.array(DEPLOY_REASONS, dtype=object)
     reason = np.where(deployed, reason_names[np.where(deployed, col["deploy_reason"], 0)
                                              .astype(np.int64)], "none")
     failure = np.full(n, "", dtype=object)
     # the first failing limit wins
     for lim, (_, v) in reversed(list(zip(QUALIFICATION_TABLE, verdicts[1:], strict=True))):
-        reason = np.array([lim.failure_reason(x) for x in n_exp], dtype=object)
-        failure = np.where(deployed & ~v, reason, failure)
+        violated = np.array([lim.failure_reason(x) for x in n_exp], dtype=object)
+        failure = np.where(deployed & ~v, violated, failure)
     failure = np.where(ok & ~deployed, "no_deploy_" + end_names.astype(str), failure)
     failure = np.where(ok & (end_names == "numerical_failure"), "numerical_failure", failure)
     failure = np.where(err, "invalid_input", failure)
@@ -137,36 +138,16 @@ def result_row(run: int, inputs: dict[str, Any], result: RunResult | None,
     rate = 1.0
     qual = None
     if result is not None:
-        if scenario is None:
-            raise ValueError("result_row needs the scenario of a result")
-        outcome[0] = [_outcome_value(result, c) for c in OUTCOME_COLUMNS]
+        if scenario is None or result.outcome is None:
+            raise ValueError("result_row needs a result flown by chute run (its outcome) "
+                             "and its scenario")
+        # the row from the outcome the result was built from: one path, no reverse
+        outcome[0] = np.array(result.outcome, dtype=float)
         rate = scenario.fsw.sample_rate_hz
         qual = scenario.qualification
     cols = result_columns(np.array([run]), {k: [v] for k, v in inputs.items()}, outcome,
                           np.array([rate]), [qual], [error])
     return {k: (v[0].item() if isinstance(v, np.ndarray) else v[0]) for k, v in cols.items()}
-
-
-def _outcome_value(r: RunResult, column: str) -> float:
-    deployed = r.deployed
-    heat = r.deploy_heating_ratio or {}
-    values = {
-        "deploy_tick": r.deploy_tick if deployed else -1,
-        "deploy_velocity_mps": r.deploy_velocity_mps, "deploy_altitude_m": r.deploy_altitude_m,
-        "deploy_mach": r.deploy_mach, "deploy_dynamic_pressure_pa": r.deploy_dynamic_pressure_pa,
-        "deploy_heating_ratio_n3": heat.get("n3"), "deploy_heating_ratio_n3_5": heat.get("n3.5"),
-        "deploy_reason": int(DeployReason[r.deploy_reason.upper()]),
-        "deploy_peak_mps2": r.peak_decel_mps2, "true_peak_decel_mps2": r.true_peak_decel_mps2,
-        "true_peak_tick": r.true_peak_tick, "end_reason": END_REASONS.index(r.end_reason),
-        "last_tick": r.counters["ticks"] - 1,
-        "faults": sum(1 << int(Fault[f]) for f in r.faults),
-        "invalid_samples": r.counters["invalid_samples"],
-        "saturated_samples": r.counters["saturated_samples"],
-        "spikes_rejected": r.counters["spikes_rejected"],
-        "frames_rejected": r.counters["frames_rejected"], "final_mode": 0, "events_logged": 0,
-    }
-    v = values[column]
-    return math.nan if v is None else float(v)
 
 
 def compute_chunk(spec: CampaignSpec, start: int, stop: int, parallel: bool = True,

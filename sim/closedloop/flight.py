@@ -214,6 +214,9 @@ class RunResult:
     site_elevation_m: float = 0.0
     #: the deploy altitude above the ground at the site, m (None without a deploy)
     deploy_altitude_above_ground_m: float | None = None
+    #: the flight's outcome every field above was built from (:func:`result_from_outcome`);
+    #: a campaign's row of the run is built from it too (``sim.campaign.runner.result_row``)
+    outcome: FlightOutcome | None = field(default=None, repr=False, compare=False)
 
     @property
     def passed(self) -> bool:
@@ -222,7 +225,7 @@ class RunResult:
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready fields (``--json``); the history is left out."""
-        d = {k: v for k, v in self.__dict__.items() if k != "history"}
+        d = {k: v for k, v in self.__dict__.items() if k not in ("history", "outcome")}
         d["passed"] = self.passed
         return d
 
@@ -419,6 +422,16 @@ def events_from_log(log: np.ndarray, count: int, rate_hz: float) -> list[dict[st
 read_telemetry = row_reader(Telemetry, offset=2)
 
 
+#: The results' deploy-reason labels, indexed by :class:`flightsw.trigger.DeployReason` value.
+DEPLOY_REASONS = tuple(r.name.lower() for r in sorted(DeployReason))
+
+
+def heating_for_exponent(n3: Any, n3_5: Any, exponent: Any) -> Any:
+    """The deploy heating ratio the box's heating exponent selects (n = 3 or 3.5; NaN for
+    any other), for scalars or numpy arrays."""
+    return np.where(exponent == 3.0, n3, np.where(exponent == 3.5, n3_5, np.nan))
+
+
 def result_from_outcome(scenario: Scenario, out: FlightOutcome, log: np.ndarray | None = None,
                         hist: np.ndarray | None = None) -> RunResult:
     """A :class:`RunResult` from a flight's outcome (and its event log and history)."""
@@ -436,7 +449,10 @@ def result_from_outcome(scenario: Scenario, out: FlightOutcome, log: np.ndarray 
     if deployed:
         heat = {"n3": out.deploy_heating_ratio_n3, "n3.5": out.deploy_heating_ratio_n3_5}
         values = {"dynamic_pressure_pa": out.deploy_dynamic_pressure_pa,
-                  "mach": out.deploy_mach, "heating_ratio": heat[f"n{q.heating_exponent:g}"],
+                  "mach": out.deploy_mach,
+                  "heating_ratio": float(heating_for_exponent(
+                      out.deploy_heating_ratio_n3, out.deploy_heating_ratio_n3_5,
+                      q.heating_exponent)),
                   "altitude_m": out.deploy_altitude_m}
         for lim in q.limits:
             limit = getattr(q, lim.field)
@@ -460,7 +476,7 @@ def result_from_outcome(scenario: Scenario, out: FlightOutcome, log: np.ndarray 
         deploy_altitude_m=when(out.deploy_altitude_m), deploy_mach=when(out.deploy_mach),
         deploy_dynamic_pressure_pa=when(out.deploy_dynamic_pressure_pa),
         deploy_heating_ratio=heat,
-        deploy_reason=DeployReason(int(out.deploy_reason)).name.lower() if deployed else "none",
+        deploy_reason=DEPLOY_REASONS[int(out.deploy_reason)] if deployed else "none",
         peak_decel_mps2=when(out.deploy_peak_mps2),
         true_peak_decel_mps2=float(out.true_peak_decel_mps2),
         true_peak_time_s=out.true_peak_tick / rate, true_peak_tick=int(out.true_peak_tick),
@@ -480,6 +496,7 @@ def result_from_outcome(scenario: Scenario, out: FlightOutcome, log: np.ndarray 
         site_elevation_m=scenario.case.ground_altitude_m,
         deploy_altitude_above_ground_m=when(
             out.deploy_altitude_m - scenario.case.ground_altitude_m),
+        outcome=out,
     )
 
 

@@ -66,6 +66,30 @@ def same_table(a, b) -> bool:
         same_row(x, y) for x, y in zip(ra, rb, strict=True))
 
 
+def assert_report_is_row(r, row: dict) -> None:
+    """A ``chute run`` report (RunResult) against the campaign row of the same flight."""
+    assert row["deployed"] == r.deployed and row["deploy_reason"] == r.deploy_reason
+    for key in ("deploy_time_s", "deploy_velocity_mps", "deploy_altitude_m", "deploy_mach",
+                "deploy_dynamic_pressure_pa", "true_peak_decel_mps2", "end_time_s"):
+        mine = getattr(r, key)
+        assert (mine is None and math.isnan(row[key])) or mine == row[key], key
+    assert row["peak_decel_mps2"] == r.peak_decel_mps2 or r.peak_decel_mps2 is None
+    assert row["end_reason"] == r.end_reason
+    assert row["fault_flags"] == ",".join(r.faults)
+    assert row["success"] == r.passed
+    named = {v["name"]: v["passed"] for v in r.verdicts}
+    heat = r.deploy_heating_ratio or {}
+    for c in ("n3", "n3_5"):
+        value = heat.get(c.replace("_", "."))
+        assert (value is None and math.isnan(row[f"deploy_heating_ratio_{c}"])) or (
+            row[f"deploy_heating_ratio_{c}"] == value)
+    from sim.closedloop.scenario import QUALIFICATION_TABLE
+    if r.deployed:
+        n = 3.5 if "heating_ratio_n3.5" in named else 3.0
+        for lim in QUALIFICATION_TABLE:
+            assert row[lim.verdict_column] == named[lim.verdict_name(n)], lim.name
+
+
 @pytest.mark.parametrize("scenario", ["nominal", "F5", "F6", "F2"])
 def test_kernel_rows_equal_chute_run_field_by_field(tmp_path: Path, scenario: str) -> None:
     # F5 spikes and F2 saturation are timed from the true peak; F6 is the noisy sensor
@@ -78,6 +102,9 @@ def test_kernel_rows_equal_chute_run_field_by_field(tmp_path: Path, scenario: st
         ref = run(sc)
         assert same_row(rows[i], result_row(i, inputs, ref, sc)), (scenario, i)
         assert rows[i]["run_index"] == i
+        # the run's report and its row are built from one outcome by two functions:
+        # they must say the same
+        assert_report_is_row(ref, rows[i])
     # the runs really differ (dispersions drawn) and deploy
     assert len({r["deploy_tick"] for r in rows}) > 1
     assert all(r["deployed"] for r in rows)

@@ -94,11 +94,13 @@ def test_a_floor_of_zero_is_no_floor_in_the_margins() -> None:
 def test_the_campaign_columns_follow_the_table(breaks: dict[str, float], reason: str) -> None:
     good = {"deploy_tick": 100, "deploy_velocity_mps": 400.0, "deploy_altitude_m": 9e3,
             "deploy_mach": 1.5, "deploy_dynamic_pressure_pa": 500.0,
-            "deploy_heating_ratio_n3": 0.5, "deploy_heating_ratio_n3_5": 0.4}
+            "deploy_heating_ratio_n3": 0.5, "deploy_heating_ratio_n3_5": 0.4,
+            "deploy_reason": 1}
     row = {f: 0.0 for f in FlightOutcome._fields} | good | breaks
     outcome = np.array([[row[f] for f in FlightOutcome._fields]], dtype=float)
     cols = result_columns(np.array([0]), {}, outcome, np.array([100.0]), [_box()], [""])
     assert cols["failure_reason"] == [reason] and not cols["success"][0]
+    assert cols["deploy_reason"] == ["ratio"]  # the failure does not overwrite it
     failed = [lim.failure_reason(3.0) for lim in QUALIFICATION_TABLE
               if not cols[lim.verdict_column][0]]
     # the verdict columns and the failure reason are one count of one box
