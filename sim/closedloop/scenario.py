@@ -864,6 +864,18 @@ def scenario_from_table(raw: dict[str, Any], name: str, context: str,
             problems.append(f"{context} [entry]: model = \"rotating\" flies the planet's own "
                             f"gravity (GM / r^2 with its J2); gravity_model = "
                             f"\"{entry['gravity_model']}\" is for the planar model")
+        peak_timed = [f"fault {i + 1}" for i, f in enumerate(faults)
+                      if f.time_reference == "peak" or f.value_peak_fraction is not None]
+        peak_timed += [f"channel {c + 1}'s noise_peak_fraction"
+                       for c, x in enumerate(noise_fraction) if x is not None]
+        if entry["model"] == "rotating" and peak_timed:
+            # the reference peak is a planar integration: over the rotating planet the
+            # peak comes seconds earlier, so a fault "at T_pk" would miss it unsaid
+            verb = "is" if len(peak_timed) == 1 else "are"
+            problems.append(f"{context}: {', '.join(peak_timed)} {verb} timed or scaled from "
+                            "the true peak, which is computed on the planar model; model = "
+                            "\"rotating\" takes faults timed from the entry and noise as a "
+                            "density")
     if atm is not None and vehicle is not None and len(entry) == len(_ENTRY):
         try:
             case = flown_case(given, atm, vehicle, entry["altitude"], entry["gravity_model"],

@@ -116,6 +116,10 @@ def test_the_command_reports_the_model_and_the_deploy_position(
     (["run", *SET_EQUATOR, "--plant", "jsbsim"],
      "--plant jsbsim flies the planar model"),
     (["sil", *SET_EQUATOR], "chute sil flies the planar model"),
+    # the reference peak is planar: a fault timed from it would miss the rotating peak
+    (["run", "--scenario", "F5", *SET_EQUATOR], "fault 1, fault 2, fault 3 are timed or "
+     "scaled from the true peak"),
+    (["run", "--scenario", "F6", *SET_EQUATOR], "channel 3's noise_peak_fraction are timed"),
 ])
 def test_what_flies_only_the_planar_model_refuses_a_rotating_scenario(
         argv: list[str], needle: str, capsys: pytest.CaptureFixture[str]) -> None:
