@@ -44,7 +44,6 @@ import os
 import sys
 import tempfile
 import time
-import types
 from pathlib import Path
 
 import numpy as np
@@ -64,7 +63,7 @@ from sim.campaign.runner import warm_up
 from sim.campaign.spec import load_campaign, run_scenario
 from sim.closedloop.flight import fly, prepare
 from sim.closedloop.loop import HISTORY_COLUMNS, PreparedFlight
-from sim.jit import compile_function
+from sim.jit import compile_function, rebound
 from sim.physics.dynamics import TrajectoryState, aero_conditions, rhs, rk4_step
 from sim.sensors.imu import imu_initial_state, imu_sample
 
@@ -162,11 +161,8 @@ _counted.__module__ = "sim.benchmark"
 
 
 def _clone(fn, name: str, **globals_):
-    clone = types.FunctionType(fn.__code__, {**fn.__globals__, **globals_}, name,
-                               fn.__defaults__, fn.__closure__)
-    clone.__qualname__ = name  # its own compile-cache entry beside the kernel's
-    clone.jit_inline = False
-    return clone
+    # its own compile-cache entry beside the kernel's, compiled separately as fn is
+    return rebound(fn, name, globals_)
 
 
 def _counted_fly_run():

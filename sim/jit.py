@@ -60,13 +60,41 @@ def _is_project_function(obj: object) -> bool:
 #: than inlined. Everything in the closed loop, ``flightsw.step`` (about 10 kB)
 #: included, is inlined: a call that passes and returns the trigger's State
 #: costs ~60 ns a tick, and with flat plant data inlining ran the kernel at 485
-#: against 595 ns per trajectory-tick. Functions marked ``jit_inline = False``
-#: always stay separate: the loop itself, the kernel's per-run body, and the
-#: helpers that loop over an array (table searches, fault rows, substeps), which
-#: keeps the cold compile of the kernel at about 90 s (250 s with them inlined).
-#: Not inlining the array-taking physics instead (LLVM then does not inline it)
-#: measured 1,020 ns per tick.
+#: against 595 ns per trajectory-tick. The functions of :data:`SEPARATE` always
+#: stay separate: the loop itself, the kernel's per-run body, and the helpers that
+#: loop over an array (table searches, substeps), which keeps the cold compile of
+#: the kernel at about 90 s (250 s with them inlined). Not inlining the array-taking
+#: physics instead (LLVM then does not inline it) measured 1,020 ns per tick.
 INLINE_MAX_BYTECODE = 20000
+
+_LOOP_OVER_ARRAY = ("a loop over an array: a call of its own, so the closed loop's inlined "
+                    "body has no loop that keeps numba from pruning the array's reference "
+                    "counting (an atomic increment and decrement per use, per tick)")
+_PRANGE_BODY = ("called in the campaign kernel's prange body: inlined there, numba's "
+                "parallel array analysis fails on its NamedTuple unpacking (\"Dimension "
+                "mismatch\"), so it stays its own compiled function (the loop inlined into it)")
+
+#: The project functions compiled as calls of their own, never inlined, and why: the
+#: one place the domain's numba workarounds live (a specialisation made with
+#: :func:`rebound` follows its skeleton's entry). ``tests/unit/test_jit_cache.py``
+#: checks that every name is a project function.
+SEPARATE = {
+    "sim.campaign.kernel.fly_run": "the kernel's per-run body: its private copies are "
+    "allocated per run, not in the prange body, where numba may hoist an allocation out "
+    "of the loop and share it",
+    "sim.closedloop.flight.fly": _PRANGE_BODY,
+    "sim.closedloop.flight.fly_globe": _PRANGE_BODY,
+    "sim.physics.dynamics.interpolate_pairs": _LOOP_OVER_ARRAY,
+    "sim.physics.atmosphere.layered_state": _LOOP_OVER_ARRAY + " (its table's row search)",
+    "sim.physics.atmosphere.tabulated_state": _LOOP_OVER_ARRAY + " (its table's row search)",
+    "sim.closedloop.threedof.rk4_steps": _LOOP_OVER_ARRAY + " (made only with substeps)",
+}
+
+
+def compiled_separately(fn: types.FunctionType) -> bool:
+    """True if ``fn`` (or the skeleton it was :func:`rebound` from) is in :data:`SEPARATE`."""
+    skeleton = getattr(fn, "__skeleton__", fn)
+    return f"{skeleton.__module__}.{skeleton.__qualname__}" in SEPARATE
 
 
 _inlining = threading.local()
@@ -197,7 +225,8 @@ def rebound(fn: types.FunctionType, name: str, names: dict[str, Any]) -> types.F
     The one way a skeleton is specialised here (the closed loop's hooks, the campaign
     kernel's per-run flight, a compiled clone's callees): the code object is shared,
     not copied, so an edit to ``fn`` reaches every specialisation; only what the names
-    resolve to differs. ``jit_inline`` (a compile hint) carries over.
+    resolve to differs. The new function's ``__skeleton__`` is ``fn`` (or ``fn``'s own
+    skeleton), so it is compiled as its skeleton is (:func:`compiled_separately`).
 
     Parameters
     ----------
@@ -214,8 +243,7 @@ def rebound(fn: types.FunctionType, name: str, names: dict[str, Any]) -> types.F
     out.__qualname__ = name
     out.__doc__ = fn.__doc__
     out.__annotations__ = dict(fn.__annotations__)
-    if hasattr(fn, "jit_inline"):
-        out.jit_inline = fn.jit_inline  # type: ignore[attr-defined]
+    out.__skeleton__ = getattr(fn, "__skeleton__", fn)  # type: ignore[attr-defined]
     return out
 
 
@@ -249,7 +277,7 @@ def compile_function(fn: types.FunctionType, _inline: bool = False,
             env[name] = _borrow_intrinsic()
         elif _is_project_function(obj) and obj is not fn:
             small = (len(obj.__code__.co_code) <= INLINE_MAX_BYTECODE
-                     and getattr(obj, "jit_inline", True))
+                     and not compiled_separately(obj))
             env[name] = compile_function(obj, _inline=small)
     clone = rebound(fn, fn.__name__, env)
     clone.__qualname__ = fn.__qualname__

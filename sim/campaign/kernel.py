@@ -151,10 +151,6 @@ def fly_run(reals: np.ndarray, ints: np.ndarray, span: np.ndarray, tables: np.nd
     store_outcome(outcome, out)
 
 
-# a separate compiled function: its allocations stay per run (see above)
-fly_run.jit_inline = False  # type: ignore[attr-defined]
-
-
 class BlockKernel(NamedTuple):
     """The kernel for one model: :func:`fly_block` specialised to fly its setups.
 

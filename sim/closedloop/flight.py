@@ -283,11 +283,6 @@ def fly(setup: FlightSetup, tables: np.ndarray, imu_faults: np.ndarray, commands
                          borrowed(history), borrowed(event_log))
 
 
-# the campaign kernel's prange body calls fly: inlined there, numba's parallel array
-# analysis fails on its NamedTuple unpacking ("Dimension mismatch"), so fly stays its
-# own compiled function (the loop is inlined into it)
-fly.jit_inline = False  # type: ignore[attr-defined]
-
 _HEAT_REF: list[HeatingReference] = []
 
 
@@ -319,10 +314,6 @@ def fly_globe(setup: GlobeSetup, tables: np.ndarray, imu_faults: np.ndarray,
     rotating planet, one source with ``chute run``'s."""
     return fly_rotating(setup.flight, setup.initial, setup.motion, tables, imu_faults, commands,
                         history, event_log)
-
-
-# its own compiled function in the campaign kernel, as fly is (see there)
-fly_globe.jit_inline = False  # type: ignore[attr-defined]
 
 
 def prepare_flight(scenario: Scenario, ref: ReferencePeak | None = None) -> PreparedFlight:

@@ -96,11 +96,6 @@ def rk4_steps(state: TrajectoryState, n: int, dt_s: float, plant: DynamicsParams
     return state
 
 
-# a loop that passes the tables array: a call of its own (made only with substeps), so
-# the closed loop's inlined body has no loop that keeps numba from pruning the array's
-# reference counting
-rk4_steps.jit_inline = False  # type: ignore[attr-defined]
-
 def plant_track(plant: ThreeDofPlant) -> Track:
     """The planar plant flies no position on a globe: NaN (its ground distance is in the
     state)."""

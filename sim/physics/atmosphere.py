@@ -206,14 +206,6 @@ def tabulated_state(model: AtmosphereModel, tables: np.ndarray,
     return density, pressure, temperature
 
 
-# the two table kinds search their rows in a loop: compiled as calls of their own,
-# so the closed loop's inlined body holds no loop over an array (numba then prunes
-# the reference counting of the tables array, which otherwise costs an atomic
-# increment and decrement per use, per tick; docs/campaigns.md)
-layered_state.jit_inline = False  # type: ignore[attr-defined]
-tabulated_state.jit_inline = False  # type: ignore[attr-defined]
-
-
 @dataclass(frozen=True)
 class Atmosphere:
     """A named atmosphere: its model, its valid range and where it came from.

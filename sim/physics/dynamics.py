@@ -155,11 +155,6 @@ def interpolate_pairs(tables: np.ndarray, offset: int, x: float) -> float:
     return y0 + w * (y1 - y0)
 
 
-# a loop over the array: a call of its own, so the closed loop's inlined body has
-# no loop that keeps numba from pruning the tables' reference counting
-interpolate_pairs.jit_inline = False  # type: ignore[attr-defined]
-
-
 def perturbation_at(params: DynamicsParams, tables: np.ndarray, altitude_m: float) -> float:
     """delta(h) of the run's density perturbation: linear on its uniform grid.
 

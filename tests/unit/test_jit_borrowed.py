@@ -15,7 +15,7 @@ import re
 import numpy as np
 import pytest
 
-from sim.jit import borrowed, compile_function
+from sim.jit import SEPARATE, borrowed, compile_function
 
 _PROBE_MODULE = "sim.borrowed_probe"
 
@@ -54,10 +54,10 @@ def _separate(a: np.ndarray) -> float:
     return total
 
 
-_separate.jit_inline = False  # type: ignore[attr-defined]
-
 for _f in (_inner, _stage, _loop, _separate):
     _f.__module__ = _PROBE_MODULE
+# compiled as a call of its own, as the project's array loops are (sim.jit.SEPARATE)
+SEPARATE.setdefault(f"{_PROBE_MODULE}._separate", "a probe: a loop over an array")
 
 
 def through_view(a: np.ndarray, n: int) -> float:

@@ -248,3 +248,21 @@ def test_the_inliner_shares_a_scope_only_while_it_inlines() -> None:
     assert copied.scope is not scope and copied.scope == scope
     assert copied.body[0].target.scope is copied.scope
     assert "x" in copied.scope.localvars
+
+
+def test_every_function_compiled_separately_exists_and_its_specialisations_follow_it() -> None:
+    import importlib
+
+    from sim.campaign.kernel import KERNELS, fly_run
+    from sim.jit import SEPARATE, compiled_separately
+
+    for name in SEPARATE:
+        module, _, qualname = name.rpartition(".")
+        if not module.startswith(("sim.", "flightsw.")) or module == "sim.borrowed_probe":
+            continue
+        fn = getattr(importlib.import_module(module), qualname)  # a rename would drop it
+        assert compiled_separately(fn), name
+    # the rotating kernel's per-run body is fly_run's specialisation: separate as fly_run is
+    rotating = KERNELS[1].block.__globals__["fly_run"]
+    assert rotating is not fly_run and rotating.__skeleton__ is fly_run
+    assert compiled_separately(rotating)
