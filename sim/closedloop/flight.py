@@ -446,7 +446,7 @@ def result_from_outcome(scenario: Scenario, out: FlightOutcome, log: np.ndarray 
                       q.heating_exponent)),
                   "altitude_m": out.deploy_altitude_m}
         for lim in q.limits:
-            limit = getattr(q, lim.field)
+            limit = q.limit_value(lim)
             value = values[lim.quantity]
             verdicts.append({"name": lim.verdict_name(q.heating_exponent), "limit": limit,
                              "op": lim.op, "value": value,

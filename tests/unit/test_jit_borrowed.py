@@ -56,8 +56,12 @@ def _separate(a: np.ndarray) -> float:
 
 for _f in (_inner, _stage, _loop, _separate):
     _f.__module__ = _PROBE_MODULE
-# compiled as a call of its own, as the project's array loops are (sim.jit.SEPARATE)
-SEPARATE.setdefault(f"{_PROBE_MODULE}._separate", "a probe: a loop over an array")
+
+
+@pytest.fixture(autouse=True)
+def _separate_is_compiled_separately(monkeypatch: pytest.MonkeyPatch) -> None:
+    # as the project's array loops are (sim.jit.SEPARATE), for this module's tests only
+    monkeypatch.setitem(SEPARATE, f"{_PROBE_MODULE}._separate", "a probe: a loop over an array")
 
 
 def through_view(a: np.ndarray, n: int) -> float:
