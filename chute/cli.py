@@ -53,7 +53,7 @@ def _cmd_paper_table2(args: argparse.Namespace) -> int:
     if args.json:
         print_json(rows)
         return EXIT_OK
-    print("Table 2, Kaplan atmospheres: two-layer model (the design reference, §2) vs printed")
+    print("Table 2, Kaplan atmospheres: two-layer model (docs/reference.md section 2) vs printed")
     print(f"{'atm':>3} | {'beta 1e-5/ft':>26} | {'surface rho 1e-5 slug/ft3':>26} | "
           f"{'artificial rho 1e-5 slug/ft3':>28}")
     print(f"{'':>3} | {'model  printed  err':>26} | {'model  printed  err':>26} | "

@@ -19,6 +19,7 @@ from flightsw.parameters import (
     Params,
     build_params,
     default_values,
+    seconds_to_ticks,
     set_parameter,
 )
 from flightsw.trigger import (
@@ -53,5 +54,5 @@ __all__ = [
     "FilterKind", "Inputs", "Mode", "Outputs", "Parameter", "ParameterError", "Params",
     "Severity", "State", "Telemetry", "build_params", "default_values", "design_deploy_ratio",
     "event_ids", "fault_names", "format_event", "handle_command", "initial_state",
-    "set_parameter", "step", "telemetry",
+    "seconds_to_ticks", "set_parameter", "step", "telemetry",
 ]

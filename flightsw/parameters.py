@@ -78,7 +78,8 @@ _P = Parameter
 #: The parameter table. Numbers are append-only: never renumber or reuse one.
 PARAMETERS: tuple[Parameter, ...] = (
     _P(1, "FSW_RATE_HZ", "sample_rate_hz", "Hz", 1.0, 1000.0, 100.0,
-       "accelerometer sample rate; one step() per sample tick", "design card (100 Hz)"),
+       "accelerometer sample rate; one step() per sample tick",
+       "mission-specific (100 Hz: Table 1's sampled column, docs/reference.md section 4)"),
     _P(2, "FSW_N_CHAN", "n_channels", "1", 1, N_CHANNELS_MAX, 3,
        "accelerometer channels in use (1 single, 2 mean, 3 mid-value select)",
        "redundancy design", kind="int"),
@@ -90,7 +91,7 @@ PARAMETERS: tuple[Parameter, ...] = (
        "sensor range plausibility"),
     _P(5, "FSW_STUCK_S", "stuck_time_s", "s", 0.0, 60.0, 0.2,
        "a channel repeating one value this long while another moves is stale",
-       "FAULTS F10", open_minimum=True),
+       "fault scenario F10", open_minimum=True),
     _P(6, "FSW_DIS_ABS", "disagree_abs_mps2", "m/s^2", 0.0, 1000.0, 5.0,
        "disagreement tolerance, absolute part", "redundancy design", open_minimum=True),
     _P(7, "FSW_DIS_FRAC", "disagree_fraction", "1", 0.0, 1.0, 0.10,
@@ -98,23 +99,23 @@ PARAMETERS: tuple[Parameter, ...] = (
        "redundancy design"),
     _P(8, "FSW_DIS_S", "disagree_time_s", "s", 0.0, 60.0, 0.1,
        "a channel disagreeing with the mid-value this long is voted out (latched until arming)",
-       "FAULTS F1b", open_minimum=True),
+       "fault scenario F1b", open_minimum=True),
     _P(9, "FSW_FILT_KIND", "filter_kind", "1", 0, 0, "median",
-       "deceleration filter", "FAULTS F5, F6", kind="choice",
+       "deceleration filter", "fault scenario F5, F6", kind="choice",
        choices=("none", "boxcar", "first_order", "median")),
     _P(10, "FSW_FILT_LEN", "filter_length", "1", 1, FILTER_MAX, 5,
-       "samples in the boxcar or median window", "FAULTS F5, F6", kind="int"),
+       "samples in the boxcar or median window", "fault scenario F5, F6", kind="int"),
     _P(11, "FSW_FILT_TAU", "filter_time_constant_s", "s", 0.0, 10.0, 0.05,
        "first-order filter time constant (alpha = 1 - exp(-dt/tau), precomputed)",
-       "FAULTS F6", open_minimum=True),
+       "fault scenario F6", open_minimum=True),
     _P(12, "FSW_ONSET", "onset_threshold_mps2", "m/s^2", 0.0, 1000.0, 30.0,
        "filtered deceleration above this (persistently) is entry", "second note: the trigger "
        "is armed before entry and sees the rise", open_minimum=True),
     _P(13, "FSW_ONSET_S", "onset_time_s", "s", 0.0, 10.0, 0.1,
-       "persistence of the onset condition", "FAULTS F4", open_minimum=True),
+       "persistence of the onset condition", "fault scenario F4", open_minimum=True),
     _P(14, "FSW_PK_PERS_S", "peak_persistence_s", "s", 0.0, 1.0, 0.15,
        "a level must hold this long to become the held peak (spikes shorter never do)",
-       "FAULTS F5", open_minimum=True),
+       "fault scenario F5", open_minimum=True),
     _P(15, "FSW_PK_HYST", "peak_hysteresis_fraction", "1", 0.0, 0.5, 0.05,
        "fall below the held peak, as a fraction of it, that counts toward peak passed",
        "second note: deploy only after the peak", open_minimum=True),
@@ -125,7 +126,7 @@ PARAMETERS: tuple[Parameter, ...] = (
        open_minimum=True),
     _P(18, "FSW_RISE", "rise_margin_fraction", "1", 0.0, 10.0, 0.10,
        "rise above the level at entry detection that proves the peak was seen",
-       "FAULTS F12", open_minimum=True),
+       "fault scenario F12", open_minimum=True),
     _P(19, "FSW_RATIO", "deploy_ratio", "1", 0.0, 1.0, 0.12,
        "a/a_max at which to deploy, after the peak", "second note Eq 7 (12%)",
        open_minimum=True, open_maximum=True),
@@ -137,15 +138,15 @@ PARAMETERS: tuple[Parameter, ...] = (
        "second note (20 deg reads ~2% low); the default is the note's slender body"),
     _P(21, "FSW_VOTE_M", "deploy_vote_m", "1", 1, VOTE_MAX, 3,
        "deploy when M of the last N filtered samples are at or below the threshold",
-       "FAULTS F6", kind="int"),
+       "fault scenario F6", kind="int"),
     _P(22, "FSW_VOTE_N", "deploy_vote_n", "1", 1, VOTE_MAX, 5,
-       "vote window N", "FAULTS F6", kind="int"),
+       "vote window N", "fault scenario F6", kind="int"),
     _P(23, "FSW_BACKUP_S", "backup_delay_s", "s", 0.0, 3600.0, 25.0,
-       "backup deploy this long after entry detection", "FAULTS F1, F9, F12",
+       "backup deploy this long after entry detection", "fault scenario F1, F9, F12",
        open_minimum=True),
     _P(24, "FSW_ARM_TO_S", "arm_timeout_s", "s", 0.0, 36000.0, 70.0,
        "backup deploy this long after arming when entry is never detected",
-       "FAULTS F1 (inverted sensors)", open_minimum=True),
+       "fault scenario F1 (inverted sensors)", open_minimum=True),
     _P(25, "FSW_WIN_T_MIN", "peak_window_min_s", "s", 0.0, 3600.0, 2.0,
        "earliest plausible peak after entry detection", "expected-window check"),
     _P(26, "FSW_WIN_T_MAX", "peak_window_max_s", "s", 0.0, 3600.0, 20.0,
@@ -158,7 +159,7 @@ PARAMETERS: tuple[Parameter, ...] = (
        "Allen-Eggers: V*/V_E = exp(-1/2), a loss of 0.39 V_E (second note Eq 5)"),
     _P(29, "FSW_WIN_DV_MAX", "peak_velocity_loss_max_fraction", "1", 0.0, 2.0, 0.47,
        "largest plausible sensed velocity loss from entry detection to the peak, / V_E",
-       "Allen-Eggers (second note Eq 5); catches a common-mode scale error (FAULTS F9)",
+       "Allen-Eggers (second note Eq 5); catches a common-mode scale error (fault scenario F9)",
        open_minimum=True),
 )
 
@@ -261,9 +262,38 @@ def _check_value(p: Parameter, value: object, problems: list[str]) -> object:
     return int(value) if p.kind == "int" else float(value)
 
 
-def _ticks(seconds: float, rate_hz: float) -> int:
-    # durations round up to whole ticks: a persistence is never shorter than asked
-    return max(1, math.ceil(seconds * rate_hz - 1e-9))
+#: A product of seconds and rate within this many ticks of a whole number is that number
+#: (0.3 s at 100 Hz is 30 ticks, though 0.3 * 100 is 30.000000000000004 in doubles).
+TICK_TOLERANCE = 1e-9
+
+
+def seconds_to_ticks(seconds: float, rate_hz: float, *, round_up: bool,
+                     minimum: int = 0) -> int:
+    """The one rule from a duration to whole sample ticks.
+
+    Parameters
+    ----------
+    seconds : float
+        The duration, s.
+    rate_hz : float
+        The sample rate, Hz.
+    round_up : bool
+        True for a time that must pass before something happens (a persistence, a
+        timer, a watchdog): never shorter than asked. False for a bound that must not be
+        exceeded (a window's early edge, a largest clock advance): never longer.
+    minimum : int
+        The fewest ticks returned (1 where a duration of no ticks would mean "never").
+
+    Returns
+    -------
+    int
+        ``ceil`` or ``floor`` of ``seconds * rate_hz``, a product within
+        :data:`TICK_TOLERANCE` of a whole number taken as that number.
+    """
+    product = seconds * rate_hz
+    ticks = (math.ceil(product - TICK_TOLERANCE) if round_up
+             else math.floor(product + TICK_TOLERANCE))
+    return max(minimum, ticks)
 
 
 def build_params(values: Mapping[str, object] | None = None) -> Params:
@@ -305,8 +335,10 @@ def build_params(values: Mapping[str, object] | None = None) -> Params:
         raise ParameterError(problems)
     rate = float(v["sample_rate_hz"])  # type: ignore[arg-type]
 
-    def ticks(name: str) -> int:
-        return _ticks(float(v[name]), rate)  # type: ignore[arg-type]
+    def ticks(name: str, round_up: bool = True) -> int:
+        # durations round up to whole ticks: a persistence is never shorter than asked
+        return seconds_to_ticks(float(v[name]), rate, round_up=round_up,  # type: ignore[arg-type]
+                                minimum=1 if round_up else 0)
 
     tau = float(v["filter_time_constant_s"])  # type: ignore[arg-type]
     ve = float(v["expected_entry_velocity_mps"])  # type: ignore[arg-type]
@@ -338,7 +370,7 @@ def build_params(values: Mapping[str, object] | None = None) -> Params:
         deploy_vote_n=int(v["deploy_vote_n"]),  # type: ignore[call-overload]
         backup_delay_ticks=ticks("backup_delay_s"),
         arm_timeout_ticks=ticks("arm_timeout_s"),
-        peak_window_min_ticks=math.floor(float(v["peak_window_min_s"]) * rate + 1e-9),  # type: ignore[arg-type]
+        peak_window_min_ticks=ticks("peak_window_min_s", round_up=False),
         peak_window_max_ticks=ticks("peak_window_max_s"),
         peak_velocity_loss_min_mps=float(v["peak_velocity_loss_min_fraction"]) * ve,  # type: ignore[arg-type]
         peak_velocity_loss_max_mps=float(v["peak_velocity_loss_max_fraction"]) * ve,  # type: ignore[arg-type]
@@ -368,7 +400,7 @@ def _cross_check(v: dict[str, object], problems: list[str]) -> None:
                         f"'deploy_vote_n' = {f['deploy_vote_n']:g}")
     if have("peak_persistence_s", "sample_rate_hz"):
         rate = f["sample_rate_hz"]
-        pers = _ticks(f["peak_persistence_s"], rate)
+        pers = seconds_to_ticks(f["peak_persistence_s"], rate, round_up=True, minimum=1)
         if pers > PERSISTENCE_MAX:
             problems.append(
                 f"'peak_persistence_s' = {f['peak_persistence_s']:g} s is {pers} ticks at "

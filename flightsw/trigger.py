@@ -21,10 +21,16 @@ The deploy condition is the note's: after the peak has passed, deploy when
 the filtered deceleration a satisfies a <= ratio (1 - aoa_bias) a_peak (second
 note Eq 7 gives V/V_E at that ratio), confirmed by an M-of-N vote.
 
+The F Prime shape: a fault is declared with its event in :data:`EVENTS` and
+raised with it through one helper; each command has its own handler; every
+guard of the mode logic is a named predicate.
+
 Everything here is the numba-compatible subset: NamedTuples of scalars, bools,
-IntEnums and fixed tuples; integer ticks; only + - * /, comparisons and
-min/max in :func:`step`. Helpers are called by bare name so
-``sim.jit.compile_function(step)`` compiles the whole tree.
+IntEnums and fixed tuples; integer ticks; no allocation and no recursion; every
+loop bounded by a window or vote length (at most 16); arithmetic, comparisons,
+shifts, ``min``/``max``/``abs`` and ``math.isfinite``. Helpers are called by bare
+name so ``sim.jit.compile_function(step)`` compiles the whole tree; where numba
+needs another form than the readable one, ``sim.jit.STAND_INS`` holds it.
 """
 
 from __future__ import annotations
@@ -96,11 +102,30 @@ class EventId(IntEnum):
     FRAME_OUT_OF_ORDER = 27
 
 
+class Fault(IntEnum):
+    """Latched fault flags (bit ``1 << value`` of ``State.faults``), cleared at arming."""
+
+    SIGN = 0
+    TIME_WINDOW = 1
+    VELOCITY_WINDOW = 2
+    NO_RISE = 3
+    PEAK_IMPLAUSIBLE = 4
+    SATURATED_PEAK = 5
+    PAIR_DISAGREE = 6
+    VOTED_OUT = 7
+    STALE = 8
+    INVALID_DATA = 9
+    SATURATION = 10
+    SPIKE = 11
+
+
 class EventSpec(NamedTuple):
-    """Severity and message of an event id."""
+    """An event id's severity and message, and the fault it latches (F Prime's event
+    table: a fault is declared with its event and raised with it, :func:`_raise`)."""
 
     severity: Severity
     message: str
+    fault: Fault | None = None
 
 
 #: Event table. ``message`` is formatted with the fields of :func:`telemetry`.
@@ -121,39 +146,45 @@ EVENTS: dict[EventId, EventSpec] = {
         Severity.WARNING, "DEPLOY at tick {tick} by arm timeout: entry never detected"),
     EventId.DEPLOY_FORCED: EventSpec(Severity.WARNING, "DEPLOY at tick {tick} by ground command"),
     EventId.CHANNEL_VOTED_OUT: EventSpec(
-        Severity.FAULT, "channel voted out at tick {tick} (disagreement); health {channel_health}"),
+        Severity.FAULT, "channel voted out at tick {tick} (disagreement); health {channel_health}",
+        fault=Fault.VOTED_OUT),
     EventId.CHANNEL_STALE: EventSpec(
-        Severity.WARNING, "channel stale (stuck) at tick {tick}; health {channel_health}"),
+        Severity.WARNING, "channel stale (stuck) at tick {tick}; health {channel_health}",
+        fault=Fault.STALE),
     EventId.CHANNEL_RECOVERED: EventSpec(
         Severity.INFO, "stale channel moving again at tick {tick}; health {channel_health}"),
     EventId.CHANNEL_PAIR_DISAGREE: EventSpec(
-        Severity.WARNING, "the two channels in use disagree at tick {tick}; using their mean"),
+        Severity.WARNING, "the two channels in use disagree at tick {tick}; using their mean",
+        fault=Fault.PAIR_DISAGREE),
     EventId.DATA_INVALID: EventSpec(
-        Severity.WARNING, "no valid sample from tick {tick}; health {channel_health}"),
+        Severity.WARNING, "no valid sample from tick {tick}; health {channel_health}",
+        fault=Fault.INVALID_DATA),
     EventId.DATA_RESUMED: EventSpec(Severity.INFO, "valid samples again at tick {tick}"),
     EventId.SATURATION_START: EventSpec(
-        Severity.WARNING, "accelerometer saturated at tick {tick}; no decisions while saturated"),
+        Severity.WARNING, "accelerometer saturated at tick {tick}; no decisions while saturated",
+        fault=Fault.SATURATION),
     EventId.SATURATION_END: EventSpec(Severity.INFO, "saturation ended at tick {tick}"),
     EventId.SPIKE_REJECTED: EventSpec(
         Severity.WARNING, "spike above the held peak rejected at tick {tick} (shorter than the "
-        "persistence window)"),
+        "persistence window)", fault=Fault.SPIKE),
     EventId.SIGN_FAULT: EventSpec(
-        Severity.FAULT, "sustained negative deceleration at tick {tick}: sensor sign inverted?"),
+        Severity.FAULT, "sustained negative deceleration at tick {tick}: sensor sign inverted?",
+        fault=Fault.SIGN),
     EventId.PEAK_OUTSIDE_TIME_WINDOW: EventSpec(
         Severity.FAULT, "peak {peak_ticks_after_entry} ticks after entry detection is outside "
-        "the expected window"),
+        "the expected window", fault=Fault.TIME_WINDOW),
     EventId.PEAK_OUTSIDE_VELOCITY_WINDOW: EventSpec(
         Severity.FAULT, "sensed velocity loss to the peak {peak_velocity_loss_mps:.1f} m/s is "
-        "outside the expected window (common-mode scale error?)"),
+        "outside the expected window (common-mode scale error?)", fault=Fault.VELOCITY_WINDOW),
     EventId.LATE_ARM_NO_RISE: EventSpec(
         Severity.FAULT, "peak passed without a rise after entry detection (armed after the "
-        "peak?); ratio deploy disabled, backup timer only"),
+        "peak?); ratio deploy disabled, backup timer only", fault=Fault.NO_RISE),
     EventId.PEAK_IMPLAUSIBLE: EventSpec(
         Severity.FAULT, "deceleration fell from a peak of {peak_mps2:.2f} m/s^2, below the "
-        "plausible minimum; waiting for the backup timer"),
+        "plausible minimum; waiting for the backup timer", fault=Fault.PEAK_IMPLAUSIBLE),
     EventId.PEAK_FROM_SATURATION: EventSpec(
         Severity.WARNING, "held peak raised to the saturation level {peak_mps2:.2f} m/s^2 "
-        "(a lower bound: the deploy can only come later)"),
+        "(a lower bound: the deploy can only come later)", fault=Fault.SATURATED_PEAK),
     EventId.INHIBITED: EventSpec(Severity.WARNING, "deploy inhibited by ground at tick {tick}"),
     EventId.INHIBIT_RELEASED: EventSpec(Severity.INFO, "inhibit released at tick {tick}"),
     EventId.COMMAND_REJECTED: EventSpec(Severity.WARNING, "command rejected at tick {tick}"),
@@ -162,21 +193,22 @@ EVENTS: dict[EventId, EventSpec] = {
 }
 
 
-class Fault(IntEnum):
-    """Latched fault flags (bit ``1 << value`` of ``State.faults``), cleared at arming."""
+def _fault_bits() -> tuple[int, ...]:
+    """Event id -> the bit of the fault it latches (0: none), from :data:`EVENTS`."""
+    bits = [0] * (max(EventId) + 1)
+    latched: dict[Fault, EventId] = {}
+    for event, spec in EVENTS.items():
+        if spec.fault is not None:
+            if spec.fault in latched:
+                raise RuntimeError(f"flightsw: fault {spec.fault.name} is latched by "
+                                   f"{latched[spec.fault].name} and {event.name}")
+            latched[spec.fault] = event
+            bits[event] = 1 << spec.fault
+    return tuple(bits)
 
-    SIGN = 0
-    TIME_WINDOW = 1
-    VELOCITY_WINDOW = 2
-    NO_RISE = 3
-    PEAK_IMPLAUSIBLE = 4
-    SATURATED_PEAK = 5
-    PAIR_DISAGREE = 6
-    VOTED_OUT = 7
-    STALE = 8
-    INVALID_DATA = 9
-    SATURATION = 10
-    SPIKE = 11
+
+#: :data:`EVENTS`' faults as bits indexed by event id (a tuple: numba reads it as a constant).
+_FAULT_BITS: tuple[int, ...] = _fault_bits()
 
 
 class ChannelHealth(IntEnum):
@@ -438,16 +470,24 @@ def _check_transition(source: int, target: int, event: int) -> None:
     raise RuntimeError("flightsw: transition not in the table")
 
 
+def _raise(ev: int, faults: int, event: int) -> tuple[int, int]:
+    """``event`` raised: its bit set in the event mask ``ev`` and, when :data:`EVENTS`
+    declares a fault for it, that fault latched in ``faults``."""
+    return ev | _bit(event), faults | _FAULT_BITS[_code(event)]
+
+
+def _latched(faults: int, event: int) -> bool:
+    """True when the fault ``event`` latches is already latched (raised once per arming)."""
+    return (faults & _FAULT_BITS[_code(event)]) != 0
+
+
 def _put16(buf: tuple[float, ...], i: int, x: float) -> tuple[float, ...]:
-    """``buf`` with element ``i`` replaced (tuples are immutable; numba-compatible)."""
-    return (
-        x if i == 0 else buf[0], x if i == 1 else buf[1], x if i == 2 else buf[2],
-        x if i == 3 else buf[3], x if i == 4 else buf[4], x if i == 5 else buf[5],
-        x if i == 6 else buf[6], x if i == 7 else buf[7], x if i == 8 else buf[8],
-        x if i == 9 else buf[9], x if i == 10 else buf[10], x if i == 11 else buf[11],
-        x if i == 12 else buf[12], x if i == 13 else buf[13], x if i == 14 else buf[14],
-        x if i == 15 else buf[15],
-    )
+    """``buf`` with element ``i`` replaced (a ring's write; tuples are immutable).
+
+    Compiled, :func:`sim.jit.compile_function` flies its registered stand-in (numba
+    slices a tuple only at constant bounds).
+    """
+    return (*buf[:i], x, *buf[i + 1:])
 
 
 def _wrap(i: int, length: int) -> int:
@@ -547,6 +587,15 @@ class ChannelCheck(NamedTuple):
     any_saturated: bool
 
 
+def _read_channel(x: float, valid: bool, saturated: bool, same_ticks: int, last_mps2: float,
+                  params: Params) -> tuple[bool, bool, int, float]:
+    """One channel's sample: usable, saturated, its repeat count and last usable value."""
+    ok = _sample_usable(x, valid, params)
+    # a repeated value counts toward "stuck"; an invalid sample leaves the count alone
+    same = persistence(same_ticks, ok and x == last_mps2, ok)
+    return ok, ok and saturated, same, x if ok else last_mps2
+
+
 def check_channels(ch: ChannelState, inputs: Inputs, faults: int,
                    params: Params) -> tuple[ChannelCheck, int, int]:
     """Stage 1, channel checks: usable, saturated, repeating, stale; which to use.
@@ -555,19 +604,12 @@ def check_channels(ch: ChannelState, inputs: Inputs, faults: int,
     """
     ev = 0
     x0, x1, x2 = inputs.accel_mps2
-    ok0 = _sample_usable(x0, inputs.valid[0], params)
-    ok1 = _sample_usable(x1, inputs.valid[1], params)
-    ok2 = _sample_usable(x2, inputs.valid[2], params)
-    sat0 = ok0 and inputs.saturated[0]
-    sat1 = ok1 and inputs.saturated[1]
-    sat2 = ok2 and inputs.saturated[2]
-    # a repeated value counts toward "stuck"; an invalid sample leaves the count alone
-    same0 = persistence(ch.same_ticks[0], ok0 and x0 == ch.last_mps2[0], ok0)
-    same1 = persistence(ch.same_ticks[1], ok1 and x1 == ch.last_mps2[1], ok1)
-    same2 = persistence(ch.same_ticks[2], ok2 and x2 == ch.last_mps2[2], ok2)
-    last0 = x0 if ok0 else ch.last_mps2[0]
-    last1 = x1 if ok1 else ch.last_mps2[1]
-    last2 = x2 if ok2 else ch.last_mps2[2]
+    ok0, sat0, same0, last0 = _read_channel(x0, inputs.valid[0], inputs.saturated[0],
+                                            ch.same_ticks[0], ch.last_mps2[0], params)
+    ok1, sat1, same1, last1 = _read_channel(x1, inputs.valid[1], inputs.saturated[1],
+                                            ch.same_ticks[1], ch.last_mps2[1], params)
+    ok2, sat2, same2, last2 = _read_channel(x2, inputs.valid[2], inputs.saturated[2],
+                                            ch.same_ticks[2], ch.last_mps2[2], params)
     srv0, srv1, srv2 = ch.in_service
     k = params.stuck_ticks
     moving0 = srv0 and ok0 and same0 < k
@@ -579,11 +621,10 @@ def check_channels(ch: ChannelState, inputs: Inputs, faults: int,
     stale2 = srv2 and ok2 and same2 >= k and (moving0 or moving1)
     if (stale0 and not ch.stale[0]) or (stale1 and not ch.stale[1]) or (
             stale2 and not ch.stale[2]):
-        ev |= _bit(EventId.CHANNEL_STALE)
-        faults |= _bit(Fault.STALE)
+        ev, faults = _raise(ev, faults, EventId.CHANNEL_STALE)
     if (ch.stale[0] and not stale0 and ok0) or (ch.stale[1] and not stale1 and ok1) or (
             ch.stale[2] and not stale2 and ok2):
-        ev |= _bit(EventId.CHANNEL_RECOVERED)
+        ev, faults = _raise(ev, faults, EventId.CHANNEL_RECOVERED)
     use0 = srv0 and ok0 and not sat0 and not stale0
     use1 = srv1 and ok1 and not sat1 and not stale1
     use2 = srv2 and ok2 and not sat2 and not stale2
@@ -594,6 +635,18 @@ def check_channels(ch: ChannelState, inputs: Inputs, faults: int,
         last_mps2=(last0, last1, last2), stale=(stale0, stale1, stale2),
         use=(use0, use1, use2), n_use=n_use, any_saturated=any_sat)
     return check, ev, faults
+
+
+def _vote_channel(i: int, in_service: bool, disagree_ticks: int, voting: bool, ok: bool,
+                  saturated: bool, stale: bool, invalid_count: int,
+                  params: Params) -> tuple[bool, bool, ChannelHealth, int]:
+    """Channel ``i`` after the vote: still in service, voted out this tick, its health
+    and its count of invalid samples."""
+    out = voting and disagree_ticks >= params.disagree_ticks
+    in_service_now = in_service and not out
+    health = _health(i, params, in_service_now, ok, saturated, stale)
+    return (in_service_now, out and in_service, health,
+            invalid_count + int(not ok and i < params.n_channels))
 
 
 def select_and_vote(ch: ChannelState, check: ChannelCheck, inputs: Inputs, deployed: bool,
@@ -636,33 +689,32 @@ def select_and_vote(ch: ChannelState, check: ChannelCheck, inputs: Inputs, deplo
             b = x2 if not (use0 and use1) else x1
             pair = persistence(pair, abs(a - b) > tol)
             if pair == params.disagree_ticks:
-                ev |= _bit(EventId.CHANNEL_PAIR_DISAGREE)
-                faults |= _bit(Fault.PAIR_DISAGREE)
-        out0 = dis0 >= params.disagree_ticks
-        out1 = dis1 >= params.disagree_ticks
-        out2 = dis2 >= params.disagree_ticks
-        if (out0 and srv0) or (out1 and srv1) or (out2 and srv2):
-            ev |= _bit(EventId.CHANNEL_VOTED_OUT)
-            faults |= _bit(Fault.VOTED_OUT)
-        srv0 = srv0 and not out0
-        srv1 = srv1 and not out1
-        srv2 = srv2 and not out2
-
+                ev, faults = _raise(ev, faults, EventId.CHANNEL_PAIR_DISAGREE)
+    voting = not deployed
     ok0, ok1, ok2 = check.ok
     sat0, sat1, sat2 = check.saturated
     stale0, stale1, stale2 = check.stale
-    health0 = _health(0, params, srv0, ok0, sat0, stale0)
-    health1 = _health(1, params, srv1, ok1, sat1, stale1)
-    health2 = _health(2, params, srv2, ok2, sat2, stale2)
-    invalid0 = ch.invalid_count[0] + int(not ok0 and 0 < params.n_channels)
-    invalid1 = ch.invalid_count[1] + int(not ok1 and 1 < params.n_channels)
-    invalid2 = ch.invalid_count[2] + int(not ok2 and 2 < params.n_channels)
+    inv0, inv1, inv2 = ch.invalid_count
+    srv0, out0, health0, invalid0 = _vote_channel(0, srv0, dis0, voting, ok0, sat0, stale0,
+                                                  inv0, params)
+    srv1, out1, health1, invalid1 = _vote_channel(1, srv1, dis1, voting, ok1, sat1, stale1,
+                                                  inv1, params)
+    srv2, out2, health2, invalid2 = _vote_channel(2, srv2, dis2, voting, ok2, sat2, stale2,
+                                                  inv2, params)
+    if out0 or out1 or out2:
+        ev, faults = _raise(ev, faults, EventId.CHANNEL_VOTED_OUT)
     channels = ChannelState(
         last_mps2=check.last_mps2, same_ticks=check.same_ticks,
         disagree_ticks=(dis0, dis1, dis2), in_service=(srv0, srv1, srv2),
         stale=check.stale, health=(health0, health1, health2),
         invalid_count=(invalid0, invalid1, invalid2), pair_disagree_ticks=pair)
     return channels, selected, ev, faults
+
+
+def _full_scale_low(low: float, x: float, counts: bool) -> float:
+    """``low`` lowered to a saturated channel's reading ``x`` when that channel ``counts``
+    (in service and saturated)."""
+    return min(low, x) if counts else low
 
 
 def assess_quality(q: QualityState, prev_tick: int, tick: int, check: ChannelCheck,
@@ -684,15 +736,13 @@ def assess_quality(q: QualityState, prev_tick: int, tick: int, check: ChannelChe
     invalid_samples = q.invalid_samples + int(no_data)
     saturated_samples = q.saturated_samples + int(any_sat)
     if no_data and (had_data or prev_tick < 0):
-        ev |= _bit(EventId.DATA_INVALID)
-        faults |= _bit(Fault.INVALID_DATA)
+        ev, faults = _raise(ev, faults, EventId.DATA_INVALID)
     if not no_data and not had_data and prev_tick >= 0:
-        ev |= _bit(EventId.DATA_RESUMED)
+        ev, faults = _raise(ev, faults, EventId.DATA_RESUMED)
     if any_sat and not q.saturated:
-        ev |= _bit(EventId.SATURATION_START)
-        faults |= _bit(Fault.SATURATION)
+        ev, faults = _raise(ev, faults, EventId.SATURATION_START)
     if q.saturated and not any_sat:
-        ev |= _bit(EventId.SATURATION_END)
+        ev, faults = _raise(ev, faults, EventId.SATURATION_END)
 
     raw = selected if sample_ok else q.raw_mps2
     sat_value = 0.0
@@ -700,13 +750,9 @@ def assess_quality(q: QualityState, prev_tick: int, tick: int, check: ChannelChe
         x0, x1, x2 = inputs.accel_mps2
         srv0, srv1, srv2 = channels.in_service
         sat0, sat1, sat2 = check.saturated
-        sat_value = params.valid_max_mps2
-        if srv0 and sat0:
-            sat_value = min(sat_value, x0)
-        if srv1 and sat1:
-            sat_value = min(sat_value, x1)
-        if srv2 and sat2:
-            sat_value = min(sat_value, x2)
+        sat_value = _full_scale_low(params.valid_max_mps2, x0, srv0 and sat0)
+        sat_value = _full_scale_low(sat_value, x1, srv1 and sat1)
+        sat_value = _full_scale_low(sat_value, x2, srv2 and sat2)
     last_ok_tick = tick if sample_ok else q.last_ok_tick
     last_data_tick = tick if sample_ok or any_sat else q.last_data_tick
     quality = QualityState(
@@ -807,17 +853,15 @@ def track_peak(pk: PeakState, mode: Mode, tick: int, entry_tick: int, last_data_
                 above = selected > max(pk.held_peak_mps2, sat_floor) * (
                     1.0 + params.peak_hysteresis_fraction)
                 if not above and 0 < excursion < params.peak_persistence_ticks:
-                    ev |= _bit(EventId.SPIKE_REJECTED)
-                    faults |= _bit(Fault.SPIKE)
+                    ev, faults = _raise(ev, faults, EventId.SPIKE_REJECTED)
                     spikes += 1
                 excursion = persistence(excursion, above)
         elif any_sat:
             pcount = 0  # the persistence window restarts after saturation
         if any_sat and sat_run >= params.peak_persistence_ticks and sat_run_min > sat_floor:
             sat_floor = sat_run_min
-            if sat_floor > held and (faults & _bit(Fault.SATURATED_PEAK)) == 0:
-                ev |= _bit(EventId.PEAK_FROM_SATURATION)
-                faults |= _bit(Fault.SATURATED_PEAK)
+            if sat_floor > held and not _latched(faults, EventId.PEAK_FROM_SATURATION):
+                ev, faults = _raise(ev, faults, EventId.PEAK_FROM_SATURATION)
     if tracking and max(held, sat_floor) > pk.entry_level_mps2 * (
             1.0 + params.rise_margin_fraction):
         rise_seen = True
@@ -829,6 +873,17 @@ def track_peak(pk: PeakState, mode: Mode, tick: int, entry_tick: int, last_data_
     return peak, ev, faults
 
 
+def restart_peak(pk: PeakState, tick: int, filtered: float) -> PeakState:
+    """Stage 5's restart at entry detection: nothing held, the entry level ``filtered``
+    (m/s^2) recorded; the saturation run, the excursion and the spike counter (sensor
+    facts) carried over. The ring's old values are past its count."""
+    return PeakState(
+        buf=pk.buf, pos=0, count=0, held_peak_mps2=0.0, peak_tick=tick,
+        sat_floor_mps2=0.0, sat_run=pk.sat_run, sat_run_min_mps2=pk.sat_run_min_mps2,
+        entry_level_mps2=filtered, rise_seen=False, excursion_count=pk.excursion_count,
+        velocity_loss_mps=0.0, peak_velocity_loss_mps=0.0, spikes_rejected=pk.spikes_rejected)
+
+
 class ModeDecision(NamedTuple):
     """What the mode logic decided this tick."""
 
@@ -838,15 +893,69 @@ class ModeDecision(NamedTuple):
     entry_tick: int
 
 
+def _arm_timeout_expired(tick: int, arm_tick: int, params: Params) -> bool:
+    """``arm_timeout`` has passed since arming (entry never detected)."""
+    return tick - arm_tick >= params.arm_timeout_ticks
+
+
+def _backup_expired(tick: int, entry_tick: int, params: Params) -> bool:
+    """``backup_delay`` has passed since entry detection."""
+    return tick - entry_tick >= params.backup_delay_ticks
+
+
+def _onset_confirmed(onset_count: int, params: Params) -> bool:
+    """The filtered deceleration has stayed above the onset threshold for ``onset_time``."""
+    return onset_count >= params.onset_ticks
+
+
+def _sign_inverted(sign_count: int, params: Params) -> bool:
+    """The filtered reading has stayed below minus the onset threshold for ``onset_time``."""
+    return sign_count >= params.onset_ticks
+
+
+def _fall_confirmed(fall_count: int, params: Params) -> bool:
+    """The filtered deceleration has stayed below the peak's hysteresis band for
+    ``peak_confirm_time``."""
+    return fall_count >= params.peak_confirm_ticks
+
+
+def _peak_plausible(peak: float, params: Params) -> bool:
+    """The held peak (m/s^2) is at least the plausible minimum ``min_peak``."""
+    return peak >= params.min_peak_mps2
+
+
+def _below_threshold(filtered: float, peak: float, params: Params) -> bool:
+    """The ratio condition: filtered <= deploy_ratio (1 - aoa_bias) peak (second note Eq 7)."""
+    return filtered <= params.deploy_threshold_factor * peak
+
+
+def _vote_met(vote_bits: int, params: Params) -> bool:
+    """At least M of the last N ratio tests passed."""
+    return _popcount(vote_bits) >= params.deploy_vote_m
+
+
+def _outside_time_window(peak_tick: int, entry_tick: int, params: Params) -> bool:
+    """The held peak came earlier or later after entry detection than the window allows."""
+    after = peak_tick - entry_tick
+    return after < params.peak_window_min_ticks or after > params.peak_window_max_ticks
+
+
+def _outside_velocity_window(velocity_loss_mps: float, params: Params) -> bool:
+    """The sensed velocity loss to the peak (m/s) is outside its expected window."""
+    return (velocity_loss_mps < params.peak_velocity_loss_min_mps
+            or velocity_loss_mps > params.peak_velocity_loss_max_mps)
+
+
 def decide_mode(state: State, tick: int, logic: LogicState, pk: PeakState, filtered: float,
                 sample_ok: bool, any_sat: bool, faults: int,
-                params: Params) -> tuple[ModeDecision, LogicState, PeakState, int, int]:
-    """Stage 6, mode logic: arm timeout, entry detection (which restarts peak tracking),
-    backup timer, peak passed with its plausibility and window checks, and the M-of-N
-    ratio vote.
+                params: Params) -> tuple[ModeDecision, LogicState, int, int]:
+    """Stage 6, mode logic: arm timeout, entry detection, backup timer, peak passed with
+    its plausibility and window checks, and the M-of-N ratio vote. Each guard is a named
+    predicate; an entry detected restarts peak tracking in :func:`step`
+    (:func:`restart_peak`).
 
-    Returns the decision, the logic and peak records, event bits (the transition's
-    own event is in the decision) and the fault mask.
+    Returns the decision, the logic record, event bits (the transition's own event is
+    in the decision) and the fault mask.
     """
     ev = 0
     mode = state.mode
@@ -862,60 +971,44 @@ def decide_mode(state: State, tick: int, logic: LogicState, pk: PeakState, filte
     tracking = mode == Mode.ENTRY_DETECTED or mode == Mode.PEAK_PASSED
     peak = max(pk.held_peak_mps2, pk.sat_floor_mps2)
     if mode == Mode.ARMED:
-        if automatic_ok and tick - state.arm_tick >= params.arm_timeout_ticks:
+        if automatic_ok and _arm_timeout_expired(tick, state.arm_tick, params):
             new_mode = Mode.DEPLOY_COMMANDED
             event = EventId.DEPLOY_ARM_TIMEOUT
             reason = DeployReason.ARM_TIMEOUT
         elif sample_ok:
             onset_count = persistence(onset_count, filtered > params.onset_threshold_mps2)
             sign_count = persistence(sign_count, filtered < -params.onset_threshold_mps2)
-            if sign_count >= params.onset_ticks and (faults & _bit(Fault.SIGN)) == 0:
-                ev |= _bit(EventId.SIGN_FAULT)
-                faults |= _bit(Fault.SIGN)
-            if onset_count >= params.onset_ticks:
+            if _sign_inverted(sign_count, params) and not _latched(faults, EventId.SIGN_FAULT):
+                ev, faults = _raise(ev, faults, EventId.SIGN_FAULT)
+            if _onset_confirmed(onset_count, params):
                 new_mode = Mode.ENTRY_DETECTED
                 event = EventId.ENTRY_DETECTED
                 entry_tick = tick
-                # peak tracking restarts at entry (its ring's old values are past count)
-                pk = PeakState(
-                    buf=pk.buf, pos=0, count=0, held_peak_mps2=0.0, peak_tick=tick,
-                    sat_floor_mps2=0.0, sat_run=pk.sat_run, sat_run_min_mps2=pk.sat_run_min_mps2,
-                    entry_level_mps2=filtered, rise_seen=False,
-                    excursion_count=pk.excursion_count, velocity_loss_mps=0.0,
-                    peak_velocity_loss_mps=0.0, spikes_rejected=pk.spikes_rejected)
-    elif tracking and automatic_ok and tick - entry_tick >= params.backup_delay_ticks:
+    elif tracking and automatic_ok and _backup_expired(tick, entry_tick, params):
         new_mode = Mode.DEPLOY_COMMANDED
         event = EventId.DEPLOY_BACKUP_TIMER
         reason = DeployReason.BACKUP_TIMER
     elif mode == Mode.ENTRY_DETECTED and sample_ok:
         fall_count = persistence(fall_count,
                                  filtered < peak * (1.0 - params.peak_hysteresis_fraction))
-        if fall_count >= params.peak_confirm_ticks:
-            if peak >= params.min_peak_mps2:
+        if _fall_confirmed(fall_count, params):
+            if _peak_plausible(peak, params):
                 new_mode = Mode.PEAK_PASSED
                 event = EventId.PEAK_PASSED
                 fall_count = 0
                 vote_bits = 0
-                after = pk.peak_tick - entry_tick
-                if after < params.peak_window_min_ticks or after > params.peak_window_max_ticks:
-                    ev |= _bit(EventId.PEAK_OUTSIDE_TIME_WINDOW)
-                    faults |= _bit(Fault.TIME_WINDOW)
-                dv_peak = pk.peak_velocity_loss_mps
-                if (dv_peak < params.peak_velocity_loss_min_mps
-                        or dv_peak > params.peak_velocity_loss_max_mps):
-                    ev |= _bit(EventId.PEAK_OUTSIDE_VELOCITY_WINDOW)
-                    faults |= _bit(Fault.VELOCITY_WINDOW)
+                if _outside_time_window(pk.peak_tick, entry_tick, params):
+                    ev, faults = _raise(ev, faults, EventId.PEAK_OUTSIDE_TIME_WINDOW)
+                if _outside_velocity_window(pk.peak_velocity_loss_mps, params):
+                    ev, faults = _raise(ev, faults, EventId.PEAK_OUTSIDE_VELOCITY_WINDOW)
                 if not pk.rise_seen:
-                    ev |= _bit(EventId.LATE_ARM_NO_RISE)
-                    faults |= _bit(Fault.NO_RISE)
-            elif (faults & _bit(Fault.PEAK_IMPLAUSIBLE)) == 0:
-                ev |= _bit(EventId.PEAK_IMPLAUSIBLE)
-                faults |= _bit(Fault.PEAK_IMPLAUSIBLE)
+                    ev, faults = _raise(ev, faults, EventId.LATE_ARM_NO_RISE)
+            elif not _latched(faults, EventId.PEAK_IMPLAUSIBLE):
+                ev, faults = _raise(ev, faults, EventId.PEAK_IMPLAUSIBLE)
     elif mode == Mode.PEAK_PASSED and sample_ok:
-        below = filtered <= params.deploy_threshold_factor * peak
         mask = (1 << params.deploy_vote_n) - 1
-        vote_bits = ((vote_bits << 1) | int(below)) & mask
-        if (automatic_ok and pk.rise_seen and _popcount(vote_bits) >= params.deploy_vote_m):
+        vote_bits = ((vote_bits << 1) | int(_below_threshold(filtered, peak, params))) & mask
+        if automatic_ok and pk.rise_seen and _vote_met(vote_bits, params):
             new_mode = Mode.DEPLOY_COMMANDED
             event = EventId.DEPLOY_RATIO
             reason = DeployReason.RATIO
@@ -923,7 +1016,7 @@ def decide_mode(state: State, tick: int, logic: LogicState, pk: PeakState, filte
                             entry_tick=entry_tick)
     logic = LogicState(onset_count=onset_count, sign_count=sign_count, fall_count=fall_count,
                        vote_bits=vote_bits)
-    return decision, logic, pk, ev, faults
+    return decision, logic, ev, faults
 
 
 def step(state: State, inputs: Inputs, params: Params) -> tuple[State, Outputs]:
@@ -975,9 +1068,11 @@ def step(state: State, inputs: Inputs, params: Params) -> tuple[State, Outputs]:
     peak, ev5, faults = track_peak(state.peak, mode, tick, state.entry_tick,
                                    state.quality.last_data_tick, selected, filt.filtered_mps2,
                                    sample_ok, any_sat, sat_value, faults, params)
-    decision, logic, peak, ev6, faults = decide_mode(state, tick, state.logic, peak,
-                                                     filt.filtered_mps2, sample_ok, any_sat,
-                                                     faults, params)
+    decision, logic, ev6, faults = decide_mode(state, tick, state.logic, peak,
+                                               filt.filtered_mps2, sample_ok, any_sat, faults,
+                                               params)
+    if decision.event == EventId.ENTRY_DETECTED:
+        peak = restart_peak(peak, tick, filt.filtered_mps2)
     ev = ev1 | ev2 | ev3 | ev5 | ev6
     new_mode = decision.mode
     deploy_tick = state.deploy_tick
@@ -1009,12 +1104,106 @@ def _health(i: int, params: Params, in_service: bool, ok: bool, sat: bool,
     return ChannelHealth.OK
 
 
+def _rejected(state: State, cmd: int, result: CommandResult) -> tuple[State, CommandResponse]:
+    """A refused command: the state unchanged, COMMAND_REJECTED raised."""
+    return state, CommandResponse(cmd, False, result, _bit(EventId.COMMAND_REJECTED))
+
+
+def _commanded(state: State, cmd: int, mode: Mode, inhibited: bool, reason: DeployReason,
+               deploy_tick: int, event: int) -> tuple[State, CommandResponse]:
+    """An accepted command that keeps every stage's record: the new mode, inhibit flag
+    and deploy latch, and its one event."""
+    new = State(
+        mode=mode, tick=state.tick, inhibited=inhibited, deploy_reason=reason,
+        deploy_tick=deploy_tick, arm_tick=state.arm_tick, entry_tick=state.entry_tick,
+        faults=state.faults, frames_rejected=state.frames_rejected, channels=state.channels,
+        quality=state.quality, filter=state.filter, peak=state.peak, logic=state.logic)
+    return new, CommandResponse(cmd, True, CommandResult.ACCEPTED, _bit(event))
+
+
+def _in_armed_mode(mode: Mode) -> bool:
+    """Armed, entry detected or peak passed: the modes a disarm or a forced deploy leaves."""
+    return mode == Mode.ARMED or mode == Mode.ENTRY_DETECTED or mode == Mode.PEAK_PASSED
+
+
+def _arm(state: State, command: Command, params: Params) -> tuple[State, CommandResponse]:
+    """ARM (safe only): clears all history and latches.
+
+    Sensor facts (last value, repeat counts, invalid counters; whether the last tick had
+    data) survive arming; decisions and latches (votes, filter, peak, faults) do not, so
+    pre-arm data cannot count toward any later decision and voted-out channels return.
+    """
+    cmd = command.command
+    if state.mode != Mode.SAFE:
+        return _rejected(state, cmd, CommandResult.REJECTED_MODE)
+    _check_transition(state.mode, Mode.ARMED, EventId.ARMED)
+    ch = state.channels
+    fresh = initial_channels(params)
+    channels = ChannelState(
+        last_mps2=ch.last_mps2, same_ticks=ch.same_ticks, disagree_ticks=(0, 0, 0),
+        in_service=fresh.in_service, stale=(False, False, False), health=fresh.health,
+        invalid_count=ch.invalid_count, pair_disagree_ticks=0)
+    q = state.quality
+    quality = QualityState(
+        raw_mps2=0.0, sample_ok=q.sample_ok, saturated=q.saturated, last_ok_tick=-1,
+        last_data_tick=-1, invalid_samples=q.invalid_samples,
+        saturated_samples=q.saturated_samples)
+    armed = State(
+        mode=Mode.ARMED, tick=state.tick, inhibited=state.inhibited,
+        deploy_reason=DeployReason.NONE, deploy_tick=-1, arm_tick=command.tick,
+        entry_tick=-1, faults=0, frames_rejected=state.frames_rejected, channels=channels,
+        quality=quality, filter=initial_filter(),
+        peak=initial_peak(state.peak.spikes_rejected), logic=initial_logic())
+    return armed, CommandResponse(cmd, True, CommandResult.ACCEPTED, _bit(EventId.ARMED))
+
+
+def _disarm(state: State, command: Command, params: Params) -> tuple[State, CommandResponse]:
+    """DISARM (armed, entry detected or peak passed): back to safe."""
+    if not _in_armed_mode(state.mode):
+        return _rejected(state, command.command, CommandResult.REJECTED_MODE)
+    _check_transition(state.mode, Mode.SAFE, EventId.DISARMED)
+    return _commanded(state, command.command, Mode.SAFE, state.inhibited, state.deploy_reason,
+                      state.deploy_tick, EventId.DISARMED)
+
+
+def _force_deploy(state: State, command: Command,
+                  params: Params) -> tuple[State, CommandResponse]:
+    """FORCE_DEPLOY (armed modes, not inhibited): deploy now, latched."""
+    if not _in_armed_mode(state.mode):
+        return _rejected(state, command.command, CommandResult.REJECTED_MODE)
+    if state.inhibited:
+        return _rejected(state, command.command, CommandResult.REJECTED_INHIBITED)
+    _check_transition(state.mode, Mode.DEPLOY_COMMANDED, EventId.DEPLOY_FORCED)
+    return _commanded(state, command.command, Mode.DEPLOY_COMMANDED, state.inhibited,
+                      DeployReason.FORCED, command.tick, EventId.DEPLOY_FORCED)
+
+
+def _inhibit(state: State, command: Command, params: Params) -> tuple[State, CommandResponse]:
+    """INHIBIT (not once deployed): block every deploy. Only ARM re-arms: accepted while
+    armed, the mode keeps its arm time, latches and votes."""
+    if state.mode == Mode.DEPLOY_COMMANDED:
+        return _rejected(state, command.command, CommandResult.REJECTED_MODE)
+    if state.inhibited:
+        return _rejected(state, command.command, CommandResult.REJECTED_NO_CHANGE)
+    return _commanded(state, command.command, state.mode, True, state.deploy_reason,
+                      state.deploy_tick, EventId.INHIBITED)
+
+
+def _release_inhibit(state: State, command: Command,
+                     params: Params) -> tuple[State, CommandResponse]:
+    """RELEASE_INHIBIT: allow deploys again."""
+    if not state.inhibited:
+        return _rejected(state, command.command, CommandResult.REJECTED_NO_CHANGE)
+    return _commanded(state, command.command, state.mode, False, state.deploy_reason,
+                      state.deploy_tick, EventId.INHIBIT_RELEASED)
+
+
 def handle_command(state: State, command: Command,
                    params: Params) -> tuple[State, CommandResponse]:
-    """Apply a ground command (pure): accept or reject, never raise.
+    """Apply a ground command (pure): accept or reject, never raise; one handler per
+    :class:`CommandId`.
 
-    * ARM (safe only): clears all history and latches (pre-arm data cannot count
-      toward any later decision; channels voted out are restored).
+    * ARM (safe only): clears all history and latches (:func:`_arm`).
     * DISARM (armed, entry detected or peak passed): back to safe.
     * FORCE_DEPLOY (armed modes, not inhibited): deploy now, latched.
     * INHIBIT / RELEASE_INHIBIT: block or allow every deploy (not once deployed).
@@ -1029,92 +1218,17 @@ def handle_command(state: State, command: Command,
         Parameters.
     """
     cmd = command.command
-    mode = state.mode
-    armed_mode = mode == Mode.ARMED or mode == Mode.ENTRY_DETECTED or mode == Mode.PEAK_PASSED
-    result = CommandResult.ACCEPTED
-    new_mode = mode
-    event = 0
-    inhibited = state.inhibited
     if cmd == CommandId.ARM:
-        if mode != Mode.SAFE:
-            result = CommandResult.REJECTED_MODE
-        else:
-            new_mode = Mode.ARMED
-            event = EventId.ARMED
-    elif cmd == CommandId.DISARM:
-        if not armed_mode:
-            result = CommandResult.REJECTED_MODE
-        else:
-            new_mode = Mode.SAFE
-            event = EventId.DISARMED
-    elif cmd == CommandId.FORCE_DEPLOY:
-        if not armed_mode:
-            result = CommandResult.REJECTED_MODE
-        elif inhibited:
-            result = CommandResult.REJECTED_INHIBITED
-        else:
-            new_mode = Mode.DEPLOY_COMMANDED
-            event = EventId.DEPLOY_FORCED
-    elif cmd == CommandId.INHIBIT:
-        if mode == Mode.DEPLOY_COMMANDED:
-            result = CommandResult.REJECTED_MODE
-        elif inhibited:
-            result = CommandResult.REJECTED_NO_CHANGE
-        else:
-            inhibited = True
-    elif cmd == CommandId.RELEASE_INHIBIT:
-        if not inhibited:
-            result = CommandResult.REJECTED_NO_CHANGE
-        else:
-            inhibited = False
-    else:
-        result = CommandResult.REJECTED_UNKNOWN
-
-    accepted = result == CommandResult.ACCEPTED
-    events = 0
-    if not accepted:
-        events = _bit(EventId.COMMAND_REJECTED)
-        return state, CommandResponse(cmd, False, result, events)
-    if event != 0:
-        _check_transition(mode, new_mode, event)
-        events = _bit(event)
-    elif cmd == CommandId.INHIBIT:
-        events = _bit(EventId.INHIBITED)
-    else:
-        events = _bit(EventId.INHIBIT_RELEASED)
-
-    if event == EventId.ARMED:
-        # only ARM re-arms: an INHIBIT or RELEASE_INHIBIT accepted while armed stays in
-        # ARMED and keeps its arm time, latches and votes. Sensor facts (last value,
-        # repeat counts, invalid counters; whether the last tick had data) survive
-        # arming; decisions and latches (votes, filter, peak, faults) do not
-        ch = state.channels
-        fresh = initial_channels(params)
-        channels = ChannelState(
-            last_mps2=ch.last_mps2, same_ticks=ch.same_ticks, disagree_ticks=(0, 0, 0),
-            in_service=fresh.in_service, stale=(False, False, False), health=fresh.health,
-            invalid_count=ch.invalid_count, pair_disagree_ticks=0)
-        q = state.quality
-        quality = QualityState(
-            raw_mps2=0.0, sample_ok=q.sample_ok, saturated=q.saturated, last_ok_tick=-1,
-            last_data_tick=-1, invalid_samples=q.invalid_samples,
-            saturated_samples=q.saturated_samples)
-        armed = State(
-            mode=Mode.ARMED, tick=state.tick, inhibited=inhibited,
-            deploy_reason=DeployReason.NONE, deploy_tick=-1, arm_tick=command.tick,
-            entry_tick=-1, faults=0, frames_rejected=state.frames_rejected, channels=channels,
-            quality=quality, filter=initial_filter(),
-            peak=initial_peak(state.peak.spikes_rejected), logic=initial_logic())
-        return armed, CommandResponse(cmd, True, result, events)
-    forced = new_mode == Mode.DEPLOY_COMMANDED
-    reason = DeployReason.FORCED if forced else state.deploy_reason
-    deploy_tick = command.tick if forced else state.deploy_tick
-    new = State(
-        mode=new_mode, tick=state.tick, inhibited=inhibited, deploy_reason=reason,
-        deploy_tick=deploy_tick, arm_tick=state.arm_tick, entry_tick=state.entry_tick,
-        faults=state.faults, frames_rejected=state.frames_rejected, channels=state.channels,
-        quality=state.quality, filter=state.filter, peak=state.peak, logic=state.logic)
-    return new, CommandResponse(cmd, True, result, events)
+        return _arm(state, command, params)
+    if cmd == CommandId.DISARM:
+        return _disarm(state, command, params)
+    if cmd == CommandId.FORCE_DEPLOY:
+        return _force_deploy(state, command, params)
+    if cmd == CommandId.INHIBIT:
+        return _inhibit(state, command, params)
+    if cmd == CommandId.RELEASE_INHIBIT:
+        return _release_inhibit(state, command, params)
+    return _rejected(state, cmd, CommandResult.REJECTED_UNKNOWN)
 
 
 class Telemetry(NamedTuple):

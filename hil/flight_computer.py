@@ -48,6 +48,7 @@ from flightsw.parameters import (
     Parameter,
     ParameterError,
     build_params,
+    seconds_to_ticks,
     set_parameter,
 )
 from flightsw.trigger import (
@@ -446,7 +447,7 @@ class FlightComputer:
 
     @property
     def _max_advance_ticks(self) -> int:
-        return max(1, math.floor(self.max_advance_s * self.rate_hz + 1e-9))
+        return seconds_to_ticks(self.max_advance_s, self.rate_hz, round_up=False, minimum=1)
 
     def _watchdog(self, tick: int, any_valid: bool) -> list[tuple[str, Any]]:
         if any_valid:
@@ -458,7 +459,7 @@ class FlightComputer:
         if self.lockstep or self._watchdog_tripped:
             return []
         since = tick - self._last_valid_tick if self._last_valid_tick >= 0 else tick + 1
-        if since >= max(1, math.ceil(self.watchdog_s * self.rate_hz - 1e-9)):
+        if since >= seconds_to_ticks(self.watchdog_s, self.rate_hz, round_up=True, minimum=1):
             self._watchdog_tripped = True
             self.counters.watchdog_trips += 1
             return self._fc_event("SENSOR_WATCHDOG", tick, seconds=since / self.rate_hz)

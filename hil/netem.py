@@ -1,4 +1,4 @@
-"""Telemetry-link faults (FAULTS F14) and a ground monitor, on loopback.
+"""Telemetry-link faults (fault scenario F14) and a ground monitor, on loopback.
 
 :class:`ImpairedRelay` forwards UDP datagrams from the flight computer to the
 ground through a seeded Gilbert-Elliott channel (bursty loss: a good state

@@ -91,6 +91,38 @@ SEPARATE = {
 }
 
 
+def _put16_select(buf: tuple[float, ...], i: int, x: float) -> tuple[float, ...]:
+    """``flightsw.trigger._put16`` as numba compiles it: one select per element."""
+    return (
+        x if i == 0 else buf[0], x if i == 1 else buf[1], x if i == 2 else buf[2],
+        x if i == 3 else buf[3], x if i == 4 else buf[4], x if i == 5 else buf[5],
+        x if i == 6 else buf[6], x if i == 7 else buf[7], x if i == 8 else buf[8],
+        x if i == 9 else buf[9], x if i == 10 else buf[10], x if i == 11 else buf[11],
+        x if i == 12 else buf[12], x if i == 13 else buf[13], x if i == 14 else buf[14],
+        x if i == 15 else buf[15],
+    )
+
+
+#: Compiled stand-ins: a project function whose readable form numba cannot compile ->
+#: the function compiled in its place, and why. A stand-in returns what the original does
+#: for every argument its callers pass (``tests/unit/test_jit_cache.py`` checks each on
+#: all of them), so ``flightsw`` keeps its readable form and the compiled runs stay
+#: bit-identical to the interpreted ones.
+STAND_INS: dict[str, tuple[types.FunctionType, str]] = {
+    "flightsw.trigger._put16": (
+        _put16_select, "a ring's write into a 16-tuple: numba slices a tuple only at "
+        "constant bounds, and has no item assignment for an immutable tuple"),
+}
+
+
+def stand_in(obj: Any) -> Any:
+    """The function compiled in place of ``obj`` (:data:`STAND_INS`), or ``obj`` itself."""
+    if not isinstance(obj, types.FunctionType):
+        return obj
+    entry = STAND_INS.get(f"{obj.__module__}.{obj.__qualname__}")
+    return obj if entry is None else entry[0]
+
+
 def compiled_separately(fn: types.FunctionType) -> bool:
     """True if ``fn`` (or the skeleton it was :func:`rebound` from) is in :data:`SEPARATE`."""
     skeleton = getattr(fn, "__skeleton__", fn)
@@ -272,7 +304,7 @@ def compile_function(fn: types.FunctionType, _inline: bool = False,
         return _cache[key]
     env: dict[str, Any] = {}
     for name in fn.__code__.co_names:
-        obj = fn.__globals__.get(name)
+        obj = stand_in(fn.__globals__.get(name))
         if obj is borrowed:
             env[name] = _borrow_intrinsic()
         elif _is_project_function(obj) and obj is not fn:
@@ -409,7 +441,7 @@ def call_tree_stamp(fn: types.FunctionType) -> str:
             for name in code.co_names:
                 if name not in f.__globals__:
                     continue  # an attribute's name, or a builtin
-                obj = f.__globals__[name]
+                obj = stand_in(f.__globals__[name])
                 if _is_project_function(obj):
                     todo.append(obj)
                     continue

@@ -5,7 +5,7 @@ and millibar; these factors convert at the edges only (config loaders and
 paper-reproduction output). Every factor is exact by definition except the
 slug, which is derived exactly from the pound-mass and g0.
 
-References: NIST SP 811 (2008), Appendix B; REFERENCE.md section 1.
+References: NIST SP 811 (2008), Appendix B; docs/reference.md section 1.
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ RANKINE_K = 5.0 / 9.0
 MB_PA = 100.0
 #: Standard gravity in ft/s^2 (exact, derived).
 G0_FPS2 = G0_MPS2 / FT_M
-#: Universal gas constant, J/(kmol K) (REFERENCE.md section 1; CODATA 2018 8314.462618).
+#: Universal gas constant, J/(kmol K) (docs/reference.md section 1; CODATA 2018 8314.462618).
 UNIVERSAL_GAS_CONSTANT_J_KMOLK = 8314.46
 
 #: Derived compound factors.
@@ -75,7 +75,7 @@ def mb_to_pa(value_mb: float) -> float:
 
 #: Unit families used by config keys: suffix -> factor to SI. A key in a config
 #: file is ``<name>_<suffix>``; the suffix names the unit, so a value given in the
-#: wrong unit cannot pass unnoticed (the Mars Climate Orbiter lesson, FAULTS F13).
+#: wrong unit cannot pass unnoticed (the Mars Climate Orbiter lesson, fault scenario F13).
 UNIT_FAMILIES: dict[str, dict[str, float]] = {
     "length": {"m": 1.0, "km": 1000.0, "ft": FT_M},
     "velocity": {"mps": 1.0, "fps": FT_M},

@@ -3,7 +3,7 @@
 Flow u = A x, v = -A y (Eq 1, not printed); the field H(x, t) lies along y and
 obeys (Eq 3) ``H_t + A x H_x = -A H + eta H_xx``. With psi = H e^{At},
 s = x e^{-At} and tau = (eta / 2A)(1 - e^{-2At}) (the printed tau lacks the 2,
-REFERENCE.md section 6) it becomes psi_tau = psi_ss, so (Eq 5)::
+docs/reference.md section 6) it becomes psi_tau = psi_ss, so (Eq 5)::
 
     H(x, t) = (2 pi beta)^(-1/2) e^{-At} int H0(xi) exp(-(xi - x e^{-At})^2 / (2 beta)) dxi,
     beta = 2 tau = (eta / A)(1 - e^{-2At})

@@ -4,7 +4,7 @@ Assumptions of the closed forms: constant C_D, gravity negligible against drag,
 flat planet, exponential atmosphere rho = rho0 exp(-beta h) (Eq 2), constant
 flight-path angle theta_E. The note prints Eqs 1 and 3 with theta positive
 downward; here angles are negative downward (-90 deg = vertical), so
-|sin theta_E| is used throughout (REFERENCE.md section 3).
+|sin theta_E| is used throughout (docs/reference.md section 3).
 
 Symbols: V_E entry speed, m/(C_D A) ballistic parameter, beta inverse scale
 height, Delta y altitude above the peak-deceleration altitude.
@@ -107,7 +107,7 @@ def velocity_ratios(deceleration_ratio_value: float) -> Eq7Roots:
 
     With y = u^2 the equation is y ln y = -r/e, so ln y = W(-r/e): the
     principal branch W0 gives the pre-peak root (u > e^-1/2), the lower
-    branch W-1 the post-peak root a trigger must fire on (REFERENCE.md
+    branch W-1 the post-peak root a trigger must fire on (docs/reference.md
     section 3).
 
     Parameters

@@ -8,7 +8,7 @@ float arrays, so the same value is an argument of interpreted and
 ``exponential``
     rho = rho0 exp(-beta h) (second note, Eq 2), isothermal at T = g/(R beta).
 ``two_layer``
-    Kaplan's models G-J (Table 2, REFERENCE.md section 2): a troposphere with a
+    Kaplan's models G-J (Table 2, docs/reference.md section 2): a troposphere with a
     linear temperature fall to the tropopause, rho = rho_s (T/T_s)^(k-1),
     k = g/(R L), under an isothermal stratosphere rho = rho_art exp(-beta h),
     beta = g/(R T_strat).
@@ -505,7 +505,7 @@ def two_layer_model(
     gravity_mps2: float,
     gamma: float | None = None,
 ) -> AtmosphereModel:
-    """Kaplan's two-layer model from Table 2's inputs (REFERENCE.md section 2).
+    """Kaplan's two-layer model from Table 2's inputs (docs/reference.md section 2).
 
     Parameters
     ----------

@@ -3,7 +3,7 @@
 Leading-edge laminar heating scales as q_dot ~ rho^0.5 V^n with n = 3.0 to 3.5
 (Eq 4). It is scaled from the Hyperflo parachute's demonstrated deployment at
 Mach 4 and 120,000 ft in the US Standard Atmosphere 1962 (rho = 1.290e-5
-slug/ft^3, a = 1020.8 ft/s, so V = 4083 ft/s; REFERENCE.md section 1). The
+slug/ft^3, a = 1020.8 ft/s, so V = 4083 ft/s; docs/reference.md section 1). The
 heating ratio is q_dot / q_dot(Hyperflo); a deployment is acceptable for heating
 where it is at most 1.
 """
@@ -98,7 +98,7 @@ def max_deployment_velocity(
     entry_velocity_mps : float
         V_E, m/s.
     entry_angle_rad : float
-        theta_E, rad (sign ignored, REFERENCE.md section 3).
+        theta_E, rad (sign ignored, docs/reference.md section 3).
     exponent_n : float
         n of Eq 4.
     reference : HeatingReference

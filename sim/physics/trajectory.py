@@ -9,7 +9,7 @@ Two integrators:
 * :func:`integrate_reference`: scipy's adaptive DOP853 at tight tolerances with
   dense output, used to verify the first.
 
-Events are found two ways (second note; REFERENCE.md section 4): the
+Events are found two ways (second note; docs/reference.md section 4): the
 *continuous* crossing, located between steps by root finding on the RK4
 sub-step from the last state (so it is exact to the integrator's own order),
 and the *sampled* crossing, the first sample at the trigger's rate whose

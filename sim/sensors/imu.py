@@ -9,7 +9,7 @@ One axial accelerometer channel reads, at sample tick k (t = k / rate)::
     x  = q round(x / q),  clipped at +-full scale (flagged saturated)
 
 * f(alpha) is the axial reading factor of an oscillating body axis
-  (REFERENCE.md section 5): law ``"axial_force"`` f = 1 - d (sin a / sin a_ref)^2,
+  (docs/reference.md section 5): law ``"axial_force"`` f = 1 - d (sin a / sin a_ref)^2,
   an axial-force coefficient falling by d (default 4%) at a_ref = 20 deg, whose
   cycle average over a +-20 deg oscillation is 2% low (the note's "about 2%");
   law ``"cosine"`` f = cos a (a sensitive axis tilted off the drag vector;

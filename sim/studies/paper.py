@@ -1,6 +1,6 @@
 """The second note reproduced: Tables 1 and 2, Eq 7, Figs 1 and 2.
 
-Conditions of Table 1 are those of REFERENCE.md section 4: planar point mass
+Conditions of Table 1 are those of docs/reference.md section 4: planar point mass
 over a spherical non-rotating Mars (R = 11.1e6 ft), constant gravity,
 m/(C_D A) = 0.2 slug/ft^2, constant C_D, V_E = 25,000 ft/s at h0 = 1.089e6 ft,
 Kaplan's two-layer atmospheres, trigger on D/m at 12% of the peak after the
@@ -84,7 +84,7 @@ def paper_case(
     gravity_model: str = "constant",
     flat_planet: bool = False,
 ) -> EntryCase:
-    """A Table 1 entry case (REFERENCE.md section 4)."""
+    """A Table 1 entry case (docs/reference.md section 4)."""
     atm = load_atmosphere(atmosphere) if isinstance(atmosphere, str) else atmosphere
     return EntryCase(
         atmosphere=atm,

@@ -1,4 +1,4 @@
-"""Table 1 under REFERENCE.md section 4: every row cross-checked by an independent
+"""Table 1 under docs/reference.md section 4: every row cross-checked by an independent
 integrator and by the physics the docs give for it (the printed values are
 withheld; these are the checks that do not need them)."""
 
@@ -58,7 +58,7 @@ def test_stratosphere_deploys_obey_eq7_without_gravity(case, rows) -> None:
     eq7 = 0.097340418 * PAPER_ENTRY_VELOCITY_MPS
     if not d["deploy_in_troposphere"]:
         assert r.velocity_flat_no_gravity_mps == pytest.approx(eq7, rel=1e-5)
-        # gravity adds 1-2% (REFERENCE.md section 3), curvature little at these angles
+        # gravity adds 1-2% (docs/reference.md section 3), curvature little at these angles
         assert 1.005 < r.velocity_flat_mps / r.velocity_flat_no_gravity_mps < 1.02
     else:
         assert r.velocity_flat_no_gravity_mps > 1.1 * eq7

@@ -149,7 +149,7 @@ def note_case() -> object:
 def test_note_case_detaches_near_66_degrees_and_says_so() -> None:
     fs = note_case()
     limit = math.degrees(detachment_angle(fs))
-    assert 65.5 < limit < 66.5  # REFERENCE.md section 7: "about 66 deg"
+    assert 65.5 < limit < 66.5  # docs/reference.md section 7: "about 66 deg"
     with pytest.raises(DetachedShockError, match=f"{limit:.3f} deg"):
         solve_cone(fs, math.radians(67.0))
 

@@ -59,7 +59,7 @@ def test_cold_free_stream_alpha_does_not_underflow() -> None:
     t = 226.985 / OXYGEN.temperature_unit_k
     sigma = math.log(0.0171 / OXYGEN.density_unit_kg_m3)
     la = log_alpha(sigma, t)
-    assert -60.0 < la / math.log(10.0) < -50.0  # alpha about 1e-53 (REFERENCE.md section 7)
+    assert -60.0 < la / math.log(10.0) < -50.0  # alpha about 1e-53 (docs/reference.md section 7)
     assert la == pytest.approx(0.5 * (-1.0 / t - sigma), rel=1e-12)  # alpha = sqrt(K)
     # a state cold enough that exp(-1/T) underflows still gives a finite ln alpha
     assert math.isfinite(log_alpha(0.0, 1e-3)) and log_alpha(0.0, 1e-3) < -499.0

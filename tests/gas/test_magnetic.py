@@ -52,7 +52,7 @@ def test_property_eq4_energy_balance(profile: mg.Profile, rev: bool, eps: float,
 
 
 def test_corrected_scalings_of_e_and_d() -> None:
-    """REFERENCE.md section 6: the printed D of profile 7 and E, D of profile 8 are wrong."""
+    """docs/reference.md section 6: the printed D of profile 7 and E, D of profile 8 are wrong."""
     eps = 0.4
     for t in (0.3, 1.1):
         lm = mg.lam(t, eps)

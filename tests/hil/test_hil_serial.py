@@ -4,7 +4,7 @@ The flight computer runs as its own process on one end of a pty pair, on its
 own monotonic clock; the simulator paces frames by the wall clock on the other
 end and never waits. Both run 5x faster than real time (``--speed 5``) so a
 74 s flight takes 15 s; the pacing, slips and late frames behave as at 1x,
-only scaled. Oracle (FAULTS F11): the flight computer's deploy tick is within
+only scaled. Oracle (fault scenario F11): the flight computer's deploy tick is within
 one period of the in-process run's (its timers count ticks of its own clock,
 not loop iterations), and the real-time log replays identically.
 """

@@ -386,13 +386,21 @@ def test_table1_printed_beside_computed(capsys: pytest.CaptureFixture[str]) -> N
     assert all(r["velocity_fps_printed"] is not None for r in rows.values())
 
 
-def test_user_facing_text_cites_no_private_paths() -> None:
+def test_the_product_cites_only_what_ships_in_the_repository() -> None:
+    """Code, configs and docs cite docs/reference.md and the fault scenarios' table, never
+    the design notes that do not ship (their names, or the path they live at)."""
+    private = ("REFERENCE.md", "FAULTS.md", "FAULTS F", "ARCHITECTURE.md", "../shared",
+               "design card", "hil.processes")
+    files = [ROOT / "README.md", *ROOT.glob("docs/*.md"), *ROOT.glob("configs/**/*.toml")]
+    for package in ("chute", "sim", "flightsw", "hil"):
+        files += ROOT.glob(f"{package}/**/*.py")
     hits = []
-    for p in [*ROOT.glob("chute/*.py"), *ROOT.glob("docs/*.md"), ROOT / "README.md"]:
+    for p in files:
         for i, line in enumerate(p.read_text().splitlines(), 1):
-            if "REFERENCE.md" in line or "../shared" in line:
-                hits.append(f"{p.relative_to(ROOT)}:{i}")
+            if any(name in line for name in private):
+                hits.append(f"{p.relative_to(ROOT)}:{i}: {line.strip()}")
     assert not hits, hits
+    assert (ROOT / "docs" / "reference.md").is_file()
 
 
 @pytest.mark.slow

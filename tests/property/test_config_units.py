@@ -1,5 +1,5 @@
 """The unit-suffixed config keys: any spelling of the same quantity gives the same
-SI value, and out-of-range values are always rejected (FAULTS F13)."""
+SI value, and out-of-range values are always rejected (fault scenario F13)."""
 
 from __future__ import annotations
 

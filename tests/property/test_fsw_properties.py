@@ -8,7 +8,7 @@ from fswkit import SMALL, Driver, examples, small_params
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from flightsw import DeployReason, EventId, Inputs, Mode, initial_state, step
+from flightsw import EVENTS, DeployReason, EventId, Fault, Inputs, Mode, initial_state, step
 
 values = st.one_of(
     st.floats(-50.0, 300.0, allow_nan=False),
@@ -62,6 +62,21 @@ def test_deploy_is_latched_and_never_before_peak_except_backup(data) -> None:
     if deployed_at is not None and d.state.deploy_reason == DeployReason.RATIO:
         peaks = d.ticks_of(EventId.PEAK_PASSED)
         assert peaks and peaks[0] < deployed_at
+
+
+def test_every_fault_is_latched_by_exactly_one_event() -> None:
+    latching = [spec.fault for spec in EVENTS.values() if spec.fault is not None]
+    assert sorted(latching) == sorted(Fault)
+
+
+@settings(max_examples=examples(150))
+@given(streams(), st.sampled_from([{}, {"n_channels": 2}, {"n_channels": 1}]))
+def test_a_fault_is_latched_exactly_when_its_event_was_raised_since_arming(data, changes) -> None:
+    clean, noisy, kind = data
+    d = drive(clean, noisy, kind, **changes)
+    raised = {e for _, e in d.history}  # armed once, at tick 0
+    latched = {f for f in Fault if d.state.faults & (1 << f)}
+    assert latched == {EVENTS[e].fault for e in raised if EVENTS[e].fault is not None}
 
 
 @settings(max_examples=examples(150))

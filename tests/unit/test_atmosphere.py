@@ -4,7 +4,7 @@ Tolerances:
 * Table 2 beta, 0.06%: the paper's g is given to three figures (3.75 m/s^2 or
   12.30 ft/s^2, +-0.04%) and beta is printed to four (+-0.01%); the model with
   g = 12.30 ft/s^2 is within 0.052% (G). Surface density 0.15% and artificial
-  density 0.7% (G, H, I) are the bounds REFERENCE.md section 2 found by an
+  density 0.7% (G, H, I) are the bounds docs/reference.md section 2 found by an
   independent calculation; the measured values are in docs/validation.md.
 * US 1962, 1e-4 relative: the printed tables carry 5 significant figures.
 """
@@ -145,7 +145,7 @@ def test_us1962_breakpoints(h_geopot_km: float, t: float, p: float) -> None:
 
 
 def test_hyperflo_point() -> None:
-    """REFERENCE.md section 1: 120,000 ft, rho = 1.290e-5 slug/ft3, a = 1020.8 ft/s."""
+    """docs/reference.md section 1: 120,000 ft, rho = 1.290e-5 slug/ft3, a = 1020.8 ft/s."""
     atm = load_atmosphere("us1962")
     rho, _, _, a = atm.state(120_000 * FT_M)
     assert rho / SLUG_FT3_KG_M3 == pytest.approx(1.290e-5, rel=5e-4)

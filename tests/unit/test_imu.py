@@ -70,7 +70,7 @@ def test_aoa_reading_factor_averages_two_percent_low_at_20_deg() -> None:
     assert a.cycle_mean_reading(1.0) == pytest.approx(closed, abs=1e-9)
     c = AoaModel(amplitude_rad=math.radians(20.0), frequency_hz=1.0, law="cosine")
     mean_c = np.mean([c.reading_factor(x, 1.0) for x in t])
-    # cycle average of cos(A sin wt) is J0(A): 0.96977 at 20 deg (REFERENCE.md: 0.970)
+    # cycle average of cos(A sin wt) is J0(A): 0.96977 at 20 deg (reference.md section 5: 0.970)
     assert mean_c == pytest.approx(j0(math.radians(20.0)), abs=1e-9)
 
 

@@ -266,3 +266,29 @@ def test_every_function_compiled_separately_exists_and_its_specialisations_follo
     rotating = KERNELS[1].block.__globals__["fly_run"]
     assert rotating is not fly_run and rotating.__skeleton__ is fly_run
     assert compiled_separately(rotating)
+
+
+def test_every_stand_in_returns_what_its_original_does_for_every_argument_it_is_given() -> None:
+    """A stand-in is compiled in its original's place, so it must equal it wherever the
+    callers reach: a ring's write into a 16-tuple at every index of the ring."""
+    import importlib
+    import random
+
+    from sim.jit import STAND_INS, stand_in
+
+    assert STAND_INS, "nothing registered"
+    rng = random.Random(29)
+    originals = {}
+    for name, (replacement, why) in STAND_INS.items():
+        module, _, qualname = name.rpartition(".")
+        original = getattr(importlib.import_module(module), qualname)  # a rename would drop it
+        assert stand_in(original) is replacement and why
+        assert stand_in(replacement) is replacement  # the stand-in is not itself replaced
+        originals[name] = original
+    put = originals["flightsw.trigger._put16"]
+    select = stand_in(put)
+    for _ in range(50):
+        buf = tuple(rng.uniform(-1e3, 1e3) for _ in range(16))
+        for i in range(16):
+            x = rng.uniform(-1e3, 1e3)
+            assert put(buf, i, x) == select(buf, i, x), i

@@ -1,4 +1,4 @@
-"""Unit conversions are the exact definitions (REFERENCE.md section 1)."""
+"""Unit conversions are the exact definitions (docs/reference.md section 1)."""
 
 from __future__ import annotations
 
