@@ -56,9 +56,10 @@ import itertools
 import json
 import math
 import zlib
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 from flightsw.parameters import PARAMETERS, ParameterError, build_params, shown
 from sim.closedloop.scenario import (
@@ -101,10 +102,93 @@ QUANTITIES: dict[str, tuple[str, str, bool]] = {
     "aoa_amplitude": ("angle", "deg", False),
     "aoa_frequency": ("frequency", "hz", False),
 }
-DISTRIBUTIONS = ("fixed", "uniform", "normal", "truncated_normal", "choice")
-_DIST_KEYS = {"fixed": {"value"}, "uniform": {"low", "high"}, "normal": {"mean", "std"},
-              "truncated_normal": {"mean", "std", "low", "high"},
-              "choice": {"values"}}
+
+
+def _fixed_ppf(p: dict[str, Any], u: float) -> Any:
+    return p["value"]
+
+
+def _uniform_ppf(p: dict[str, Any], u: float) -> float:
+    return p["low"] + u * (p["high"] - p["low"])
+
+
+def _normal_ppf(p: dict[str, Any], u: float) -> float:
+    from scipy.special import ndtri  # deferred: scipy import is slow
+
+    return p["mean"] + p["std"] * float(ndtri(u))
+
+
+def _truncated_normal_ppf(p: dict[str, Any], u: float) -> float:
+    return truncated_normal_ppf(u, p["mean"], p["std"], p["low"], p["high"])
+
+
+def _choice_ppf(p: dict[str, Any], u: float) -> Any:
+    acc = 0.0
+    for v, w in zip(p["values"], p["weights"], strict=True):
+        acc += w
+        if u < acc:
+            return v
+    return p["values"][-1]
+
+
+def _interval_problems(p: dict[str, Any]) -> list[str]:
+    return [] if p["low"] < p["high"] else ["needs low < high"]
+
+
+def _std_problems(p: dict[str, Any]) -> list[str]:
+    return [] if p["std"] > 0 else ["std must be > 0"]
+
+
+def _bounds(p: dict[str, Any]) -> list[Any]:
+    return [p["low"], p["high"]]
+
+
+class Distribution(NamedTuple):
+    """A dispersion's distribution: its keys, their checks, its inverse CDF and support.
+
+    Attributes
+    ----------
+    name : str
+        As written in ``distribution = ...``.
+    needs : frozenset of str
+        The keys it must have (besides ``distribution``); ``optional`` may be given too.
+    ppf : callable
+        ``ppf(params, u)``: the value at probability ``u`` in [0, 1) (the draw's inverse
+        CDF; a fixed value ignores ``u``). ``params`` are in the column's unit.
+    problems : callable
+        ``problems(params)``: what is wrong between its numbers (each a phrase).
+    edges : callable
+        ``edges(params)``: the values a support probe always tries (its bounds; every
+        value of a fixed or choice distribution).
+    probed : bool
+        Whether the probe tries the quantiles :data:`SUPPORT_PROBES` too.
+    """
+
+    name: str
+    needs: frozenset[str]
+    ppf: Callable[[dict[str, Any], float], Any]
+    problems: Callable[[dict[str, Any]], list[str]] = lambda p: []
+    edges: Callable[[dict[str, Any]], list[Any]] = lambda p: []
+    probed: bool = True
+    optional: frozenset[str] = frozenset()
+
+
+#: The distributions a dispersion may name, in the order the docs list them.
+DISTRIBUTION_TABLE: dict[str, Distribution] = {d.name: d for d in (
+    Distribution("fixed", frozenset({"value"}), _fixed_ppf,
+                 edges=lambda p: [p["value"]], probed=False),
+    Distribution("uniform", frozenset({"low", "high"}), _uniform_ppf,
+                 problems=_interval_problems, edges=_bounds),
+    Distribution("normal", frozenset({"mean", "std"}), _normal_ppf, problems=_std_problems),
+    Distribution("truncated_normal", frozenset({"mean", "std", "low", "high"}),
+                 _truncated_normal_ppf,
+                 problems=lambda p: _std_problems(p) + _interval_problems(p), edges=_bounds),
+    Distribution("choice", frozenset({"values"}), _choice_ppf,
+                 edges=lambda p: list(p["values"]), probed=False,
+                 optional=frozenset({"weights"})),
+)}
+DISTRIBUTIONS = tuple(DISTRIBUTION_TABLE)
+_DIST_KEYS = {d.name: set(d.needs) for d in DISTRIBUTION_TABLE.values()}
 _TOP_KEYS = {"description", "scenario", "runs", "seed", "chunk_size", "run", "dispersions",
              "sweep"}
 _RUN_KEYS = {"rk4_substeps", "max_time_s", "stop_after_deploy_s", "stop_altitude_m",
@@ -349,8 +433,9 @@ def _parse_dispersion(key: str, value: Any, problems: list[str]) -> Dispersion |
     if dist not in DISTRIBUTIONS:
         problems.append(f"{ctx}: distribution = {dist!r}; allowed: {', '.join(DISTRIBUTIONS)}")
         return None
-    need = _DIST_KEYS[dist]
-    allowed = need | ({"weights"} if dist == "choice" else set()) | {"distribution"}
+    kind = DISTRIBUTION_TABLE[dist]
+    need = set(kind.needs)
+    allowed = need | kind.optional | {"distribution"}
     for k in sorted(set(value) - allowed):
         problems.append(f"{ctx}: unknown key {k!r} for a {dist} distribution; allowed: "
                         f"{', '.join(sorted(allowed - {'distribution'}))}")
@@ -398,12 +483,7 @@ def _parse_dispersion(key: str, value: Any, problems: list[str]) -> Dispersion |
                 else:
                     params[k] = value[k] * factor
             if len(problems) == n0:
-                if dist == "uniform" and not params["low"] < params["high"]:
-                    problems.append(f"{ctx}: needs low < high")
-                if dist in ("normal", "truncated_normal") and not params["std"] > 0:
-                    problems.append(f"{ctx}: std must be > 0")
-                if dist == "truncated_normal" and not params["low"] < params["high"]:
-                    problems.append(f"{ctx}: needs low < high")
+                problems += [f"{ctx}: {problem}" for problem in kind.problems(params)]
     if len(problems) > n0:
         return None
     per_channel = False if key.startswith("fsw.") else QUANTITIES[quantity][2]
@@ -456,27 +536,11 @@ def truncated_normal_ppf(u: float, mean: float, std: float, low: float, high: fl
 
 
 def _draw(d: Dispersion, seed: int, run: int, channel: int) -> Any:
-    from scipy.special import ndtri  # deferred: scipy import is slow
-
     p = d.params
-    if d.distribution == "fixed":
-        return p["value"]
-    if d.distribution == "gaussian_process":
+    if d.distribution == "gaussian_process":  # a profile over altitude, not one number
         model = p["model"]
         return model.value_at(model.nodes(seed, run), p["reference_altitude_m"])
-    u = uniform(seed, run, d.stream, channel)
-    if d.distribution == "uniform":
-        return p["low"] + u * (p["high"] - p["low"])
-    if d.distribution == "normal":
-        return p["mean"] + p["std"] * float(ndtri(u))
-    if d.distribution == "truncated_normal":
-        return truncated_normal_ppf(u, p["mean"], p["std"], p["low"], p["high"])
-    acc = 0.0
-    for v, w in zip(p["values"], p["weights"], strict=True):
-        acc += w
-        if u < acc:
-            return v
-    return p["values"][-1]
+    return DISTRIBUTION_TABLE[d.distribution].ppf(p, uniform(seed, run, d.stream, channel))
 
 
 def load_campaign(name_or_path: str | Path, runs: int | None = None,
@@ -674,22 +738,11 @@ SUPPORT_PROBES = (1e-12, 1e-6, 1e-3, 0.02, 0.1, 0.25, 0.5, 0.75, 0.9, 0.98, 1 - 
 def support_values(d: Dispersion) -> list[Any]:
     """Values spanning a dispersion's distribution: its bounds (if any) and the
     quantiles :data:`SUPPORT_PROBES` (every value of a fixed or choice distribution)."""
-    from scipy.special import ndtri
-
-    p = d.params
-    if d.distribution == "fixed":
-        return [p["value"]]
-    if d.distribution == "choice":
-        return list(p["values"])
-    if d.distribution == "uniform":
-        return [p["low"], p["high"], *(p["low"] + u * (p["high"] - p["low"])
-                                       for u in SUPPORT_PROBES)]
-    if d.distribution == "normal":
-        return [p["mean"] + p["std"] * float(ndtri(u)) for u in SUPPORT_PROBES]
-    if d.distribution == "truncated_normal":
-        return [p["low"], p["high"], *(truncated_normal_ppf(u, p["mean"], p["std"], p["low"],
-                                                            p["high"]) for u in SUPPORT_PROBES)]
-    return []
+    kind = DISTRIBUTION_TABLE.get(d.distribution)
+    if kind is None:  # a gaussian process: no support of one number
+        return []
+    quantiles = [kind.ppf(d.params, u) for u in SUPPORT_PROBES] if kind.probed else []
+    return [*kind.edges(d.params), *quantiles]
 
 
 def _check_support(spec: CampaignSpec, problems: list[str]) -> None:
