@@ -13,7 +13,7 @@ import shlex
 import sys
 import time
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from chute.contract import (
     EXIT_FAILED,
@@ -42,6 +42,9 @@ from chute.contract import (
 )
 from chute.hil_cli import add_fsw_process_args
 from sim.config import ConfigError
+
+if TYPE_CHECKING:
+    from sim.closedloop.fault_scenarios import Check
 
 # ------------------------------------------------------------------ paper
 
@@ -474,6 +477,33 @@ def _crosscheck_report(args: argparse.Namespace, title: str, limits: dict[str, f
 # --------------------------------------------------------------- scenario
 
 
+def f13_command_line_checks() -> list[Check]:
+    """F13's command-line half: ``chute run`` of the wrong-unit scenario exits 2 naming
+    each problem, and writes nothing (no plot, nothing on stdout)."""
+    import contextlib
+    import io
+    import tempfile
+
+    from sim.closedloop.fault_scenarios import Check, f13_message_checks, write_f13_configs
+
+    with tempfile.TemporaryDirectory() as tmp:
+        d = Path(tmp)
+        scn = write_f13_configs(d)
+        plot = d / "plot.png"
+        err, so = io.StringIO(), io.StringIO()
+        with contextlib.redirect_stderr(err), contextlib.redirect_stdout(so):
+            code = main(["run", "--scenario", str(scn), "--json", "--plot", str(plot)])
+        written = plot.exists()
+    return [
+        Check("F13 (chute run): rejected before anything runs", "exit code 2", str(code),
+              code == 2),
+        *f13_message_checks("chute run", err.getvalue()),
+        Check("F13 (chute run): nothing written", "no plot, nothing on stdout",
+              f"plot exists: {written}, stdout {len(so.getvalue())} chars",
+              not written and so.getvalue() == ""),
+    ]
+
+
 def _cmd_scenario(args: argparse.Namespace) -> int:
     from hil.link_faults import LINK_CASES, run_link_case
     from sim.closedloop.fault_scenarios import FAULT_CASES, run_fault_case
@@ -496,7 +526,8 @@ def _cmd_scenario(args: argparse.Namespace) -> int:
     else:
         raise ConfigError(f"unknown fault scenario '{target}'; valid: list, all, "
                           + ", ".join(titles))
-    results = [run_link_case(i) if i in LINK_CASES else run_fault_case(i, cli_main=main)
+    results = [run_link_case(i) if i in LINK_CASES
+               else run_fault_case(i, f13_command_line_checks() if i == "F13" else ())
                for i in ids]
     if args.json:
         print_json(results)

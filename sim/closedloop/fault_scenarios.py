@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from functools import lru_cache
 from pathlib import Path
@@ -376,7 +376,7 @@ def write_f13_configs(directory: Path) -> Path:
     return scn
 
 
-def _f13_message_checks(label: str, text: str) -> list[Check]:
+def f13_message_checks(label: str, text: str) -> list[Check]:
     return [
         _check(f"F13 ({label}): the ratio given as a percentage is named with its range",
                "'deploy_ratio' = 12 ... (0, 1) ... percentage",
@@ -392,36 +392,21 @@ def _f13_message_checks(label: str, text: str) -> list[Check]:
     ]
 
 
-def _f13(cli_main: Callable[[list[str]], int] | None = None) -> list[Check]:
-    import contextlib
-    import io
-
+def _f13() -> list[Check]:
+    """The loader's half of F13; the command line's half (``chute run`` exits 2 and
+    writes nothing) is checked by the CLI itself and passed to :func:`run_fault_case`."""
     from sim.config import ConfigError
 
-    out: list[Check] = []
     with tempfile.TemporaryDirectory() as tmp:
-        d = Path(tmp)
-        scn = write_f13_configs(d)
+        scn = write_f13_configs(Path(tmp))
         try:
             load_scenario(scn)
             text, raised = "", False
         except ConfigError as exc:
             text, raised = str(exc), True
-        out.append(_check("F13 (loader): rejected with a ConfigError", "ConfigError",
-                          "raised" if raised else "loaded", raised))
-        out += _f13_message_checks("loader", text)
-        if cli_main is not None:
-            plot = d / "plot.png"
-            err, so = io.StringIO(), io.StringIO()
-            with contextlib.redirect_stderr(err), contextlib.redirect_stdout(so):
-                code = cli_main(["run", "--scenario", str(scn), "--json", "--plot", str(plot)])
-            out.append(_check("F13 (chute run): rejected before anything runs", "exit code 2",
-                              code, code == 2))
-            out += _f13_message_checks("chute run", err.getvalue())
-            out.append(_check("F13 (chute run): nothing written", "no plot, nothing on stdout",
-                              f"plot exists: {plot.exists()}, stdout {len(so.getvalue())} "
-                              "chars", not plot.exists() and so.getvalue() == ""))
-    return out
+    return [_check("F13 (loader): rejected with a ConfigError", "ConfigError",
+                   "raised" if raised else "loaded", raised),
+            *f13_message_checks("loader", text)]
 
 
 FAULT_CASES: dict[str, FaultCase] = {c.id: c for c in (
@@ -444,14 +429,13 @@ FAULT_CASES: dict[str, FaultCase] = {c.id: c for c in (
 )}
 
 
-def run_fault_case(case_id: str,
-                   cli_main: Callable[[list[str]], int] | None = None) -> dict[str, Any]:
+def run_fault_case(case_id: str, extra_checks: Sequence[Check] = ()) -> dict[str, Any]:
     """Run a fault scenario's oracle: ``{id, title, passed, checks}``.
 
-    ``cli_main`` (the CLI's entry point) lets F13 also check ``chute run``'s exit
-    code and that nothing was written; ``sim`` cannot import the CLI itself.
+    ``extra_checks`` are appended to the oracle's: what a caller outside ``sim`` checked
+    of the same case (the CLI's exit code and files for F13).
     """
     case = FAULT_CASES[case_id]
-    checks = _f13(cli_main) if case_id == "F13" else case.oracle()
+    checks = [*case.oracle(), *extra_checks]
     return {"id": case.id, "title": case.title, "passed": all(c.passed for c in checks),
             "checks": [c.as_dict() for c in checks]}

@@ -86,11 +86,14 @@ def test_parachute_slows_the_vehicle_after_inflation() -> None:
 
 @pytest.mark.parametrize("case_id", list(FAULT_CASES))
 def test_fault_scenario_oracles_pass(case_id: str) -> None:
-    from chute.cli import main
+    from chute.cli import f13_command_line_checks
 
-    result = run_fault_case(case_id, cli_main=main)
+    result = run_fault_case(case_id, f13_command_line_checks() if case_id == "F13" else ())
     failed = [c for c in result["checks"] if not c["passed"]]
     assert result["checks"] and not failed, failed
+    if case_id == "F13":  # both halves: the loader's and the command line's
+        names = [c["name"] for c in result["checks"]]
+        assert any("(loader)" in n for n in names) and any("(chute run)" in n for n in names)
 
 
 def test_compiled_step_flies_the_same_closed_loop() -> None:
