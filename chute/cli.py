@@ -45,6 +45,7 @@ from sim.config import ConfigError
 
 if TYPE_CHECKING:
     from sim.closedloop.fault_scenarios import Check
+    from sim.physics.entry import EntryCase
 
 # ------------------------------------------------------------------ paper
 
@@ -214,13 +215,12 @@ def _cmd_atmosphere(args: argparse.Namespace) -> int:
 TRAJECTORY_MAX_STEPS = 2_000_000
 
 
-def _cmd_trajectory(args: argparse.Namespace) -> int:
+def _trajectory_case(args: argparse.Namespace) -> EntryCase:
+    """The entry ``chute trajectory``'s options describe; every problem named at once."""
     from sim.physics.atmosphere import load_atmosphere
     from sim.physics.entry import EntryCase, entry_state_problems
-    from sim.physics.heating import hyperflo_reference
-    from sim.physics.trajectory import find_events, integrate_fixed
     from sim.physics.vehicle import constant_cd_vehicle, load_vehicle
-    from sim.units import FT_M, G0_MPS2, SLUG_FT2_KG_M2
+    from sim.units import FT_M, SLUG_FT2_KG_M2
 
     problems: list[str] = []
 
@@ -291,61 +291,53 @@ def _cmd_trajectory(args: argparse.Namespace) -> int:
                                       math.radians(args.entry_angle_deg)):
             if p not in problems:
                 problems.append(p)
-    if problems or case is None or atm is None or vehicle is None:
+    if problems or case is None:
         raise ConfigError(problems)
-    params, tables = case.plant()
-    traj = integrate_fixed(params, tables, case.initial_state(), args.dt_s, args.max_time_s,
-                           stop_altitude_m=case.floor_altitude_m,
-                           ceiling_altitude_m=case.atmosphere.max_altitude_m)
-    heating = hyperflo_reference()
-    ev = find_events(traj, params, tables, args.ratio, args.sample_rate_hz, heating)
+    return case
 
-    def point(p):
+
+def _print_trajectory(out: dict[str, Any]) -> None:
+    print(f"entry into {out['atmosphere']} at {out['entry_angle_deg']:g} deg, "
+          f"V_E = {out['entry_velocity_mps']:.1f} m/s, h_E = {out['entry_altitude_m']:.0f} m; "
+          f"ended: {out['end_reason']} at {out['end_time_s']:.2f} s")
+    ratio = out["ratio"]
+    for label, key in (("peak", "peak"), ("peak (sampled)", "peak_sampled"),
+                       (f"{ratio:g} x peak", "crossing"),
+                       (f"{ratio:g} x peak (sampled)", "crossing_sampled")):
+        p = out[key]
         if p is None:
-            return None
-        return {
-            "time_s": p.time_s, "tick": p.tick, "velocity_mps": p.velocity_mps,
-            "velocity_fps": p.velocity_mps / FT_M, "altitude_m": p.altitude_m,
-            "altitude_ft": p.altitude_m / FT_M,
-            "flight_path_angle_deg": math.degrees(p.flight_path_angle_rad),
-            "sensed_decel_mps2": p.sensed_decel_mps2,
-            "sensed_decel_g": p.sensed_decel_mps2 / G0_MPS2,
-            "mach": p.mach, "dynamic_pressure_pa": p.dynamic_pressure_pa,
-            "density_kg_m3": p.density_kg_m3, "heating_ratio_n3": p.heating_ratio_n3,
-            "heating_ratio_n3_5": p.heating_ratio_n3_5,
-        }
+            print(f"  {label:>22}: " + ("none: the capsule skipped out of the atmosphere"
+                                        if out["skipped_out"] and "x peak" in label
+                                        else "not reached"))
+            continue
+        print(f"  {label:>22}: t = {p['time_s']:9.3f} s  V = {p['velocity_mps']:9.2f} m/s  "
+              f"h = {p['altitude_m']:9.1f} m  D/m = {p['sensed_decel_g']:7.3f} g  "
+              f"M = {p['mach']:6.3f}  q = {p['dynamic_pressure_pa']:8.1f} Pa  "
+              f"heat(n=3) = {p['heating_ratio_n3']:.3f}")
 
+
+def _cmd_trajectory(args: argparse.Namespace) -> int:
+    from sim.studies.entry_report import entry_report
+
+    case = _trajectory_case(args)
+    flown = entry_report(case, ratio=args.ratio, dt_s=args.dt_s, max_time_s=args.max_time_s,
+                         sample_rate_hz=args.sample_rate_hz)
     out = {
-        "atmosphere": atm.name, "entry_angle_deg": args.entry_angle_deg,
+        "atmosphere": case.atmosphere.name, "entry_angle_deg": args.entry_angle_deg,
         "entry_velocity_mps": case.entry_velocity_mps, "entry_altitude_m": case.entry_altitude_m,
-        "mass_over_area_kg_m2": vehicle.mass_over_area_kg_m2, "gravity": args.gravity,
+        "mass_over_area_kg_m2": case.vehicle.mass_over_area_kg_m2, "gravity": args.gravity,
         "flat_planet": args.flat_planet, "ratio": args.ratio, "dt_s": args.dt_s,
-        "sample_rate_hz": args.sample_rate_hz, "end_reason": traj.end_reason,
-        "end_time_s": float(traj.time_s[-1]),
-        "peak": point(ev.peak), "peak_sampled": point(ev.peak_sampled),
-        "crossing": point(ev.crossing), "crossing_sampled": point(ev.crossing_sampled),
-        "skipped_out": ev.skipped_out,
+        "sample_rate_hz": args.sample_rate_hz, "end_reason": flown["end_reason"],
+        "end_time_s": flown["end_time_s"],
+        "peak": flown["peak"], "peak_sampled": flown["peak_sampled"],
+        "crossing": flown["crossing"], "crossing_sampled": flown["crossing_sampled"],
+        "skipped_out": flown["skipped_out"],
     }
     if args.json:
         print_json(out)
     else:
-        print(f"entry into {atm.name} at {args.entry_angle_deg:g} deg, "
-              f"V_E = {case.entry_velocity_mps:.1f} m/s, h_E = {case.entry_altitude_m:.0f} m; "
-              f"ended: {traj.end_reason} at {traj.time_s[-1]:.2f} s")
-        for label, key in (("peak", "peak"), ("peak (sampled)", "peak_sampled"),
-                           (f"{args.ratio:g} x peak", "crossing"),
-                           (f"{args.ratio:g} x peak (sampled)", "crossing_sampled")):
-            p = out[key]
-            if p is None:
-                print(f"  {label:>22}: " + ("none: the capsule skipped out of the atmosphere"
-                                            if ev.skipped_out and "x peak" in label
-                                            else "not reached"))
-                continue
-            print(f"  {label:>22}: t = {p['time_s']:9.3f} s  V = {p['velocity_mps']:9.2f} m/s  "
-                  f"h = {p['altitude_m']:9.1f} m  D/m = {p['sensed_decel_g']:7.3f} g  "
-                  f"M = {p['mach']:6.3f}  q = {p['dynamic_pressure_pa']:8.1f} Pa  "
-                  f"heat(n=3) = {p['heating_ratio_n3']:.3f}")
-    return EXIT_OK if ev.crossing is not None else EXIT_FAILED
+        _print_trajectory(out)
+    return EXIT_OK if out["crossing"] is not None else EXIT_FAILED
 
 
 # -------------------------------------------------------------------- run
