@@ -343,18 +343,52 @@ class Design:
     truth_margins: dict[str, dict[str, float]]
 
 
-def design(spec: CampaignSpec) -> Design:
-    """Derive the mission-dependent parameters from the corridor (module docstring).
+@dataclass(frozen=True)
+class Rule:
+    """One design rule's result: the parameter values it sets (SI) and, per parameter,
+    its rationale (the rule's text and the corridor's numbers behind it)."""
 
-    Raises
-    ------
-    DesignInfeasibleError
-        If a rule's bounds cross or the best deploy ratio leaves a box limit violated.
+    values: dict[str, Any]
+    rationale: dict[str, dict[str, Any]]
+
+
+@dataclass(frozen=True)
+class RatioChoice:
+    """Rules 5 and 6 together (:func:`_choose_ratio`): the deploy ratio and the
+    angle-of-attack bias that fly each other's deploys, and what the choice leaves.
+
+    Attributes
+    ----------
+    ratio : float
+        The chosen grid ratio.
+    bias : float
+        The corridor's median bias at that ratio's deploys.
+    biases : list of float
+        Each run's bias.
+    eq7_start : float
+        Rule 6's starting point (Eq 7 at the nominal run's speed into the box).
+    info : dict
+        The choice's margins, binding limit and its margin (``worst``), the timers'
+        admissible windows (``timers``: name -> (earliest, latest) s), their room.
     """
+
+    ratio: float
+    bias: float
+    biases: list[float]
+    eq7_start: float
+    info: dict[str, Any]
+
+
+#: The two timers rule 7 sets: (parameter, what it is timed from).
+_TIMERS = (("backup_delay_s", "entry detection"), ("arm_timeout_s", "arming"))
+
+
+def _refuse_unusable_box(spec: CampaignSpec) -> None:
+    """A box the design cannot balance: a rotating corridor, no altitude floor, or a
+    floor at or above every entry."""
     if problem := planar_only_problem(spec.baseline, "the design's truth corridor"):
         raise ConfigError([problem])
     box = spec.baseline.qualification
-    start = dict(spec.baseline.fsw_values)
     if not box.min_altitude_m > 0.0:
         raise DesignInfeasibleError(
             ["the design balances the box's ceilings against its altitude floor; the "
@@ -365,19 +399,18 @@ def design(spec: CampaignSpec) -> Design:
             [f"the box's altitude floor ({box.min_altitude_m:.6g} m) is at or above the "
              f"corridor's lowest entry altitude ({entry_low:.6g} m): every run starts below "
              "the floor, so no deploy can be inside the box"], "altitude_m", {})
-    heat_ref = hyperflo_reference()
-    runs = fly_corridor(spec)
-    rationale: dict[str, dict[str, Any]] = {}
-    peaks = np.array([r.peak_mps2 for r in runs])
-    p: dict[str, Any] = {}
 
-    ve = float(np.median([r.entry_velocity_mps for r in runs]))
-    p["expected_entry_velocity_mps"] = round(ve, 1)
-    rationale["expected_entry_velocity_mps"] = {
+
+def _entry_velocity_rule(runs: list[RunTruth], ve: float) -> Rule:
+    """Rule 2: the corridor's median entry speed ``ve`` (m/s)."""
+    return Rule({"expected_entry_velocity_mps": round(ve, 1)}, {"expected_entry_velocity_mps": {
         "rule": "the corridor's median entry speed",
         "corridor": [float(min(r.entry_velocity_mps for r in runs)),
-                     float(max(r.entry_velocity_mps for r in runs))]}
+                     float(max(r.entry_velocity_mps for r in runs))]}})
 
+
+def _onset_rule(runs: list[RunTruth], peaks: np.ndarray) -> Rule:
+    """Rule 3: 10% of the lowest peak, at least twice the worst noise floor (m/s^2)."""
     floor = max(r.noise_floor_mps2 for r in runs)
     onset = ONSET_PEAK_FRACTION * float(peaks.min())
     if onset < 2.0 * floor:
@@ -385,55 +418,60 @@ def design(spec: CampaignSpec) -> Design:
             [f"onset_threshold: twice the noise floor ({2 * floor:.3g} m/s^2) exceeds "
              f"{ONSET_PEAK_FRACTION:.0%} of the lowest peak ({onset:.3g} m/s^2): the sensor "
              "cannot see the rise of this corridor's weakest entry"], "onset_threshold_mps2", {})
-    p["onset_threshold_mps2"] = _round_sig(onset)
-    rationale["onset_threshold_mps2"] = {
+    value = _round_sig(onset)
+    return Rule({"onset_threshold_mps2": value}, {"onset_threshold_mps2": {
         "rule": f"{ONSET_PEAK_FRACTION:.0%} of the corridor's lowest peak (detection inside the "
                 "pulse, where the corridor's timing spread, which the backup timer must "
                 "span, is smallest), at least twice the worst noise floor (|bias| + 5 sigma "
                 "per sample)",
         "noise_floor_mps2": floor, "lowest_peak_mps2": float(peaks.min()),
-        "margin_to_lowest_peak": 1.0 - p["onset_threshold_mps2"] / float(peaks.min())}
+        "margin_to_lowest_peak": 1.0 - value / float(peaks.min())}})
 
-    p["min_peak_mps2"] = _round_sig(0.5 * float(peaks.min()))
-    rationale["min_peak_mps2"] = {"rule": "half the corridor's lowest true peak",
-                                  "lowest_peak_mps2": float(peaks.min()),
-                                  "highest_peak_mps2": float(peaks.max())}
 
+def _min_peak_rule(peaks: np.ndarray) -> Rule:
+    """Rule 4: half the lowest true peak (m/s^2)."""
+    return Rule({"min_peak_mps2": _round_sig(0.5 * float(peaks.min()))}, {"min_peak_mps2": {
+        "rule": "half the corridor's lowest true peak", "lowest_peak_mps2": float(peaks.min()),
+        "highest_peak_mps2": float(peaks.max())}})
+
+
+def _timer_windows(t_dep: np.ndarray, t_det: np.ndarray, t_arm: np.ndarray,
+                   t_box: np.ndarray, t_lost: np.ndarray) -> dict[str, tuple[float, float]]:
+    """Each timer's (earliest admissible, latest admissible) time after its reference, s:
+    the backup after the healthy ratio deploy ``t_dep``; the arm timeout (which only runs
+    until entry is detected) after the healthy detection and the box's entry; both before
+    the fall through the floor (3-sigma tails)."""
+    out = {}
+    for name, ref in (("backup_delay_s", t_det), ("arm_timeout_s", t_arm)):
+        first = t_dep - ref if name == "backup_delay_s" else np.maximum(t_det, t_box) - ref
+        lost = t_lost - ref
+        out[name] = (_quantile(first, HIGH_TAIL) if np.all(np.isfinite(first)) else math.inf,
+                     _quantile(lost, LOW_TAIL) if np.any(np.isfinite(lost)) else math.inf)
+    return out
+
+
+def _choose_ratio(runs: list[RunTruth], peaks: np.ndarray, t_det: np.ndarray, ve: float,
+                  box: Qualification, heat_ref: HeatingReference) -> RatioChoice:
+    """Rules 5 and 6 together: the bias depends on the deploy q, the deploy on the bias.
+
+    A ratio is admissible only if both timers fit between its deploys and the box's
+    floor. The reading factor at each grid ratio's crossing does not depend on the bias:
+    it is taken once, and each pass (at most three) finds only the crossings at the true
+    ratios.
+    """
     # every run's crossings of the ratio grid: rule 6's start, the box's entry, and the
-    # deploy q each grid ratio's reading factor is taken at (below)
+    # deploy q each grid ratio's reading factor is taken at
     grid = np.array(RATIO_GRID)
     at_grid, hit_grid = _ratio_scan(runs, np.tile(grid, (len(runs), 1)), heat_ref,
                                     box.heating_exponent)
     # rule 6's starting point: Eq 7 at the nominal run's speed where it enters the box
     nominal = int(np.argsort(peaks)[len(runs) // 2])
     r0 = _eq7_start(at_grid, hit_grid, nominal, box, ve)
-
-    onset_s = float(start.get("onset_time_s", PARAMETERS_BY_NAME["onset_time_s"].default))
-    t_det = np.array([detection_time(r, p["onset_threshold_mps2"], onset_s) for r in runs])
     t_lost = np.array([r.end_time_s if r.reached_floor else math.inf for r in runs])
     t_arm = np.array([r.arm_time_s for r in runs])
     # when each run's truth first satisfies every ceiling after the peak (the largest grid
     # ratio whose crossing is inside them): an arm-timeout deploy must not come earlier
     t_box = np.array([_box_entry_time(at_grid, hit_grid, i, box) for i in range(len(runs))])
-    timers = (("backup_delay_s", t_det, "entry detection"), ("arm_timeout_s", t_arm, "arming"))
-
-    def timer_bounds(t_dep: np.ndarray) -> dict[str, tuple[float, float]]:
-        """Each timer's (earliest admissible, latest admissible) time after its reference:
-        the backup after the healthy ratio deploy; the arm timeout (which only runs
-        until entry is detected) after the healthy detection and the box's entry;
-        both before the fall through the floor (3-sigma tails)."""
-        out = {}
-        for name, ref, _ in timers:
-            first = t_dep - ref if name == "backup_delay_s" else np.maximum(t_det, t_box) - ref
-            lost = t_lost - ref
-            out[name] = (_quantile(first, HIGH_TAIL) if np.all(np.isfinite(first)) else math.inf,
-                         _quantile(lost, LOW_TAIL) if np.any(np.isfinite(lost)) else math.inf)
-        return out
-
-    # rules 5 and 6 together: b depends on the deploy q, the deploy on b; a ratio is
-    # admissible only if both backup timers fit between its deploys and the box's floor.
-    # The reading factor at each grid ratio's crossing does not depend on b: it is taken
-    # once, and each pass finds only the crossings at the true ratios
     q_grid = np.where(hit_grid, at_grid["dynamic_pressure_pa"],
                       np.array([run.peak_q_pa for run in runs]) * grid[:, None])
     f_peak = np.array([run.peak_factor for run in runs])
@@ -452,7 +490,7 @@ def design(spec: CampaignSpec) -> Design:
             table, missed = _deploy_table({k: v[g] for k, v in cols.items()}, hit[g])
             m = margins({name: table[column] for name, column, *_ in LIMITS}, box)
             name, worst = _binding(m)
-            bounds = timer_bounds(table["time_s"])
+            bounds = _timer_windows(table["time_s"], t_det, t_arm, t_box, t_lost)
             gap = min(hi - lo for lo, hi in bounds.values())
             # each timer's room, as a fraction of its latest admissible time, counts as a
             # margin too: the ratio balances the box's ceilings against the timers' window
@@ -461,19 +499,19 @@ def design(spec: CampaignSpec) -> Design:
             scored.append((min(worst, room) if gap > 0.0 else -math.inf, r,
                            {"margins": m, "binding": name, "worst": worst, "missed": missed,
                             "table": table, "timers": bounds, "gap": gap, "room": room}))
+
         def finite(x: float) -> float:
             return x if x == x else -math.inf  # NaN ranks last
 
         admissible = [c for c in scored if c[2]["gap"] > 0.0]
         inside = [c for c in scored if c[2]["worst"] >= 0.0]
         if admissible:
-            score, r_best, info = max(admissible, key=lambda c: (c[0], c[2]["gap"]))
+            best = max(admissible, key=lambda c: (c[0], c[2]["gap"]))
         elif not inside:  # no ratio meets the ceilings: the best-margin one names them
-            score, r_best, info = max(scored, key=lambda c: finite(c[2]["worst"]))
+            best = max(scored, key=lambda c: finite(c[2]["worst"]))
         else:  # the ceilings can be met but never with a timer window: the floor binds
-            score, r_best, info = max(inside, key=lambda c: finite(c[2]["gap"]))
-        best = (score, r_best, info)
-        q_at = info["table"]["dynamic_pressure_pa"]
+            best = max(inside, key=lambda c: finite(c[2]["gap"]))
+        q_at = best[2]["table"]["dynamic_pressure_pa"]
         biases = [float(1.0 - _cycle_means(run.aoa_params, np.array([q]))[0] / run.peak_factor)
                   for run, q in zip(runs, q_at, strict=True) if math.isfinite(q)]
         new_bias = float(np.median(biases)) if biases else 0.0
@@ -481,25 +519,42 @@ def design(spec: CampaignSpec) -> Design:
             break
         bias = new_bias
     assert best is not None
-    _, r_best, info = best
-    worst = info["worst"]
-    p["aoa_bias"] = round(bias, 4)
-    rationale["aoa_bias"] = {
+    return RatioChoice(ratio=best[1], bias=bias, biases=biases, eq7_start=r0, info=best[2])
+
+
+def _aoa_bias_rule(choice: RatioChoice, law: str) -> Rule:
+    """Rule 5: the corridor's median 1 - F_dep / F_pk at the chosen ratio's deploys."""
+    return Rule({"aoa_bias": round(choice.bias, 4)}, {"aoa_bias": {
         "rule": "1 - F_dep / F_pk, the cycle-mean reading factor at the deploy's and the "
                 "peak's dynamic pressure (vehicle law and oscillation envelope), median "
                 "over the corridor",
-        "law": spec.baseline.aoa.law,
-        "range_over_corridor": [float(min(biases)), float(max(biases))] if biases else [0, 0]}
-    p["deploy_ratio"] = round(r_best, 5)
-    rationale["deploy_ratio"] = {
+        "law": law,
+        "range_over_corridor": ([float(min(choice.biases)), float(max(choice.biases))]
+                                if choice.biases else [0, 0])}})
+
+
+def _deploy_ratio_rule(choice: RatioChoice) -> Rule:
+    """Rule 6: the grid ratio with the largest smallest normalised margin."""
+    info = choice.info
+    return Rule({"deploy_ratio": round(choice.ratio, 5)}, {"deploy_ratio": {
         "rule": "Eq 7 start, corrected by simulation: the grid ratio maximising the smallest "
                 "of the normalised margins to the box at p0.135 / p99.865 and the backup "
                 "timers' room (their admissible window over its end time; a ratio leaving "
                 "none is not admissible)",
-        "eq7_start": r0, "binding_limit": info["binding"], "binding_margin": worst,
-        "timer_room": info["room"], "margins": info["margins"]}
+        "eq7_start": choice.eq7_start, "binding_limit": info["binding"],
+        "binding_margin": info["worst"], "timer_room": info["room"],
+        "margins": info["margins"]}})
+
+
+def _timer_first(name: str) -> str:
+    return ("the healthy ratio deploy" if name == "backup_delay_s"
+            else "the healthy entry detection and the box's ceilings")
+
+
+def _refuse_infeasible_ratio(choice: RatioChoice) -> None:
+    """The ceilings first (a box no ratio meets), then the timers (no window at any ratio)."""
+    info, r_best, worst = choice.info, choice.ratio, choice.info["worst"]
     report = {"deploy_ratio": r_best, "margins": info["margins"], "timers": info["timers"]}
-    # the ceilings first (a box no ratio meets), then the timers (no window at any ratio)
     if worst < 0.0:
         m = info["margins"][info["binding"]]
         raise DesignInfeasibleError(
@@ -507,46 +562,89 @@ def design(spec: CampaignSpec) -> Design:
              f"{r_best:.4g} the binding limit {info['binding']} has its 3-sigma tail "
              f"{m['tail']:.4g} against {m['limit']:.4g} ({-worst:.1%} beyond)"],
             info["binding"], report)
-    for name, _ref, what in timers:
+    for name, what in _TIMERS:
         lo, hi = info["timers"][name]
-        first = ("the healthy ratio deploy" if name == "backup_delay_s"
-                 else "the healthy entry detection and the box's ceilings")
         if not hi > lo:
             raise DesignInfeasibleError(
-                [f"{name}: at every deploy ratio, {first} (p99.865, {lo:.1f} s after {what}, "
-                 f"at the widest window, ratio {r_best:.4g}) comes after the fall through "
-                 f"the box floor (p0.135, {hi:.1f} s, {lo - hi:.1f} s short): no timer can "
-                 "back up the ratio without pre-empting it; the altitude floor binds against "
-                 "the corridor's timing spread"], "altitude_m", report)
-    for name, _ref, what in timers:
-        lo, hi = info["timers"][name]
-        first = ("the healthy ratio deploy" if name == "backup_delay_s"
-                 else "the healthy entry detection and the box's ceilings")
-        value = lo + 0.5 * (hi - lo) if math.isfinite(hi) else 1.5 * lo
-        p[name] = round(value, 1)
-        rationale[name] = {
-            "rule": f"midpoint between {first} (p99.865) and the fall through the altitude "
-                    f"floor (p0.135), timed from {what}",
-            "earliest_admissible_s": lo, "latest_admissible_s": hi,
-            "margin_early_s": p[name] - lo, "margin_late_s": hi - p[name]}
+                [f"{name}: at every deploy ratio, {_timer_first(name)} (p99.865, {lo:.1f} s "
+                 f"after {what}, at the widest window, ratio {r_best:.4g}) comes after the "
+                 f"fall through the box floor (p0.135, {hi:.1f} s, {lo - hi:.1f} s short): no "
+                 "timer can back up the ratio without pre-empting it; the altitude floor "
+                 "binds against the corridor's timing spread"], "altitude_m", report)
 
+
+def _timer_rule(choice: RatioChoice) -> Rule:
+    """Rule 7: each timer at the midpoint of its admissible window, s."""
+    values: dict[str, Any] = {}
+    rationale: dict[str, dict[str, Any]] = {}
+    for name, what in _TIMERS:
+        lo, hi = choice.info["timers"][name]
+        value = round(lo + 0.5 * (hi - lo) if math.isfinite(hi) else 1.5 * lo, 1)
+        values[name] = value
+        rationale[name] = {
+            "rule": f"midpoint between {_timer_first(name)} (p99.865) and the fall through "
+                    f"the altitude floor (p0.135), timed from {what}",
+            "earliest_admissible_s": lo, "latest_admissible_s": hi,
+            "margin_early_s": value - lo, "margin_late_s": hi - value}
+    return Rule(values, rationale)
+
+
+def _peak_window_rule(runs: list[RunTruth], t_det: np.ndarray) -> Rule:
+    """Rule 8, time: the corridor's earliest x 0.8 and latest x 1.25 peak after detection."""
     t_pk = np.array([r.peak_time_s for r in runs]) - t_det
-    p["peak_window_min_s"] = round(max(0.0, 0.8 * float(np.nanmin(t_pk))), 2)
-    p["peak_window_max_s"] = round(1.25 * float(np.nanmax(t_pk)), 2)
-    rationale["peak_window_min_s"] = rationale["peak_window_max_s"] = {
-        "rule": "the corridor's earliest x 0.8 and latest x 1.25 peak time after detection",
-        "corridor_s": [float(np.nanmin(t_pk)), float(np.nanmax(t_pk))]}
+    why = {"rule": "the corridor's earliest x 0.8 and latest x 1.25 peak time after detection",
+           "corridor_s": [float(np.nanmin(t_pk)), float(np.nanmax(t_pk))]}
+    return Rule({"peak_window_min_s": round(max(0.0, 0.8 * float(np.nanmin(t_pk))), 2),
+                 "peak_window_max_s": round(1.25 * float(np.nanmax(t_pk)), 2)},
+                {"peak_window_min_s": why, "peak_window_max_s": why})
+
+
+def _velocity_window_rule(runs: list[RunTruth], t_det: np.ndarray, ve: float) -> Rule:
+    """Rule 8, velocity: the smallest x 0.8 and largest x 1.25 sensed loss to the peak,
+    over V_E."""
     dv = np.array([_velocity_loss(r, td) for r, td in zip(runs, t_det, strict=True)]) / ve
-    p["peak_velocity_loss_min_fraction"] = round(max(0.0, 0.8 * float(np.nanmin(dv))), 4)
-    p["peak_velocity_loss_max_fraction"] = round(min(2.0, 1.25 * float(np.nanmax(dv))), 4)
-    rationale["peak_velocity_loss_min_fraction"] = rationale[
-        "peak_velocity_loss_max_fraction"] = {
-        "rule": "the corridor's smallest x 0.8 and largest x 1.25 sensed velocity loss "
-                "from detection to the peak, over V_E",
-        "corridor": [float(np.nanmin(dv)), float(np.nanmax(dv))]}
+    why = {"rule": "the corridor's smallest x 0.8 and largest x 1.25 sensed velocity loss "
+                   "from detection to the peak, over V_E",
+           "corridor": [float(np.nanmin(dv)), float(np.nanmax(dv))]}
+    return Rule({"peak_velocity_loss_min_fraction": round(max(0.0, 0.8 * float(np.nanmin(dv))),
+                                                          4),
+                 "peak_velocity_loss_max_fraction": round(min(2.0, 1.25 * float(np.nanmax(dv))),
+                                                          4)},
+                {"peak_velocity_loss_min_fraction": why, "peak_velocity_loss_max_fraction": why})
+
+
+def design(spec: CampaignSpec) -> Design:
+    """Derive the mission-dependent parameters from the corridor, rule by rule (module
+    docstring): each rule returns its values and rationale (:class:`Rule`).
+
+    Raises
+    ------
+    DesignInfeasibleError
+        If a rule's bounds cross or the best deploy ratio leaves a box limit violated.
+    """
+    _refuse_unusable_box(spec)
+    box = spec.baseline.qualification
+    start = dict(spec.baseline.fsw_values)
+    runs = fly_corridor(spec)  # rule 1
+    peaks = np.array([r.peak_mps2 for r in runs])
+    ve = float(np.median([r.entry_velocity_mps for r in runs]))
+    rules = [_entry_velocity_rule(runs, ve), _onset_rule(runs, peaks), _min_peak_rule(peaks)]
+    onset_s = float(start.get("onset_time_s", PARAMETERS_BY_NAME["onset_time_s"].default))
+    onset = rules[1].values["onset_threshold_mps2"]
+    t_det = np.array([detection_time(r, onset, onset_s) for r in runs])
+    choice = _choose_ratio(runs, peaks, t_det, ve, box, hyperflo_reference())
+    rules += [_aoa_bias_rule(choice, spec.baseline.aoa.law), _deploy_ratio_rule(choice)]
+    _refuse_infeasible_ratio(choice)
+    rules += [_timer_rule(choice), _peak_window_rule(runs, t_det),
+              _velocity_window_rule(runs, t_det, ve)]
+    p: dict[str, Any] = {}
+    rationale: dict[str, dict[str, Any]] = {}
+    for rule in rules:
+        p.update(rule.values)
+        rationale.update(rule.rationale)
     values = {**start, **p}
     build_params(values)  # the cross-checks (onset < min_peak, window order, ...)
-    return Design(values, start, rationale, info["margins"])
+    return Design(values, start, rationale, choice.info["margins"])
 
 
 def _lowest_entry_altitude(spec: CampaignSpec) -> float:
