@@ -594,115 +594,19 @@ def load_campaign(name_or_path: str | Path, runs: int | None = None,
 
 def _read_campaign(name_or_path: str | Path, runs: int | None, seed: int | None,
                    fsw: str | Path | None, overrides: Overrides) -> CampaignSpec:
+    """The campaign file's sections read in order, each naming its own problems; one
+    refusal names them all."""
     path = campaign_path(name_or_path)
     raw = load_toml(path)
     problems: list[str] = []
     for k in sorted(set(raw) - _TOP_KEYS):
         problems.append(f"unknown key {k!r}; allowed: {', '.join(sorted(_TOP_KEYS))}")
-    scen_name = raw.get("scenario")
-    if not isinstance(scen_name, str):
-        problems.append("scenario: the baseline scenario's name or path is required")
-    else:
-        try:
-            scen_name = relative_to_file(scen_name, path)
-        except ConfigError as exc:
-            problems.extend(exc.problems)
-            scen_name = None
-    n_runs = runs if runs is not None else raw.get("runs")
-    root = seed if seed is not None else raw.get("seed")
-    chunk = raw.get("chunk_size", 200)
-    # with a [sweep] and no runs, the runs are the grid's (derived below)
-    derived_runs = n_runs is None and isinstance(raw.get("sweep"), dict) and bool(raw["sweep"])
-    for key, v, lo, hi in (("runs", n_runs, 1, MAX_RUNS), ("seed", root, 0, 2**63 - 1),
-                           ("chunk_size", chunk, 1, 1_000_000)):
-        if key == "runs" and derived_runs:
-            continue
-        if v is None:
-            problems.append(f"{key}: missing; give a whole number in [{lo}, {hi}]"
-                            + (" (or a [sweep], whose grid sets it)" if key == "runs" else ""))
-        elif not (isinstance(v, int) and not isinstance(v, bool) and lo <= v <= hi):
-            problems.append(f"{key} = {shown(v)} must be a whole number in [{lo}, {hi}]")
-    if "seed" in overrides.scenario:
-        # each run's seed is drawn from the campaign's root seed; the baseline's is unused
-        problems.append(f"--set seed={shown(overrides.scenario['seed'])}: a campaign's runs take "
-                        "their seeds from its root seed, not the baseline scenario's; give "
-                        "--seed for the root seed")
-    run_over = raw.get("run", {})
-    if not isinstance(run_over, dict):
-        problems.append("[run] must be a table")
-        run_over = {}
-    for k in sorted(set(run_over) - _RUN_KEYS):
-        problems.append(f"[run] {k}: unknown key; allowed: {', '.join(sorted(_RUN_KEYS))}")
-    disp_raw = raw.get("dispersions", {})
-    sweep_raw = dict(raw.get("sweep", {})) if isinstance(raw.get("sweep", {}), dict) else None
-    if not isinstance(disp_raw, dict):
-        problems.append("[dispersions] must be a table")
-        disp_raw = {}
-    dispersions = [d for k, v in disp_raw.items()
-                   if (d := _parse_dispersion(k, v, problems)) is not None]
-    streams: dict[int, str] = {}
-    for d in dispersions:
-        if d.stream in streams:
-            problems.append(f"[dispersions] {d.key} and {streams[d.stream]} hash to the same "
-                            "random stream; rename one")
-        streams[d.stream] = d.key
-    cols = [d.column for d in dispersions]
-    for c in sorted({c for c in cols if cols.count(c) > 1}):
-        problems.append(f"[dispersions]: {c} is given twice (in two units?)")
-    axes: list[SweepAxis] = []
-    repeats = 1
-    if sweep_raw is None:
-        problems.append("[sweep] must be a table")
-    elif sweep_raw:
-        repeats = sweep_raw.pop("repeats", 1)
-        if not (isinstance(repeats, int) and repeats >= 1):
-            problems.append(f"[sweep] repeats = {shown(repeats)} must be a whole number >= 1")
-            repeats = 1
-        if not 1 <= len(sweep_raw) <= 2:
-            problems.append(f"[sweep] grids over one or two quantities, not {len(sweep_raw)}")
-        for k, v in sweep_raw.items():
-            spec = v if isinstance(v, dict) else {}
-            vals = spec.get("values")
-            if isinstance(spec, dict) and {"start", "stop", "count"} <= set(spec):
-                n = spec["count"]
-                if isinstance(n, int) and n >= 2 and _number(spec["start"]) and _number(
-                        spec["stop"]):
-                    vals = [spec["start"] + (spec["stop"] - spec["start"]) * j / (n - 1)
-                            for j in range(n)]
-            if not isinstance(vals, list) or not vals:
-                problems.append(f"[sweep] {k}: needs values = [...] or start, stop, count (>= 2)")
-                continue
-            d = _parse_dispersion(k, {"distribution": "choice", "values": vals}, problems)
-            if d is None:
-                continue
-            if d.per_channel:
-                problems.append(f"[sweep] {k}: per-channel quantities cannot be swept")
-                continue
-            if d.column in cols:
-                problems.append(f"[sweep] {k}: also dispersed in [dispersions]")
-                continue
-            axes.append(SweepAxis(k, d.column, d.quantity, tuple(d.params["values"])))
-        if axes and isinstance(n_runs, int) and runs is None and "runs" in raw:
-            grid = math.prod(len(a.values) for a in axes) * repeats
-            if n_runs != grid:
-                problems.append(f"runs = {n_runs} but the sweep has {grid} runs "
-                                f"({' x '.join(str(len(a.values)) for a in axes)} points x "
-                                f"{repeats} repeats); drop runs or make them equal")
-    baseline = None
-    scen_table: dict[str, Any] = {}
-    if isinstance(scen_name, str):
-        try:
-            scen_table = read_scenario_table(scen_name)
-            merged = dict(scen_table)
-            merged["run"] = {**scen_table.get("run", {}), **run_over}
-            if fsw is not None:
-                merged["fsw"] = str(fsw)
-            merged = overlay(merged, overrides)
-            given = " with " + " ".join(overrides.text) if overrides.text else ""
-            baseline = scenario_from_table(merged, Path(scen_name).stem, scen_name + given,
-                                           overrides)
-        except ConfigError as exc:
-            problems.extend(f"scenario {scen_name}: {p}" for p in exc.problems)
+    scen_name = _read_scenario_name(raw, path, problems)
+    n_runs, root, chunk = _read_counts(raw, runs, seed, overrides, problems)
+    run_over = _read_run_table(raw, problems)
+    dispersions = _read_dispersions(raw, problems)
+    axes, repeats = _read_sweep(raw, [d.column for d in dispersions], n_runs, runs, problems)
+    baseline, scen_table = _read_baseline(scen_name, run_over, fsw, overrides, problems)
     if baseline is not None:
         _check_against_baseline(baseline, dispersions, axes, problems)
         dispersions = [_with_reference_altitude(d, baseline, problems) for d in dispersions]
@@ -711,6 +615,7 @@ def _read_campaign(name_or_path: str | Path, runs: int | None, seed: int | None,
     if axes and "runs" not in raw and runs is None:
         n_runs = math.prod(len(a.values) for a in axes) * repeats
     assert baseline is not None and isinstance(n_runs, int) and isinstance(root, int)
+    assert isinstance(scen_name, str)
     # the parameter values themselves, not only the file's name: an edited parameter
     # file is another campaign
     document = {"campaign": raw, "scenario": scen_table, "runs": n_runs, "seed": root,
@@ -727,6 +632,148 @@ def _read_campaign(name_or_path: str | Path, runs: int | None, seed: int | None,
     if problems:
         raise ConfigError(problems, str(path))
     return spec
+
+
+def _read_scenario_name(raw: dict[str, Any], path: Path, problems: list[str]) -> str | None:
+    """``scenario``: the baseline's name or path (relative to the campaign file)."""
+    scen_name = raw.get("scenario")
+    if not isinstance(scen_name, str):
+        problems.append("scenario: the baseline scenario's name or path is required")
+        return None
+    try:
+        return relative_to_file(scen_name, path)
+    except ConfigError as exc:
+        problems.extend(exc.problems)
+        return None
+
+
+def _read_counts(raw: dict[str, Any], runs: int | None, seed: int | None,
+                 overrides: Overrides, problems: list[str]) -> tuple[Any, Any, Any]:
+    """``runs``, ``seed`` and ``chunk_size`` (the command line's over the file's), as
+    given: a bad one is named and returned as it is."""
+    n_runs = runs if runs is not None else raw.get("runs")
+    root = seed if seed is not None else raw.get("seed")
+    chunk = raw.get("chunk_size", 200)
+    # with a [sweep] and no runs, the runs are the grid's (derived by the caller)
+    derived_runs = n_runs is None and isinstance(raw.get("sweep"), dict) and bool(raw["sweep"])
+    for key, v, lo, hi in (("runs", n_runs, 1, MAX_RUNS), ("seed", root, 0, 2**63 - 1),
+                           ("chunk_size", chunk, 1, 1_000_000)):
+        if key == "runs" and derived_runs:
+            continue
+        if v is None:
+            problems.append(f"{key}: missing; give a whole number in [{lo}, {hi}]"
+                            + (" (or a [sweep], whose grid sets it)" if key == "runs" else ""))
+        elif not (isinstance(v, int) and not isinstance(v, bool) and lo <= v <= hi):
+            problems.append(f"{key} = {shown(v)} must be a whole number in [{lo}, {hi}]")
+    if "seed" in overrides.scenario:
+        # each run's seed is drawn from the campaign's root seed; the baseline's is unused
+        problems.append(f"--set seed={shown(overrides.scenario['seed'])}: a campaign's runs take "
+                        "their seeds from its root seed, not the baseline scenario's; give "
+                        "--seed for the root seed")
+    return n_runs, root, chunk
+
+
+def _read_run_table(raw: dict[str, Any], problems: list[str]) -> dict[str, Any]:
+    """``[run]``: the integration settings laid over the baseline's."""
+    run_over = raw.get("run", {})
+    if not isinstance(run_over, dict):
+        problems.append("[run] must be a table")
+        return {}
+    for k in sorted(set(run_over) - _RUN_KEYS):
+        problems.append(f"[run] {k}: unknown key; allowed: {', '.join(sorted(_RUN_KEYS))}")
+    return run_over
+
+
+def _read_dispersions(raw: dict[str, Any], problems: list[str]) -> list[Dispersion]:
+    """``[dispersions]``: each quantity's distribution, on a random stream of its own."""
+    disp_raw = raw.get("dispersions", {})
+    if not isinstance(disp_raw, dict):
+        problems.append("[dispersions] must be a table")
+        disp_raw = {}
+    dispersions = [d for k, v in disp_raw.items()
+                   if (d := _parse_dispersion(k, v, problems)) is not None]
+    streams: dict[int, str] = {}
+    for d in dispersions:
+        if d.stream in streams:
+            problems.append(f"[dispersions] {d.key} and {streams[d.stream]} hash to the same "
+                            "random stream; rename one")
+        streams[d.stream] = d.key
+    cols = [d.column for d in dispersions]
+    for c in sorted({c for c in cols if cols.count(c) > 1}):
+        problems.append(f"[dispersions]: {c} is given twice (in two units?)")
+    return dispersions
+
+
+def _read_sweep(raw: dict[str, Any], dispersed: list[str], n_runs: Any, runs: int | None,
+                problems: list[str]) -> tuple[list[SweepAxis], int]:
+    """``[sweep]``: one or two axes (values or start, stop, count) and ``repeats``; a
+    quantity also in ``dispersed`` (its column) or per channel is refused."""
+    sweep_raw = dict(raw.get("sweep", {})) if isinstance(raw.get("sweep", {}), dict) else None
+    axes: list[SweepAxis] = []
+    repeats = 1
+    if sweep_raw is None:
+        problems.append("[sweep] must be a table")
+        return axes, repeats
+    if not sweep_raw:
+        return axes, repeats
+    repeats = sweep_raw.pop("repeats", 1)
+    if not (isinstance(repeats, int) and repeats >= 1):
+        problems.append(f"[sweep] repeats = {shown(repeats)} must be a whole number >= 1")
+        repeats = 1
+    if not 1 <= len(sweep_raw) <= 2:
+        problems.append(f"[sweep] grids over one or two quantities, not {len(sweep_raw)}")
+    for k, v in sweep_raw.items():
+        spec = v if isinstance(v, dict) else {}
+        vals = spec.get("values")
+        if isinstance(spec, dict) and {"start", "stop", "count"} <= set(spec):
+            n = spec["count"]
+            if isinstance(n, int) and n >= 2 and _number(spec["start"]) and _number(
+                    spec["stop"]):
+                vals = [spec["start"] + (spec["stop"] - spec["start"]) * j / (n - 1)
+                        for j in range(n)]
+        if not isinstance(vals, list) or not vals:
+            problems.append(f"[sweep] {k}: needs values = [...] or start, stop, count (>= 2)")
+            continue
+        d = _parse_dispersion(k, {"distribution": "choice", "values": vals}, problems)
+        if d is None:
+            continue
+        if d.per_channel:
+            problems.append(f"[sweep] {k}: per-channel quantities cannot be swept")
+            continue
+        if d.column in dispersed:
+            problems.append(f"[sweep] {k}: also dispersed in [dispersions]")
+            continue
+        axes.append(SweepAxis(k, d.column, d.quantity, tuple(d.params["values"])))
+    if axes and isinstance(n_runs, int) and runs is None and "runs" in raw:
+        grid = math.prod(len(a.values) for a in axes) * repeats
+        if n_runs != grid:
+            problems.append(f"runs = {n_runs} but the sweep has {grid} runs "
+                            f"({' x '.join(str(len(a.values)) for a in axes)} points x "
+                            f"{repeats} repeats); drop runs or make them equal")
+    return axes, repeats
+
+
+def _read_baseline(scen_name: str | None, run_over: dict[str, Any], fsw: str | Path | None,
+                   overrides: Overrides,
+                   problems: list[str]) -> tuple[Scenario | None, dict[str, Any]]:
+    """The baseline scenario with the campaign's ``[run]``, ``--fsw`` and overrides laid
+    over it, and its own table (None, {} when it cannot be read)."""
+    if not isinstance(scen_name, str):
+        return None, {}
+    scen_table: dict[str, Any] = {}
+    try:
+        scen_table = read_scenario_table(scen_name)
+        merged = dict(scen_table)
+        merged["run"] = {**scen_table.get("run", {}), **run_over}
+        if fsw is not None:
+            merged["fsw"] = str(fsw)
+        merged = overlay(merged, overrides)
+        given = " with " + " ".join(overrides.text) if overrides.text else ""
+        return scenario_from_table(merged, Path(scen_name).stem, scen_name + given,
+                                   overrides), scen_table
+    except ConfigError as exc:
+        problems.extend(f"scenario {scen_name}: {p}" for p in exc.problems)
+        return None, scen_table
 
 
 #: Probabilities at which a dispersion's distribution is probed for a value the models
