@@ -1291,6 +1291,47 @@ def telemetry(state: State, params: Params) -> Telemetry:
     )
 
 
+class Readout(NamedTuple):
+    """What the trigger shows each tick's history row (m/s^2): the names the flight's
+    history columns carry."""
+
+    reading_mps2: float
+    filtered_mps2: float
+    peak_mps2: float
+    threshold_mps2: float
+    mode: int
+
+
+def readout(state: State, params: Params) -> Readout:
+    """The readout of a state (its :func:`telemetry` frame's reading, filtered value,
+    held peak, deploy threshold and mode)."""
+    tel = telemetry(state, params)
+    return Readout(reading_mps2=tel.raw_mps2, filtered_mps2=tel.filtered_mps2,
+                   peak_mps2=tel.peak_mps2, threshold_mps2=tel.threshold_mps2, mode=tel.mode)
+
+
+class Summary(NamedTuple):
+    """The trigger at the end of a flight: why it deployed, its mode, the faults it
+    latched and what it counted (its part of a flight's outcome, by the outcome's names)."""
+
+    deploy_reason: int
+    final_mode: int
+    faults: int
+    invalid_samples: int
+    saturated_samples: int
+    spikes_rejected: int
+    frames_rejected: int
+
+
+def summary(state: State, params: Params) -> Summary:
+    """The end-of-flight summary of a state (its :func:`telemetry` frame's codes and
+    counters), written once for every computer that hosts the trigger."""
+    tel = telemetry(state, params)
+    return Summary(deploy_reason=tel.deploy_reason, final_mode=tel.mode, faults=tel.faults,
+                   invalid_samples=tel.invalid_samples, saturated_samples=tel.saturated_samples,
+                   spikes_rejected=tel.spikes_rejected, frames_rejected=tel.frames_rejected)
+
+
 def event_ids(mask: int) -> list[EventId]:
     """The event ids set in a mask, in id order."""
     return [e for e in EventId if mask & (1 << int(e))]

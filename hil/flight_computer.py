@@ -58,13 +58,16 @@ from flightsw.trigger import (
     CommandResult,
     Inputs,
     Mode,
+    Readout,
     Severity,
     Telemetry,
     event_ids,
     format_event,
     handle_command,
     initial_state,
+    readout,
     step,
+    summary,
     telemetry,
 )
 from hil.mavlink import (
@@ -74,6 +77,7 @@ from hil.mavlink import (
     UPDATED_XACC,
     UPDATED_XACC_SATURATED,
 )
+from sim.closedloop.eventlog import EVENT_COLUMNS, write_event_row
 
 #: Where an outgoing message goes: the simulator (sensor) link, the ground link,
 #: or back on the link its request came from.
@@ -108,8 +112,9 @@ NAMED_VALUES = (("FILT_DECEL", "filtered_mps2"), ("PEAK", "peak_mps2"), ("RATIO"
                 ("THRESHOLD", "threshold_mps2"), ("MODE", "mode"), ("VOTES", "vote_count"),
                 ("FALLS", "fall_count"), ("ONSETS", "onset_count"))
 STATUSTEXT_LEN = 50
-#: The per-tick readout the flight computer keeps with ``record_readout``.
-READOUT_FIELDS = ("tick", "raw_mps2", "filtered_mps2", "peak_mps2", "threshold_mps2", "mode")
+#: The per-tick readout the flight computer keeps with ``record_readout``: the tick and
+#: :class:`flightsw.trigger.Readout`'s fields (the history's column names).
+READOUT_FIELDS = ("tick", *Readout._fields)
 #: HIL_ACTUATOR_CONTROLS.controls: channel 0 is the deploy output.
 _CONTROLS_SAFE = (0.0,) * 16
 _CONTROLS_DEPLOY = (1.0,) + (0.0,) * 15
@@ -411,8 +416,9 @@ class FlightComputer:
         tel = (telemetry(self.state, p) if result.events or slot != self._tel_slot or (
             deploy and self.deploy_tick is None) or self.record_readout else None)
         if self.record_readout:
-            for k in READOUT_FIELDS:
-                self.readout[k].append(float(tick if k == "tick" else getattr(tel, k)))
+            self.readout["tick"].append(float(tick))
+            for k, v in readout(self.state, p)._asdict().items():
+                self.readout[k].append(float(v))
         if deploy and self.deploy_tick is None:
             self.deploy_tick = int(self.state.deploy_tick)
             self.deploy_sample_tick = sample_tick
@@ -466,15 +472,9 @@ class FlightComputer:
         return []
 
     def _events(self, tick: int, mask: int, tel: Telemetry) -> list[tuple[str, Any]]:
-        row = [float(tick), float(mask)]
-        for f in Telemetry._fields:
-            v = getattr(tel, f)
-            if f == "channel_health":
-                row += [float(int(h)) for h in v]
-            else:
-                row.append(float(v))
-        row[2] = float(tick)  # the event's own tick (as sim.closedloop.loop records it)
-        self.event_log.append(row)
+        row: list[Any] = [0.0] * len(EVENT_COLUMNS)
+        write_event_row(row, tick, mask, tel)  # the closed loop's own row layout
+        self.event_log.append([float(x) for x in row])
         out: list[tuple[str, Any]] = []
         frame = tel._replace(tick=tick)  # the event's own tick, as in sim.closedloop.loop's log
         for e in event_ids(mask):
@@ -677,18 +677,12 @@ class FlightComputer:
     def report(self) -> dict[str, Any]:
         """The flight computer's record: deploy, final state, events, counters (JSON-ready)."""
         st = self.state
-        tel = telemetry(st, self.params)
         return {
             "deploy_tick": self.deploy_tick,
             "deploy_sample_tick": self.deploy_sample_tick,
-            "deploy_reason": int(st.deploy_reason),
             "deploy_peak_mps2": self.deploy_peak_mps2,
-            "final_mode": int(st.mode),
-            "faults": int(st.faults),
-            "invalid_samples": int(tel.invalid_samples),
-            "saturated_samples": int(tel.saturated_samples),
-            "spikes_rejected": int(tel.spikes_rejected),
-            "frames_rejected": int(tel.frames_rejected),
+            # the trigger's end-of-flight summary, by the flight outcome's names
+            **{k: int(v) for k, v in summary(st, self.params)._asdict().items()},
             "last_tick": int(st.tick),
             "event_log": self.event_log,
             "fc_events": self.fc_events,

@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from flightsw.trigger import Readout, Summary
 from hil.endpoint import Endpoint
 from hil.links import open_link
 from hil.mavlink import (
@@ -36,8 +37,9 @@ from hil.mavlink import (
 )
 from hil.netem import GroundMonitor, ImpairedRelay, Impairment
 from hil.simulator import SimOptions, simulate
+from sim.closedloop.eventlog import EVENT_COLUMNS
 from sim.closedloop.flight import RunResult, result_from_outcome
-from sim.closedloop.loop import EVENT_COLUMNS, HISTORY_COLUMNS
+from sim.closedloop.loop import HISTORY_COLUMNS
 from sim.closedloop.scenario import Scenario
 
 #: What the simulator accepts from the flight computer.
@@ -180,23 +182,13 @@ def merge(scenario: Scenario, plant: Any, report: dict[str, Any]) -> RunResult:
                        f"flight computer reports {fc_tick}")
     rows = report["event_log"]
     log = np.array(rows, dtype=float).reshape(len(rows), len(EVENT_COLUMNS))
-    outcome = plant._replace(
-        deploy_reason=report["deploy_reason"],
-        deploy_peak_mps2=(report["deploy_peak_mps2"] if report["deploy_peak_mps2"] is not None
-                          else math.nan),
-        final_mode=report["final_mode"], faults=report["faults"],
-        invalid_samples=report["invalid_samples"],
-        saturated_samples=report["saturated_samples"],
-        spikes_rejected=report["spikes_rejected"], frames_rejected=report["frames_rejected"],
-        events_logged=len(rows))
+    # one replacement: the trigger's summary, by the outcome's own names, where the
+    # sensor link left blanks (hil.simulator.computer_summary)
+    peak = report["deploy_peak_mps2"]
+    outcome = plant._replace(**{name: report[name] for name in Summary._fields},
+                             deploy_peak_mps2=peak if peak is not None else math.nan,
+                             events_logged=len(rows))
     return result_from_outcome(scenario, outcome, log)
-
-
-#: History columns the flight computer's readout fills in SIL (the simulator has only
-#: the plant's side of the link).
-_READOUT_COLUMNS = (("reading_mps2", "raw_mps2"), ("filtered_mps2", "filtered_mps2"),
-                    ("peak_mps2", "peak_mps2"), ("threshold_mps2", "threshold_mps2"),
-                    ("mode", "mode"))
 
 
 def merge_history(plant: np.ndarray, last_tick: int, readout: dict[str, list[float]]
@@ -208,8 +200,8 @@ def merge_history(plant: np.ndarray, last_tick: int, readout: dict[str, list[flo
     hist = {name: plant[:n, j].copy() for j, name in enumerate(HISTORY_COLUMNS)}
     ticks = np.asarray(readout.get("tick", []), dtype=np.int64)
     inside = (ticks >= 0) & (ticks < n)
-    for column, key in _READOUT_COLUMNS:
+    for column in Readout._fields:  # the history's names: no mapping
         col = np.full(n, 0.0 if column == "mode" else np.nan)
-        col[ticks[inside]] = np.asarray(readout.get(key, []), dtype=float)[inside]
+        col[ticks[inside]] = np.asarray(readout.get(column, []), dtype=float)[inside]
         hist[column] = col
     return hist

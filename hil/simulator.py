@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from flightsw.trigger import CommandId
+from flightsw.trigger import CommandId, Readout, Summary
 from hil.endpoint import Endpoint
 from hil.mavlink import MAV, UPDATED_XACC, UPDATED_XACC_SATURATED
 from sim.closedloop.flight import prepare
@@ -36,7 +36,6 @@ from sim.closedloop.loop import (
     ComputerSummary,
     FlightOptions,
     FlightOutcome,
-    Readout,
     sample_offset_s,
     specialise,
 )
@@ -204,16 +203,19 @@ def computer_peak(fc: RemoteComputer, p: Any) -> float:
 
 
 def computer_readout(fc: RemoteComputer, p: Any) -> Readout:
-    """Not on the sensor link."""
+    """Not on the sensor link: NaN (the flight computer's per-tick readout, reported at
+    the end, fills the history's trigger columns: :func:`hil.sil.merge_history`)."""
     nan = math.nan
-    return Readout(raw_mps2=nan, filtered_mps2=nan, peak_mps2=nan, threshold_mps2=nan, mode=0)
+    return Readout(reading_mps2=nan, filtered_mps2=nan, peak_mps2=nan, threshold_mps2=nan,
+                   mode=0)
 
 
 def computer_summary(fc: RemoteComputer, p: Any) -> ComputerSummary:
-    """The flight computer's counters are not on the sensor link: zeros (its telemetry
-    and log carry them)."""
-    return ComputerSummary(deploy_reason=0, final_mode=0, faults=0, invalid_samples=0,
-                           saturated_samples=0, spikes_rejected=0, frames_rejected=0,
+    """Not on the sensor link: a blank the flight computer's own summary replaces whole
+    (:func:`hil.sil.merge`)."""
+    return ComputerSummary(trigger=Summary(deploy_reason=0, final_mode=0, faults=0,
+                                           invalid_samples=0, saturated_samples=0,
+                                           spikes_rejected=0, frames_rejected=0),
                            events_logged=0)
 
 

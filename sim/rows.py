@@ -28,9 +28,10 @@ import enum
 import linecache
 import typing
 from collections.abc import Callable
-from typing import Any, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
-import numpy as np
+if TYPE_CHECKING:  # numpy is imported where rows are allocated: the flight computer's
+    import numpy as np  # process writes its event rows with this module and no numpy
 
 
 class Leaf(NamedTuple):
@@ -106,6 +107,8 @@ class RowLayout:
 
     def pack_many(self, values: list[Any]) -> tuple[np.ndarray, np.ndarray]:
         """Rows of many values: (float64 array (n, n_real), int64 array (n, n_int))."""
+        import numpy as np
+
         reals = np.empty((len(values), self.n_real))
         ints = np.empty((len(values), self.n_int), dtype=np.int64)
         for i, v in enumerate(values):

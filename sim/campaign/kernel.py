@@ -28,9 +28,10 @@ from typing import Any, NamedTuple
 import numpy as np
 from numba import prange
 
+from sim.closedloop.eventlog import EVENT_COLUMNS
 from sim.closedloop.flight import fly, fly_globe
 from sim.closedloop.globe import GlobeSetup
-from sim.closedloop.loop import EVENT_COLUMNS, HISTORY_COLUMNS, FlightOutcome, FlightSetup
+from sim.closedloop.loop import HISTORY_COLUMNS, FlightOutcome, FlightSetup
 from sim.jit import compile_function, rebound
 from sim.rows import RowLayout, row_writer
 from sim.sensors.imu import FAULT_COLUMNS

@@ -17,19 +17,17 @@ from typing import Any
 
 import numpy as np
 
-from flightsw.trigger import fault_names
 from sim.campaign.kernel import OUTCOME_COLUMNS, run_block
 from sim.campaign.results import SCHEMA_VERSION, CampaignIOError, ResultStore, code_version
 from sim.campaign.spec import CampaignSpec, run_inputs, run_scenario
 from sim.closedloop.flight import (
-    DEPLOY_REASONS,
+    OUTCOME_EXTRAS,
     RunResult,
     flight_setup,
-    heating_for_exponent,
+    outcome_columns,
     prepare_flight,
-    qualification_verdicts,
 )
-from sim.closedloop.loop import END_REASONS, HISTORY_COLUMNS
+from sim.closedloop.loop import HISTORY_COLUMNS
 from sim.closedloop.scenario import QUALIFICATION_TABLE, Scenario
 from sim.config import ConfigError
 from sim.fsw_config import fsw_hash
@@ -61,72 +59,27 @@ def result_columns(runs: np.ndarray, inputs: dict[str, list[Any]], outcomes: np.
     dict
         Column name -> numpy array or list, in the results' schema order.
     """
-    n = runs.size
-    col = {name: outcomes[:, j] for j, name in enumerate(OUTCOME_COLUMNS)}
     err = np.array([bool(e) for e in errors], dtype=bool)
     ok = ~err
-    tick = col["deploy_tick"]
-    deployed = ok & (tick >= 0)
-    nan = np.full(n, np.nan)
-
-    def when(x: np.ndarray) -> np.ndarray:
-        return np.where(deployed, x, np.nan)
-
-    heat3, heat35 = col["deploy_heating_ratio_n3"], col["deploy_heating_ratio_n3_5"]
-    limits = {lim.field: np.array([getattr(q, lim.field) if q else np.nan
-                                   for q in qualifications]) for lim in QUALIFICATION_TABLE}
-    n_exp = np.array([q.heating_exponent if q else np.nan for q in qualifications])
-    heat = heating_for_exponent(heat3, heat35, n_exp)
-    verdicts = qualification_verdicts(
-        deployed, {"dynamic_pressure_pa": col["deploy_dynamic_pressure_pa"],
-                   "mach": col["deploy_mach"], "heating_ratio": heat,
-                   "altitude_m": col["deploy_altitude_m"]}, limits)
-    passed = np.logical_and.reduce([v for _, v in verdicts])
-    verdict = dict(verdicts)
-    end_idx = np.where(ok, col["end_reason"], 0).astype(np.int64)
-    end_names = np.array(END_REASONS, dtype=object)[end_idx]
-    reason_names = np.array(DEPLOY_REASONS, dtype=object)
-    reason = np.where(deployed, reason_names[np.where(deployed, col["deploy_reason"], 0)
-                                             .astype(np.int64)], "none")
-    failure = np.full(n, "", dtype=object)
+    cols = outcome_columns(outcomes, rates_hz, qualifications, ok)
+    deployed = cols["deployed"]
+    n_exp = cols["heating_exponent"]
+    end_names = np.array(cols["end_reason"], dtype=object)
+    failure = np.full(runs.size, "", dtype=object)
     # the first failing limit wins
-    for lim, (_, v) in reversed(list(zip(QUALIFICATION_TABLE, verdicts[1:], strict=True))):
+    for lim in reversed(QUALIFICATION_TABLE):
         violated = np.array([lim.failure_reason(x) for x in n_exp], dtype=object)
-        failure = np.where(deployed & ~v, violated, failure)
+        failure = np.where(deployed & ~cols[lim.verdict_column], violated, failure)
     failure = np.where(ok & ~deployed, "no_deploy_" + end_names.astype(str), failure)
     failure = np.where(ok & (end_names == "numerical_failure"), "numerical_failure", failure)
     failure = np.where(err, "invalid_input", failure)
-    masks = np.where(ok, col["faults"], 0).astype(np.int64)
-    names = {int(m): ",".join(fault_names(int(m))) for m in np.unique(masks)}
-    counters = {c: np.where(ok, col[c], -1).astype(np.int64)
-                for c in ("invalid_samples", "saturated_samples", "spikes_rejected")}
     out: dict[str, Any] = {"run_index": runs.astype(np.int64),
                            "seed_stream_id": runs.astype(np.int64)}
     out.update(inputs)
-    out.update({
-        "deployed": deployed,
-        "deploy_reason": reason.astype(str).tolist(),
-        "deploy_tick": np.where(deployed, tick, -1).astype(np.int64),
-        "deploy_time_s": when(tick / rates_hz),
-        "deploy_velocity_mps": when(col["deploy_velocity_mps"]),
-        "deploy_altitude_m": when(col["deploy_altitude_m"]),
-        "deploy_mach": when(col["deploy_mach"]),
-        "deploy_dynamic_pressure_pa": when(col["deploy_dynamic_pressure_pa"]),
-        "deploy_heating_ratio": when(heat),
-        "deploy_heating_ratio_n3": np.where(deployed, heat3, nan),
-        "deploy_heating_ratio_n3_5": np.where(deployed, heat35, nan),
-        "peak_decel_mps2": when(col["deploy_peak_mps2"]),
-        "true_peak_decel_mps2": np.where(ok, col["true_peak_decel_mps2"], nan),
-        "true_peak_time_s": np.where(ok, col["true_peak_tick"] / rates_hz, nan),
-        "fault_flags": [names[int(m)] if o else "" for m, o in zip(masks, ok, strict=True)],
-        **counters,
-        "end_reason": np.where(err, "invalid_input", end_names).astype(str).tolist(),
-        "end_time_s": np.where(ok, col["last_tick"] / rates_hz, nan),
-        **{lim.verdict_column: verdict[lim.name] for lim in QUALIFICATION_TABLE},
-        "success": ok & passed,
-        "failure_reason": failure.astype(str).tolist(),
-        "error": list(errors),
-    })
+    out.update({k: v for k, v in cols.items() if k not in OUTCOME_EXTRAS})
+    out["end_reason"] = np.where(err, "invalid_input", end_names).astype(str).tolist()
+    out.update({"success": ok & cols["passed"], "failure_reason": failure.astype(str).tolist(),
+                "error": list(errors)})
     return out
 
 

@@ -36,6 +36,7 @@ from flightsw.trigger import (
     fault_names,
     format_event,
 )
+from sim.closedloop.eventlog import EVENT_COLUMNS
 from sim.closedloop.globe import (
     GLOBE,
     GlobeSetup,
@@ -47,7 +48,6 @@ from sim.closedloop.globe import (
 from sim.closedloop.globe import planet_motion as motion_of
 from sim.closedloop.loop import (
     END_REASONS,
-    EVENT_COLUMNS,
     HISTORY_COLUMNS,
     FlightOptions,
     FlightOutcome,
@@ -423,11 +423,93 @@ def heating_for_exponent(n3: Any, n3_5: Any, exponent: Any) -> Any:
     return np.where(exponent == 3.0, n3, np.where(exponent == 3.5, n3_5, np.nan))
 
 
+def outcome_columns(outcomes: np.ndarray, rates_hz: np.ndarray, qualifications: list[Any],
+                    ok: np.ndarray) -> dict[str, Any]:
+    """What flights' outcomes report, column by column: the one path from a
+    :class:`FlightOutcome` to a result (``chute run``'s :class:`RunResult` reads its one
+    row, a campaign's results table every row).
+
+    Parameters
+    ----------
+    outcomes : numpy.ndarray, shape (n, len(FlightOutcome._fields))
+        The outcomes as float rows (rows where ``ok`` is False are ignored).
+    rates_hz : numpy.ndarray
+        Each flight's sample rate, Hz (ticks to seconds).
+    qualifications : list
+        Each flight's :class:`sim.closedloop.scenario.Qualification` (None where not ok).
+    ok : numpy.ndarray of bool
+        The flights that flew (a campaign's run whose inputs were refused did not).
+
+    Returns
+    -------
+    dict
+        The results' outcome columns in the schema's order (``deployed`` ...
+        ``end_time_s``, one ``verdict_*`` per limit of
+        :data:`sim.closedloop.scenario.QUALIFICATION_TABLE`), then ``passed`` (every
+        verdict), ``heating_exponent``, ``limits`` (field -> array) and ``values``
+        (the limits' deploy quantity -> array): numpy arrays, or lists of text.
+    """
+    n = outcomes.shape[0]
+    col = {name: outcomes[:, j] for j, name in enumerate(FlightOutcome._fields)}
+    tick = col["deploy_tick"]
+    deployed = ok & (tick >= 0)
+    nan = np.full(n, np.nan)
+
+    def when(x: np.ndarray) -> np.ndarray:
+        return np.where(deployed, x, np.nan)
+
+    heat3, heat35 = col["deploy_heating_ratio_n3"], col["deploy_heating_ratio_n3_5"]
+    limits = {lim.field: np.array([getattr(q, lim.field) if q else np.nan
+                                   for q in qualifications]) for lim in QUALIFICATION_TABLE}
+    n_exp = np.array([q.heating_exponent if q else np.nan for q in qualifications])
+    heat = heating_for_exponent(heat3, heat35, n_exp)
+    values = {"dynamic_pressure_pa": col["deploy_dynamic_pressure_pa"], "mach": col["deploy_mach"],
+              "heating_ratio": heat, "altitude_m": col["deploy_altitude_m"]}
+    verdicts = qualification_verdicts(deployed, values, limits)
+    verdict = dict(verdicts)
+    end_idx = np.where(ok, col["end_reason"], 0).astype(np.int64)
+    end_names = np.array(END_REASONS, dtype=object)[end_idx]
+    reason_names = np.array(DEPLOY_REASONS, dtype=object)
+    reason = np.where(deployed, reason_names[np.where(deployed, col["deploy_reason"], 0)
+                                             .astype(np.int64)], "none")
+    masks = np.where(ok, col["faults"], 0).astype(np.int64)
+    names = {int(m): ",".join(fault_names(int(m))) for m in np.unique(masks)}
+    counters = {c: np.where(ok, col[c], -1).astype(np.int64)
+                for c in ("invalid_samples", "saturated_samples", "spikes_rejected")}
+    return {
+        "deployed": deployed,
+        "deploy_reason": reason.astype(str).tolist(),
+        "deploy_tick": np.where(deployed, tick, -1).astype(np.int64),
+        "deploy_time_s": when(tick / rates_hz),
+        "deploy_velocity_mps": when(col["deploy_velocity_mps"]),
+        "deploy_altitude_m": when(col["deploy_altitude_m"]),
+        "deploy_mach": when(col["deploy_mach"]),
+        "deploy_dynamic_pressure_pa": when(col["deploy_dynamic_pressure_pa"]),
+        "deploy_heating_ratio": when(heat),
+        "deploy_heating_ratio_n3": np.where(deployed, heat3, nan),
+        "deploy_heating_ratio_n3_5": np.where(deployed, heat35, nan),
+        "peak_decel_mps2": when(col["deploy_peak_mps2"]),
+        "true_peak_decel_mps2": np.where(ok, col["true_peak_decel_mps2"], nan),
+        "true_peak_time_s": np.where(ok, col["true_peak_tick"] / rates_hz, nan),
+        "fault_flags": [names[int(m)] if o else "" for m, o in zip(masks, ok, strict=True)],
+        **counters,
+        "end_reason": end_names.astype(str).tolist(),
+        "end_time_s": np.where(ok, col["last_tick"] / rates_hz, nan),
+        **{lim.verdict_column: verdict[lim.name] for lim in QUALIFICATION_TABLE},
+        "passed": np.logical_and.reduce([v for _, v in verdicts]),
+        "heating_exponent": n_exp, "limits": limits, "values": values,
+    }
+
+
+#: :func:`outcome_columns`' entries that are not results columns.
+OUTCOME_EXTRAS = ("passed", "heating_exponent", "limits", "values")
+
+
 def result_from_outcome(scenario: Scenario, out: FlightOutcome, log: np.ndarray | None = None,
                         hist: np.ndarray | None = None) -> RunResult:
-    """A :class:`RunResult` from a flight's outcome (and its event log and history)."""
+    """A :class:`RunResult` from a flight's outcome (and its event log and history):
+    row 0 of :func:`outcome_columns`, the campaign's own columns."""
     rate = scenario.fsw.sample_rate_hz
-    deployed = out.deploy_tick >= 0
     events: list[dict[str, Any]] = []
     if log is not None:
         if out.events_logged > log.shape[0]:
@@ -435,25 +517,21 @@ def result_from_outcome(scenario: Scenario, out: FlightOutcome, log: np.ndarray 
                                f"{log.shape[0]} allocated")
         events = events_from_log(log, out.events_logged, rate)
     q = scenario.qualification
+    cols = outcome_columns(np.array([out], dtype=float), np.array([rate]), [q],
+                           np.array([True]))
+    row = {k: v[0].item() if isinstance(v, np.ndarray) else v[0] for k, v in cols.items()
+           if k not in OUTCOME_EXTRAS}
+    deployed = bool(row["deployed"])
     verdicts = [{"name": "deployed", "limit": True, "value": deployed, "passed": deployed}]
-    heat = None
     if deployed:
-        heat = {"n3": out.deploy_heating_ratio_n3, "n3.5": out.deploy_heating_ratio_n3_5}
-        values = {"dynamic_pressure_pa": out.deploy_dynamic_pressure_pa,
-                  "mach": out.deploy_mach,
-                  "heating_ratio": float(heating_for_exponent(
-                      out.deploy_heating_ratio_n3, out.deploy_heating_ratio_n3_5,
-                      q.heating_exponent)),
-                  "altitude_m": out.deploy_altitude_m}
         for lim in q.limits:
-            limit = q.limit_value(lim)
-            value = values[lim.quantity]
-            verdicts.append({"name": lim.verdict_name(q.heating_exponent), "limit": limit,
-                             "op": lim.op, "value": value,
-                             "passed": bool(lim.passes(value, limit))})
+            verdicts.append({"name": lim.verdict_name(q.heating_exponent),
+                             "limit": q.limit_value(lim), "op": lim.op,
+                             "value": float(cols["values"][lim.quantity][0]),
+                             "passed": bool(row[lim.verdict_column])})
 
-    def when(x: float) -> float | None:
-        return float(x) if deployed else None
+    def when(name: str) -> float | None:
+        return float(row[name]) if deployed else None
 
     history = None
     if hist is not None:
@@ -461,23 +539,23 @@ def result_from_outcome(scenario: Scenario, out: FlightOutcome, log: np.ndarray 
         history = {name: hist[:n, j].copy() for j, name in enumerate(HISTORY_COLUMNS)}
     return RunResult(
         scenario=scenario.name, fsw=scenario.fsw_name, seed=scenario.seed, run=scenario.run,
-        deployed=deployed, deploy_tick=int(out.deploy_tick) if deployed else None,
-        deploy_time_s=out.deploy_tick / rate if deployed else None,
-        deploy_velocity_mps=when(out.deploy_velocity_mps),
-        deploy_altitude_m=when(out.deploy_altitude_m), deploy_mach=when(out.deploy_mach),
-        deploy_dynamic_pressure_pa=when(out.deploy_dynamic_pressure_pa),
-        deploy_heating_ratio=heat,
-        deploy_reason=DEPLOY_REASONS[int(out.deploy_reason)] if deployed else "none",
-        peak_decel_mps2=when(out.deploy_peak_mps2),
-        true_peak_decel_mps2=float(out.true_peak_decel_mps2),
-        true_peak_time_s=out.true_peak_tick / rate, true_peak_tick=int(out.true_peak_tick),
-        events=events, verdicts=verdicts, faults=fault_names(int(out.faults)),
-        counters={"invalid_samples": int(out.invalid_samples),
-                  "saturated_samples": int(out.saturated_samples),
-                  "spikes_rejected": int(out.spikes_rejected),
+        deployed=deployed, deploy_tick=int(row["deploy_tick"]) if deployed else None,
+        deploy_time_s=when("deploy_time_s"), deploy_velocity_mps=when("deploy_velocity_mps"),
+        deploy_altitude_m=when("deploy_altitude_m"), deploy_mach=when("deploy_mach"),
+        deploy_dynamic_pressure_pa=when("deploy_dynamic_pressure_pa"),
+        deploy_heating_ratio=({"n3": row["deploy_heating_ratio_n3"],
+                               "n3.5": row["deploy_heating_ratio_n3_5"]} if deployed else None),
+        deploy_reason=row["deploy_reason"], peak_decel_mps2=when("peak_decel_mps2"),
+        true_peak_decel_mps2=row["true_peak_decel_mps2"],
+        true_peak_time_s=row["true_peak_time_s"], true_peak_tick=int(out.true_peak_tick),
+        events=events, verdicts=verdicts,
+        faults=row["fault_flags"].split(",") if row["fault_flags"] else [],
+        counters={"invalid_samples": row["invalid_samples"],
+                  "saturated_samples": row["saturated_samples"],
+                  "spikes_rejected": row["spikes_rejected"],
                   "frames_rejected": int(out.frames_rejected),
                   "ticks": int(out.last_tick) + 1},
-        end_reason=END_REASONS[int(out.end_reason)], end_time_s=out.last_tick / rate,
+        end_reason=row["end_reason"], end_time_s=row["end_time_s"],
         history=history, overrides=tuple(scenario.overrides), vehicle=scenario.case.vehicle.name,
         atmosphere=scenario.case.atmosphere.name,
         entry_velocity_mps=scenario.case.entry_velocity_mps,
@@ -485,8 +563,9 @@ def result_from_outcome(scenario: Scenario, out: FlightOutcome, log: np.ndarray 
         entry_altitude_m=scenario.case.entry_altitude_m,
         entry_state=entry_state_record(scenario),
         site_elevation_m=scenario.case.ground_altitude_m,
-        deploy_altitude_above_ground_m=when(
-            out.deploy_altitude_m - scenario.case.ground_altitude_m),
+        deploy_altitude_above_ground_m=(
+            float(row["deploy_altitude_m"]) - scenario.case.ground_altitude_m
+            if deployed else None),
         outcome=out,
     )
 

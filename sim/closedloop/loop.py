@@ -49,12 +49,12 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from flightsw.parameters import Params
-from flightsw.trigger import Telemetry
+from flightsw.trigger import Summary, Telemetry
+from sim.closedloop.eventlog import write_event_row
 from sim.jit import rebound
 from sim.physics.dynamics import AeroConditions, DynamicsParams, TrajectoryState
 from sim.physics.heating import HeatingReference, heating_ratio
 from sim.rng import STREAM_TIMING, uniform
-from sim.rows import row_columns, row_writer
 from sim.sensors.imu import ImuParams, imu_initial_state, imu_sample
 
 
@@ -82,9 +82,6 @@ HISTORY_COLUMNS = ("time_s", "velocity_mps", "altitude_m", "true_decel_mps2", "r
                    "filtered_mps2", "peak_mps2", "threshold_mps2", "mode",
                    "flight_path_angle_rad", "mach", "dynamic_pressure_pa", "downrange_m",
                    "latitude_deg", "longitude_deg", "heading_deg")
-#: Columns of the event log: the event's tick and id mask, then the telemetry frame.
-EVENT_COLUMNS = ("tick", "mask", *row_columns(Telemetry))
-store_telemetry = row_writer(Telemetry, offset=2)
 
 
 class FlightOptions(NamedTuple):
@@ -164,26 +161,11 @@ class FlightOutcome(NamedTuple):
     events_logged: int
 
 
-class Readout(NamedTuple):
-    """What the flight computer shows a history row (m/s^2; NaN where it cannot say)."""
-
-    raw_mps2: float
-    filtered_mps2: float
-    peak_mps2: float
-    threshold_mps2: float
-    mode: int
-
-
 class ComputerSummary(NamedTuple):
-    """The flight computer's part of a :class:`FlightOutcome` at the end of a flight."""
+    """The flight computer's part of a :class:`FlightOutcome` at the end of a flight: the
+    trigger's :class:`flightsw.trigger.Summary` and the event rows the computer logged."""
 
-    deploy_reason: int
-    final_mode: int
-    faults: int
-    invalid_samples: int
-    saturated_samples: int
-    spikes_rejected: int
-    frames_rejected: int
+    trigger: Summary
     events_logged: int
 
 
@@ -280,15 +262,11 @@ def canopy_open_fraction(time_since_command_s: float, inflation_delay_s: float,
 def log_event(log: np.ndarray, n: int, tick: int, mask: int, tel: Telemetry) -> int:
     """Write event row ``n`` (if the log has room) and return the new count.
 
-    The row is :data:`EVENT_COLUMNS`: the event's tick and mask, then ``tel``
-    with its tick replaced by the event's own (not the last step's).
+    The row is :data:`sim.closedloop.eventlog.EVENT_COLUMNS`
+    (:func:`sim.closedloop.eventlog.write_event_row`).
     """
     if n < log.shape[0]:
-        row = log[n]
-        row[0] = tick
-        row[1] = mask
-        store_telemetry(row, tel)
-        row[2] = tick
+        write_event_row(log[n], tick, mask, tel)
     return n + 1
 
 
@@ -433,7 +411,7 @@ def closed_loop(plant: Any, computer: Any, setup: FlightSetup, tables: np.ndarra
             row[1] = state.velocity_mps
             row[2] = state.altitude_m
             row[3] = aero.drag_per_mass_mps2
-            row[4] = shown.raw_mps2
+            row[4] = shown.reading_mps2
             row[5] = shown.filtered_mps2
             row[6] = shown.peak_mps2
             row[7] = shown.threshold_mps2
@@ -460,7 +438,8 @@ def closed_loop(plant: Any, computer: Any, setup: FlightSetup, tables: np.ndarra
         plant = plant_advance(plant, state, aero, tables, changed,
                               fill * opts.canopy_cda_over_mass_m2_kg, opts)
         k += 1
-    fc = computer_summary(computer, p)
+    done = computer_summary(computer, p)
+    fc = done.trigger
     return FlightOutcome(
         deploy_tick=deploy_tick, deploy_velocity_mps=deploy_v, deploy_altitude_m=deploy_h,
         deploy_mach=deploy_mach, deploy_dynamic_pressure_pa=deploy_q,
@@ -470,7 +449,7 @@ def closed_loop(plant: Any, computer: Any, setup: FlightSetup, tables: np.ndarra
         last_tick=k, final_mode=fc.final_mode, faults=fc.faults,
         invalid_samples=fc.invalid_samples, saturated_samples=fc.saturated_samples,
         spikes_rejected=fc.spikes_rejected, frames_rejected=fc.frames_rejected,
-        events_logged=fc.events_logged)
+        events_logged=done.events_logged)
 
 
 #: The hook names :func:`closed_loop` calls, by the :class:`Plant` / :class:`Computer`

@@ -16,17 +16,19 @@ from flightsw.trigger import (
     Command,
     Inputs,
     Mode,
+    Readout,
     State,
     handle_command,
     initial_state,
+    readout,
     step,
+    summary,
     telemetry,
 )
 from sim.closedloop.loop import (
     Computer,
     ComputerSummary,
     FlightOptions,
-    Readout,
     log_event,
 )
 from sim.physics.dynamics import AeroConditions, TrajectoryState
@@ -94,20 +96,12 @@ def computer_peak(fc: OnboardComputer, p: Params) -> float:
 
 def computer_readout(fc: OnboardComputer, p: Params) -> Readout:
     """Reading, filtered value, peak, threshold and mode for the history."""
-    tel = telemetry(fc.fsw, p)
-    return Readout(raw_mps2=tel.raw_mps2, filtered_mps2=tel.filtered_mps2,
-                   peak_mps2=tel.peak_mps2, threshold_mps2=tel.threshold_mps2, mode=tel.mode)
+    return readout(fc.fsw, p)
 
 
 def computer_summary(fc: OnboardComputer, p: Params) -> ComputerSummary:
-    """The trigger's reason, mode, faults and counters at the end."""
-    tel = telemetry(fc.fsw, p)
-    # `+ 0`: the IntEnum's value (int() of an IntEnum does not compile)
-    return ComputerSummary(
-        deploy_reason=fc.fsw.deploy_reason + 0, final_mode=fc.fsw.mode + 0,
-        faults=fc.fsw.faults, invalid_samples=tel.invalid_samples,
-        saturated_samples=tel.saturated_samples, spikes_rejected=tel.spikes_rejected,
-        frames_rejected=tel.frames_rejected, events_logged=fc.events)
+    """The trigger's reason, mode, faults and counters at the end, and the events logged."""
+    return ComputerSummary(trigger=summary(fc.fsw, p), events_logged=fc.events)
 
 
 #: The on-board computer's hooks.

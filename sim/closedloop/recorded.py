@@ -27,6 +27,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from sim.closedloop.eventlog import EVENT_COLUMNS
 from sim.closedloop.flight import (
     RunResult,
     build_imu,
@@ -36,7 +37,6 @@ from sim.closedloop.flight import (
     result_from_outcome,
 )
 from sim.closedloop.loop import (
-    EVENT_COLUMNS,
     HISTORY_COLUMNS,
     FlightOptions,
     Plant,

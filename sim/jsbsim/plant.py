@@ -41,9 +41,9 @@ from typing import Any
 
 import numpy as np
 
+from sim.closedloop.eventlog import EVENT_COLUMNS
 from sim.closedloop.flight import RunResult, prepare, result_from_outcome
 from sim.closedloop.loop import (
-    EVENT_COLUMNS,
     HISTORY_COLUMNS,
     FlightOptions,
     FlightOutcome,

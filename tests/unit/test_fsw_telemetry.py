@@ -72,3 +72,34 @@ def test_fault_names_read_a_mask_in_flag_order() -> None:
     assert fault_names(0) == []
     assert fault_names((1 << Fault.SPIKE) | (1 << Fault.SIGN)) == ["SIGN", "SPIKE"]
     assert fault_names(sum(1 << f for f in Fault)) == [f.name for f in Fault]
+
+
+def test_the_readout_and_the_summary_are_the_frames_own_values_through_a_flight() -> None:
+    """What a host reports of the trigger (each tick's readout; the end-of-flight
+    summary) is its telemetry frame's, field by field, in every mode and through a
+    saturation, an invalid stretch and a rejected frame."""
+    from flightsw import Readout, Summary, readout, step, summary
+
+    d = Driver(small_params(backup_delay_s=30.0))
+    seen_modes = set()
+    pulse = [5.0 * i for i in range(40)] + [200.0 - 4.0 * i for i in range(48)]
+    for i, x in enumerate(pulse + [1.0] * 20):
+        valid = (i % 17 != 5,) * 3
+        sat = (20 <= i < 23,) * 3
+        d.feed_inputs([Inputs(i, (x, x, x), valid, sat)])
+        if i == 30:  # a frame out of order: counted, not stepped
+            d.state, _ = step(d.state, Inputs(i, (x, x, x), OK3, (False,) * 3), d.params)
+        f = frame(d)
+        r = readout(d.state, d.params)
+        assert isinstance(r, Readout) and r == (f.raw_mps2, f.filtered_mps2, f.peak_mps2,
+                                                f.threshold_mps2, f.mode)
+        s = summary(d.state, d.params)
+        assert isinstance(s, Summary) and s == (
+            f.deploy_reason, f.mode, f.faults, f.invalid_samples, f.saturated_samples,
+            f.spikes_rejected, f.frames_rejected)
+        seen_modes.add(f.mode)
+    assert seen_modes >= {Mode.ARMED, Mode.ENTRY_DETECTED, Mode.PEAK_PASSED,
+                          Mode.DEPLOY_COMMANDED}
+    last = summary(d.state, d.params)
+    assert last.deploy_reason == DeployReason.RATIO and last.final_mode == Mode.DEPLOY_COMMANDED
+    assert last.frames_rejected == 1 and last.saturated_samples > 0 and last.invalid_samples > 0

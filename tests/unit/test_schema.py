@@ -12,8 +12,9 @@ import pytest
 from flightsw.trigger import Telemetry
 from sim.campaign.kernel import OUTCOME_COLUMNS, store_outcome
 from sim.campaign.runner import result_columns
+from sim.closedloop.eventlog import EVENT_COLUMNS
 from sim.closedloop.flight import read_telemetry
-from sim.closedloop.loop import END_REASONS, EVENT_COLUMNS, EndReason, FlightOutcome, log_event
+from sim.closedloop.loop import END_REASONS, EndReason, FlightOutcome, log_event
 from sim.closedloop.scenario import Qualification
 
 
