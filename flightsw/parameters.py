@@ -267,8 +267,7 @@ def _check_value(p: Parameter, value: object, problems: list[str]) -> object:
 TICK_TOLERANCE = 1e-9
 
 
-def seconds_to_ticks(seconds: float, rate_hz: float, *, round_up: bool,
-                     minimum: int = 0) -> int:
+def seconds_to_ticks(seconds: float, rate_hz: float, *, round_up: bool, minimum: int) -> int:
     """The one rule from a duration to whole sample ticks.
 
     Parameters
@@ -282,7 +281,8 @@ def seconds_to_ticks(seconds: float, rate_hz: float, *, round_up: bool,
         timer, a watchdog): never shorter than asked. False for a bound that must not be
         exceeded (a window's early edge, a largest clock advance): never longer.
     minimum : int
-        The fewest ticks returned (1 where a duration of no ticks would mean "never").
+        The fewest ticks returned (1 where a duration of no ticks would mean "never", 0
+        where no ticks is a meaning of its own: a window that opens at once).
 
     Returns
     -------

@@ -193,22 +193,18 @@ EVENTS: dict[EventId, EventSpec] = {
 }
 
 
-def _fault_bits() -> tuple[int, ...]:
-    """Event id -> the bit of the fault it latches (0: none), from :data:`EVENTS`."""
+def fault_bits(events: dict[EventId, EventSpec]) -> tuple[int, ...]:
+    """Event id -> the bit of the fault it latches (0: none) in an event table like
+    :data:`EVENTS` (each fault latched by one event: ``tests/property`` checks it)."""
     bits = [0] * (max(EventId) + 1)
-    latched: dict[Fault, EventId] = {}
-    for event, spec in EVENTS.items():
+    for event, spec in events.items():
         if spec.fault is not None:
-            if spec.fault in latched:
-                raise RuntimeError(f"flightsw: fault {spec.fault.name} is latched by "
-                                   f"{latched[spec.fault].name} and {event.name}")
-            latched[spec.fault] = event
             bits[event] = 1 << spec.fault
     return tuple(bits)
 
 
 #: :data:`EVENTS`' faults as bits indexed by event id (a tuple: numba reads it as a constant).
-_FAULT_BITS: tuple[int, ...] = _fault_bits()
+_FAULT_BITS: tuple[int, ...] = fault_bits(EVENTS)
 
 
 class ChannelHealth(IntEnum):
@@ -1157,7 +1153,7 @@ def _arm(state: State, command: Command, params: Params) -> tuple[State, Command
     return armed, CommandResponse(cmd, True, CommandResult.ACCEPTED, _bit(EventId.ARMED))
 
 
-def _disarm(state: State, command: Command, params: Params) -> tuple[State, CommandResponse]:
+def _disarm(state: State, command: Command) -> tuple[State, CommandResponse]:
     """DISARM (armed, entry detected or peak passed): back to safe."""
     if not _in_armed_mode(state.mode):
         return _rejected(state, command.command, CommandResult.REJECTED_MODE)
@@ -1166,8 +1162,7 @@ def _disarm(state: State, command: Command, params: Params) -> tuple[State, Comm
                       state.deploy_tick, EventId.DISARMED)
 
 
-def _force_deploy(state: State, command: Command,
-                  params: Params) -> tuple[State, CommandResponse]:
+def _force_deploy(state: State, command: Command) -> tuple[State, CommandResponse]:
     """FORCE_DEPLOY (armed modes, not inhibited): deploy now, latched."""
     if not _in_armed_mode(state.mode):
         return _rejected(state, command.command, CommandResult.REJECTED_MODE)
@@ -1178,7 +1173,7 @@ def _force_deploy(state: State, command: Command,
                       DeployReason.FORCED, command.tick, EventId.DEPLOY_FORCED)
 
 
-def _inhibit(state: State, command: Command, params: Params) -> tuple[State, CommandResponse]:
+def _inhibit(state: State, command: Command) -> tuple[State, CommandResponse]:
     """INHIBIT (not once deployed): block every deploy. Only ARM re-arms: accepted while
     armed, the mode keeps its arm time, latches and votes."""
     if state.mode == Mode.DEPLOY_COMMANDED:
@@ -1189,8 +1184,7 @@ def _inhibit(state: State, command: Command, params: Params) -> tuple[State, Com
                       state.deploy_tick, EventId.INHIBITED)
 
 
-def _release_inhibit(state: State, command: Command,
-                     params: Params) -> tuple[State, CommandResponse]:
+def _release_inhibit(state: State, command: Command) -> tuple[State, CommandResponse]:
     """RELEASE_INHIBIT: allow deploys again."""
     if not state.inhibited:
         return _rejected(state, command.command, CommandResult.REJECTED_NO_CHANGE)
@@ -1221,13 +1215,13 @@ def handle_command(state: State, command: Command,
     if cmd == CommandId.ARM:
         return _arm(state, command, params)
     if cmd == CommandId.DISARM:
-        return _disarm(state, command, params)
+        return _disarm(state, command)
     if cmd == CommandId.FORCE_DEPLOY:
-        return _force_deploy(state, command, params)
+        return _force_deploy(state, command)
     if cmd == CommandId.INHIBIT:
-        return _inhibit(state, command, params)
+        return _inhibit(state, command)
     if cmd == CommandId.RELEASE_INHIBIT:
-        return _release_inhibit(state, command, params)
+        return _release_inhibit(state, command)
     return _rejected(state, cmd, CommandResult.REJECTED_UNKNOWN)
 
 

@@ -168,3 +168,13 @@ def test_noise_below_the_onset_threshold_never_detects_entry(noise, kind) -> Non
 def test_initial_state_is_safe_and_empty() -> None:
     s = initial_state(small_params())
     assert s.mode == Mode.SAFE and s.peak.held_peak_mps2 == 0.0 and s.tick == -1
+
+
+def test_fault_bits_give_each_event_the_bit_of_the_fault_it_latches() -> None:
+    from flightsw.trigger import fault_bits
+
+    bits = fault_bits(EVENTS)
+    assert len(bits) == max(EventId) + 1 and bits[0] == 0
+    for e in EventId:
+        fault = EVENTS[e].fault
+        assert bits[e] == (0 if fault is None else 1 << fault), e.name

@@ -189,3 +189,26 @@ def test_inhibit_and_release_while_armed_keep_every_latch() -> None:
     d.command(CommandId.RELEASE_INHIBIT)
     assert d.state.faults == faults and d.state.channels.in_service == in_service
     assert d.state.arm_tick == 0
+
+
+@pytest.mark.parametrize(("start", "cmd", "mode", "inhibit"), [
+    (safe, CommandId.ARM, Mode.ARMED, False),
+    (armed, CommandId.DISARM, Mode.SAFE, False),
+    (armed, CommandId.INHIBIT, Mode.ARMED, True),
+    (inhibited, CommandId.RELEASE_INHIBIT, Mode.ARMED, False),
+    (inhibited, CommandId.DISARM, Mode.SAFE, True),
+    (armed, CommandId.FORCE_DEPLOY, Mode.DEPLOY_COMMANDED, False),
+], ids=lambda v: getattr(v, "__name__", None) or getattr(v, "name", str(v)))
+def test_every_accepted_command_echoes_its_id_and_keeps_the_deploy_latch_as_it_should(
+        start, cmd: CommandId, mode: Mode, inhibit: bool) -> None:
+    """The response names the command it answers; only a forced deploy sets the deploy
+    latch (reason and tick), every other command leaves it unset."""
+    from flightsw import DeployReason
+
+    d = start()
+    resp = d.command(cmd, tick=7)
+    assert resp.accepted and resp.command == int(cmd) and resp.result == CommandResult.ACCEPTED
+    assert d.state.mode == mode and d.state.inhibited is inhibit
+    forced = cmd == CommandId.FORCE_DEPLOY
+    assert d.state.deploy_reason == (DeployReason.FORCED if forced else DeployReason.NONE)
+    assert d.state.deploy_tick == (7 if forced else -1)

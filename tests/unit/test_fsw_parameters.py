@@ -20,6 +20,23 @@ def test_defaults_build_and_durations_become_ticks() -> None:
     assert p.backup_delay_ticks == 2500 and p.deploy_threshold_factor == pytest.approx(0.1176)
 
 
+@pytest.mark.parametrize(("seconds", "up", "down"), [
+    (0.105, 11, 10),  # between ticks: a duration rounds up, a window's early edge down
+    (0.3, 30, 30),  # 0.3 * 100 = 30.000000000000004: a whole number, either way
+    (0.0, 1, 0),  # no time: a duration is still one tick; a window may open at once
+])
+def test_durations_round_up_and_early_window_edges_down(seconds: float, up: int,
+                                                         down: int) -> None:
+    from flightsw import seconds_to_ticks
+
+    assert seconds_to_ticks(seconds, 100.0, round_up=True, minimum=1) == up
+    assert seconds_to_ticks(seconds, 100.0, round_up=False, minimum=0) == down
+    if seconds > 0.0:  # through the table: the onset persistence and the window's edge
+        p = build_params({"onset_time_s": seconds, "peak_window_min_s": seconds})
+        assert (p.onset_ticks, p.peak_window_min_ticks) == (up, down)
+    assert build_params({"peak_window_min_s": 0.0}).peak_window_min_ticks == 0
+
+
 def test_every_problem_is_reported_at_once() -> None:
     with pytest.raises(ParameterError) as info:
         build_params({"deploy_ratio": 12, "onset_threshold_g": 3.0, "n_channels": 2.5,

@@ -212,3 +212,18 @@ def test_the_deploy_threshold_is_a_fraction_of_the_saturation_floor_above_the_he
     d.feed([74.0, 74.0])  # at or below 75: two of three votes
     assert d.state.mode == Mode.DEPLOY_COMMANDED
     assert d.ticks_of(EventId.DEPLOY_RATIO) == [d.tick]
+
+
+@pytest.mark.parametrize("low", [0, 1, 2])
+def test_the_saturation_bound_is_the_lowest_saturated_reading_whichever_channel_has_it(
+        low: int) -> None:
+    """Each channel's full-scale reading counts toward the bound, so the lowest sets it on
+    whichever of the three channels it is."""
+    d = Driver(small_params(peak_persistence_s=0.2))  # two ticks
+    d.feed([20.0, 20.0, 20.0])  # entry
+    readings = [180.0, 180.0, 180.0]
+    readings[low] = 150.0
+    for _ in range(2):
+        d.feed_inputs([Inputs(d.tick + 1, tuple(readings), (True,) * 3, SAT3)])
+    assert d.state.peak.sat_floor_mps2 == 150.0
+    assert telemetry(d.state, d.params).peak_mps2 == 150.0
