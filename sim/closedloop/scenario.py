@@ -749,7 +749,8 @@ def scenario_from_table(raw: dict[str, Any], name: str, context: str,
                         overrides: Overrides = NO_OVERRIDES) -> Scenario:
     """Build a :class:`Scenario` from a merged TOML table (see :func:`load_scenario`);
     ``overrides.fsw`` is laid over the parameter set and ``overrides.text`` recorded
-    (the scenario part is already in ``raw``)."""
+    (the scenario part is already in ``raw``). Each part is read by its own stage, in
+    the file's order, naming its problems; one refusal names them all."""
     problems: list[str] = []
     sections = SECTIONS
     top = parse_table(raw, _TOP, context, problems,
@@ -767,115 +768,15 @@ def scenario_from_table(raw: dict[str, Any], name: str, context: str,
     chute = parse_table(tables["parachute"], _PARACHUTE, f"{context} [parachute]", problems)
     qual = parse_table(tables["qualification"], _QUAL, f"{context} [qualification]", problems)
     _check_box(qual, entry, site, f"{context} [qualification]", problems)
-
-    fsw_params = None
-    fsw_values: dict[str, Any] = {}
-    try:
-        fsw_values = {**load_fsw_values(top.get("fsw") or "default"), **overrides.fsw}
-        fsw_params = check_fsw_values(fsw_values, f"{context} fsw '{top.get('fsw')}'")
-    except ConfigError as exc:
-        problems.extend(exc.problems)
+    fsw_values, fsw_params = _read_fsw(top, overrides, context, problems)
     n_channels = fsw_params.n_channels if fsw_params else 3
-
-    if not isinstance(channel_tables, list) or not all(
-            isinstance(t, dict) for t in channel_tables):
-        problems.append(f"{context} [imu]: 'channels' must be an array of tables "
-                        "([[imu.channels]])")
-        channel_tables = []
-    if len(channel_tables) > n_channels:
-        problems.append(f"{context} [imu]: {len(channel_tables)} [[imu.channels]] entries for "
-                        f"{n_channels} channels in use")
-    channels: list[ChannelModel] = []
-    noise_fraction: list[float | None] = []
-    channel_fields = [replace(f, default=None) for f in _IMU]
-    for c in range(n_channels):
-        own = channel_tables[c] if c < len(channel_tables) else {}
-        mine = parse_table(own, channel_fields, f"{context} [[imu.channels]] #{c}", problems)
-        # a channel's own keys win; the rest come from [imu]
-        v = {f.name: mine[f.name] if mine.get(f.name) is not None else imu.get(f.name)
-             for f in _IMU}
-        if problems:
-            continue
-        channels.append(ChannelModel(
-            bias_mps2=v["bias"], scale_factor_error=v["scale_factor_error"],
-            misalignment_rad=v["misalignment"], noise_density_mps2_rthz=v["noise_density"],
-            quantization_mps2=v["quantization"], full_scale_mps2=v["full_scale"]))
-        noise_fraction.append(v["noise_peak_fraction"])
-
-    commands: list[tuple[float, CommandId]] = []
-    cmd_tables = _list(raw, "commands", context, problems) if "commands" in raw else [
-        {"time_s": 1.0, "command": "arm"}]
-    for i, t in enumerate(cmd_tables):
-        v = parse_table(t, _COMMAND, f"{context} [[commands]] #{i}", problems)
-        if "time" in v and "command" in v:
-            commands.append((v["time"], CommandId[v["command"].upper()]))
-
-    faults: list[FaultSpec] = []
-    for i, t in enumerate(_list(raw, "faults", context, problems)):
-        ctx = f"{context} [[faults]] #{i}"
-        t = dict(t)
-        chans = t.pop("channels", "all")
-        v = parse_table(t, [f for f in _FAULT if f.name != "channels"], ctx, problems)
-        if chans == "all":
-            chan_tuple = tuple(range(n_channels))
-        elif (isinstance(chans, list) and chans and all(
-                isinstance(c, int) and not isinstance(c, bool) for c in chans)):
-            bad = [c for c in chans if not 0 <= c < n_channels]
-            if bad:
-                problems.append(f"{ctx}: 'channels' = {chans!r}: channel(s) {bad} not in "
-                                f"0..{n_channels - 1}")
-            chan_tuple = tuple(chans)
-        else:
-            problems.append(f"{ctx}: 'channels' must be \"all\" or a list of channel numbers, "
-                            f"got {chans!r}")
-            chan_tuple = ()
-        if "kind" not in v or "start" not in v:
-            continue
-        value, frac = v.get("value"), v.get("value_peak_fraction")
-        needs = v["kind"] in ("spike", "bias_step", "saturation_burst")
-        if needs and (value is None) == (frac is None):
-            problems.append(f"{ctx}: kind '{v['kind']}' needs exactly one of 'value_mps2' or "
-                            "'value_peak_fraction'")
-        if not needs and (value is not None or frac is not None):
-            problems.append(f"{ctx}: kind '{v['kind']}' takes no value")
-        faults.append(FaultSpec(v["kind"], chan_tuple, v["start"], v["duration"],
-                                v["time_reference"], value, frac))
-
+    channels, noise_fraction = _read_channels(imu, channel_tables, n_channels, context,
+                                              problems)
+    commands = _read_commands(raw, context, problems)
+    faults = _read_faults(raw, n_channels, context, problems)
+    atm, vehicle = _read_models(top, plant, problems)
+    given = _read_entry_frame(entry, faults, noise_fraction, context, problems)
     case = None
-    vehicle: Vehicle | None = None
-    atm = None
-    try:
-        atm = load_atmosphere(top.get("atmosphere") or "J")
-    except ConfigError as exc:
-        problems.extend(exc.problems)
-    try:
-        vehicle = load_vehicle(top.get("vehicle") or "paper_capsule")
-        if plant.get("lift_to_drag") is not None:
-            vehicle = replace(vehicle, lift_to_drag=plant["lift_to_drag"])
-    except ConfigError as exc:
-        problems.extend(exc.problems)
-    given = EntryFrame()
-    if len(entry) == len(_ENTRY):
-        given = EntryFrame(frame=entry["frame"], velocity_mps=entry["velocity"],
-                           flight_path_angle_rad=entry["flight_path_angle"],
-                           latitude_rad=entry["latitude"], longitude_rad=entry["longitude"],
-                           heading_rad=entry["heading"], model=entry["model"])
-        if entry["model"] == "rotating" and entry["gravity_model"] != "inverse_square":
-            problems.append(f"{context} [entry]: model = \"rotating\" flies the planet's own "
-                            f"gravity (GM / r^2 with its J2); gravity_model = "
-                            f"\"{entry['gravity_model']}\" is for the planar model")
-        peak_timed = [f"fault {i + 1}" for i, f in enumerate(faults)
-                      if f.time_reference == "peak" or f.value_peak_fraction is not None]
-        peak_timed += [f"channel {c + 1}'s noise_peak_fraction"
-                       for c, x in enumerate(noise_fraction) if x is not None]
-        if entry["model"] == "rotating" and peak_timed:
-            # the reference peak is a planar integration: over the rotating planet the
-            # peak comes seconds earlier, so a fault "at T_pk" would miss it unsaid
-            verb = "is" if len(peak_timed) == 1 else "are"
-            problems.append(f"{context}: {', '.join(peak_timed)} {verb} timed or scaled from "
-                            "the true peak, which is computed on the planar model; model = "
-                            "\"rotating\" takes faults timed from the entry and noise as a "
-                            "density")
     if atm is not None and vehicle is not None and len(entry) == len(_ENTRY):
         try:
             case = flown_case(given, atm, vehicle, entry["altitude"], entry["gravity_model"],
@@ -889,14 +790,7 @@ def scenario_from_table(raw: dict[str, Any], name: str, context: str,
     drop = int(run.get("frame_drop_every") or 0)
     if drop == 1:
         problems.append(f"{context} [run]: 'frame_drop_every' = 1 would drop every frame")
-    force_table: tuple[float, ...] = ()
-    if aoa.get("law") == "force_direction" and case is not None:
-        if case.vehicle.force_direction is None:
-            problems.append(f"{context} [aoa]: law = \"force_direction\" needs a vehicle "
-                            f"with aerodynamics; '{case.vehicle.name}' declares none (give it "
-                            "aero_model = \"sphere_cone\" or \"table\")")
-        else:
-            force_table = case.vehicle.force_direction
+    force_table = _force_table(aoa, case, context, problems)
     if wind and case is not None:
         problems.extend(wind_problems(wind, case, given.model, f"{context} [wind]"))
     if problems or case is None or fsw_params is None:
@@ -928,6 +822,164 @@ def scenario_from_table(raw: dict[str, Any], name: str, context: str,
         frame_drop_every=drop, sample_jitter_fraction=run["sample_jitter_fraction"],
         overrides=overrides.text, entry=given, wind=wind,
     )
+
+
+def _read_fsw(top: dict[str, Any], overrides: Overrides, context: str,
+              problems: list[str]) -> tuple[dict[str, Any], Any]:
+    """The flight-software parameter set (``fsw``, with ``--fsw``/``--set fsw.*`` laid
+    over it): its values and its :class:`flightsw.parameters.Params` (None if refused)."""
+    fsw_params = None
+    fsw_values: dict[str, Any] = {}
+    try:
+        fsw_values = {**load_fsw_values(top.get("fsw") or "default"), **overrides.fsw}
+        fsw_params = check_fsw_values(fsw_values, f"{context} fsw '{top.get('fsw')}'")
+    except ConfigError as exc:
+        problems.extend(exc.problems)
+    return fsw_values, fsw_params
+
+
+def _read_channels(imu: dict[str, Any], channel_tables: Any, n_channels: int, context: str,
+                   problems: list[str]) -> tuple[list[ChannelModel], list[float | None]]:
+    """Each channel's sensor model (its ``[[imu.channels]]`` keys over ``[imu]``'s) and
+    its noise as a fraction of the peak (None: a density); none built once a problem
+    has been named."""
+    if not isinstance(channel_tables, list) or not all(
+            isinstance(t, dict) for t in channel_tables):
+        problems.append(f"{context} [imu]: 'channels' must be an array of tables "
+                        "([[imu.channels]])")
+        channel_tables = []
+    if len(channel_tables) > n_channels:
+        problems.append(f"{context} [imu]: {len(channel_tables)} [[imu.channels]] entries for "
+                        f"{n_channels} channels in use")
+    channels: list[ChannelModel] = []
+    noise_fraction: list[float | None] = []
+    channel_fields = [replace(f, default=None) for f in _IMU]
+    for c in range(n_channels):
+        own = channel_tables[c] if c < len(channel_tables) else {}
+        mine = parse_table(own, channel_fields, f"{context} [[imu.channels]] #{c}", problems)
+        # a channel's own keys win; the rest come from [imu]
+        v = {f.name: mine[f.name] if mine.get(f.name) is not None else imu.get(f.name)
+             for f in _IMU}
+        if problems:
+            continue
+        channels.append(ChannelModel(
+            bias_mps2=v["bias"], scale_factor_error=v["scale_factor_error"],
+            misalignment_rad=v["misalignment"], noise_density_mps2_rthz=v["noise_density"],
+            quantization_mps2=v["quantization"], full_scale_mps2=v["full_scale"]))
+        noise_fraction.append(v["noise_peak_fraction"])
+    return channels, noise_fraction
+
+
+def _read_commands(raw: dict[str, Any], context: str,
+                   problems: list[str]) -> list[tuple[float, CommandId]]:
+    """``[[commands]]`` (time s, command); an arm at 1 s when none are given."""
+    commands: list[tuple[float, CommandId]] = []
+    cmd_tables = _list(raw, "commands", context, problems) if "commands" in raw else [
+        {"time_s": 1.0, "command": "arm"}]
+    for i, t in enumerate(cmd_tables):
+        v = parse_table(t, _COMMAND, f"{context} [[commands]] #{i}", problems)
+        if "time" in v and "command" in v:
+            commands.append((v["time"], CommandId[v["command"].upper()]))
+    return commands
+
+
+def _read_faults(raw: dict[str, Any], n_channels: int, context: str,
+                 problems: list[str]) -> list[FaultSpec]:
+    """``[[faults]]``: each fault's kind, channels, timing and value."""
+    faults: list[FaultSpec] = []
+    for i, t in enumerate(_list(raw, "faults", context, problems)):
+        ctx = f"{context} [[faults]] #{i}"
+        t = dict(t)
+        chans = t.pop("channels", "all")
+        v = parse_table(t, [f for f in _FAULT if f.name != "channels"], ctx, problems)
+        if chans == "all":
+            chan_tuple = tuple(range(n_channels))
+        elif (isinstance(chans, list) and chans and all(
+                isinstance(c, int) and not isinstance(c, bool) for c in chans)):
+            bad = [c for c in chans if not 0 <= c < n_channels]
+            if bad:
+                problems.append(f"{ctx}: 'channels' = {chans!r}: channel(s) {bad} not in "
+                                f"0..{n_channels - 1}")
+            chan_tuple = tuple(chans)
+        else:
+            problems.append(f"{ctx}: 'channels' must be \"all\" or a list of channel numbers, "
+                            f"got {chans!r}")
+            chan_tuple = ()
+        if "kind" not in v or "start" not in v:
+            continue
+        value, frac = v.get("value"), v.get("value_peak_fraction")
+        needs = v["kind"] in ("spike", "bias_step", "saturation_burst")
+        if needs and (value is None) == (frac is None):
+            problems.append(f"{ctx}: kind '{v['kind']}' needs exactly one of 'value_mps2' or "
+                            "'value_peak_fraction'")
+        if not needs and (value is not None or frac is not None):
+            problems.append(f"{ctx}: kind '{v['kind']}' takes no value")
+        faults.append(FaultSpec(v["kind"], chan_tuple, v["start"], v["duration"],
+                                v["time_reference"], value, frac))
+    return faults
+
+
+def _read_models(top: dict[str, Any], plant: dict[str, Any],
+                 problems: list[str]) -> tuple[Any, Vehicle | None]:
+    """The atmosphere and the vehicle (its lift-to-drag from ``[plant]`` when given)."""
+    vehicle: Vehicle | None = None
+    atm = None
+    try:
+        atm = load_atmosphere(top.get("atmosphere") or "J")
+    except ConfigError as exc:
+        problems.extend(exc.problems)
+    try:
+        vehicle = load_vehicle(top.get("vehicle") or "paper_capsule")
+        if plant.get("lift_to_drag") is not None:
+            vehicle = replace(vehicle, lift_to_drag=plant["lift_to_drag"])
+    except ConfigError as exc:
+        problems.extend(exc.problems)
+    return atm, vehicle
+
+
+def _read_entry_frame(entry: dict[str, Any], faults: list[FaultSpec],
+                      noise_fraction: list[float | None], context: str,
+                      problems: list[str]) -> EntryFrame:
+    """The entry state as given (its frame and model); a rotating model is refused with
+    the planar model's gravity or with faults and noise scaled from the planar peak."""
+    given = EntryFrame()
+    if len(entry) == len(_ENTRY):
+        given = EntryFrame(frame=entry["frame"], velocity_mps=entry["velocity"],
+                           flight_path_angle_rad=entry["flight_path_angle"],
+                           latitude_rad=entry["latitude"], longitude_rad=entry["longitude"],
+                           heading_rad=entry["heading"], model=entry["model"])
+        if entry["model"] == "rotating" and entry["gravity_model"] != "inverse_square":
+            problems.append(f"{context} [entry]: model = \"rotating\" flies the planet's own "
+                            f"gravity (GM / r^2 with its J2); gravity_model = "
+                            f"\"{entry['gravity_model']}\" is for the planar model")
+        peak_timed = [f"fault {i + 1}" for i, f in enumerate(faults)
+                      if f.time_reference == "peak" or f.value_peak_fraction is not None]
+        peak_timed += [f"channel {c + 1}'s noise_peak_fraction"
+                       for c, x in enumerate(noise_fraction) if x is not None]
+        if entry["model"] == "rotating" and peak_timed:
+            # the reference peak is a planar integration: over the rotating planet the
+            # peak comes seconds earlier, so a fault "at T_pk" would miss it unsaid
+            verb = "is" if len(peak_timed) == 1 else "are"
+            problems.append(f"{context}: {', '.join(peak_timed)} {verb} timed or scaled from "
+                            "the true peak, which is computed on the planar model; model = "
+                            "\"rotating\" takes faults timed from the entry and noise as a "
+                            "density")
+    return given
+
+
+def _force_table(aoa: dict[str, Any], case: Any, context: str,
+                 problems: list[str]) -> tuple[float, ...]:
+    """The vehicle's force-direction table for ``law = "force_direction"`` (empty
+    otherwise)."""
+    force_table: tuple[float, ...] = ()
+    if aoa.get("law") == "force_direction" and case is not None:
+        if case.vehicle.force_direction is None:
+            problems.append(f"{context} [aoa]: law = \"force_direction\" needs a vehicle "
+                            f"with aerodynamics; '{case.vehicle.name}' declares none (give it "
+                            "aero_model = \"sphere_cone\" or \"table\")")
+        else:
+            force_table = case.vehicle.force_direction
+    return force_table
 
 
 #: The keys of ``[wind]``: the profile, altitudes in km or m
