@@ -245,3 +245,28 @@ def test_param_set_is_accepted_again_once_disarmed() -> None:
     assert core.params.deploy_ratio == pytest.approx(0.3, rel=1e-7)
     assert core.counters.params_set == 1 and core.counters.params_refused == 0
     assert abs(of_type(out, "PARAM_VALUE")[0].param_value - 0.3) < 1e-7
+
+
+def test_the_report_carries_the_triggers_summary_and_rows_in_the_closed_loops_layout() -> None:
+    """What ``chute sil`` merges: the summary by the flight outcome's names, the event log
+    row by row as the closed loop writes it, the readout by the history's names."""
+    from flightsw.trigger import Readout, Summary, event_ids, readout, summary
+    from sim.closedloop.eventlog import EVENT_COLUMNS
+
+    core = _small_core()
+    core.record_readout = True
+    core.handle(arm())
+    _feed(core, [0.0, 20.0, 20.0, 20.0] + [100.0] * 4 + [80.0, 40.0, 5.0, 5.0, 5.0, 5.0])
+    assert core.state.mode == Mode.DEPLOY_COMMANDED
+    rep = core.report()
+    assert {k: rep[k] for k in Summary._fields} == summary(core.state, core.params)._asdict()
+    rows = rep["event_log"]
+    assert rows and all(len(r) == len(EVENT_COLUMNS) for r in rows)
+    assert all(isinstance(x, float) for r in rows for x in r)
+    names = [e.name for r in rows for e in event_ids(int(r[1]))]
+    assert names[-1] == "DEPLOY_RATIO" and "ENTRY_DETECTED" in names
+    assert all(r[0] == r[2] for r in rows)  # the frame's tick is the event's own
+    assert tuple(rep["readout"]) == ("tick", *Readout._fields)
+    last = {k: v[-1] for k, v in rep["readout"].items()}
+    assert last == {"tick": float(core.state.tick),
+                    **{k: float(v) for k, v in readout(core.state, core.params)._asdict().items()}}
