@@ -4,11 +4,12 @@ A refactor that must not slow the kernel is checked here: the same campaign
 (``kaplan-demo``, its first ``--runs`` runs) is flown by this checkout and by
 ``--base`` (any git revision, checked out into a temporary worktree), each in a
 process of its own, alternated ``--rounds`` times so that load on the machine
-falls on both alike. Each process warms its kernel first (a cold cache compiles
-it, outside the timing), then times :func:`sim.campaign.runner.compute_chunk`
-over the runs (all cores). Printed: each round's runs/s and ns per trajectory-tick
-per core of both, the best of each, their ratio (head / base; above 1 is slower),
-whether the two results tables are identical, and the machine's reference loop.
+falls on both alike. Each process prepares the runs, warms its kernel (a cold
+cache compiles it, outside the timing), then times the kernel,
+:func:`sim.campaign.kernel.run_block` over the runs on all cores, best of three.
+Printed: each round's runs/s and ns per trajectory-tick per core of both, the best
+of each, their ratio (head / base; above 1 is slower), whether the two kernels'
+outcomes are bit-identical, and the machine's reference loop.
 
 Usage::
 
@@ -29,24 +30,24 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 _TIMED = r"""
-import hashlib, json, os, sys, time
-import pyarrow as pa
-from sim.campaign.runner import compute_chunk
-from sim.campaign.spec import load_campaign
+import hashlib, json, sys, time
+import numpy as np
+from sim.campaign.kernel import OUTCOME_COLUMNS, run_block
+from sim.campaign.spec import load_campaign, run_scenario
+from sim.closedloop.flight import prepare
 
 runs = int(sys.argv[1])
 spec = load_campaign("kaplan-demo", runs=runs)
-compute_chunk(spec, 0, min(8, runs))  # load or compile the kernel, outside the timing
-start = time.perf_counter()
-table, _ = compute_chunk(spec, 0, runs)
-seconds = time.perf_counter() - start
-rates = 100.0  # the demo's sample rate: ticks are end_time_s * rate + 1
-ticks = sum(round(t * rates) + 1 for t in table.column("end_time_s").to_pylist())
-sink = pa.BufferOutputStream()
-with pa.ipc.new_stream(sink, table.schema) as w:
-    w.write_table(table)
-print(json.dumps({"seconds": seconds, "runs": runs, "ticks": ticks,
-                  "digest": hashlib.sha256(sink.getvalue().to_pybytes()).hexdigest()}))
+flights = [prepare(run_scenario(spec, i)) for i in range(runs)]
+run_block(flights[:2], parallel=True)  # load or compile the kernel, outside the timing
+best = float("inf")
+for _ in range(3):
+    start = time.perf_counter()
+    out, _ = run_block(flights, parallel=True)
+    best = min(best, time.perf_counter() - start)
+ticks = float(np.sum(out[:, OUTCOME_COLUMNS.index("last_tick")] + 1))
+print(json.dumps({"seconds": best, "runs": runs, "ticks": ticks,
+                  "digest": hashlib.sha256(out.tobytes()).hexdigest()}))
 """
 
 
@@ -85,11 +86,17 @@ def main(argv: list[str] | None = None) -> int:
                       "trajectory-tick per core", flush=True)
         best = {k: min(v, key=lambda r: r["seconds"]) for k, v in results.items()}
         ratio = best["head"]["seconds"] / best["base"]["seconds"]
-        same = best["head"]["digest"] == best["base"]["digest"]
+        same = all(r["digest"] == best["base"]["digest"] for v in results.values() for r in v)
+        # the machine's own noise: how far a tree's two best passes of the same code differ
+        spread = max((sorted(r["seconds"] for r in v)[1] / min(r["seconds"] for r in v) - 1.0)
+                     if len(v) > 1 else 0.0 for v in results.values())
+        verdict = ("slower" if ratio > 1.0 + spread
+                   else "not slower (within the machine's spread)" if ratio > 1.0
+                   else "not slower")
         print(f"best: head {best['head']['runs'] / best['head']['seconds']:.1f} runs/s, base "
               f"{best['base']['runs'] / best['base']['seconds']:.1f} runs/s; head / base time "
-              f"{ratio:.3f} ({'slower' if ratio > 1 else 'not slower'}); results tables "
-              f"{'identical' if same else 'DIFFER'}")
+              f"{ratio:.3f}, {verdict}; the same code's two best passes differ by up to "
+              f"{spread:.1%}; outcomes {'bit-identical' if same else 'DIFFER'}")
         print(describe())
         return 0 if same else 1
     finally:
