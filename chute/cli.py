@@ -741,6 +741,7 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
     from sim.files import OutputWriteError
 
     problems: list[str] = []
+    _gate_flag_problems(args, problems)
     if args.workers is not None and args.workers < 1:
         problems.append(f"--workers = {args.workers} must be >= 1")
     if args.keep_history < 0:
@@ -794,11 +795,42 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
     summary["site_elevation_m"] = spec.baseline.case.ground_altitude_m
     if plots is not None:
         summary["plots"] = _campaign_plots(out, spec, plots)
-    if args.json:
+    gate = args.require_success if args.require_success is not None else spec.require_success
+    return _report_campaign(summary, args.json, gate)
+
+
+def _gate_flag_problems(args: argparse.Namespace, problems: list[str]) -> None:
+    from sim.campaign.spec import gate_problem
+
+    if args.require_success is not None and (
+            problem := gate_problem(args.require_success, "--require-success")):
+        problems.append(problem)
+
+
+def _report_campaign(summary: dict[str, Any], as_json: bool, gate: float | None) -> int:
+    """Print a campaign's summary (with its gate's verdict when it has one): exit 0, or 1
+    when the gate fails."""
+    from sim.campaign.results import qualification_gate
+
+    if gate is not None:
+        summary["gate"] = qualification_gate(summary, gate)
+    if as_json:
         print_json(summary)
     else:
         _print_campaign_summary(summary)
-    return EXIT_OK
+    if gate is None or summary["gate"]["passed"]:
+        return EXIT_OK
+    g = summary["gate"]
+    failed = ", ".join(f"{k} {v}" for k, v in g["violated_limits"].items()) or "none"
+    reasons = ", ".join(f"{k} {v}" for k, v in g["failures"].items()) or "none"
+    need = g["runs_needed_without_failure"]
+    enough = ("no number of runs reaches it" if need is None
+              else f"without a failure, {need:,} runs reach it")
+    error(f"qualification gate failed: the 95% Wilson lower bound of P(success) "
+          f"{g['wilson_low']:.4f} is below the required {g['require_success']:g} "
+          f"({summary['successes']} of {summary['runs']} runs; {enough}); limits violated: "
+          f"{failed}; failures: {reasons}")
+    return EXIT_FAILED
 
 
 def resume_command(argv: list[str], out: Path) -> str:
@@ -834,6 +866,10 @@ def _campaign_summary(args: argparse.Namespace) -> int:
 
     if args.dir is None:
         raise ConfigError("campaign summary: give the campaign's output directory")
+    gate_problems: list[str] = []
+    _gate_flag_problems(args, gate_problems)
+    if gate_problems:
+        raise ConfigError(gate_problems)
     store = ResultStore(Path(args.dir))
     try:
         # the results are the manifest's: same bytes (sha256) or refused, naming the file
@@ -882,13 +918,10 @@ def _campaign_summary(args: argparse.Namespace) -> int:
                              f"{manifest.get('campaign')}: deploy sensitivity "
                              f"({summary['runs']} runs)")
             summary["plots"].append(str(png))
-    if args.json:
-        print_json(summary)
-    else:
-        _print_campaign_summary(summary)
-        if args.sensitivity:
-            _print_sensitivity(summary["sensitivity"])
-    return EXIT_OK
+    code = _report_campaign(summary, args.json, args.require_success)
+    if args.sensitivity and not args.json:
+        _print_sensitivity(summary["sensitivity"])
+    return code
 
 
 def _print_sensitivity(s: dict[str, Any]) -> None:
@@ -938,6 +971,13 @@ def _print_campaign_summary(s: dict[str, Any]) -> None:
         print(f"  note: {note}")
     for w in s.get("warnings", []):
         print(f"  warning: {w}")
+    if s.get("gate"):
+        g = s["gate"]
+        print(f"  qualification gate: 95% Wilson low {g['wilson_low']:.4f} "
+              f"{'>=' if g['passed'] else '<'} required {g['require_success']:g}: "
+              f"{'passed' if g['passed'] else 'FAILED'}")
+    if s.get("deploy_reasons"):
+        print("  deploy reasons: " + ", ".join(f"{k} {v}" for k, v in s["deploy_reasons"].items()))
     if s["failures"]:
         print("  failures (each run by its first failing check): "
               + ", ".join(f"{k} {v}" for k, v in s["failures"].items()))
@@ -1125,6 +1165,10 @@ def add_parsers(sub: Any) -> None:
     cp.add_argument("--sensitivity", action="store_true",
                     help="with summary: rank the dispersed inputs by their share of the "
                     "variance of deploy velocity, altitude, Mach and q (95%% bootstrap)")
+    cp.add_argument("--require-success", type=float, metavar="P",
+                    help="qualification gate: exit 1 when the 95%% Wilson lower bound of "
+                    "P(success) is below P, naming the limits that failed (overrides the "
+                    "campaign file's require_success; also with summary)")
     cp.add_argument("--quiet", action="store_true", help="no progress on stderr")
     cp.add_argument("--json", action="store_true", help="print the summary as JSON")
     cp.set_defaults(func=_cmd_campaign)

@@ -155,6 +155,9 @@ def configs_markdown() -> str:
         "points x repeats) |",
         "| `seed` | **required**: root seed, whole number in [0, 2^63) |",
         "| `chunk_size` | runs per results chunk, [1, 1e6], default 200 |",
+        "| `require_success` | the qualification gate: a probability in [0, 1]; `chute "
+        "campaign` exits 1 when the 95% Wilson lower bound of P(success) is below it "
+        "(`--require-success` overrides it, and judges a directory written without it) |",
         "| `run` | table overriding the baseline's `[run]`: "
         + ", ".join(f"`{k}`" for k in c["run"]) + " |",
         "| `dispersions` | table: one entry per dispersed quantity (below) |",

@@ -344,6 +344,41 @@ def _counts(values: np.ndarray) -> dict[str, int]:
     return dict(sorted(out.items()))
 
 
+def qualification_gate(summary: dict[str, Any], require_success: float) -> dict[str, Any]:
+    """Judge a campaign's summary against its gate: the 95% Wilson lower bound of
+    P(success) must be at least ``require_success``.
+
+    Returns
+    -------
+    dict
+        ``require_success``, ``wilson_low`` (the bound), ``passed``, and what failed:
+        ``failures`` (each failed run by its first failing check),
+        ``violated_limits`` (every box limit deployed runs violated, with how often) and
+        ``runs_needed_without_failure`` (:func:`runs_needed`).
+    """
+    low = float(summary["success_interval_95"][0])
+    return {"require_success": float(require_success), "wilson_low": low,
+            "passed": low >= require_success, "failures": dict(summary["failures"]),
+            "violated_limits": {k: v for k, v in summary.get("violations", {}).items() if v},
+            "runs_needed_without_failure": runs_needed(require_success)}
+
+
+def runs_needed(require_success: float, most: int = 10**9) -> int | None:
+    """The fewest runs, all successful, whose 95% Wilson lower bound reaches
+    ``require_success`` (None if none up to ``most`` does: a bound of 1 is never
+    reached): 381 for 0.99, 1,419 for 0.9973 (both 3-sigma tails)."""
+    if wilson_interval(most, most)[0] < require_success:
+        return None
+    lo, hi = 1, most  # the bound grows with n: the first n that reaches it
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if wilson_interval(mid, mid)[0] >= require_success:
+            hi = mid
+        else:
+            lo = mid + 1
+    return lo
+
+
 #: The verdict columns of the results and the limit each tests (a run may fail several):
 #: the qualification table's (:data:`sim.closedloop.scenario.QUALIFICATION_TABLE`).
 VERDICT_COLUMNS = tuple((lim.verdict_column, lim.field) for lim in QUALIFICATION_TABLE)

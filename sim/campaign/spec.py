@@ -189,7 +189,8 @@ DISTRIBUTION_TABLE: dict[str, Distribution] = {d.name: d for d in (
 )}
 DISTRIBUTIONS = tuple(DISTRIBUTION_TABLE)
 _DIST_KEYS = {d.name: set(d.needs) for d in DISTRIBUTION_TABLE.values()}
-_TOP_KEYS = {"description", "scenario", "runs", "seed", "chunk_size", "run", "dispersions",
+_TOP_KEYS = {"description", "scenario", "runs", "seed", "chunk_size", "require_success", "run",
+             "dispersions",
              "sweep"}
 _RUN_KEYS = {"rk4_substeps", "max_time_s", "stop_after_deploy_s", "stop_altitude_m",
              "stop_altitude_km", "stop_altitude_ft"}
@@ -241,6 +242,9 @@ class CampaignSpec:
     inputs: tuple[tuple[str, str], ...] = ()
     #: sha256 of the code that flies it (:func:`sim.files.source_digest`)
     code: str = ""
+    #: the qualification gate: the least 95% Wilson lower bound of P(success) the
+    #: campaign must show (``require_success``; None: no gate)
+    require_success: float | None = None
 
     @property
     def config_hash(self) -> str:
@@ -603,6 +607,10 @@ def _read_campaign(name_or_path: str | Path, runs: int | None, seed: int | None,
         problems.append(f"unknown key {k!r}; allowed: {', '.join(sorted(_TOP_KEYS))}")
     scen_name = _read_scenario_name(raw, path, problems)
     n_runs, root, chunk = _read_counts(raw, runs, seed, overrides, problems)
+    gate = raw.get("require_success")
+    if gate is not None and (problem := gate_problem(gate, "require_success")):
+        problems.append(problem)
+        gate = None
     run_over = _read_run_table(raw, problems)
     dispersions = _read_dispersions(raw, problems)
     axes, repeats = _read_sweep(raw, [d.column for d in dispersions], n_runs, runs, problems)
@@ -627,11 +635,23 @@ def _read_campaign(name_or_path: str | Path, runs: int | None, seed: int | None,
     spec = CampaignSpec(
         name=path.stem, path=str(path), description=str(raw.get("description", "")),
         scenario_name=scen_name, baseline=baseline, runs=n_runs, seed=root, chunk_size=chunk,
-        dispersions=tuple(dispersions), sweep=tuple(axes), repeats=repeats, document=document)
+        dispersions=tuple(dispersions), sweep=tuple(axes), repeats=repeats, document=document,
+        require_success=None if gate is None else float(gate))
     _check_support(spec, problems)
     if problems:
         raise ConfigError(problems, str(path))
     return spec
+
+
+def gate_problem(value: Any, name: str) -> str:
+    """What is wrong with a qualification gate's value ("" if nothing): a probability in
+    [0, 1] (a percentage is named as one)."""
+    if _number(value) and 0.0 <= value <= 1.0:
+        return ""
+    hint = (f" (a percentage? give {value / 100:g} for {value:g}%)"
+            if _number(value) and 1.0 < value <= 100.0 else "")
+    return (f"{name} = {shown(value)} must be a probability in [0, 1], the least 95% "
+            f"Wilson lower bound of P(success) to accept{hint}")
 
 
 def _read_scenario_name(raw: dict[str, Any], path: Path, problems: list[str]) -> str | None:
