@@ -598,11 +598,15 @@ def _fsw_design_mission(args: argparse.Namespace) -> int:
     if args.runs is not None and args.runs < 1:
         problems.append(f"--runs {args.runs}: must be >= 1")
     plot = plot_target(args.plot, problems)
+    n_before = len(problems)
+    args.overrides = overrides_from_args(args, problems)
     spec = None
-    try:
-        spec = load_campaign(args.mission, runs=args.runs, seed=args.seed)
-    except ConfigError as exc:
-        problems.extend(exc.problems)
+    if len(problems) == n_before:
+        try:
+            spec = load_campaign(args.mission, runs=args.runs, seed=args.seed,
+                                 overrides=args.overrides)
+        except ConfigError as exc:
+            problems.extend(exc.problems)
     if spec is not None and (rotating := planar_only_problem(spec.baseline, "fsw design "
                                                               "(its truth corridor)")):
         problems.append(rotating)
@@ -651,7 +655,8 @@ def _verify_design(args: argparse.Namespace, spec: Any, d: Any, out: Path,
     with tempfile.TemporaryDirectory(prefix="chute-design-") as tmp:
         draft = Path(tmp) / "designed.toml"
         draft.write_text(parameters_toml(d.parameters, d, spec.name))
-        designed_spec = load_campaign(args.mission, runs=args.runs, seed=args.seed, fsw=draft)
+        designed_spec = load_campaign(args.mission, runs=args.runs, seed=args.seed, fsw=draft,
+                                      overrides=args.overrides)
         if progress:
             print(f"design: verifying over {spec.runs} runs (designed and starting sets) ...",
                   file=sys.stderr)
@@ -661,6 +666,7 @@ def _verify_design(args: argparse.Namespace, spec: Any, d: Any, out: Path,
     table = check.pop("table")
     base.pop("table")
     report = {"mission": spec.name, "runs": spec.runs, "seed": spec.seed,
+              "overrides": list(spec.baseline.overrides),
               "parameters": {k: d.parameters[k] for k in d.parameters
                              if k != "description"},
               "rationale": d.rationale, "verification": check,
@@ -1192,6 +1198,11 @@ def add_parsers(sub: Any) -> None:
     fd.add_argument("--out", metavar="PARAMS.toml", help="where --mission writes the set")
     fd.add_argument("--plot", metavar="PNG", help="with --mission: the sensitivity plot of the "
                     "verification campaign")
+    fd.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="settings",
+                    help="with --mission: set a key of the mission's baseline scenario "
+                    "(SECTION.KEY, e.g. qualification.min_altitude_km=3) for the design and "
+                    "its verification, as `chute campaign --set` does; repeatable")
+    fd.set_defaults(vehicle=None, entry_altitude_m=None, entry_altitude_ft=None)
     fd.add_argument("--preliminary", action="store_true",
                     help="with --mission: allow fewer runs than the 3-sigma tails need and "
                     "write the set as a draft, marked not qualified")

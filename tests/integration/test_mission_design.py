@@ -91,3 +91,18 @@ def test_design_usage_errors_exit_2(capfd: pytest.CaptureFixture[str], tmp_path:
     assert ".toml" in err and "give one" in err
     assert main(["fsw", "design", "--mission", "no-such-mission", "--out",
                  str(tmp_path / "x.toml")]) == 2
+
+
+def test_fsw_design_takes_set_as_the_other_commands_do(tmp_path: Path,
+                                                       capsys: pytest.CaptureFixture[str]) -> None:
+    """``--set`` lays a key over the mission's baseline before the design flies: a floor
+    above the entry is refused at once, naming the setting, and nothing is written."""
+    from chute.cli import main
+
+    out = tmp_path / "set.toml"
+    code = main(["fsw", "design", "--mission", "pathfinder-class", "--runs", "10",
+                 "--preliminary", "--out", str(out), "--set", "qualification.min_altitude_km=500"])
+    err = capsys.readouterr().err
+    assert code == 2 and not out.exists()
+    assert "with qualification.min_altitude_km=500" in err
+    assert "at or above the entry altitude" in err
