@@ -26,7 +26,30 @@ def _columns(table: Any) -> dict[str, np.ndarray]:
             for q in (*DEPLOY_QUANTITIES, "deploy_time_s", "true_peak_time_s")}
     cols["atmosphere"] = np.asarray(table.column("atmosphere").to_pylist(), object)
     cols["success"] = np.asarray(table.column("success").to_numpy(zero_copy_only=False), bool)
+    cols["deploy_reason"] = (np.asarray(table.column("deploy_reason").to_pylist(), object)
+                             if "deploy_reason" in table.column_names
+                             else np.full(table.num_rows, "ratio", dtype=object))
     return cols
+
+
+#: How the deploy-box figure marks a deploy by its reason (marker, size, legend text):
+#: a backup's deploy is not the ratio's, and a reader must see which is which.
+REASON_MARKERS = {"ratio": (".", 3, "ratio deploys"),
+                  "backup_timer": ("x", 5, "backup-timer deploys"),
+                  "arm_timeout": ("^", 5, "arm-timeout deploys"),
+                  "forced": ("s", 4, "forced deploys")}
+
+
+def inside_lines(lines: dict[str, np.ndarray], h: np.ndarray, velocity: np.ndarray,
+                 altitude: np.ndarray, floor_m: float) -> np.ndarray:
+    """Which deploys (m/s, m) lie inside the region :func:`box_lines` bounds at altitude
+    grid ``h``: above the floor, at or below every velocity ceiling and at or above the
+    inflation floor's line (a relative 1e-9 for the lines' own rounding)."""
+    ceiling = np.interp(altitude, h, np.minimum.reduce([lines["q"], lines["mach"],
+                                                         lines["heating"]]))
+    q_floor = np.interp(altitude, h, lines["q_floor"])
+    return ((altitude >= floor_m) & (velocity <= ceiling * (1 + 1e-9))
+            & (velocity >= q_floor * (1 - 1e-9)))
 
 
 def run_groups(table: Any, sweep_columns: tuple[str, ...] | list[str] = ()
@@ -111,7 +134,9 @@ def deploy_box_figure(table: Any, baseline: Scenario,
                       sweep_columns: tuple[str, ...] | list[str] = ()) -> Any:
     """Deploy points in (V, h), one colour per group, over the qualification box: one
     panel per atmosphere (the box's lines depend on it), each limit a labelled black
-    line (a style per limit), the region inside every limit shaded."""
+    line (a style per limit), the region inside every limit shaded where every passing
+    deploy of the panel lies in it, each deploy marked by its reason
+    (:data:`REASON_MARKERS`: a backup-timer or arm-timeout deploy stands out)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -148,16 +173,27 @@ def deploy_box_figure(table: Any, baseline: Scenario,
                     label=text + (" (right of the plot)" if off else ""))
         ceiling = np.minimum.reduce([lines["q"], lines["mach"], lines["heating"]])
         inside = (h >= qual.min_altitude_m) & (ceiling > lines["q_floor"])
-        ax.fill_betweenx(h, lines["q_floor"], ceiling, where=inside, color="0.8",
-                         alpha=0.6, lw=0, label="inside every limit")
+        here = c["atmosphere"] == a
+        # the lines are the undispersed atmosphere's: shade their region only if every
+        # passing deploy of this panel lies in it, so no passing deploy sits outside a
+        # region the figure calls inside
+        passing = here & c["success"] & np.isfinite(v)
+        if inside_lines(lines, h, v[passing], c["deploy_altitude_m"][passing],
+                        qual.min_altitude_m).all():
+            ax.fill_betweenx(h, lines["q_floor"], ceiling, where=inside, color="0.8",
+                             alpha=0.6, lw=0, label="inside every limit")
+        else:
+            ax.plot([], [], " ", label=f"no region shaded: the lines are atmosphere {a} "
+                    "undispersed, and passing deploys of its dispersed runs lie outside them")
         ax.axhline(qual.min_altitude_m, color="k", lw=1.2,
                    label=f"altitude floor {qual.min_altitude_m / 1000:g} km")
-        here = c["atmosphere"] == a
         for (label, mask), colour in zip(groups, colours, strict=True):
-            m = mask & here
-            if m.any():
-                ax.plot(v[m], c["deploy_altitude_m"][m], ".", ms=3, color=colour,
-                        label=f"deploys, {label} ({int(m.sum())} runs)")
+            for reason, (marker, size, what) in REASON_MARKERS.items():
+                m = mask & here & (c["deploy_reason"] == reason)
+                if m.any():
+                    ax.plot(v[m], c["deploy_altitude_m"][m], marker, ms=size, color=colour,
+                            label=f"{'deploys' if reason == 'ratio' else what}, {label} "
+                                  f"({int(m.sum())} runs)")
         ax.set_xlabel("deploy velocity, m/s")
         ax.set_ylabel("deploy altitude, m")
         ax.set_title(f"atmosphere {a}", fontsize=9)
@@ -217,5 +253,5 @@ def write_plots(table: Any, baseline: Scenario, out_dir: Path,
     return written
 
 
-__all__ = ["box_lines", "deploy_box_figure", "deploy_times_figure", "histogram_figure",
-           "run_groups", "write_plots"]
+__all__ = ["REASON_MARKERS", "box_lines", "deploy_box_figure", "deploy_times_figure",
+           "histogram_figure", "inside_lines", "run_groups", "write_plots"]

@@ -328,8 +328,39 @@ def test_campaign_figures_are_report_grade() -> None:
         assert_report_grade(fig)
     box = deploy_box_figure(t, base, ["fsw_deploy_ratio"])
     names = {x.get_text() for x in box.axes[0].get_legend().get_texts()}
-    assert "inside every limit" in names and any(n.startswith("Mach 2") for n in names)
+    assert any(n.startswith("Mach 2") for n in names)
     assert any("fsw_deploy_ratio = 0.05" in n for n in names)
+    # these passing deploys (400 m/s at 10.47 km) are outside atmosphere H's undispersed
+    # lines: no region is shaded as "inside", and the legend says why
+    assert "inside every limit" not in names
+    assert any(n.startswith("no region shaded") for n in names)
+
+
+def test_the_deploy_box_shades_only_where_every_passing_deploy_is_and_marks_backups() -> None:
+    from sim.campaign.plots import box_lines, inside_lines
+
+    base = load_scenario(EXAMPLE / "mission.toml")
+    qual = base.qualification
+    h = np.linspace(1.0, 40e3, 200)
+    lines = box_lines("H", qual, h)
+    k = int(np.searchsorted(h, 10470.0))
+    ceiling = min(lines["q"][k], lines["mach"][k], lines["heating"][k])
+    inside_v = 0.5 * (ceiling + lines["q_floor"][k])
+    assert inside_lines(lines, h, np.array([inside_v, 1.01 * ceiling]),
+                        np.array([h[k], h[k]]), qual.min_altitude_m).tolist() == [True, False]
+    t = _results(4, [1.5] * 4, [700] * 4, [0.1, 0.1, 0.05, 0.05])
+    t = t.set_column(t.column_names.index("deploy_velocity_mps"), "deploy_velocity_mps",
+                     pa.array([inside_v] * 4))
+    t = t.set_column(t.column_names.index("deploy_altitude_m"), "deploy_altitude_m",
+                     pa.array([float(h[k])] * 4))
+    t = t.set_column(t.column_names.index("deploy_reason"), "deploy_reason",
+                     pa.array(["ratio", "backup_timer", "ratio", "arm_timeout"]))
+    names = {x.get_text() for x in
+             deploy_box_figure(t, base, ["fsw_deploy_ratio"]).axes[0].get_legend().get_texts()}
+    assert "inside every limit" in names
+    assert "backup-timer deploys, fsw_deploy_ratio = 0.1 (1 runs)" in names
+    assert "arm-timeout deploys, fsw_deploy_ratio = 0.05 (1 runs)" in names
+    assert "deploys, fsw_deploy_ratio = 0.1 (1 runs)" in names
     hist = histogram_figure(t, base, ["fsw_deploy_ratio"])
     mach_ax = hist.axes[2]
     assert any(abs(line.get_xdata()[0] - 2.0) < 1e-12 for line in mach_ax.get_lines())
