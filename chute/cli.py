@@ -669,7 +669,8 @@ def _verify_design(args: argparse.Namespace, spec: Any, d: Any, out: Path,
               "overrides": list(spec.baseline.overrides),
               "parameters": {k: d.parameters[k] for k in d.parameters
                              if k != "description"},
-              "rationale": d.rationale, "verification": check,
+              "rationale": d.rationale, "invalid_draws": d.invalid_draws,
+              "verification": check,
               "starting_parameters": {k: d.starting[k] for k in d.starting
                                       if k != "description"},
               "starting": base}
@@ -704,6 +705,7 @@ def _verify_design(args: argparse.Namespace, spec: Any, d: Any, out: Path,
               f"qualified (the 3-sigma tails need {MIN_QUALIFYING_RUNS})", file=sys.stderr)
     print(f"designed {out} for mission {spec.name} ({spec.runs} runs, seed {spec.seed})"
           + (" [preliminary, not qualified]" if preliminary else ""))
+    _print_invalid_draws(report["invalid_draws"])
     for k in DESIGNED:
         if k in report["parameters"]:
             print(f"  {k:<34} {report['parameters'][k]!s:>12}   "
@@ -726,6 +728,9 @@ def _design_refused(args: argparse.Namespace, problems: list[str], binding: str,
                     **{k: v for k, v in report.items() if k != "table"}})
     for p in problems:
         error(p)
+    if n_bad := report.get("invalid_draws", {}).get("count", 0):
+        error(f"{n_bad} of the corridor's runs are invalid draws (inputs a model refuses), "
+              "not counted; --json lists them")
     error(f"nothing written; the binding limit is {binding}")
     return EXIT_FAILED
 
@@ -832,9 +837,12 @@ def _report_campaign(summary: dict[str, Any], as_json: bool, gate: float | None)
     need = g["runs_needed_without_failure"]
     enough = ("no number of runs reaches it" if need is None
               else f"without a failure, {need:,} runs reach it")
+    if g.get("invalid_draws"):
+        enough += f"; {g['invalid_draws']} invalid draw(s) not counted"
     error(f"qualification gate failed: the 95% Wilson lower bound of P(success) "
           f"{g['wilson_low']:.4f} is below the required {g['require_success']:g} "
-          f"({summary['successes']} of {summary['runs']} runs; {enough}); limits violated: "
+          f"({summary['successes']} of {summary['runs_counted']} runs counted; {enough}); "
+          "limits violated: "
           f"{failed}; failures: {reasons}")
     return EXIT_FAILED
 
@@ -940,6 +948,18 @@ def _print_sensitivity(s: dict[str, Any]) -> None:
             print(f"      {e['input']:<38} {e['share']:6.3f}  [{lo:.3f}, {hi:.3f}]")
 
 
+def _print_invalid_draws(d: dict[str, Any]) -> None:
+    """The invalid draws' reasons, most frequent first (a line each, at most five)."""
+    if not d.get("count"):
+        return
+    print(f"  invalid draws (inputs a model refused; excluded from P(success)): {d['count']}")
+    reasons = list(d["reasons"].items())
+    for reason, n in reasons[:5]:
+        print(f"    {n} x {reason}")
+    if len(reasons) > 5:
+        print(f"    ... and {len(reasons) - 5} other reason(s) (--json lists them)")
+
+
 #: How the summary prints each deploy quantity: (label, format, unit).
 SUMMARY_FORMATS = {"deploy_velocity_mps": ("deploy velocity", "{:9.1f}", "m/s"),
                    "deploy_altitude_m": ("deploy altitude", "{:9.0f}", "m"),
@@ -953,19 +973,31 @@ def _point_name(point: dict[str, Any]) -> str:
                      for k, v in point.items())
 
 
+def _runs_text(g: dict[str, Any]) -> str:
+    """"N runs, S successes", naming the invalid draws left out of P(success)."""
+    bad = g.get("invalid_draws", {}).get("count", 0)
+    if not bad:
+        return f"{g['runs']} runs, {g['successes']} successes"
+    return (f"{g['runs']} runs ({bad} invalid draw{'s' if bad != 1 else ''}, not counted), "
+            f"{g['successes']} of {g['runs_counted']} successes")
+
+
 def _print_group_line(name: str, g: dict[str, Any]) -> None:
     p = g["success_probability"]
     lo, hi = g["success_interval_95"]
     viol = ", ".join(f"{k} {v}" for k, v in g.get("violations", {}).items() if v)
-    print(f"    {name}: {g['runs']} runs, {g['successes']} successes, P = "
+    print(f"    {name}: {_runs_text(g)}, P = "
           + ("-" if p is None else f"{p:.4f} [{lo:.4f}, {hi:.4f}]")
           + (f"; violations: {viol}" if viol else ""))
 
 
 def _print_campaign_summary(s: dict[str, Any]) -> None:
     lo, hi = s["success_interval_95"]
-    print(f"campaign {s.get('campaign')}: {s['runs']} runs, {s['successes']} successes, "
-          f"P(success) = {s['success_probability']:.4f} (95% Wilson [{lo:.4f}, {hi:.4f}])")
+    p = s["success_probability"]
+    print(f"campaign {s.get('campaign')}: {_runs_text(s)}, P(success) = "
+          + ("- (no run counted)" if p is None
+             else f"{p:.4f} (95% Wilson [{lo:.4f}, {hi:.4f}])"))
+    _print_invalid_draws(s.get("invalid_draws", {}))
     if s.get("model") == "rotating":
         print("  flown over the rotating planet ([entry] model = rotating): deploy speeds "
               "planet-relative, Mach and q of the air")

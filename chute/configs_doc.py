@@ -187,7 +187,7 @@ def configs_markdown() -> str:
         "",
         "`m_over_cda` disperses a constant-C_D vehicle's m/(C_D A); `m_over_a` a table",
         "vehicle's m/A (the results column is named for which it is).",
-        "`density_perturbation` is its own table: `distribution = \"gaussian_process\"`, "
+        "`density_perturbation` is its own table: `distribution = \"lognormal_process\"`, "
         + ", ".join(f"`{k}_<unit>`" for k in c["perturbation"])
         + " (length units; `sigma_table` rows `[altitude, sigma]`, `reference_altitude`",
         "optional).",

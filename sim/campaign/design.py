@@ -65,7 +65,7 @@ import numpy as np
 from flightsw.design import deceleration_ratio, post_peak_velocity_ratio
 from flightsw.parameters import PARAMETERS_BY_NAME, build_params
 from flightsw.trigger import CommandId
-from sim.campaign.results import PERCENTILES, wilson_interval
+from sim.campaign.results import INVALID_DRAW, PERCENTILES, invalid_draws, summarise
 from sim.campaign.runner import compute_chunk
 from sim.campaign.spec import CampaignSpec, run_scenario, support_values
 from sim.closedloop.flight import scenario_plant
@@ -188,19 +188,56 @@ STATE_COLUMNS = ("time_s", "velocity_mps", "altitude_m", "mach", "dynamic_pressu
                  "heating_ratio")
 
 
-def fly_corridor(spec: CampaignSpec, threads: int | None = None) -> list[RunTruth]:
+@dataclass(frozen=True)
+class InvalidDraw:
+    """A corridor run whose drawn inputs a model refused (no trial of the trigger)."""
+
+    run: int
+    reason: str
+
+
+@dataclass(frozen=True)
+class Corridor:
+    """The corridor's truth flights (:func:`fly_corridor`): the valid draws' truths in run
+    order, and the invalid draws apart."""
+
+    runs: list[RunTruth]
+    invalid: list[InvalidDraw]
+
+    def invalid_summary(self) -> dict[str, Any]:
+        """``count``, ``reasons`` and ``first``, as a campaign summary's ``invalid_draws``."""
+        runs = np.array([d.run for d in self.invalid], dtype=np.int64)
+        reasons = np.array([d.reason for d in self.invalid], dtype=object)
+        return invalid_draws(runs, reasons, np.ones(runs.size, dtype=bool))
+
+
+def truth_or_invalid(spec: CampaignSpec, run: int) -> RunTruth | InvalidDraw:
+    """Run ``run``'s truth (:func:`fly_truth`), or the reason its draw is invalid."""
+    try:
+        sc = run_scenario(spec, run)
+    except (ConfigError, ValueError) as exc:
+        return InvalidDraw(run, str(exc))
+    return fly_truth(sc)
+
+
+def fly_corridor(spec: CampaignSpec, threads: int | None = None) -> Corridor:
     """Every run's truth (:func:`fly_truth`), in run order, on ``threads`` threads (default
     every core): the compiled loop releases the GIL, and each run is a pure function of
-    the spec and its index, so the list is the same on any number of threads."""
-    if spec.runs == 0:
-        return []
-    first = fly_truth(run_scenario(spec, 0))  # compiles (or loads) once, before the threads
-    workers = max(1, min(threads or os.cpu_count() or 1, spec.runs - 1))
+    the spec and its index, so the corridor is the same on any number of threads. A run
+    whose drawn inputs a model refuses is an invalid draw, kept apart, never a crash."""
+    done: list[RunTruth | InvalidDraw] = []
+    # serially up to the first valid draw: it compiles (or loads) once, before the threads
+    while len(done) < spec.runs and (not done or isinstance(done[-1], InvalidDraw)):
+        done.append(truth_or_invalid(spec, len(done)))
+    rest = range(len(done), spec.runs)
+    workers = max(1, min(threads or os.cpu_count() or 1, len(rest)))
     if workers == 1:
-        return [first, *(fly_truth(run_scenario(spec, i)) for i in range(1, spec.runs))]
-    with ThreadPoolExecutor(max_workers=workers) as pool:
-        rest = pool.map(lambda i: fly_truth(run_scenario(spec, i)), range(1, spec.runs))
-        return [first, *rest]
+        done += [truth_or_invalid(spec, i) for i in rest]
+    else:
+        with ThreadPoolExecutor(max_workers=workers) as pool:
+            done += list(pool.map(lambda i: truth_or_invalid(spec, i), rest))
+    return Corridor([r for r in done if isinstance(r, RunTruth)],
+                    [r for r in done if isinstance(r, InvalidDraw)])
 
 
 def crossing_state(run: RunTruth, ratio: float, heat_ref: HeatingReference,
@@ -341,6 +378,8 @@ class Design:
     starting: dict[str, Any]
     rationale: dict[str, dict[str, Any]]
     truth_margins: dict[str, dict[str, float]]
+    #: the truth corridor's invalid draws (:meth:`Corridor.invalid_summary`): left out
+    invalid_draws: dict[str, Any]
 
 
 @dataclass(frozen=True)
@@ -623,9 +662,23 @@ def design(spec: CampaignSpec) -> Design:
         If a rule's bounds cross or the best deploy ratio leaves a box limit violated.
     """
     _refuse_unusable_box(spec)
+    corridor = fly_corridor(spec)  # rule 1
+    if not corridor.runs:
+        reasons = corridor.invalid_summary()["reasons"]
+        raise ConfigError([f"every one of the corridor's {spec.runs} runs is an invalid draw "
+                           f"(inputs a model refuses), e.g. {next(iter(reasons))}"])
+    try:
+        return _design_from(spec, corridor)
+    except DesignInfeasibleError as exc:
+        exc.report.setdefault("invalid_draws", corridor.invalid_summary())
+        raise
+
+
+def _design_from(spec: CampaignSpec, corridor: Corridor) -> Design:
+    """Rules 2-9 over the corridor's valid draws (:func:`design`)."""
     box = spec.baseline.qualification
     start = dict(spec.baseline.fsw_values)
-    runs = fly_corridor(spec)  # rule 1
+    runs = corridor.runs
     peaks = np.array([r.peak_mps2 for r in runs])
     ve = float(np.median([r.entry_velocity_mps for r in runs]))
     rules = [_entry_velocity_rule(runs, ve), _onset_rule(runs, peaks), _min_peak_rule(peaks)]
@@ -644,7 +697,8 @@ def design(spec: CampaignSpec) -> Design:
         rationale.update(rule.rationale)
     values = {**start, **p}
     build_params(values)  # the cross-checks (onset < min_peak, window order, ...)
-    return Design(values, start, rationale, choice.info["margins"])
+    return Design(values, start, rationale, choice.info["margins"],
+                  corridor.invalid_summary())
 
 
 def _lowest_entry_altitude(spec: CampaignSpec) -> float:
@@ -714,32 +768,32 @@ def _round_sig(x: float, digits: int = 3) -> float:
 
 def verify(spec: CampaignSpec, parallel: bool = True) -> dict[str, Any]:
     """The corridor flown by the campaign kernel with ``spec``'s parameters: runs, success
-    probability (Wilson 95%), deploy reasons, percentiles and 3-sigma margins to the box."""
+    probability (Wilson 95%), deploy reasons, percentiles and 3-sigma margins to the box.
+    Invalid draws are counted apart (``invalid_draws``) and left out of all of it, as in a
+    campaign's summary (:func:`sim.campaign.results.summarise`)."""
     table, _ = compute_chunk(spec, 0, spec.runs, parallel=parallel)
+    summary = summarise(table)
     cols = {c: np.asarray(table.column(c).to_numpy(zero_copy_only=False)) for c in (
-        "success", "deployed", "deploy_velocity_mps", "deploy_altitude_m", "deploy_mach",
+        "deployed", "deploy_velocity_mps", "deploy_altitude_m", "deploy_mach",
         "deploy_dynamic_pressure_pa", "deploy_heating_ratio", "deploy_time_s")}
-    reasons = np.asarray(table.column("deploy_reason").to_pylist(), object)
-    failure = np.asarray(table.column("failure_reason").to_pylist(), object)
-    n = spec.runs
-    ok = int(np.sum(cols["success"].astype(bool)))
-    lo, hi = wilson_interval(ok, n)
-    deployed = cols["deployed"].astype(bool)
-    values = {name: np.where(deployed, cols[c].astype(float),
+    counted = np.asarray(table.column("failure_reason").to_pylist(), object) != INVALID_DRAW
+    deployed = cols["deployed"].astype(bool)[counted]
+    # a run that never deploys has no deploy state: the margins leave it out and
+    # P(success) counts it
+    values = {name: np.where(deployed, cols[c].astype(float)[counted],
                              -math.inf if kind == "min" else math.inf)
               for name, _, c, kind, _ in LIMITS}
     pct = {}
     for c in ("deploy_velocity_mps", "deploy_altitude_m", "deploy_mach",
               "deploy_dynamic_pressure_pa", "deploy_heating_ratio", "deploy_time_s"):
-        x = cols[c].astype(float)[deployed]
+        x = cols[c].astype(float)[counted][deployed]
         x = x[np.isfinite(x)]
         pct[c] = ({f"p{q:g}": float(v) for q, v in zip(PERCENTILES, np.percentile(
             x, PERCENTILES), strict=True)} if x.size else {f"p{q:g}": None for q in PERCENTILES})
-    return {"runs": n, "success_probability": ok / n, "success_interval_95": [lo, hi],
-            "deploy_reasons": {str(k): int(np.sum(reasons == k))
-                               for k in sorted(set(reasons.tolist()))},
-            "failures": {str(k): int(np.sum(failure == k))
-                         for k in sorted(set(failure.tolist()) - {""})}, "percentiles": pct,
+    out = {k: summary[k] for k in ("runs", "runs_counted", "success_probability",
+                                   "success_interval_95", "invalid_draws", "deploy_reasons",
+                                   "failures")}
+    return {**out, "percentiles": pct,
             "margins": margins(values, spec.baseline.qualification), "table": table}
 
 
@@ -755,6 +809,10 @@ def verification_problems(check: dict[str, Any]) -> tuple[str, list[str]]:
         return name, [f"the designed set does not qualify in the closed-loop verification: "
                       f"{name}'s 3-sigma tail {m['tail']:.4g} against {m['limit']:.4g} "
                       f"({-m['margin']:.1%} beyond)"]
+    if check["success_probability"] is None:
+        return "success_probability", [
+            f"the designed set cannot be verified: every one of the corridor's "
+            f"{check['runs']} runs is an invalid draw (inputs a model refuses)"]
     if not check["success_probability"] >= MIN_SUCCESS_PROBABILITY:
         why = ", ".join(f"{k} {v}" for k, v in check.get("failures", {}).items()) or "none named"
         return "success_probability", [

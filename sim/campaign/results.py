@@ -21,6 +21,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import re
 import subprocess
 from collections.abc import Iterable
 from functools import partial
@@ -316,23 +317,57 @@ def _percentiles(x: np.ndarray) -> dict[str, float | None]:
     return {f"p{p:g}": float(v) for p, v in zip(PERCENTILES, vals, strict=True)}
 
 
+#: The failure reason of a run whose drawn inputs a model refused (an unphysical draw: a
+#: negative speed, an atmosphere that cannot be read): not a trial of the trigger.
+INVALID_DRAW = "invalid_input"
+#: Invalid draws named in a summary, each with its run and reason (the count is whole).
+INVALID_DRAWS_LISTED = 20
+
+
+#: A drawn value in a model's refusal ("speed = -5.0 m/s must be > 0"), not a comparison.
+_DRAWN_VALUE = re.compile(r"(?<![<>!=])= [^\s,;)]+")
+
+
+def refusal_kind(message: str) -> str:
+    """A refusal with its drawn values taken out, so that runs refused for one reason
+    count as one: ``"x = -5.0 m/s must be > 0"`` -> ``"x = <drawn> m/s must be > 0"``."""
+    return _DRAWN_VALUE.sub("= <drawn>", message)
+
+
+def invalid_draws(runs: np.ndarray, errors: np.ndarray, mask: np.ndarray) -> dict[str, Any]:
+    """The invalid draws among ``mask``: ``count``, ``reasons`` (each kind of refusal,
+    :func:`refusal_kind`, and how often) and ``first`` (up to
+    :data:`INVALID_DRAWS_LISTED` ``{"run", "reason"}``, the reason whole)."""
+    idx = np.flatnonzero(mask)
+    reasons = _counts(np.array([refusal_kind(str(e)) for e in errors[idx]], dtype=object))
+    return {"count": int(idx.size),
+            "reasons": dict(sorted(reasons.items(), key=lambda kv: (-kv[1], kv[0]))),
+            "first": [{"run": int(runs[i]), "reason": str(errors[i])}
+                      for i in idx[:INVALID_DRAWS_LISTED]]}
+
+
 def _group_summary(cols: dict[str, np.ndarray], mask: np.ndarray) -> dict[str, Any]:
-    n = int(mask.sum())
-    ok = int((cols["success"] & mask).sum())
+    """One group's summary. Invalid draws are counted apart and excluded from P(success):
+    ``runs`` counts every run of the group, ``runs_counted`` the trials of the trigger."""
+    invalid = mask & (cols["failure_reason"] == INVALID_DRAW)
+    counted = mask & ~invalid
+    n = int(counted.sum())
+    ok = int((cols["success"] & counted).sum())
     lo, hi = wilson_interval(ok, n)
     reasons: dict[str, int] = {}
-    for r in cols["failure_reason"][mask & ~cols["success"]]:
+    for r in cols["failure_reason"][counted & ~cols["success"]]:
         reasons[str(r)] = reasons.get(str(r), 0) + 1
-    deployed = mask & cols["deployed"]
+    deployed = counted & cols["deployed"]
     return {
-        "runs": n, "successes": ok,
+        "runs": int(mask.sum()), "runs_counted": n, "successes": ok,
         "success_probability": ok / n if n else None,
         "success_interval_95": [lo, hi],
+        "invalid_draws": invalid_draws(cols["run_index"], cols["error"], invalid),
         "deployed": int(deployed.sum()),
         "failures": dict(sorted(reasons.items(), key=lambda kv: (-kv[1], kv[0]))),
         "violations": {limit: int((deployed & ~cols[c]).sum())
                        for c, limit in VERDICT_COLUMNS if c in cols},
-        "deploy_reasons": _counts(cols["deploy_reason"][mask]),
+        "deploy_reasons": _counts(cols["deploy_reason"][counted]),
         "percentiles": {q: _percentiles(cols[q][deployed]) for q in DEPLOY_QUANTITIES},
     }
 
@@ -354,10 +389,12 @@ def qualification_gate(summary: dict[str, Any], require_success: float) -> dict[
         ``require_success``, ``wilson_low`` (the bound), ``passed``, and what failed:
         ``failures`` (each failed run by its first failing check),
         ``violated_limits`` (every box limit deployed runs violated, with how often) and
-        ``runs_needed_without_failure`` (:func:`runs_needed`).
+        ``runs_needed_without_failure`` (:func:`runs_needed`), and ``invalid_draws``
+        (how many runs the bound leaves out, :func:`summarise`).
     """
     low = float(summary["success_interval_95"][0])
     return {"require_success": float(require_success), "wilson_low": low,
+            "invalid_draws": int(summary.get("invalid_draws", {}).get("count", 0)),
             "passed": low >= require_success, "failures": dict(summary["failures"]),
             "violated_limits": {k: v for k, v in summary.get("violations", {}).items() if v},
             "runs_needed_without_failure": runs_needed(require_success)}
@@ -398,6 +435,9 @@ def summarise(table: Any, sweep_columns: tuple[str, ...] | list[str] = ()) -> di
 
     Notes
     -----
+    An invalid draw (a run whose drawn inputs a model refused, failure reason
+    :data:`INVALID_DRAW`) is no trial of the trigger: it is counted in ``invalid_draws``
+    with its reason and left out of ``runs_counted``, P(success) and its interval.
     ``failures`` counts each failed run once, by its first failing check;
     ``violations`` counts every limit a deployed run violates, so a run over both the
     Mach and the q limit is counted under both.
@@ -408,6 +448,8 @@ def summarise(table: Any, sweep_columns: tuple[str, ...] | list[str] = ()) -> di
         "failure_reason": np.asarray(table.column("failure_reason").to_pylist(), object),
         "deploy_reason": np.asarray(table.column("deploy_reason").to_pylist(), object),
         "atmosphere": np.asarray(table.column("atmosphere").to_pylist(), object),
+        "run_index": np.asarray(table.column("run_index").to_numpy(zero_copy_only=False)),
+        "error": np.asarray(table.column("error").to_pylist(), object),
     }
     for q in DEPLOY_QUANTITIES:
         cols[q] = np.asarray(table.column(q).to_numpy(zero_copy_only=False), float)

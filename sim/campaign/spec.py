@@ -20,7 +20,7 @@ A campaign TOML (``configs/campaigns/``)::
     "fsw.deploy_ratio" = { distribution = "uniform", low = 0.11, high = 0.13 }
 
     [dispersions.density_perturbation]   # its own table (an inline table is one line)
-    distribution = "gaussian_process"
+    distribution = "lognormal_process"
     sigma_table_km = [[0, 0.02], [60, 0.10], [130, 0.25]]
     correlation_length_km = 10.0
 
@@ -33,11 +33,13 @@ Distributions: ``fixed`` (``value``; a bare number is fixed too), ``uniform``
 (``mean``, ``std``, ``low``, ``high``), ``choice`` (``values``, optional
 ``weights``). Parameters are in the key's unit.
 
-``density_perturbation`` multiplies the density by 1 + delta(h), delta a
-zero-mean Gaussian process in altitude with the sigma(h) table (fractions,
-linear between rows) and exponential correlation of the given length
-(:mod:`sim.physics.perturbation`); run i draws its profile from stream
-``crc32("density_perturbation")``. Its results column holds delta at
+``density_perturbation`` multiplies the density by 1 + delta(h), a lognormal
+factor of mean 1 and standard deviation sigma(h) (the table's fractions, linear
+between rows) whose logarithm is a Gaussian process in altitude of exponential
+correlation of the given length (:mod:`sim.physics.perturbation`): the density
+stays positive for every draw. ``"gaussian_process"``, the distribution's earlier
+name, is read as ``"lognormal_process"`` (the process is the logarithm's). Run i
+draws its profile from stream ``crc32("density_perturbation")``. Its results column holds delta at
 ``reference_altitude_<unit>`` (default: the altitude of the baseline's nominal
 peak deceleration, its truth flown once), the one number a sensitivity study
 can rank; the whole profile is a pure function of (seed, i).
@@ -322,8 +324,11 @@ def _number(x: Any) -> bool:
         return False
 
 
-#: The correlated density perturbation's key and distribution (module docstring).
+#: The correlated density perturbation's key and distribution (module docstring), and the
+#: distribution's earlier name, read as it.
 PERTURBATION_KEY = "density_perturbation"
+PROCESS_DISTRIBUTION = "lognormal_process"
+PROCESS_NAMES = (PROCESS_DISTRIBUTION, "gaussian_process")
 _GP_KEYS = ("sigma_table", "correlation_length", "reference_altitude")
 
 
@@ -338,12 +343,12 @@ def _length_key(value: dict[str, Any], base: str, ctx: str, problems: list[str]
 
 
 def _parse_perturbation(value: Any, problems: list[str]) -> Dispersion | None:
-    """``density_perturbation = { distribution = "gaussian_process", sigma_table_km = [[h,
+    """``density_perturbation = { distribution = "lognormal_process", sigma_table_km = [[h,
     sigma], ...], correlation_length_km = L, reference_altitude_km = h_ref (optional) }``."""
     ctx = f"[dispersions] {PERTURBATION_KEY}"
     units = "|".join(UNIT_FAMILIES["length"])
-    if not isinstance(value, dict) or value.get("distribution") != "gaussian_process":
-        problems.append(f'{ctx}: needs a table with distribution = "gaussian_process", '
+    if not isinstance(value, dict) or value.get("distribution") not in PROCESS_NAMES:
+        problems.append(f'{ctx}: needs a table with distribution = "{PROCESS_DISTRIBUTION}", '
                         f"sigma_table_<{units}> = [[altitude, sigma], ...] and "
                         f"correlation_length_<{units}>")
         return None
@@ -371,9 +376,10 @@ def _parse_perturbation(value: Any, problems: list[str]) -> Dispersion | None:
                 problems.append(f"{ctx}: sigma_table altitudes must be strictly increasing")
             bad = [sg for _, sg in rows if not 0.0 <= sg <= MAX_SIGMA]
             if bad:
-                problems.append(f"{ctx}: sigma values {bad} are outside [0, {MAX_SIGMA}] (a "
-                                f"fraction of the density; above {MAX_SIGMA} 1 + delta would "
-                                "reach zero within 4 sigma)")
+                problems.append(f"{ctx}: sigma values {bad} are outside [0, {MAX_SIGMA}] (the "
+                                "standard deviation of the density factor, a fraction of the "
+                                f"mean; above {MAX_SIGMA} it is another reference atmosphere, "
+                                "not a perturbation of this one)")
     length_m = math.nan
     if length is None:
         problems.append(f"{ctx}: needs correlation_length_<{units}>")
@@ -397,7 +403,7 @@ def _parse_perturbation(value: Any, problems: list[str]) -> Dispersion | None:
     model = DensityPerturbation(tuple(h for h, _ in rows), tuple(sg for _, sg in rows),
                                 length_m, _stream(PERTURBATION_KEY))
     return Dispersion(PERTURBATION_KEY, PERTURBATION_KEY, PERTURBATION_KEY, False,
-                      "gaussian_process", {"model": model, "reference_altitude_m": ref_m},
+                      PROCESS_DISTRIBUTION, {"model": model, "reference_altitude_m": ref_m},
                       model.stream)
 
 
@@ -541,7 +547,7 @@ def truncated_normal_ppf(u: float, mean: float, std: float, low: float, high: fl
 
 def _draw(d: Dispersion, seed: int, run: int, channel: int) -> Any:
     p = d.params
-    if d.distribution == "gaussian_process":  # a profile over altitude, not one number
+    if d.distribution == PROCESS_DISTRIBUTION:  # a profile over altitude, not one number
         model = p["model"]
         return model.value_at(model.nodes(seed, run), p["reference_altitude_m"])
     return DISTRIBUTION_TABLE[d.distribution].ppf(p, uniform(seed, run, d.stream, channel))
@@ -824,7 +830,7 @@ def _check_support(spec: CampaignSpec, problems: list[str]) -> None:
         base[column] = spec.baseline.fsw_values.get(name, _PARAM_BY_NAME[name].default)
     n_ch = len(spec.baseline.imu_channels)
     probes = [(f"[dispersions] {d.key}", d.column, d.per_channel, support_values(d))
-              for d in spec.dispersions if d.distribution != "gaussian_process"]
+              for d in spec.dispersions if d.distribution != PROCESS_DISTRIBUTION]
     probes += [(f"[sweep] {a.key}", a.column, False, list(a.values)) for a in spec.sweep]
     for where, column, per_channel, values in probes:
         refusal = ""
@@ -849,7 +855,7 @@ def _with_reference_altitude(d: Dispersion, base: Scenario, problems: list[str]
                              ) -> Dispersion:
     """The perturbation's recorded altitude: as given, else the baseline's nominal
     peak-deceleration altitude (its truth flown once); checks the table's cover."""
-    if d.distribution != "gaussian_process":
+    if d.distribution != PROCESS_DISTRIBUTION:
         return d
     model = d.params["model"]
     top = model.altitudes_m[-1]
@@ -1005,7 +1011,7 @@ def run_scenario(spec: CampaignSpec, run: int, inputs: dict[str, Any] | None = N
         except ParameterError as exc:
             raise ConfigError(exc.problems) from None
     perturbation = next((d.params["model"] for d in spec.dispersions
-                         if d.distribution == "gaussian_process"), None)
+                         if d.distribution == PROCESS_DISTRIBUTION), None)
     return replace(base, case=new_case, entry=given, imu_channels=channels, aoa=aoa,
                    density_scale=float(v["density_scale"]), fsw=fsw, fsw_values=fsw_values,
                    seed=spec.seed, run=run, density_perturbation=perturbation)

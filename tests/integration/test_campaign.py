@@ -10,7 +10,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from chute.cli import main
-from sim.campaign.results import SCHEMA_VERSION, CampaignIOError, wilson_interval
+from sim.campaign.results import SCHEMA_VERSION, CampaignIOError, summarise, wilson_interval
 from sim.campaign.runner import compute_chunk, result_row, run_campaign, run_only
 from sim.campaign.spec import load_campaign, run_inputs, run_scenario
 from sim.closedloop.flight import run
@@ -225,6 +225,23 @@ def test_invalid_draws_are_recorded_as_failed_rows(tmp_path: Path) -> None:
     assert [r["success"] for r in rows[2:]] == [False, False]
     assert rows[2]["failure_reason"] == "invalid_input" and "entry_velocity" in rows[2]["error"]
     assert rows[0]["deployed"]
+    # no trial of the trigger: counted apart, with the reason, and out of P(success)
+    s = summarise(table)
+    assert s["runs"] == 4 and s["runs_counted"] == 2
+    assert s["invalid_draws"]["count"] == 2
+    assert [d["run"] for d in s["invalid_draws"]["first"]] == [2, 3]
+    assert list(s["invalid_draws"]["reasons"].values()) == [2]
+    assert "entry_velocity" in next(iter(s["invalid_draws"]["reasons"]))
+    assert "invalid_input" not in s["failures"]
+    assert s["successes"] == sum(r["success"] for r in rows[:2])
+    assert s["success_probability"] == s["successes"] / 2
+    assert s["success_interval_95"] == list(wilson_interval(s["successes"], 2))
+    # and the design's truth corridor keeps them apart instead of crashing
+    from sim.campaign.design import fly_corridor
+
+    corridor = fly_corridor(spec, threads=2)
+    assert [d.run for d in corridor.invalid] == [2, 3] and len(corridor.runs) == 2
+    assert corridor.invalid_summary()["count"] == 2
 
 
 def test_sweep_grid_covers_every_point(tmp_path: Path) -> None:

@@ -106,3 +106,28 @@ def test_fsw_design_takes_set_as_the_other_commands_do(tmp_path: Path,
     assert code == 2 and not out.exists()
     assert "with qualification.min_altitude_km=500" in err
     assert "at or above the entry altitude" in err
+
+
+def test_a_corridor_with_invalid_draws_is_designed_from_its_valid_runs(
+        capfd: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    """Invalid draws (a noise density dispersed partly below zero) never crash or refuse a
+    design: the truth corridor and the verification count them apart, with their reasons,
+    and judge the valid runs alone."""
+    src = (Path(__file__).parents[2] / "configs" / "campaigns" / "pathfinder-class.toml")
+    text = src.read_text()
+    wide = text.replace('accel_noise_density_ug_rthz = { distribution = "uniform", low = 50.0, '
+                        'high = 300.0 }', 'accel_noise_density_ug_rthz = { distribution = '
+                        '"uniform", low = -100.0, high = 300.0 }')
+    assert wide != text
+    camp = tmp_path / "wide.toml"
+    camp.write_text(wide)
+    rc, rep = design(capfd, str(camp), tmp_path / "p.toml", runs=40)
+    assert rc == 0, rep.get("problems")
+    bad = rep["invalid_draws"]
+    assert bad["count"] > 0
+    assert bad["reasons"] and all("accel_noise_density" in r and "<drawn>" in r
+                                  for r in bad["reasons"])
+    v = rep["verification"]
+    assert v["invalid_draws"]["count"] == bad["count"]
+    assert v["runs"] == 40 and v["runs_counted"] == 40 - bad["count"]
+    assert v["success_probability"] == 1.0 and "invalid_input" not in v["failures"]

@@ -230,6 +230,7 @@ def _results(n: int, mach: list[float], q: list[float], points: list[float]) -> 
     ok_m = [m <= 2.0 for m in mach]
     ok_q = [x <= 800 for x in q]
     return pa.table({
+        "run_index": list(range(n)), "error": [""] * n,
         "success": [a and b for a, b in zip(ok_m, ok_q, strict=True)],
         "deployed": [True] * n, "failure_reason": [
             "" if a and b else ("violates_mach" if not a else "violates_dynamic_pressure_pa")

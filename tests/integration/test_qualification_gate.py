@@ -84,3 +84,35 @@ def test_the_campaign_file_sets_the_gate_and_the_flag_overrides_it(
     assert main(["campaign", str(wrong), "--runs", "8", "--out", str(tmp_path / "w")]) == 2
     assert "require_success = 1.5 must be a probability" in capsys.readouterr().err
     assert not (tmp_path / "w").exists()
+
+
+def test_invalid_draws_are_counted_apart_and_left_out_of_the_gate(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """A run whose drawn input a model refuses (a negative entry speed here) is no trial
+    of the trigger: the summary names it with its reason, P(success) and the gate's bound
+    are over the other runs, and the campaign does not stop."""
+    line = 'entry_velocity_mps = { distribution = "normal", mean = 7620.0, std = 15.0 }\n'
+    text = DEMO.read_text()
+    assert line in text
+    camp = tmp_path / "wide.toml"
+    camp.write_text(text.replace(line, "").replace("runs = 2000\n", "runs = 8\n")
+                    + "\n[sweep]\nentry_velocity_mps = { values = "
+                    "[7620.0, -5.0] }\nrepeats = 4\n")
+    out = tmp_path / "c"
+    assert main(["campaign", str(camp), "--out", str(out), "--quiet", "--json",
+                 "--require-success", "0.5"]) == 0
+    s = json.loads(capsys.readouterr().out)
+    assert s["runs"] == 8 and s["runs_counted"] == 4
+    bad = s["invalid_draws"]
+    assert bad["count"] == 4 and [d["run"] for d in bad["first"]] == [4, 5, 6, 7]
+    assert sum(bad["reasons"].values()) == 4 and all("<drawn>" in r for r in bad["reasons"])
+    assert "invalid_input" not in s["failures"]
+    assert s["success_interval_95"] == list(wilson_interval(s["successes"], 4))
+    assert s["gate"]["invalid_draws"] == 4
+    assert s["gate"]["wilson_low"] == s["success_interval_95"][0]
+    point = s["per_sweep_point"][1]
+    assert point["runs_counted"] == 0 and point["success_probability"] is None
+    assert main(["campaign", "summary", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "8 runs (4 invalid draws, not counted), 4 of 4 successes" in printed
+    assert "invalid draws (inputs a model refused; excluded from P(success)): 4" in printed

@@ -125,20 +125,26 @@ def test_the_compiled_cycle_mean_equals_the_interpreted_one(law: str) -> None:
 #: What the per-run, per-ratio interpreted design (before issue 27) wrote for the example
 #: corridors at 60 runs: every designed value, to its digits in the file. Their entries
 #: were then flown as given (relative); issue 28 converts them from inertial, so the pin
-#: flies them as they were (:data:`CORRIDOR_AS_PINNED`).
+#: flies them as they were (:data:`CORRIDOR_AS_PINNED`). Issue 30 made the density
+#: perturbation's factor lognormal (it was Gaussian, 1 + sigma z): the corridor changed, and
+#: the values that moved are re-pinned from the compiled design (pathfinder-class: the
+#: velocity-loss window 0.2171-0.5382 -> 0.2169-0.5386, peak_window_max_s 41.67 -> 41.66;
+#: viking-class: backup 92.5 -> 92.6 s, min peak 54.8 -> 54.7, onset 11.0 -> 10.9, window
+#: 0.2341-0.5279 -> 0.2344-0.5284, 18.96-38.75 s -> 19.04-38.82 s). The ratio, the bias
+#: and the timers' derivation did not change.
 DESIGNED_BEFORE = {
     "pathfinder-class": {
         "aoa_bias": -0.0007, "arm_timeout_s": 167.9, "backup_delay_s": 130.9,
         "deploy_ratio": 0.05156, "expected_entry_velocity_mps": 7259.6, "min_peak_mps2": 75.3,
-        "onset_threshold_mps2": 15.1, "peak_velocity_loss_max_fraction": 0.5382,
-        "peak_velocity_loss_min_fraction": 0.2171, "peak_window_max_s": 41.67,
+        "onset_threshold_mps2": 15.1, "peak_velocity_loss_max_fraction": 0.5386,
+        "peak_velocity_loss_min_fraction": 0.2169, "peak_window_max_s": 41.66,
         "peak_window_min_s": 19.74},
     "viking-class": {
-        "aoa_bias": -0.0005, "arm_timeout_s": 144.6, "backup_delay_s": 92.5,
-        "deploy_ratio": 0.09428, "expected_entry_velocity_mps": 4699.6, "min_peak_mps2": 54.8,
-        "onset_threshold_mps2": 11.0, "peak_velocity_loss_max_fraction": 0.5279,
-        "peak_velocity_loss_min_fraction": 0.2341, "peak_window_max_s": 38.75,
-        "peak_window_min_s": 18.96},
+        "aoa_bias": -0.0005, "arm_timeout_s": 144.6, "backup_delay_s": 92.6,
+        "deploy_ratio": 0.09428, "expected_entry_velocity_mps": 4699.6, "min_peak_mps2": 54.7,
+        "onset_threshold_mps2": 10.9, "peak_velocity_loss_max_fraction": 0.5284,
+        "peak_velocity_loss_min_fraction": 0.2344, "peak_window_max_s": 38.82,
+        "peak_window_min_s": 19.04},
 }
 
 
@@ -161,8 +167,8 @@ def test_the_corridor_flown_on_threads_is_the_corridor_flown_in_order() -> None:
     from sim.campaign.design import fly_corridor
 
     spec = load_campaign("pathfinder-class", runs=9)
-    serial = fly_corridor(spec, threads=1)
-    threaded = fly_corridor(spec, threads=4)
+    serial = fly_corridor(spec, threads=1).runs
+    threaded = fly_corridor(spec, threads=4).runs
     assert len(serial) == len(threaded) == 9
     for a, b in zip(serial, threaded, strict=True):
         assert a.scenario == b.scenario

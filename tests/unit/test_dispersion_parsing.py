@@ -183,8 +183,8 @@ def test_every_problem_of_a_density_perturbation_is_named(tmp_path: Path) -> Non
              "at least two [altitude, sigma] rows"),
             ("sigma_table_km = [[0, 0.05], [10, 0.3], [5, 0.1]], correlation_length_km = 1",
              "strictly increasing"),
-            ("sigma_table_km = [[0, 0.05], [10, 0.3]], correlation_length_km = 1",
-             "sigma values [0.3] are outside [0, 0.25]"),
+            ("sigma_table_km = [[0, 0.05], [10, 0.6]], correlation_length_km = 1",
+             "sigma values [0.6] are outside [0, 0.5]"),
             ("sigma_table_km = [[0, 0.05], [340, 0.1]]", "needs correlation_length_<m|km|ft>"),
             ("correlation_length_km = 1", "needs sigma_table_<m|km|ft>"),
             ("sigma_table_km = [[0, 0.05], [340, 0.1]], correlation_length_m = 0.001",
@@ -193,7 +193,7 @@ def test_every_problem_of_a_density_perturbation_is_named(tmp_path: Path) -> Non
             load_campaign(campaign(tmp_path, 'density_perturbation = { distribution = '
                                              f'"gaussian_process", {body} }}'))
         assert any(part in p for p in info.value.problems), (part, info.value.problems)
-    with pytest.raises(ConfigError, match='needs a table with distribution = "gaussian_process"'):
+    with pytest.raises(ConfigError, match='needs a table with distribution = "lognormal_process"'):
         load_campaign(campaign(tmp_path, 'density_perturbation = { distribution = "normal" }'))
 
 
@@ -262,24 +262,25 @@ def test_each_dispersion_problem_reads_as_written(tmp_path: Path) -> None:
         f"{gp}: sigma_table must be at least two [altitude, sigma] rows of finite numbers",
         f"{gp}: correlation_length = 'ten' must be a finite number > 0"]
     assert problems_of(tmp_path, 'density_perturbation = { distribution = "gaussian_process", '
-                                 "sigma_table_km = [[0, 0.05], [340, 0.3]], "
+                                 "sigma_table_km = [[0, 0.05], [340, 0.51]], "
                                  "correlation_length_km = 1 }") == [
-        f"{gp}: sigma values [0.3] are outside [0, 0.25] (a fraction of the density; above "
-        "0.25 1 + delta would reach zero within 4 sigma)"]
+        f"{gp}: sigma values [0.51] are outside [0, 0.5] (the standard deviation of the "
+        "density factor, a fraction of the mean; above 0.5 it is another reference "
+        "atmosphere, not a perturbation of this one)"]
 
 
 def test_perturbation_tables_at_their_limits(tmp_path: Path) -> None:
     def gp(rows: str, length_m: float) -> str:
-        return ('density_perturbation = { distribution = "gaussian_process", '
+        return ('density_perturbation = { distribution = "lognormal_process", '
                 f"sigma_table_m = {rows}, correlation_length_m = {length_m!r}, "
                 "reference_altitude_m = 40000 }")
 
-    rows = "[[240000, 0.0], [290000, 0.25], [340000, 0.1]]"  # sigma 0 and 0.25 allowed
+    rows = "[[240000, 0.0], [290000, 0.5], [340000, 0.1]]"  # sigma 0 and 0.5 allowed
     # the grid: span / L * 64 nodes, at most 10^6: L = 6.4 m over 100 km is exactly that
     spec = load_campaign(campaign(tmp_path, gp(rows, 6.4), runs=4))
     d = spec.dispersions[0]
     assert (d.key, d.quantity, d.distribution) == ("density_perturbation",) * 2 + (
-        "gaussian_process",)
+        "lognormal_process",)
     assert isinstance(d.stream, int) and d.stream == d.params["model"].stream
     assert d.params["model"].altitudes_m == (240000.0, 290000.0, 340000.0)
     over = 6.4 * (1.0 - 5e-7)

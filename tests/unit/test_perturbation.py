@@ -1,6 +1,7 @@
-"""Correlated density perturbations: the statistics of the drawn profiles, their
-independence from chunking, the campaign file's validation, and their effect in the
-flight (the dynamics read rho_ref (1 + delta(h)))."""
+"""Correlated density perturbations: the statistics of the drawn profiles (a lognormal
+factor of mean 1 and standard deviation sigma), their independence from chunking, the
+campaign file's validation, and their effect in the flight (the dynamics read
+rho_ref (1 + delta(h)))."""
 
 from __future__ import annotations
 
@@ -14,7 +15,13 @@ from sim.campaign.spec import load_campaign, run_inputs, run_scenario
 from sim.closedloop.flight import scenario_plant
 from sim.config import ConfigError
 from sim.physics.dynamics import TrajectoryState, aero_conditions
-from sim.physics.perturbation import DensityPerturbation, PerturbationError
+from sim.physics.perturbation import (
+    MAX_SIGMA,
+    DensityPerturbation,
+    factor_correlation,
+    log_sigma,
+)
+from sim.rng import normal
 
 KM = 1000.0
 
@@ -39,14 +46,19 @@ def test_sample_sigma_and_lag_correlation_match_the_model_over_10k_runs() -> Non
         # sampling error of a standard deviation: sigma / sqrt(2 n) = 0.71%; 4 of them
         assert abs(sample / expect - 1.0) < 4.0 / math.sqrt(2 * n)
         assert abs(float(np.mean(draws[:, k]))) < 4.0 * expect / math.sqrt(n)
-    # lag-L correlation exp(-1) = 0.368; its sampling error (1 - r^2) / sqrt(n) = 0.0086
+    # lag-L correlation: the lognormal pair's of z's exp(-1) = 0.368 (within 0.001 of it at
+    # these sigmas); its sampling error (1 - r^2) / sqrt(n) = 0.0086
     lag = round(m.correlation_length_m / step)
     for k in (100, 400):
+        s1, s2 = float(m.sigma_at(alt[k])), float(m.sigma_at(alt[k + lag]))
+        expect = float(factor_correlation(s1, s2, math.exp(-1.0)))
         r = float(np.corrcoef(draws[:, k], draws[:, k + lag])[0, 1])
-        assert abs(r - math.exp(-1.0)) < 4.0 * (1 - math.exp(-2.0)) / math.sqrt(n)
+        assert abs(r - expect) < 4.0 * (1 - expect**2) / math.sqrt(n)
         # and at half a length, exp(-1/2)
+        s2 = float(m.sigma_at(alt[k + lag // 2]))
+        expect = float(factor_correlation(s1, s2, math.exp(-0.5)))
         r2 = float(np.corrcoef(draws[:, k], draws[:, k + lag // 2])[0, 1])
-        assert abs(r2 - math.exp(-0.5)) < 4.0 * (1 - math.exp(-1.0)) / math.sqrt(n)
+        assert abs(r2 - expect) < 4.0 * (1 - expect**2) / math.sqrt(n)
 
 
 def test_a_longer_correlation_length_correlates_more_at_the_same_lag() -> None:
@@ -74,15 +86,55 @@ def test_run_i_profile_is_a_function_of_seed_and_run_only() -> None:
     assert np.array_equal(m.nodes(99, 1234, compiled=False), alone)
 
 
-def test_a_non_positive_density_is_refused_not_clipped() -> None:
-    # sigma 0.25 and a seed search: the first run whose profile dips below -1 is refused
-    m = DensityPerturbation((0.0, 100 * KM), (0.25, 0.25), 0.5 * KM, 7)
+def test_the_factor_is_lognormal_positive_and_keeps_mean_and_sigma_at_the_largest_sigma(
+        ) -> None:
+    """At sigma = MAX_SIGMA: mean 1, standard deviation sigma, the lognormal's skewness
+    (sigma^2 + 3) sigma (a Gaussian factor's would be 0), and every node positive."""
+    m = DensityPerturbation((0.0, 100 * KM), (MAX_SIGMA, MAX_SIGMA), 20 * KM, 7)
+    n = 20_000
+    factor = 1.0 + np.stack([m.profile(3, i)[::64] for i in range(n)])  # a node per L
+    assert float(factor.min()) > 0.0
+    x = factor[:, 2]
+    # standard errors: sigma / sqrt(n) = 0.0035 for the mean; sigma's and the skewness's
+    # from the lognormal's kurtosis (excess w^4 + 2w^3 + 3w^2 - 6 = 5.0 at w = 1 + sigma^2
+    # = 1.25): 0.94% and, by simulation, about 0.05
+    assert abs(float(np.mean(x)) - 1.0) < 4.0 * MAX_SIGMA / math.sqrt(n)
+    assert abs(float(np.std(x)) / MAX_SIGMA - 1.0) < 4.0 * math.sqrt((5.0 + 2) / (4 * n))
+    skew = float(np.mean((x - x.mean()) ** 3) / np.std(x) ** 3)
+    assert skew == pytest.approx((MAX_SIGMA**2 + 3) * MAX_SIGMA, abs=0.25)
+    # the correlation at one length is the lognormal pair's, 0.028 below exp(-1) at most
+    r = float(np.corrcoef(factor[:, 2], factor[:, 3])[0, 1])
+    assert r == pytest.approx(float(factor_correlation(MAX_SIGMA, MAX_SIGMA, math.exp(-1))),
+                              abs=4.0 / math.sqrt(n))
+
+
+def test_a_draw_that_would_have_made_a_gaussian_density_negative_stays_positive() -> None:
+    """A seeded search for the kind of run that crashed a design (1 + sigma z = -0.048 at
+    116.6 km at sigma 0.25): its z, rebuilt here from the counter RNG by the AR(1)
+    recursion, is below -4 somewhere, and its factor there is exp(s z - s^2 / 2) > 0,
+    drawn without a refusal."""
+    m = DensityPerturbation((0.0, 140 * KM), (0.25, 0.25), 0.5 * KM, 7)
+    s = float(log_sigma(0.25))
+    _, step, n = m.grid()
+    phi = math.exp(-step / m.correlation_length_m)
     for run in range(20_000):
-        if float(np.min(m.nodes(0, run))) <= -1.0:
-            with pytest.raises(PerturbationError, match="non-positive density"):
-                m.profile(0, run)
-            return
-    pytest.fail("no profile reached 1 + delta <= 0 in 20,000 runs (the draws are seeded: "
+        delta = m.nodes(0, run)
+        # the search reads z back from the factor; the check below does not
+        with np.errstate(invalid="ignore"):
+            z_read = (np.log1p(delta) + 0.5 * s * s) / s
+        if not float(np.nanmin(z_read)) <= -4.0:
+            continue
+        z = np.empty(n)
+        for k in range(n):
+            e = normal(0, run, m.stream, k)
+            z[k] = e if k == 0 else phi * z[k - 1] + math.sqrt(1 - phi * phi) * e
+        k = int(np.argmin(z))
+        assert 1.0 + 0.25 * z[k] <= 0.0  # a Gaussian factor would be non-positive here
+        profile = m.profile(0, run)
+        np.testing.assert_allclose(1.0 + profile, np.exp(s * z - 0.5 * s * s), rtol=1e-9)
+        assert float(np.min(1.0 + profile)) > 0.0
+        return
+    pytest.fail("no profile reached sigma z <= -1 in 20,000 runs (the draws are seeded: "
                 "the search itself is broken)")
 
 
@@ -93,7 +145,7 @@ def campaign(tmp_path: Path, gp: str, runs: int = 8) -> Path:
     return p
 
 
-GOOD = ('{ distribution = "gaussian_process", sigma_table_km = [[0, 0.05], [340, 0.10]], '
+GOOD = ('{ distribution = "lognormal_process", sigma_table_km = [[0, 0.05], [340, 0.10]], '
         "correlation_length_km = 10.0, reference_altitude_km = 40 }")
 
 
@@ -116,19 +168,19 @@ def test_the_flight_reads_the_drawn_density(tmp_path: Path) -> None:
 
 
 def test_campaign_file_errors_are_all_named(tmp_path: Path) -> None:
-    bad = ('{ distribution = "gaussian_process", sigma_table_km = [[0, 0.05], [0, 0.4]], '
+    bad = ('{ distribution = "gaussian_process", sigma_table_km = [[0, 0.05], [0, 0.6]], '
            "correlation_length_km = -1, colour = 1 }")
     with pytest.raises(ConfigError) as e:
         load_campaign(campaign(tmp_path, bad))
     text = "\n".join(e.value.problems)
     assert "strictly increasing" in text
-    assert "outside [0, 0.25]" in text
+    assert "outside [0, 0.5]" in text
     assert "correlation_length = -1" in text
     assert "unknown key 'colour'" in text
     short = GOOD.replace("[340, 0.10]", "[100, 0.10]")
     with pytest.raises(ConfigError, match="below the entry altitude"):
         load_campaign(campaign(tmp_path, short))
-    with pytest.raises(ConfigError, match="gaussian_process"):
+    with pytest.raises(ConfigError, match="lognormal_process"):
         load_campaign(campaign(tmp_path, "0.1"))
 
 
