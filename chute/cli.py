@@ -722,17 +722,56 @@ def _verify_design(args: argparse.Namespace, spec: Any, d: Any, out: Path,
 
 def _design_refused(args: argparse.Namespace, problems: list[str], binding: str,
                     report: dict[str, Any]) -> int:
-    """No qualifying set: name the binding limit, write nothing, exit 1."""
+    """No qualifying set: name the binding limit and what would qualify (the nominal's
+    window in the box and, unless ``--no-alternatives``, each knob's nearest verified
+    value: :mod:`sim.campaign.feasibility`), write nothing, exit 1."""
+    report = {k: v for k, v in report.items() if k != "table"}
+    report.update(_feasibility(args, not args.json))
     if args.json:
         print_json({"qualified": False, "binding_limit": binding, "problems": problems,
-                    **{k: v for k, v in report.items() if k != "table"}})
+                    **report})
     for p in problems:
         error(p)
     if n_bad := report.get("invalid_draws", {}).get("count", 0):
         error(f"{n_bad} of the corridor's runs are invalid draws (inputs a model refuses), "
               "not counted; --json lists them")
+    if "nominal_window" in report:
+        error(report["nominal_window"]["text"])
+    found = [a for a in report.get("alternatives", []) if a["qualified"]]
+    if found:
+        error("feasible, each alone with the rest of the mission as it is, with "
+              + ", or ".join(f"{a['shown']} (--set {a['set']}={a['value']:g})" for a in found))
+    for a in report.get("alternatives", []):
+        if not a["qualified"]:
+            error(f"{a['set']}: {a['why']}")
     error(f"nothing written; the binding limit is {binding}")
     return EXIT_FAILED
+
+
+def _feasibility(args: argparse.Namespace, progress: bool) -> dict[str, Any]:
+    """The refused mission's nominal window and alternatives (``_design_refused``)."""
+    from sim.campaign.feasibility import alternatives, nominal_window, window_text
+    from sim.campaign.spec import load_campaign
+    from sim.closedloop.scenario import merge_overrides, parse_settings
+
+    def load(settings: list[str], fsw: Path | None) -> Any:
+        return load_campaign(args.mission, runs=args.runs, seed=args.seed, fsw=fsw,
+                             overrides=merge_overrides(args.overrides,
+                                                       parse_settings(settings)))
+
+    try:
+        spec = load([], None)
+    except ConfigError:
+        return {}
+    window = nominal_window(spec)
+    out: dict[str, Any] = {"nominal_window": {**window, "text": window_text(window)}}
+    if not args.no_alternatives:
+        def say(text: str) -> None:
+            if progress:
+                print(f"design: refused; {text} ...", file=sys.stderr)
+
+        out["alternatives"] = alternatives(spec, load, say)
+    return out
 
 
 # ------------------------------------------------------------------ main
@@ -1232,12 +1271,19 @@ def add_parsers(sub: Any) -> None:
                     "verification campaign")
     fd.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="settings",
                     help="with --mission: set a key of the mission's baseline scenario "
-                    "(SECTION.KEY, e.g. qualification.min_altitude_km=3) for the design and "
-                    "its verification, as `chute campaign --set` does; repeatable")
+                    "(SECTION.KEY, e.g. qualification.min_altitude_km=3) or a dispersion's "
+                    "parameter (dispersions.KEY.PARAM, e.g. "
+                    "dispersions.entry_flight_path_angle_deg.std=0.2) for the design and its "
+                    "verification, as `chute campaign --set` does; repeatable")
     fd.set_defaults(vehicle=None, entry_altitude_m=None, entry_altitude_ft=None)
     fd.add_argument("--preliminary", action="store_true",
                     help="with --mission: allow fewer runs than the 3-sigma tails need and "
                     "write the set as a draft, marked not qualified")
+    fd.add_argument("--no-alternatives", action="store_true",
+                    help="with --mission: when the design is refused, do not search the "
+                    "mission's knobs (floor, Mach and q ceilings, entry-angle and speed "
+                    "3-sigma) for the nearest values that qualify (the search flies about "
+                    "seven designs per knob)")
     fd.add_argument("--entry-velocity-mps", type=finite("--entry-velocity-mps"),
                     default=7620.0)
     fd.add_argument("--entry-velocity-uncertainty",

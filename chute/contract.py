@@ -314,8 +314,10 @@ def add_override_args(p: argparse.ArgumentParser) -> None:
                      help="entry-state altitude, ft")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="settings",
                    help="set a scenario key (SECTION.KEY, e.g. qualification.max_mach=2.0, "
-                   "entry.altitude_km=125) or a flight-software parameter "
-                   "(fsw.deploy_ratio=0.10); repeatable, checked as the files are")
+                   "entry.altitude_km=125), a flight-software parameter "
+                   "(fsw.deploy_ratio=0.10) or, for a campaign, a dispersion's parameter "
+                   "(dispersions.entry_velocity_mps.std=10); repeatable, checked as the "
+                   "files are")
     p.add_argument("--strict", action="store_true",
                    help="treat the preflight check's warnings as errors (exit 2)")
 

@@ -603,13 +603,22 @@ def _refuse_infeasible_ratio(choice: RatioChoice) -> None:
             info["binding"], report)
     for name, what in _TIMERS:
         lo, hi = info["timers"][name]
-        if not hi > lo:
-            raise DesignInfeasibleError(
-                [f"{name}: at every deploy ratio, {_timer_first(name)} (p99.865, {lo:.1f} s "
-                 f"after {what}, at the widest window, ratio {r_best:.4g}) comes after the "
-                 f"fall through the box floor (p0.135, {hi:.1f} s, {lo - hi:.1f} s short): no "
-                 "timer can back up the ratio without pre-empting it; the altitude floor "
-                 "binds against the corridor's timing spread"], "altitude_m", report)
+        if hi > lo:
+            continue
+        if not math.isfinite(lo):
+            # some runs never reach the ratio above the floor: no healthy deploy to time
+            n = len(info["table"]["time_s"])
+            first = (f"{info['missed']} of the corridor's {n} runs fall through the box "
+                     f"floor before the ratio with the widest window ({r_best:.4g}) deploys "
+                     f"them, so {_timer_first(name)} has no 3-sigma time")
+        else:
+            first = (f"{_timer_first(name)} (p99.865, {lo:.1f} s after {what}, at the "
+                     f"widest window, ratio {r_best:.4g}) comes after the fall through the "
+                     f"box floor (p0.135, {hi:.1f} s, {lo - hi:.1f} s short)")
+        raise DesignInfeasibleError(
+            [f"{name}: at every deploy ratio, {first}: no timer can back up the ratio "
+             "without pre-empting it; the altitude floor binds against the corridor's "
+             "timing spread"], "altitude_m", report)
 
 
 def _timer_rule(choice: RatioChoice) -> Rule:

@@ -618,6 +618,7 @@ def _read_campaign(name_or_path: str | Path, runs: int | None, seed: int | None,
         problems.append(problem)
         gate = None
     run_over = _read_run_table(raw, problems)
+    raw = _with_dispersion_settings(raw, overrides, problems)
     dispersions = _read_dispersions(raw, problems)
     axes, repeats = _read_sweep(raw, [d.column for d in dispersions], n_runs, runs, problems)
     baseline, scen_table = _read_baseline(scen_name, run_over, fsw, overrides, problems)
@@ -708,6 +709,27 @@ def _read_run_table(raw: dict[str, Any], problems: list[str]) -> dict[str, Any]:
     for k in sorted(set(run_over) - _RUN_KEYS):
         problems.append(f"[run] {k}: unknown key; allowed: {', '.join(sorted(_RUN_KEYS))}")
     return run_over
+
+
+def _with_dispersion_settings(raw: dict[str, Any], overrides: Overrides,
+                              problems: list[str]) -> dict[str, Any]:
+    """The campaign table with ``--set dispersions.KEY.PARAM=V`` laid over its dispersions'
+    tables (then read, and checked, as the file's own)."""
+    if not overrides.dispersions:
+        return raw
+    table = raw.get("dispersions", {})
+    disp = dict(table) if isinstance(table, dict) else {}
+    for key, params in overrides.dispersions.items():
+        given = ", ".join(f"--set dispersions.{key}.{p}" for p in params)
+        if key not in disp:
+            problems.append(f"{given}: the campaign disperses no {key!r}; its dispersions: "
+                            + (", ".join(disp) or "none"))
+        elif not isinstance(disp[key], dict):
+            problems.append(f"{given}: {key} is a fixed value ({shown(disp[key])}), not a "
+                            "distribution's table; give its table in the campaign file")
+        else:
+            disp[key] = {**disp[key], **params}
+    return {**raw, "dispersions": disp}
 
 
 def _read_dispersions(raw: dict[str, Any], problems: list[str]) -> list[Dispersion]:

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 import os
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -518,11 +518,17 @@ class Overrides:
         Flight-software parameter values laid over the parameter set, by name.
     text : tuple of str
         The settings as given (``"fsw.deploy_ratio=0.1"``), for the record.
+    dispersions : dict
+        A campaign's dispersion parameters, by dispersion key and parameter
+        (``{"entry_flight_path_angle_deg": {"std": 0.2}}`` from
+        ``dispersions.entry_flight_path_angle_deg.std=0.2``): only a campaign or a design
+        reads them; a command that flies one scenario refuses them.
     """
 
     scenario: dict[str, Any]
     fsw: dict[str, Any]
     text: tuple[str, ...]
+    dispersions: dict[str, dict[str, Any]] = field(default_factory=dict)
 
 
 def setting_quantity(key: str) -> tuple[str, str]:
@@ -539,7 +545,9 @@ def parse_settings(settings: list[str] | tuple[str, ...], option: str = "--set",
 
     ``KEY`` is a top-level scenario key (:data:`SETTABLE_TOP`), ``SECTION.KEY`` for a
     key of one of :data:`SECTIONS` (``qualification.max_mach``, ``entry.altitude_km``),
-    or ``fsw.NAME`` for a flight-software parameter. ``VALUE`` is read as a TOML value
+    ``fsw.NAME`` for a flight-software parameter, or ``dispersions.KEY.PARAM`` for a
+    parameter of a campaign's dispersion (``dispersions.entry_velocity_mps.std``; checked
+    when the campaign is read). ``VALUE`` is read as a TOML value
     (``0.1``, ``true``, ``"text"``, ``[1, 2]``); anything else is taken as text
     (``atmosphere=H``). Values are checked, with units and ranges, when the scenario is
     built, like the file's own.
@@ -560,6 +568,7 @@ def parse_settings(settings: list[str] | tuple[str, ...], option: str = "--set",
     problems: list[str] = []
     scen: dict[str, Any] = {}
     fsw: dict[str, Any] = {}
+    disp: dict[str, dict[str, Any]] = {}
     typed = list(given_as) if given_as is not None else [f"{option} {x}" for x in settings]
     seen: dict[tuple[str, str], str] = {}
     for item, as_typed in zip(settings, typed, strict=True):
@@ -599,19 +608,25 @@ def parse_settings(settings: list[str] | tuple[str, ...], option: str = "--set",
             fsw[parts[1]] = value
         elif len(parts) == 2 and parts[0] in SECTIONS and parts[1] != "channels":
             scen.setdefault(parts[0], {})[parts[1]] = value
+        elif len(parts) == 3 and parts[0] == "dispersions" and parts[1] and parts[2]:
+            disp.setdefault(parts[1], {})[parts[2]] = value
         else:
             problems.append(f"{option} {item!r}: unknown key path '{key}'; give KEY, "
-                            f"SECTION.KEY (SECTION one of {', '.join(SECTIONS)}) or "
-                            "fsw.PARAMETER (faults, commands and per-channel IMU tables are "
-                            "set in a scenario file)")
+                            f"SECTION.KEY (SECTION one of {', '.join(SECTIONS)}), "
+                            "fsw.PARAMETER or, for a campaign, dispersions.KEY.PARAMETER "
+                            "(faults, commands and per-channel IMU tables are set in a "
+                            "scenario file)")
     if problems:
         raise ConfigError(problems)
-    return Overrides(scen, fsw, tuple(settings))
+    return Overrides(scen, fsw, tuple(settings), disp)
 
 
 def merge_overrides(a: Overrides, b: Overrides) -> Overrides:
     """``b`` laid over ``a``."""
-    return Overrides(_merge(a.scenario, b.scenario), {**a.fsw, **b.fsw}, (*a.text, *b.text))
+    disp = {k: {**a.dispersions.get(k, {}), **b.dispersions.get(k, {})}
+            for k in {**a.dispersions, **b.dispersions}}
+    return Overrides(_merge(a.scenario, b.scenario), {**a.fsw, **b.fsw}, (*a.text, *b.text),
+                     disp)
 
 
 NO_OVERRIDES = Overrides({}, {}, ())
@@ -722,6 +737,10 @@ def load_scenario(name_or_path: str | Path, extra_faults: list[dict[str, Any]] |
         raw["faults"] = list(raw.get("faults", [])) + list(extra_faults)
     if fsw is not None:
         raw = {**raw, "fsw": str(fsw)}
+    if overrides.dispersions:
+        raise ConfigError([f"--set dispersions.{k}.{p}: a campaign's dispersion; this command "
+                           "flies one scenario (give it to chute campaign or fsw design "
+                           "--mission)" for k, ps in overrides.dispersions.items() for p in ps])
     raw = overlay(raw, overrides)
     given = " with " + " ".join(overrides.text) if overrides.text else ""
     return scenario_from_table(raw, path.stem, f"scenario '{path.stem}' ({path}){given}",

@@ -372,3 +372,31 @@ def test_choice_weights_and_bounds_at_their_edges(tmp_path: Path) -> None:
     (atm,) = problems_of(tmp_path, 'atmosphere = { distribution = "choice", values = ["Q"] }')
     assert atm.startswith("[dispersions] atmosphere: unknown atmospheres ['Q']; known: G, "
                           "G-exp, H, ")
+
+
+def test_a_dispersion_parameter_is_set_from_the_command_line(tmp_path: Path) -> None:
+    """``--set dispersions.KEY.PARAM=V`` is read as the file's own value (and checked as
+    it is); an unknown dispersion, a fixed one, and a one-scenario command are refused,
+    each named."""
+    from sim.closedloop.scenario import load_scenario, parse_settings
+
+    path = campaign(tmp_path, 'entry_velocity_mps = { distribution = "normal", mean = 7620.0, '
+                              "std = 15.0 }\nlift_to_drag = 0.0")
+    spec = load_campaign(path, overrides=parse_settings(
+        ["dispersions.entry_velocity_mps.std=40.0"]))
+    (d, _) = spec.dispersions
+    assert d.params["std"] == 40.0
+    assert spec.document["overrides"] == ["dispersions.entry_velocity_mps.std=40.0"]
+    assert spec.document["campaign"]["dispersions"]["entry_velocity_mps"]["std"] == 40.0
+    with pytest.raises(ConfigError) as info:
+        load_campaign(path, overrides=parse_settings([
+            "dispersions.nope.std=1", "dispersions.lift_to_drag.std=1",
+            "dispersions.entry_velocity_mps.stdd=1"]))
+    text = "\n".join(info.value.problems)
+    assert "the campaign disperses no 'nope'" in text
+    assert "lift_to_drag is a fixed value" in text
+    assert "unknown key 'stdd'" in text
+    with pytest.raises(ConfigError, match="a campaign's dispersion; this command flies one"):
+        load_scenario("nominal", overrides=parse_settings(["dispersions.x.std=1"]))
+    with pytest.raises(ConfigError, match=r"unknown key path 'dispersions\.x'"):
+        parse_settings(["dispersions.x=1"])
