@@ -594,6 +594,10 @@ def _refuse_infeasible_ratio(choice: RatioChoice) -> None:
     """The ceilings first (a box no ratio meets), then the timers (no window at any ratio)."""
     info, r_best, worst = choice.info, choice.ratio, choice.info["worst"]
     report = {"deploy_ratio": r_best, "margins": info["margins"], "timers": info["timers"]}
+    if worst < 0.0 and not math.isfinite(info["margins"][info["binding"]]["tail"]):
+        raise DesignInfeasibleError(
+            [f"no deploy ratio puts the corridor inside the box: at the best ratio "
+             f"{r_best:.4g} no run reaches the ratio above the floor"], info["binding"], report)
     if worst < 0.0:
         m = info["margins"][info["binding"]]
         raise DesignInfeasibleError(
@@ -815,6 +819,9 @@ def verification_problems(check: dict[str, Any]) -> tuple[str, list[str]]:
     if bad:
         name = min(bad, key=lambda k: bad[k]["margin"])
         m = bad[name]
+        if not math.isfinite(m["tail"]):
+            return name, ["the designed set does not qualify in the closed-loop verification: "
+                          "no run of the corridor deploys, so no limit has a 3-sigma tail"]
         return name, [f"the designed set does not qualify in the closed-loop verification: "
                       f"{name}'s 3-sigma tail {m['tail']:.4g} against {m['limit']:.4g} "
                       f"({-m['margin']:.1%} beyond)"]

@@ -82,3 +82,21 @@ def test_a_ceiling_is_searched_upwards(monkeypatch: pytest.MonkeyPatch) -> None:
                         lambda load, s: {"qualified": value_of(s) >= 2.3, "problems": []})
     r = search_knob(MACH, load)
     assert r["qualified"] and 2.3 <= r["value"] <= 2.3 + 2.0 / 64
+
+
+def test_a_verification_in_which_nothing_deploys_is_refused_in_words() -> None:
+    """No run deploys: the margins have no tail; the refusal says so, not 'nan' or 'inf'."""
+    import math
+    import re
+
+    from sim.campaign.design import verification_problems
+
+    check = {"runs": 10, "success_probability": 0.0, "failures": {"no_deploy_ground": 10},
+             "margins": {"mach": {"tail": math.nan, "limit": 2.0, "margin": -math.inf},
+                         "altitude_m": {"tail": math.nan, "limit": 1000.0,
+                                        "margin": -math.inf}}}
+    binding, problems = verification_problems(check)
+    assert binding in check["margins"]
+    assert problems == ["the designed set does not qualify in the closed-loop verification: "
+                        "no run of the corridor deploys, so no limit has a 3-sigma tail"]
+    assert not re.search(r"\b(nan|inf)\b", " ".join(problems), re.IGNORECASE)
