@@ -13,6 +13,7 @@ See :mod:`flightsw.trigger` and :mod:`flightsw.parameters`.
 from flightsw.design import DeployRatioDesign, design_deploy_ratio
 from flightsw.parameters import (
     PARAMETERS,
+    BackupKind,
     FilterKind,
     Parameter,
     ParameterError,
@@ -53,9 +54,10 @@ from flightsw.trigger import (
 )
 
 __all__ = [
-    "EVENTS", "PARAMETERS", "TRANSITIONS", "ChannelHealth", "Command", "CommandId",
-    "CommandResponse", "CommandResult", "DeployRatioDesign", "DeployReason", "EventId", "Fault",
-    "FilterKind", "Inputs", "Mode", "Outputs", "Parameter", "ParameterError", "Params",
+    "EVENTS", "PARAMETERS", "TRANSITIONS", "BackupKind", "ChannelHealth", "Command",
+    "CommandId", "CommandResponse", "CommandResult", "DeployRatioDesign", "DeployReason",
+    "EventId", "Fault", "FilterKind", "Inputs", "Mode", "Outputs", "Parameter",
+    "ParameterError", "Params",
     "Readout", "Severity", "State", "Summary", "Telemetry", "build_params", "default_values",
     "design_deploy_ratio", "event_ids", "fault_names", "format_event", "handle_command",
     "initial_state",

@@ -20,6 +20,21 @@ from enum import IntEnum
 from typing import NamedTuple
 
 
+class BackupKind(IntEnum):
+    """What the backup deploy is counted from (parameter ``backup_kind``).
+
+    ``ENTRY_TIMER``: ``backup_delay_s`` after entry detection. ``PEAK_TIMER``:
+    ``backup_after_peak_s`` after the held peak's tick once the peak has passed (the entry
+    timer until then). ``SENSED_VELOCITY``: once the sensed velocity loss since entry
+    detection reaches ``backup_velocity_loss_fraction`` x V_E (the entry timer stays as
+    the fail-safe of a silent sensor).
+    """
+
+    ENTRY_TIMER = 0
+    PEAK_TIMER = 1
+    SENSED_VELOCITY = 2
+
+
 class FilterKind(IntEnum):
     """Deceleration filter (parameter ``filter_kind``)."""
 
@@ -161,6 +176,23 @@ PARAMETERS: tuple[Parameter, ...] = (
        "largest plausible sensed velocity loss from entry detection to the peak, / V_E",
        "Allen-Eggers (second note Eq 5); catches a common-mode scale error (fault scenario F9)",
        open_minimum=True),
+    _P(30, "FSW_BACKUP_KIND", "backup_kind", "1", 0, 0, "entry_timer",
+       "what the backup deploy is counted from: entry_timer (backup_delay_s after entry "
+       "detection), peak_timer (backup_after_peak_s after the held peak, once passed) or "
+       "sensed_velocity (backup_velocity_loss_fraction x V_E of sensed velocity loss since "
+       "entry detection); the entry timer stays as the fail-safe of the other two",
+       "docs/flight_software.md, backup choices (issue 30)", kind="choice",
+       choices=("entry_timer", "peak_timer", "sensed_velocity")),
+    _P(31, "FSW_BACKUP_PK_S", "backup_after_peak_s", "s", 0.0, 3600.0, 60.0,
+       "with backup_kind = peak_timer: backup deploy this long after the held peak's time",
+       "docs/flight_software.md, backup choices (issue 30)", open_minimum=True),
+    _P(32, "FSW_BACKUP_DV", "backup_velocity_loss_fraction", "1", 0.0, 1.0, 0.95,
+       "with backup_kind = sensed_velocity: backup deploy once the sensed velocity loss "
+       "since entry detection reaches this fraction of V_E (sensed: gravity's gain is not "
+       "in it; the design calibrates the fraction on the corridor's truth)",
+       "Allen-Eggers: the velocity at a deceleration ratio is a fixed fraction of V_E "
+       "(second note Eq 7); docs/flight_software.md (issue 30)",
+       open_minimum=True, open_maximum=True),
 )
 
 PARAMETERS_BY_NAME: dict[str, Parameter] = {p.name: p for p in PARAMETERS}
@@ -207,6 +239,9 @@ class Params(NamedTuple):
     deploy_vote_m: int
     deploy_vote_n: int
     backup_delay_ticks: int
+    backup_kind: BackupKind
+    backup_after_peak_ticks: int
+    backup_velocity_loss_mps: float
     arm_timeout_ticks: int
     peak_window_min_ticks: int
     peak_window_max_ticks: int
@@ -369,6 +404,9 @@ def build_params(values: Mapping[str, object] | None = None) -> Params:
         deploy_vote_m=int(v["deploy_vote_m"]),  # type: ignore[call-overload]
         deploy_vote_n=int(v["deploy_vote_n"]),  # type: ignore[call-overload]
         backup_delay_ticks=ticks("backup_delay_s"),
+        backup_kind=BackupKind[str(v["backup_kind"]).upper()],
+        backup_after_peak_ticks=ticks("backup_after_peak_s"),
+        backup_velocity_loss_mps=float(v["backup_velocity_loss_fraction"]) * ve,  # type: ignore[arg-type]
         arm_timeout_ticks=ticks("arm_timeout_s"),
         peak_window_min_ticks=ticks("peak_window_min_s", round_up=False),
         peak_window_max_ticks=ticks("peak_window_max_s"),

@@ -39,7 +39,7 @@ import math
 from enum import IntEnum
 from typing import NamedTuple
 
-from flightsw.parameters import FilterKind, Params
+from flightsw.parameters import BackupKind, FilterKind, Params
 
 
 class Mode(IntEnum):
@@ -60,6 +60,7 @@ class DeployReason(IntEnum):
     BACKUP_TIMER = 2
     ARM_TIMEOUT = 3
     FORCED = 4
+    BACKUP_VELOCITY = 5
 
 
 class Severity(IntEnum):
@@ -100,6 +101,7 @@ class EventId(IntEnum):
     INHIBIT_RELEASED = 25
     COMMAND_REJECTED = 26
     FRAME_OUT_OF_ORDER = 27
+    DEPLOY_BACKUP_VELOCITY = 28
 
 
 class Fault(IntEnum):
@@ -142,6 +144,10 @@ EVENTS: dict[EventId, EventSpec] = {
     EventId.DEPLOY_BACKUP_TIMER: EventSpec(
         Severity.WARNING, "DEPLOY at tick {tick} by backup timer, {ticks_since_entry} ticks "
         "after entry detection"),
+    EventId.DEPLOY_BACKUP_VELOCITY: EventSpec(
+        Severity.WARNING, "DEPLOY at tick {tick} by sensed-velocity backup, {ticks_since_entry} "
+        "ticks after entry detection (sensed velocity loss reached its designed fraction of "
+        "V_E)"),
     EventId.DEPLOY_ARM_TIMEOUT: EventSpec(
         Severity.WARNING, "DEPLOY at tick {tick} by arm timeout: entry never detected"),
     EventId.DEPLOY_FORCED: EventSpec(Severity.WARNING, "DEPLOY at tick {tick} by ground command"),
@@ -243,7 +249,14 @@ TRANSITIONS: tuple[Transition, ...] = (
     Transition(Mode.ENTRY_DETECTED, Mode.DEPLOY_COMMANDED, EventId.DEPLOY_BACKUP_TIMER,
                "backup_delay after entry detection; not saturated"),
     Transition(Mode.PEAK_PASSED, Mode.DEPLOY_COMMANDED, EventId.DEPLOY_BACKUP_TIMER,
-               "backup_delay after entry detection; not saturated"),
+               "backup_delay after entry detection, or with backup_kind peak_timer "
+               "backup_after_peak after the held peak; not saturated"),
+    Transition(Mode.ENTRY_DETECTED, Mode.DEPLOY_COMMANDED, EventId.DEPLOY_BACKUP_VELOCITY,
+               "backup_kind sensed_velocity: sensed velocity loss since entry detection >= "
+               "backup_velocity_loss_fraction V_E; not saturated"),
+    Transition(Mode.PEAK_PASSED, Mode.DEPLOY_COMMANDED, EventId.DEPLOY_BACKUP_VELOCITY,
+               "backup_kind sensed_velocity: sensed velocity loss since entry detection >= "
+               "backup_velocity_loss_fraction V_E; not saturated"),
     Transition(Mode.ARMED, Mode.DEPLOY_COMMANDED, EventId.DEPLOY_ARM_TIMEOUT,
                "arm_timeout after arming without entry; not saturated"),
     Transition(Mode.ARMED, Mode.DEPLOY_COMMANDED, EventId.DEPLOY_FORCED, "force-deploy command"),
@@ -899,6 +912,20 @@ def _backup_expired(tick: int, entry_tick: int, params: Params) -> bool:
     return tick - entry_tick >= params.backup_delay_ticks
 
 
+def _peak_timer_expired(mode: Mode, tick: int, peak_tick: int, params: Params) -> bool:
+    """With ``backup_kind`` peak_timer: the peak has passed and ``backup_after_peak`` has
+    passed since the held peak's tick."""
+    return (params.backup_kind == BackupKind.PEAK_TIMER and mode == Mode.PEAK_PASSED
+            and tick - peak_tick >= params.backup_after_peak_ticks)
+
+
+def _velocity_loss_reached(velocity_loss_mps: float, params: Params) -> bool:
+    """With ``backup_kind`` sensed_velocity: the sensed velocity loss since entry detection
+    (m/s) has reached ``backup_velocity_loss_fraction`` x V_E."""
+    return (params.backup_kind == BackupKind.SENSED_VELOCITY
+            and velocity_loss_mps >= params.backup_velocity_loss_mps)
+
+
 def _onset_confirmed(onset_count: int, params: Params) -> bool:
     """The filtered deceleration has stayed above the onset threshold for ``onset_time``."""
     return onset_count >= params.onset_ticks
@@ -945,7 +972,8 @@ def _outside_velocity_window(velocity_loss_mps: float, params: Params) -> bool:
 def decide_mode(state: State, tick: int, logic: LogicState, pk: PeakState, filtered: float,
                 sample_ok: bool, any_sat: bool, faults: int,
                 params: Params) -> tuple[ModeDecision, LogicState, int, int]:
-    """Stage 6, mode logic: arm timeout, entry detection, backup timer, peak passed with
+    """Stage 6, mode logic: arm timeout, entry detection, the backups (sensed velocity,
+    then the timers: :class:`flightsw.parameters.BackupKind`), peak passed with
     its plausibility and window checks, and the M-of-N ratio vote. Each guard is a named
     predicate; an entry detected restarts peak tracking in :func:`step`
     (:func:`restart_peak`).
@@ -980,7 +1008,12 @@ def decide_mode(state: State, tick: int, logic: LogicState, pk: PeakState, filte
                 new_mode = Mode.ENTRY_DETECTED
                 event = EventId.ENTRY_DETECTED
                 entry_tick = tick
-    elif tracking and automatic_ok and _backup_expired(tick, entry_tick, params):
+    elif tracking and automatic_ok and _velocity_loss_reached(pk.velocity_loss_mps, params):
+        new_mode = Mode.DEPLOY_COMMANDED
+        event = EventId.DEPLOY_BACKUP_VELOCITY
+        reason = DeployReason.BACKUP_VELOCITY
+    elif tracking and automatic_ok and (_backup_expired(tick, entry_tick, params)
+                                        or _peak_timer_expired(mode, tick, pk.peak_tick, params)):
         new_mode = Mode.DEPLOY_COMMANDED
         event = EventId.DEPLOY_BACKUP_TIMER
         reason = DeployReason.BACKUP_TIMER

@@ -160,10 +160,17 @@ class RowLayout:
             for m in reversed(members[:-1]):
                 text = (f"({ref(cls)}.{m.name} if ints[{leaf.column}] == {int(m.value)} "
                         f"else {text})")
-            return text
+            # a statement of its own: numba (on Python 3.11's bytecode) refuses some
+            # conditional expressions among a call's arguments (UnsupportedBytecodeError;
+            # a second enum leaf in Params tripped it)
+            local = f"_e{len(enums)}"
+            enums.append(f"{local} = {text}")
+            return local
 
+        enums: list[str] = []
         body = expr(self.cls, ())
-        return _define(f"unpack_{self.cls.__name__}", "reals, ints", f"return {body}", names,
+        lines = "\n    ".join([*enums, f"return {body}"])
+        return _define(f"unpack_{self.cls.__name__}", "reals, ints", lines, names,
                        self.cls, f"A {self.cls.__name__} from its float64 and int64 rows.")
 
     def _generate_packer(self) -> Callable[..., Any]:

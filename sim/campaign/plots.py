@@ -36,6 +36,7 @@ def _columns(table: Any) -> dict[str, np.ndarray]:
 #: a backup's deploy is not the ratio's, and a reader must see which is which.
 REASON_MARKERS = {"ratio": (".", 3, "ratio deploys"),
                   "backup_timer": ("x", 5, "backup-timer deploys"),
+                  "backup_velocity": ("+", 5, "sensed-velocity backup deploys"),
                   "arm_timeout": ("^", 5, "arm-timeout deploys"),
                   "forced": ("s", 4, "forced deploys")}
 

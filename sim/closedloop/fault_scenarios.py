@@ -24,7 +24,8 @@ from sim.closedloop.flight import RunResult, build_imu, reference_peak, run
 from sim.closedloop.scenario import Scenario, load_scenario
 from sim.config import configs_dir
 
-_DEPLOY_EVENTS = {"DEPLOY_RATIO", "DEPLOY_BACKUP_TIMER", "DEPLOY_ARM_TIMEOUT", "DEPLOY_FORCED"}
+_DEPLOY_EVENTS = {"DEPLOY_RATIO", "DEPLOY_BACKUP_TIMER", "DEPLOY_BACKUP_VELOCITY",
+                  "DEPLOY_ARM_TIMEOUT", "DEPLOY_FORCED"}
 _MODE_EVENTS = _DEPLOY_EVENTS | {"ARMED", "DISARMED", "ENTRY_DETECTED", "PEAK_PASSED"}
 
 

@@ -78,6 +78,7 @@ def test_compiled_unpack_equals_interpreted() -> None:
     assert tuple(got.plant) == tuple(setup.plant)
     assert got.imu == setup.imu and got.options == setup.options
     assert int(got.fsw.filter_kind) == int(setup.fsw.filter_kind)
+    assert int(got.fsw.backup_kind) == int(setup.fsw.backup_kind)
     assert tuple(got.fsw) == tuple(setup.fsw)
 
 
