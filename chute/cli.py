@@ -697,6 +697,7 @@ def _verify_design(args: argparse.Namespace, spec: Any, d: Any, out: Path,
     report["out"] = str(out)
     report["qualified"] = not preliminary
     report["preliminary"] = preliminary
+    report.update(_comparison(args, spec, progress))
     if args.json:
         print_json(report)
         return EXIT_OK
@@ -717,6 +718,10 @@ def _verify_design(args: argparse.Namespace, spec: Any, d: Any, out: Path,
         for name, m in v["margins"].items():
             print(f"      {name:<24} 3-sigma tail {m['tail']:>10.4g}  limit {m['limit']:>9.4g}"
                   f"  margin {m['margin']:+.1%}")
+    print(f"  backup: {report['parameters'].get('backup_kind')} "
+          f"({report['rationale']['backup_kind']['rule']})")
+    if "comparison" in report:
+        _print_comparison(report["comparison"])
     return EXIT_OK
 
 
@@ -744,13 +749,15 @@ def _design_refused(args: argparse.Namespace, problems: list[str], binding: str,
     for a in report.get("alternatives", []):
         if not a["qualified"]:
             error(f"{a['set']}: {a['why']}")
+    if "comparison" in report and not args.json:
+        _print_comparison(report["comparison"])
     error(f"nothing written; the binding limit is {binding}")
     return EXIT_FAILED
 
 
-def _feasibility(args: argparse.Namespace, progress: bool) -> dict[str, Any]:
-    """The refused mission's nominal window and alternatives (``_design_refused``)."""
-    from sim.campaign.feasibility import alternatives, nominal_window, window_text
+def _mission_loader(args: argparse.Namespace) -> Any:
+    """``load(settings, fsw)``: the mission's campaign with more ``--set`` items laid over
+    the command's own (:mod:`sim.campaign.feasibility`'s ``Loader``)."""
     from sim.campaign.spec import load_campaign
     from sim.closedloop.scenario import merge_overrides, parse_settings
 
@@ -759,6 +766,23 @@ def _feasibility(args: argparse.Namespace, progress: bool) -> dict[str, Any]:
                              overrides=merge_overrides(args.overrides,
                                                        parse_settings(settings)))
 
+    return load
+
+
+def _say(progress: bool, head: str) -> Any:
+    def say(text: str) -> None:
+        if progress:
+            print(f"design: {head}{text} ...", file=sys.stderr)
+
+    return say
+
+
+def _feasibility(args: argparse.Namespace, progress: bool) -> dict[str, Any]:
+    """The refused mission's nominal window and alternatives (``_design_refused``), and
+    the backup comparison with ``--compare``."""
+    from sim.campaign.feasibility import alternatives, nominal_window, window_text
+
+    load = _mission_loader(args)
     try:
         spec = load([], None)
     except ConfigError:
@@ -766,12 +790,31 @@ def _feasibility(args: argparse.Namespace, progress: bool) -> dict[str, Any]:
     window = nominal_window(spec)
     out: dict[str, Any] = {"nominal_window": {**window, "text": window_text(window)}}
     if not args.no_alternatives:
-        def say(text: str) -> None:
-            if progress:
-                print(f"design: refused; {text} ...", file=sys.stderr)
-
-        out["alternatives"] = alternatives(spec, load, say)
+        out["alternatives"] = alternatives(spec, load, _say(progress, "refused; "))
+    out.update(_comparison(args, spec, progress))
     return out
+
+
+def _comparison(args: argparse.Namespace, spec: Any, progress: bool) -> dict[str, Any]:
+    """``{"comparison": [...]}`` with ``--compare`` (:func:`compare_backups`), else {}."""
+    if not args.compare:
+        return {}
+    from sim.campaign.feasibility import compare_backups
+
+    return {"comparison": compare_backups(spec, _mission_loader(args), _say(progress, ""))}
+
+
+def _print_comparison(rows: list[dict[str, Any]]) -> None:
+    """The backup comparison, a line per choice."""
+    print("  backup comparison (each alone, same runs):")
+    for r in rows:
+        wide = r["widest_flight_path_angle_3sigma_deg"]
+        worst = (min(r["margins"].values(), key=lambda m: m["margin"])["margin"]
+                 if r.get("margins") else None)
+        print(f"    {r['backup']:<16} {'qualified' if r['qualified'] else 'not qualified':<14}"
+              + (f" smallest margin {worst:+.1%}" if worst is not None else "")
+              + (f"; widest FPA 3-sigma {wide:.3g} deg" if wide is not None
+                 else f"; no FPA 3-sigma qualifies ({r['widest'].get('why', '')})"))
 
 
 # ------------------------------------------------------------------ main
@@ -1279,6 +1322,11 @@ def add_parsers(sub: Any) -> None:
     fd.add_argument("--preliminary", action="store_true",
                     help="with --mission: allow fewer runs than the 3-sigma tails need and "
                     "write the set as a draft, marked not qualified")
+    fd.add_argument("--compare", action="store_true",
+                    help="with --mission: design and verify the mission with each backup "
+                    "choice alone (entry_timer, peak_timer, sensed_velocity) on the same runs, "
+                    "and the widest flight-path-angle 3-sigma each qualifies (--json: "
+                    "comparison)")
     fd.add_argument("--no-alternatives", action="store_true",
                     help="with --mission: when the design is refused, do not search the "
                     "mission's knobs (floor, Mach and q ceilings, entry-angle and speed "

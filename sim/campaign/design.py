@@ -92,7 +92,8 @@ CYCLE_PHASES = 256
 RATIO_GRID = tuple(float(x) for x in np.geomspace(0.005, 0.6, 120))
 #: The parameters :func:`design` derives (the rest keep the starting set's values).
 DESIGNED = ("expected_entry_velocity_mps", "onset_threshold_mps2", "min_peak_mps2", "aoa_bias",
-            "deploy_ratio", "backup_delay_s", "arm_timeout_s", "peak_window_min_s",
+            "deploy_ratio", "backup_kind", "backup_delay_s", "backup_after_peak_s",
+            "backup_velocity_loss_fraction", "arm_timeout_s", "peak_window_min_s",
             "peak_window_max_s", "peak_velocity_loss_min_fraction",
             "peak_velocity_loss_max_fraction")
 #: Box limits, from the qualification's own table (:data:`QUALIFICATION_TABLE`): the
@@ -420,6 +421,12 @@ class RatioChoice:
 
 #: The two timers rule 7 sets: (parameter, what it is timed from).
 _TIMERS = (("backup_delay_s", "entry detection"), ("arm_timeout_s", "arming"))
+#: The backup choices (parameter ``backup_kind``): the parameter each sets and what it is
+#: counted from (:class:`flightsw.parameters.BackupKind`).
+BACKUPS = {"entry_timer": ("backup_delay_s", "entry detection", "s"),
+           "peak_timer": ("backup_after_peak_s", "the held peak", "s"),
+           "sensed_velocity": ("backup_velocity_loss_fraction",
+                               "entry detection, in sensed velocity loss over V_E", "")}
 
 
 def _refuse_unusable_box(spec: CampaignSpec) -> None:
@@ -475,28 +482,56 @@ def _min_peak_rule(peaks: np.ndarray) -> Rule:
 
 
 def _timer_windows(t_dep: np.ndarray, t_det: np.ndarray, t_arm: np.ndarray,
-                   t_box: np.ndarray, t_lost: np.ndarray) -> dict[str, tuple[float, float]]:
-    """Each timer's (earliest admissible, latest admissible) time after its reference, s:
-    the backup after the healthy ratio deploy ``t_dep``; the arm timeout (which only runs
-    until entry is detected) after the healthy detection and the box's entry; both before
-    the fall through the floor (3-sigma tails)."""
+                   t_box: np.ndarray, t_lost: np.ndarray, t_peak: np.ndarray,
+                   loss_dep: np.ndarray, loss_lost: np.ndarray
+                   ) -> dict[str, tuple[float, float]]:
+    """Each backup's and the arm timeout's (earliest admissible, latest admissible) value,
+    3-sigma tails: after the healthy ratio deploy ``t_dep`` (the arm timeout, which only
+    runs until entry is detected: after the healthy detection and the box's entry) and
+    before the fall through the floor ``t_lost``. The entry timer is timed from
+    detection, the peak timer from the true peak, the sensed-velocity backup in the true
+    sensed velocity loss from detection over V_E (``loss_dep``, ``loss_lost``)."""
     out = {}
-    for name, ref in (("backup_delay_s", t_det), ("arm_timeout_s", t_arm)):
-        first = t_dep - ref if name == "backup_delay_s" else np.maximum(t_det, t_box) - ref
-        lost = t_lost - ref
+    for name, first, lost in (
+            ("backup_delay_s", t_dep - t_det, t_lost - t_det),
+            ("backup_after_peak_s", t_dep - t_peak, t_lost - t_peak),
+            ("backup_velocity_loss_fraction", loss_dep, loss_lost),
+            ("arm_timeout_s", np.maximum(t_det, t_box) - t_arm, t_lost - t_arm)):
         out[name] = (_quantile(first, HIGH_TAIL) if np.all(np.isfinite(first)) else math.inf,
                      _quantile(lost, LOW_TAIL) if np.any(np.isfinite(lost)) else math.inf)
     return out
 
 
+def _room(window: tuple[float, float]) -> float:
+    """A window's room: its width over its latest end (1 if it never closes); -inf if it
+    is empty."""
+    lo, hi = window
+    if not hi > lo:
+        return -math.inf
+    return (hi - lo) / hi if math.isfinite(hi) and hi > 0 else 1.0
+
+
+def _sensed_loss(run: RunTruth, cum: np.ndarray, times: np.ndarray, t_detect: float,
+                 ve: float) -> np.ndarray:
+    """The true sensed velocity loss from ``t_detect`` to each of ``times`` over V_E
+    (``cum``: the run's integral of D/m from its start, trapezoids; inf where a time is
+    not finite: a deploy or a floor that never comes)."""
+    finite = np.isfinite(times)
+    at = np.interp(np.where(finite, times, run.time_s[-1]), run.time_s, cum)
+    out = (at - np.interp(t_detect, run.time_s, cum)) / ve
+    return np.where(finite, out, math.inf)
+
+
 def _choose_ratio(runs: list[RunTruth], peaks: np.ndarray, t_det: np.ndarray, ve: float,
-                  box: Qualification, heat_ref: HeatingReference) -> RatioChoice:
+                  box: Qualification, heat_ref: HeatingReference,
+                  backups: tuple[str, ...] = tuple(BACKUPS)) -> RatioChoice:
     """Rules 5 and 6 together: the bias depends on the deploy q, the deploy on the bias.
 
-    A ratio is admissible only if both timers fit between its deploys and the box's
-    floor. The reading factor at each grid ratio's crossing does not depend on the bias:
-    it is taken once, and each pass (at most three) finds only the crossings at the true
-    ratios.
+    A ratio is admissible only if the arm timeout and one of ``backups`` (rule 7) fit
+    between its deploys and the box's floor; at each ratio the entry timer is taken where
+    it fits, else the backup with the most room. The reading factor at each grid
+    ratio's crossing does not depend on the bias: it is taken once, and each pass (at
+    most three) finds only the crossings at the true ratios.
     """
     # every run's crossings of the ratio grid: rule 6's start, the box's entry, and the
     # deploy q each grid ratio's reading factor is taken at
@@ -513,6 +548,11 @@ def _choose_ratio(runs: list[RunTruth], peaks: np.ndarray, t_det: np.ndarray, ve
     t_box = np.array([_box_entry_time(at_grid, hit_grid, i, box) for i in range(len(runs))])
     q_grid = np.where(hit_grid, at_grid["dynamic_pressure_pa"],
                       np.array([run.peak_q_pa for run in runs]) * grid[:, None])
+    t_peak = np.array([r.peak_time_s for r in runs])
+    cums = [np.concatenate([[0.0], np.cumsum(0.5 * (r.decel_mps2[1:] + r.decel_mps2[:-1])
+                                             * np.diff(r.time_s))]) for r in runs]
+    loss_lost = np.array([_sensed_loss(r, c, np.array([tl]), td, ve)[0]
+                          for r, c, tl, td in zip(runs, cums, t_lost, t_det, strict=True)])
     f_peak = np.array([run.peak_factor for run in runs])
     f_dep = np.column_stack([_cycle_means(run.aoa_params, q_grid[:, i])
                              for i, run in enumerate(runs)])
@@ -524,20 +564,36 @@ def _choose_ratio(runs: list[RunTruth], peaks: np.ndarray, t_det: np.ndarray, ve
         true = np.where(factor < 0.999, factor, 0.999)
         cols, hit = _ratio_scan(runs, np.ascontiguousarray(true.T), heat_ref,
                                 box.heating_exponent)
+        loss = np.column_stack([_sensed_loss(r, c, cols["time_s"][:, i], t_det[i], ve)
+                                for i, (r, c) in enumerate(zip(runs, cums, strict=True))])
         scored = []
         for g, r in enumerate(RATIO_GRID):
             table, missed = _deploy_table({k: v[g] for k, v in cols.items()}, hit[g])
             m = margins({name: table[column] for name, column, *_ in LIMITS}, box)
             name, worst = _binding(m)
-            bounds = _timer_windows(table["time_s"], t_det, t_arm, t_box, t_lost)
-            gap = min(hi - lo for lo, hi in bounds.values())
-            # each timer's room, as a fraction of its latest admissible time, counts as a
-            # margin too: the ratio balances the box's ceilings against the timers' window
-            room = min((hi - lo) / hi if math.isfinite(hi) and hi > 0 else 1.0
-                       for lo, hi in bounds.values())
+            bounds = _timer_windows(table["time_s"], t_det, t_arm, t_box, t_lost, t_peak,
+                                    loss[g], loss_lost)
+            # each window's room, as a fraction of its latest admissible value, counts as a
+            # margin too: the ratio balances the box's ceilings against the backup's window
+            # the arm timeout (entry never detected: a dead or inverted sensor) counts
+            # where its window is open; where the corridor leaves it none it is set after
+            # every healthy case (rule 7) and does not decide the ratio
+            arm = _room(bounds["arm_timeout_s"])
+            rooms = {k: min(_room(bounds[BACKUPS[k][0]]), arm) if arm > -math.inf
+                     else _room(bounds[BACKUPS[k][0]]) for k in backups}
+            # the entry timer wherever it fits (one event to count from, the heritage
+            # backup); else the backup with the most room
+            kind = ("entry_timer" if "entry_timer" in backups
+                    and rooms["entry_timer"] > -math.inf
+                    else max(backups, key=lambda k: rooms[k]))
+            room = rooms[kind]
+            lo, hi = bounds[BACKUPS[kind][0]]
+            gap = hi - lo if arm == -math.inf else min(
+                hi - lo, bounds["arm_timeout_s"][1] - bounds["arm_timeout_s"][0])
             scored.append((min(worst, room) if gap > 0.0 else -math.inf, r,
                            {"margins": m, "binding": name, "worst": worst, "missed": missed,
-                            "table": table, "timers": bounds, "gap": gap, "room": room}))
+                            "table": table, "timers": bounds, "gap": gap, "room": room,
+                            "backup": kind, "backup_rooms": rooms}))
 
         def finite(x: float) -> float:
             return x if x == x else -math.inf  # NaN ranks last
@@ -586,14 +642,16 @@ def _deploy_ratio_rule(choice: RatioChoice) -> Rule:
 
 
 def _timer_first(name: str) -> str:
-    return ("the healthy ratio deploy" if name == "backup_delay_s"
-            else "the healthy entry detection and the box's ceilings")
+    return ("the healthy entry detection and the box's ceilings" if name == "arm_timeout_s"
+            else "the healthy ratio deploy")
 
 
 def _refuse_infeasible_ratio(choice: RatioChoice) -> None:
     """The ceilings first (a box no ratio meets), then the timers (no window at any ratio)."""
     info, r_best, worst = choice.info, choice.ratio, choice.info["worst"]
-    report = {"deploy_ratio": r_best, "margins": info["margins"], "timers": info["timers"]}
+    backups = tuple(info["backup_rooms"])
+    report = {"deploy_ratio": r_best, "margins": info["margins"], "timers": info["timers"],
+              "backup": info["backup"]}
     if worst < 0.0 and not math.isfinite(info["margins"][info["binding"]]["tail"]):
         raise DesignInfeasibleError(
             [f"no deploy ratio puts the corridor inside the box: at the best ratio "
@@ -605,39 +663,90 @@ def _refuse_infeasible_ratio(choice: RatioChoice) -> None:
              f"{r_best:.4g} the binding limit {info['binding']} has its 3-sigma tail "
              f"{m['tail']:.4g} against {m['limit']:.4g} ({-worst:.1%} beyond)"],
             info["binding"], report)
-    for name, what in _TIMERS:
+    kind = info["backup"]
+    arm_open = _room(info["timers"]["arm_timeout_s"]) > -math.inf
+    for name, what in ((BACKUPS[kind][0], BACKUPS[kind][1]), _TIMERS[1]):
         lo, hi = info["timers"][name]
-        if hi > lo:
+        if hi > lo or (name == "arm_timeout_s" and not arm_open):
             continue
+        unit = BACKUPS[kind][2] if name != "arm_timeout_s" else "s"
         if not math.isfinite(lo):
             # some runs never reach the ratio above the floor: no healthy deploy to time
             n = len(info["table"]["time_s"])
             first = (f"{info['missed']} of the corridor's {n} runs fall through the box "
                      f"floor before the ratio with the widest window ({r_best:.4g}) deploys "
-                     f"them, so {_timer_first(name)} has no 3-sigma time")
+                     f"them, so {_timer_first(name)} has no 3-sigma value")
         else:
-            first = (f"{_timer_first(name)} (p99.865, {lo:.1f} s after {what}, at the "
-                     f"widest window, ratio {r_best:.4g}) comes after the fall through the "
-                     f"box floor (p0.135, {hi:.1f} s, {lo - hi:.1f} s short)")
+            first = (f"{_timer_first(name)} (p99.865, {_amount(lo, unit)} after {what}, at "
+                     f"the widest window, ratio {r_best:.4g}) comes after the fall through "
+                     f"the box floor (p0.135, {_amount(hi, unit)}, {_amount(lo - hi, unit)} "
+                     "short)")
+        others = "; ".join(
+            f"{k}: {_amount(w[0] - w[1], BACKUPS[k][2])} short" if w[1] <= w[0] else
+            f"{k}: fits" for k in backups
+            if k != kind and (w := info["timers"][BACKUPS[k][0]]) and math.isfinite(w[0]))
         raise DesignInfeasibleError(
-            [f"{name}: at every deploy ratio, {first}: no timer can back up the ratio "
-             "without pre-empting it; the altitude floor binds against the corridor's "
-             "timing spread"], "altitude_m", report)
+            [f"{name}: at every deploy ratio, {first}: no backup ({', '.join(backups)}) can "
+             "back up the ratio without pre-empting it; the altitude floor binds against the "
+             "corridor's spread" + (f" (at that ratio, {others})" if others else "")],
+            "altitude_m", report)
+
+
+def _amount(x: float, unit: str) -> str:
+    """A window's value: seconds to 0.1 s, a fraction of V_E to 4 digits."""
+    return f"{x:.1f} s" if unit == "s" else f"{x:.4f} V_E"
 
 
 def _timer_rule(choice: RatioChoice) -> Rule:
-    """Rule 7: each timer at the midpoint of its admissible window, s."""
-    values: dict[str, Any] = {}
-    rationale: dict[str, dict[str, Any]] = {}
-    for name, what in _TIMERS:
-        lo, hi = choice.info["timers"][name]
-        value = round(lo + 0.5 * (hi - lo) if math.isfinite(hi) else 1.5 * lo, 1)
+    """Rule 7: the backup with the most room (``backup_kind``) at the midpoint of its
+    admissible window, and the arm timeout at the midpoint of its own. With the peak timer
+    or the sensed-velocity backup, the entry timer stays as the fail-safe of a trigger that
+    never sees the peak or a sensor that goes silent: after every healthy deploy (its
+    earliest admissible time x 1.05, or its window's midpoint where it has one)."""
+    kind = choice.info["backup"]
+    windows = choice.info["timers"]
+    values: dict[str, Any] = {"backup_kind": kind}
+    rationale: dict[str, dict[str, Any]] = {"backup_kind": {
+        "rule": "the entry timer wherever its admissible window is open (one event to count "
+                "from); else the backup whose window leaves the most room (its width over "
+                "its latest end, with the arm timeout's) at the chosen ratio",
+        "rooms": {k: (r if r > -math.inf else None)  # None: no window at this ratio
+                  for k, r in choice.info["backup_rooms"].items()}}}
+    names = [(BACKUPS[kind][0], BACKUPS[kind][1]), _TIMERS[1]]
+    if kind != "entry_timer":
+        lo, hi = windows["backup_delay_s"]
+        fail_safe = lo + 0.5 * (hi - lo) if hi > lo else 1.05 * lo
+        values["backup_delay_s"] = round(fail_safe, 1)
+        rationale["backup_delay_s"] = {
+            "rule": f"the fail-safe of the {kind} backup (a peak never seen, a silent "
+                    "sensor): after every healthy ratio deploy, timed from entry detection "
+                    "(the midpoint of its window, or 1.05 x its earliest admissible time "
+                    "where the corridor leaves it none, which a silent sensor may then "
+                    "deploy below the floor)",
+            "earliest_admissible_s": lo, "latest_admissible_s": hi}
+    for name, what in names:
+        lo, hi = windows[name]
+        if name == "arm_timeout_s" and not hi > lo:
+            values[name] = round(1.05 * lo, 1)
+            rationale[name] = {
+                "rule": "the corridor leaves the arm timeout no window (its healthy "
+                        "detections and box entries spread past its earliest fall through "
+                        "the floor): 1.05 x its earliest admissible time, after every healthy "
+                        "case, so it never pre-empts one; an entry never detected (a dead or "
+                        "inverted sensor, a double fault) may then deploy below the floor",
+                "earliest_admissible_s": lo, "latest_admissible_s": hi}
+            continue
+        digits = 4 if name == "backup_velocity_loss_fraction" else 1
+        value = round(lo + 0.5 * (hi - lo) if math.isfinite(hi) else 1.5 * lo, digits)
         values[name] = value
         rationale[name] = {
             "rule": f"midpoint between {_timer_first(name)} (p99.865) and the fall through "
-                    f"the altitude floor (p0.135), timed from {what}",
-            "earliest_admissible_s": lo, "latest_admissible_s": hi,
-            "margin_early_s": value - lo, "margin_late_s": hi - value}
+                    f"the altitude floor (p0.135), counted from {what}",
+            "earliest_admissible": lo, "latest_admissible": hi,
+            "margin_early": value - lo, "margin_late": hi - value}
+        if name != "backup_velocity_loss_fraction":  # the names issue 15 gave the timers
+            rationale[name].update({"earliest_admissible_s": lo, "latest_admissible_s": hi,
+                                    "margin_early_s": value - lo, "margin_late_s": hi - value})
     return Rule(values, rationale)
 
 
@@ -665,7 +774,7 @@ def _velocity_window_rule(runs: list[RunTruth], t_det: np.ndarray, ve: float) ->
                 {"peak_velocity_loss_min_fraction": why, "peak_velocity_loss_max_fraction": why})
 
 
-def design(spec: CampaignSpec) -> Design:
+def design(spec: CampaignSpec, backups: tuple[str, ...] = tuple(BACKUPS)) -> Design:
     """Derive the mission-dependent parameters from the corridor, rule by rule (module
     docstring): each rule returns its values and rationale (:class:`Rule`).
 
@@ -681,14 +790,16 @@ def design(spec: CampaignSpec) -> Design:
         raise ConfigError([f"every one of the corridor's {spec.runs} runs is an invalid draw "
                            f"(inputs a model refuses), e.g. {next(iter(reasons))}"])
     try:
-        return _design_from(spec, corridor)
+        return _design_from(spec, corridor, backups)
     except DesignInfeasibleError as exc:
         exc.report.setdefault("invalid_draws", corridor.invalid_summary())
         raise
 
 
-def _design_from(spec: CampaignSpec, corridor: Corridor) -> Design:
-    """Rules 2-9 over the corridor's valid draws (:func:`design`)."""
+def _design_from(spec: CampaignSpec, corridor: Corridor, backups: tuple[str, ...]
+                 ) -> Design:
+    """Rules 2-9 over the corridor's valid draws (:func:`design`), rule 7 choosing among
+    ``backups``."""
     box = spec.baseline.qualification
     start = dict(spec.baseline.fsw_values)
     runs = corridor.runs
@@ -698,7 +809,10 @@ def _design_from(spec: CampaignSpec, corridor: Corridor) -> Design:
     onset_s = float(start.get("onset_time_s", PARAMETERS_BY_NAME["onset_time_s"].default))
     onset = rules[1].values["onset_threshold_mps2"]
     t_det = np.array([detection_time(r, onset, onset_s) for r in runs])
-    choice = _choose_ratio(runs, peaks, t_det, ve, box, hyperflo_reference())
+    unknown = sorted(set(backups) - set(BACKUPS))
+    if unknown or not backups:
+        raise ConfigError([f"backups {unknown or '(none)'}: choose from {', '.join(BACKUPS)}"])
+    choice = _choose_ratio(runs, peaks, t_det, ve, box, hyperflo_reference(), backups)
     rules += [_aoa_bias_rule(choice, spec.baseline.aoa.law), _deploy_ratio_rule(choice)]
     _refuse_infeasible_ratio(choice)
     rules += [_timer_rule(choice), _peak_window_rule(runs, t_det),

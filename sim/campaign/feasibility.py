@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 
 from sim.campaign.design import (
+    BACKUPS,
     DesignInfeasibleError,
     deploy_conditions,
     design,
@@ -92,10 +93,12 @@ class Knob:
     current: float
     unit: str
     shown_factor: float = 1.0
+    #: the far end of the search (default: ``current`` x :data:`FAR` of the direction)
+    far: float | None = None
 
     def value_at(self, t: float) -> float:
         """The value a fraction ``t`` of the way from the mission's to the far end."""
-        far = self.current * FAR[self.direction]
+        far = self.current * FAR[self.direction] if self.far is None else self.far
         return (1.0 - t) * self.current + t * far  # exactly each end at t = 0 and 1
 
     def rounded(self, value: float) -> float:
@@ -148,23 +151,26 @@ def knobs(spec: CampaignSpec) -> list[Knob]:
     return out
 
 
-def designs(spec: CampaignSpec) -> tuple[bool, Any]:
-    """(True, the design) if :func:`design` finds a set, else (False, why)."""
+def designs(spec: CampaignSpec, backups: tuple[str, ...] = tuple(BACKUPS)
+            ) -> tuple[bool, Any]:
+    """(True, the design) if :func:`design` finds a set among ``backups``, else
+    (False, why)."""
     try:
-        return True, design(spec)
+        return True, design(spec, backups)
     except (DesignInfeasibleError, ConfigError) as exc:
         return False, exc
 
 
-def qualification(load: Loader, settings: list[str]) -> dict[str, Any]:
-    """The mission with ``settings`` designed and verified as ``fsw design`` qualifies a
-    set: ``qualified``, and the verification's ``margins``, ``success_probability`` and
-    ``binding_limit`` or the design's refusal (``problems``)."""
+def qualification(load: Loader, settings: list[str],
+                  backups: tuple[str, ...] = tuple(BACKUPS)) -> dict[str, Any]:
+    """The mission with ``settings`` designed (among ``backups``) and verified as ``fsw
+    design`` qualifies a set: ``qualified``, and the verification's ``margins``,
+    ``success_probability`` and ``binding_limit`` or the design's refusal (``problems``)."""
     try:
         spec = load(settings, None)
     except ConfigError as exc:
         return {"qualified": False, "problems": list(exc.problems)}
-    ok, d = designs(spec)
+    ok, d = designs(spec, backups)
     if not ok:
         problems = list(getattr(d, "problems", [str(d)]))
         return {"qualified": False, "binding_limit": getattr(d, "binding", ""),
@@ -176,18 +182,24 @@ def qualification(load: Loader, settings: list[str]) -> dict[str, Any]:
     check.pop("table")
     binding, problems = verification_problems(check)
     return {"qualified": not problems, "binding_limit": binding, "problems": problems,
+            "backup": d.parameters.get("backup_kind"),
             "success_probability": check["success_probability"],
             "success_interval_95": check["success_interval_95"],
             "margins": check["margins"], "deploy_reasons": check["deploy_reasons"]}
 
 
-def search_knob(knob: Knob, load: Loader, progress: Callable[[str], None] | None = None
-                ) -> dict[str, Any]:
+def search_knob(knob: Knob, load: Loader, progress: Callable[[str], None] | None = None,
+                backups: tuple[str, ...] = tuple(BACKUPS),
+                settings: Callable[[float], list[str]] | None = None) -> dict[str, Any]:
     """The relaxed value of ``knob`` nearest the mission's that qualifies, verified
     (module docstring): ``{"set", "value", "qualified": True, ...}``, or
-    ``{"set", "qualified": False, "searched_to", "why"}`` if even the far end does not."""
+    ``{"set", "qualified": False, "searched_to", "why"}`` if even the far end does not.
+    ``settings`` gives a value's ``--set`` items (default ``KEY=value``)."""
+    def items(value: float) -> list[str]:
+        return settings(value) if settings is not None else [f"{knob.key}={value!r}"]
+
     def designs_at(value: float) -> bool:
-        return designs(load([f"{knob.key}={value!r}"], None))[0]
+        return designs(load(items(value), None), backups)[0]
 
     far = knob.value_at(1.0)
     if not designs_at(far):
@@ -203,7 +215,7 @@ def search_knob(knob: Knob, load: Loader, progress: Callable[[str], None] | None
         value = knob.rounded(knob.value_at(t))
         if progress is not None:
             progress(f"verifying {knob.key}={value:g}")
-        result = qualification(load, [f"{knob.key}={value!r}"])
+        result = qualification(load, items(value), backups)
         if result["qualified"]:
             return {"set": knob.key, "value": value, "qualified": True,
                     "label": knob.label, "mission_value": knob.current,
@@ -224,6 +236,72 @@ def alternatives(spec: CampaignSpec, load: Loader,
         if progress is not None:
             progress(f"searching {knob.key} from {knob.current:g}")
         out.append(search_knob(knob, load, progress))
+    return out
+
+
+#: The widest flight-path-angle 3-sigma ``compare_backups`` searches up to, as a factor of
+#: the mission's.
+WIDEST_FACTOR = 8.0
+
+
+def corridor_settings(spec: CampaignSpec, key: str) -> Callable[[float], list[str]]:
+    """The ``--set`` items that give a normal or truncated-normal dispersion ``key`` the
+    1-sigma ``std``: a truncated one's bounds widened to at least 4.5 sigma about its mean
+    (never narrowed), so that the corridor widens with its sigma."""
+    raw = spec.document["campaign"]["dispersions"][key]
+    mean = float(raw["mean"])
+    half = (max(abs(float(raw["low"]) - mean), abs(float(raw["high"]) - mean))
+            if raw.get("distribution") == "truncated_normal" else None)
+
+    def items(std: float) -> list[str]:
+        out = [f"dispersions.{key}.std={std!r}"]
+        if half is not None:
+            h = max(half, 4.5 * std)
+            out += [f"dispersions.{key}.low={mean - h!r}", f"dispersions.{key}.high={mean + h!r}"]
+        return out
+
+    return items
+
+
+def compare_backups(spec: CampaignSpec, load: Loader,
+                    progress: Callable[[str], None] | None = None) -> list[dict[str, Any]]:
+    """Each backup choice alone (:data:`sim.campaign.design.BACKUPS`): whether the mission
+    qualifies with it (designed and verified), its margins, and the widest flight-path-angle
+    3-sigma it qualifies (bisected up to :data:`WIDEST_FACTOR` x the mission's when the
+    mission qualifies, down as :func:`search_knob` does when it does not; verified), with
+    the same runs and seed."""
+    fpa = next((k for k in knobs(spec) if k.key.startswith("dispersions.")
+                and "flight_path_angle" in k.key), None)
+    out = []
+    for backup in BACKUPS:
+        if progress is not None:
+            progress(f"comparing backup {backup}")
+        here = qualification(load, [], (backup,))
+        row: dict[str, Any] = {"backup": backup, "qualified": here["qualified"],
+                               "margins": here.get("margins"),
+                               "success_probability": here.get("success_probability"),
+                               "problems": here.get("problems", [])}
+        if fpa is None:
+            row.update(widest_flight_path_angle_3sigma_deg=None,
+                       widest={"why": "the mission disperses no flight-path angle normally"})
+            out.append(row)
+            continue
+        items = corridor_settings(spec, fpa.key.split(".")[1])
+        if here["qualified"]:
+            wide = dataclasses.replace(fpa, current=WIDEST_FACTOR * fpa.current,
+                                       far=fpa.current)
+            if designs(load(items(wide.current), None), (backup,))[0] and qualification(
+                    load, items(wide.current), (backup,))["qualified"]:
+                found = {"set": fpa.key, "value": wide.current, "qualified": True,
+                         "at_search_limit": True}
+            else:
+                found = search_knob(wide, load, progress, (backup,), items)
+        else:
+            found = search_knob(fpa, load, progress, (backup,), items)
+        row["widest"] = {k: v for k, v in found.items() if k != "margins"}
+        row["widest_flight_path_angle_3sigma_deg"] = (
+            3.0 * found["value"] if found.get("qualified") else None)
+        out.append(row)
     return out
 
 

@@ -176,3 +176,40 @@ def test_the_corridor_flown_on_threads_is_the_corridor_flown_in_order() -> None:
         assert a.states.tobytes() == b.states.tobytes()
         assert (a.peak_mps2, a.peak_q_pa, a.peak_factor, a.end_time_s) == (
             b.peak_mps2, b.peak_q_pa, b.peak_factor, b.end_time_s)
+
+
+#: The Pathfinder-class corridor at a 1.0 deg 3-sigma in flight-path angle (issue 30).
+WIDE = ("dispersions.entry_flight_path_angle_deg.std=0.3333",
+        "dispersions.entry_flight_path_angle_deg.low=-15.56",
+        "dispersions.entry_flight_path_angle_deg.high=-12.56")
+
+
+@pytest.mark.slow
+def test_a_wide_corridor_takes_the_sensed_velocity_backup() -> None:
+    """At 1.0 deg 3-sigma no timer fits between the healthy deploys and the fall through
+    the floor; the sensed velocity loss does (Allen-Eggers: the speed at a deceleration
+    ratio is a fixed fraction of V_E whatever the angle), and the design says so."""
+    from sim.campaign.design import DesignInfeasibleError
+
+    spec = load_campaign("pathfinder-class", runs=200, overrides=parse_settings(list(WIDE)))
+    d = design(spec)
+    assert d.parameters["backup_kind"] == "sensed_velocity"
+    rooms = d.rationale["backup_kind"]["rooms"]
+    assert rooms["entry_timer"] is None and rooms["peak_timer"] is None
+    assert rooms["sensed_velocity"] > 0.0
+    w = d.rationale["backup_velocity_loss_fraction"]
+    assert w["earliest_admissible"] < d.parameters["backup_velocity_loss_fraction"] < (
+        w["latest_admissible"])
+    # the entry timer is the fail-safe, after every healthy ratio deploy
+    assert d.parameters["backup_delay_s"] > d.rationale["backup_delay_s"][
+        "earliest_admissible_s"]
+    with pytest.raises(DesignInfeasibleError):  # the timers alone: no design
+        design(spec, backups=("entry_timer", "peak_timer"))
+
+
+def test_a_narrow_corridor_keeps_the_entry_timer() -> None:
+    d = design(load_campaign("pathfinder-class", runs=60))
+    assert d.parameters["backup_kind"] == "entry_timer"
+    assert d.rationale["backup_kind"]["rooms"]["entry_timer"] > 0.0
+    assert "backup_velocity_loss_fraction" not in d.parameters or d.parameters[
+        "backup_velocity_loss_fraction"] == d.starting.get("backup_velocity_loss_fraction")
