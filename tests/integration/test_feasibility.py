@@ -28,8 +28,9 @@ RUNS = "80"
 NOT_A_NUMBER = re.compile(r"\b(inf|nan)\b", re.IGNORECASE)
 
 
-def design(capfd: pytest.CaptureFixture[str], out: Path, *extra: str) -> tuple[int, dict, str]:
-    rc = main(["fsw", "design", "--mission", PHOENIX, "--runs", RUNS, "--preliminary",
+def design(capfd: pytest.CaptureFixture[str], out: Path, *extra: str, runs: str = RUNS
+           ) -> tuple[int, dict, str]:
+    rc = main(["fsw", "design", "--mission", PHOENIX, "--runs", runs, "--preliminary",
                "--out", str(out), "--json", *extra])
     cap = capfd.readouterr()
     return rc, json.loads(cap.out) if cap.out.strip() else {}, cap.err
@@ -128,3 +129,20 @@ def test_a_reported_value_is_rounded_to_the_relaxed_side(x: float, direction: st
     assert (r <= x * (1 + 1e-9)) if direction == "down" else (r >= x * (1 - 1e-9))
     assert abs(r - x) <= 10.0 ** (math.floor(math.log10(x)) - 2) * (1 + 1e-6)
     assert "e" not in number(r) and not NOT_A_NUMBER.search(number(r))
+
+
+def test_the_lander_at_a_1_deg_corridor_qualifies_with_the_sensed_velocity_backup(
+        capfd: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    """The new user's +-1.0 deg 3-sigma delivery corridor (item 2), at the 3 km floor that
+    qualifies the narrow one: no timer spans it, the sensed velocity loss does (200 runs:
+    at 80 the tails are too close to the median for the peak timer to be refused)."""
+    rc, rep, err = design(capfd, tmp_path / "p.toml", "--no-alternatives",
+                          "--set", "qualification.min_altitude_km=3",
+                          "--set", "dispersions.entry_flight_path_angle_deg.std=0.3333",
+                          "--set", "dispersions.entry_flight_path_angle_deg.low=-14.5",
+                          "--set", "dispersions.entry_flight_path_angle_deg.high=-11.5",
+                          runs="200")
+    assert rc == 0, err
+    assert rep["parameters"]["backup_kind"] == "sensed_velocity"
+    assert rep["rationale"]["backup_kind"]["rooms"]["entry_timer"] is None
+    assert rep["verification"]["success_probability"] == 1.0
