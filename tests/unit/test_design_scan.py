@@ -213,3 +213,14 @@ def test_a_narrow_corridor_keeps_the_entry_timer() -> None:
     assert d.rationale["backup_kind"]["rooms"]["entry_timer"] > 0.0
     assert "backup_velocity_loss_fraction" not in d.parameters or d.parameters[
         "backup_velocity_loss_fraction"] == d.starting.get("backup_velocity_loss_fraction")
+
+
+def test_the_design_knows_every_backup_the_flight_software_has() -> None:
+    from flightsw import BackupKind
+    from flightsw.parameters import PARAMETERS_BY_NAME
+    from sim.campaign.design import BACKUPS
+
+    names = [k.name.lower() for k in sorted(BackupKind)]
+    assert list(BACKUPS) == names == list(PARAMETERS_BY_NAME["backup_kind"].choices)
+    for param, _, _ in BACKUPS.values():
+        assert param in PARAMETERS_BY_NAME
