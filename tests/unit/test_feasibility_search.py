@@ -26,10 +26,11 @@ def mission(monkeypatch: pytest.MonkeyPatch) -> dict[str, Any]:
     """A mission that designs below ``designs`` (floor) and verifies below ``verifies``."""
     m: dict[str, Any] = {"designs": 5.0, "verifies": 5.0, "verified": []}
 
-    def designs(spec: list[str]) -> tuple[bool, Any]:
+    def designs(spec: list[str], backups: tuple[str, ...] = ()) -> tuple[bool, Any]:
         return value_of(spec) <= m["designs"], None
 
-    def qualification(load: Any, settings: list[str]) -> dict[str, Any]:
+    def qualification(load: Any, settings: list[str], backups: tuple[str, ...] = ()
+                      ) -> dict[str, Any]:
         v = value_of(settings)
         m["verified"].append(v)
         ok = v <= m["verifies"]
@@ -77,9 +78,11 @@ def test_a_knob_that_does_not_design_even_at_its_far_end_says_so(mission: dict) 
 
 
 def test_a_ceiling_is_searched_upwards(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(feasibility, "designs", lambda spec: (value_of(spec) >= 2.3, None))
+    monkeypatch.setattr(feasibility, "designs",
+                        lambda spec, backups=(): (value_of(spec) >= 2.3, None))
     monkeypatch.setattr(feasibility, "qualification",
-                        lambda load, s: {"qualified": value_of(s) >= 2.3, "problems": []})
+                        lambda load, s, backups=(): {"qualified": value_of(s) >= 2.3,
+                                                     "problems": []})
     r = search_knob(MACH, load)
     assert r["qualified"] and 2.3 <= r["value"] <= 2.3 + 2.0 / 64
 
