@@ -555,6 +555,15 @@ def _cmd_fsw_design(args: argparse.Namespace) -> int:
 
     if args.mission is not None:
         return _fsw_design_mission(args)
+    # the corridor design's options mean nothing to Eq 7's: refused, never ignored
+    given = [flag for flag, value in (
+        ("--runs", args.runs), ("--seed", args.seed), ("--out", args.out),
+        ("--plot", args.plot), ("--set", args.settings or None),
+        ("--preliminary", args.preliminary or None), ("--compare", args.compare or None),
+        ("--no-alternatives", args.no_alternatives or None)) if value is not None]
+    if given:
+        raise ConfigError(f"{', '.join(given)}: only with --mission CAMPAIGN (the design from "
+                          "a corridor); --max-deploy-velocity-mps designs the ratio alone")
     if args.max_deploy_velocity_mps is None:
         raise ConfigError("fsw design needs --max-deploy-velocity-mps V (Eq 7) or --mission "
                           "CAMPAIGN --out PARAMS.toml (a design from the corridor)")

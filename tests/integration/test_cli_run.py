@@ -87,3 +87,18 @@ def test_fsw_params_markdown_and_design(capsys: pytest.CaptureFixture[str]) -> N
     d = json.loads(capsys.readouterr().out)
     assert d["deploy_ratio"] == pytest.approx(0.12, rel=1e-3)
     assert main(["fsw", "design", "--max-deploy-velocity-mps", "6000"]) == 2
+
+
+def test_the_corridor_design_options_are_refused_without_a_mission(
+        capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    """Eq 7's design takes none of --mission's options: each given is named, none ignored,
+    and nothing is written."""
+    out = tmp_path / "p.toml"
+    assert main(["fsw", "design", "--max-deploy-velocity-mps", "400", "--out", str(out),
+                 "--runs", "5", "--set", "qualification.max_mach=2", "--compare",
+                 "--no-alternatives", "--preliminary"]) == 2
+    err = capsys.readouterr().err
+    for flag in ("--out", "--runs", "--set", "--compare", "--no-alternatives",
+                 "--preliminary"):
+        assert flag in err, flag
+    assert "only with --mission" in err and not out.exists()
