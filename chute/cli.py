@@ -648,30 +648,24 @@ def _verify_design(args: argparse.Namespace, spec: Any, d: Any, out: Path,
                    plot: Path | None, progress: bool) -> int:
     """Fly the designed and the starting sets through the corridor; write the designed set
     if it qualifies (or, with ``--preliminary``, as a draft)."""
-    import tempfile
-
     from sim.campaign.design import (
         DESIGNED,
         MIN_QUALIFYING_RUNS,
         parameters_toml,
         verification_problems,
         verify,
+        verify_designed,
     )
-    from sim.campaign.spec import load_campaign
     from sim.files import OutputWriteError, write_atomic
 
     preliminary = spec.runs < MIN_QUALIFYING_RUNS
-    with tempfile.TemporaryDirectory(prefix="chute-design-") as tmp:
-        draft = Path(tmp) / "designed.toml"
-        draft.write_text(parameters_toml(d.parameters, d, spec.name))
-        designed_spec = load_campaign(args.mission, runs=args.runs, seed=args.seed, fsw=draft,
-                                      overrides=args.overrides)
-        if progress:
-            print(f"design: verifying over {spec.runs} runs (designed and starting sets) ...",
-                  file=sys.stderr)
-        check = verify(designed_spec)
-        INTERRUPT.check()
-        base = verify(spec)
+    if progress:
+        print(f"design: verifying over {spec.runs} runs (designed and starting sets) ...",
+              file=sys.stderr)
+    load = _mission_loader(args)
+    check = verify_designed(d, spec.name, lambda path: load([], path))
+    INTERRUPT.check()
+    base = verify(spec)
     table = check.pop("table")
     base.pop("table")
     report = {"mission": spec.name, "runs": spec.runs, "seed": spec.seed,

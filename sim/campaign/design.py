@@ -56,8 +56,11 @@ from __future__ import annotations
 
 import math
 import os
+import tempfile
+from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -922,6 +925,17 @@ def verify(spec: CampaignSpec, parallel: bool = True) -> dict[str, Any]:
                                    "failures")}
     return {**out, "percentiles": pct,
             "margins": margins(values, spec.baseline.qualification), "table": table}
+
+
+def verify_designed(d: Design, name: str, load: Callable[[Path], CampaignSpec]
+                    ) -> dict[str, Any]:
+    """:func:`verify` of the designed set ``d``: its parameter file (:func:`parameters_toml`,
+    mission ``name``) written to a temporary directory and the corridor loaded with it by
+    ``load(path)`` (the mission's campaign with ``fsw=path``)."""
+    with tempfile.TemporaryDirectory(prefix="chute-design-") as tmp:
+        draft = Path(tmp) / "designed.toml"
+        draft.write_text(parameters_toml(d.parameters, d, name))
+        return verify(load(draft))
 
 
 def verification_problems(check: dict[str, Any]) -> tuple[str, list[str]]:

@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -42,9 +41,8 @@ from sim.campaign.design import (
     deploy_conditions,
     design,
     fly_truth,
-    parameters_toml,
     verification_problems,
-    verify,
+    verify_designed,
 )
 from sim.campaign.spec import CampaignSpec
 from sim.config import ConfigError
@@ -175,10 +173,7 @@ def qualification(load: Loader, settings: list[str],
         problems = list(getattr(d, "problems", [str(d)]))
         return {"qualified": False, "binding_limit": getattr(d, "binding", ""),
                 "problems": problems}
-    with tempfile.TemporaryDirectory(prefix="chute-feasibility-") as tmp:
-        draft = Path(tmp) / "designed.toml"
-        draft.write_text(parameters_toml(d.parameters, d, spec.name))
-        check = verify(load(settings, draft))
+    check = verify_designed(d, spec.name, lambda path: load(settings, path))
     check.pop("table")
     binding, problems = verification_problems(check)
     return {"qualified": not problems, "binding_limit": binding, "problems": problems,
