@@ -81,6 +81,28 @@ class Driver:
         return [t for t, e in self.history if e == event]
 
 
+def entered(**changes: object) -> Driver:
+    """Armed at tick 0, then :data:`SMALL`'s 0.3 s onset above its 10 m/s^2 threshold:
+    entry detected (at tick 2 at 10 Hz)."""
+    from flightsw import Mode
+
+    d = Driver(small_params(**changes))
+    d.feed([20.0] * round(0.3 * d.params.sample_rate_hz))
+    assert d.state.mode == Mode.ENTRY_DETECTED
+    return d
+
+
+def peaked(**changes: object) -> Driver:
+    """:func:`entered`, a held peak of 100 m/s^2 (one-tick persistence), a confirmed
+    fall: peak passed."""
+    from flightsw import Mode
+
+    d = entered(**changes)
+    d.feed([60.0, 100.0, 100.0, 80.0, 80.0])
+    assert d.state.mode == Mode.PEAK_PASSED and d.state.peak.held_peak_mps2 == 100.0
+    return d
+
+
 def examples(n: int) -> int:
     """A property test's example count: ``n``, or a fifth of it under ``make mutation``
     (``CHUTE_MUTATION=1``), where every surviving mutant runs every covering test; fewer

@@ -7,25 +7,11 @@ entry timer as the fail-safe of a silent sensor; the entry timer alone is unchan
 from __future__ import annotations
 
 import pytest
-from fswkit import Driver, small_params
+from fswkit import Driver, entered, peaked
 
 from flightsw import BackupKind, DeployReason, EventId, Mode, ParameterError, build_params
 
 SAT3 = (True, True, True)
-
-
-def entered(**changes: object) -> Driver:
-    d = Driver(small_params(**changes))
-    d.feed([20.0] * 3)  # onset 0.3 s: entry detected at tick 2
-    assert d.state.mode == Mode.ENTRY_DETECTED
-    return d
-
-
-def peaked(**changes: object) -> Driver:
-    d = entered(**changes)
-    d.feed([60.0, 100.0, 100.0, 80.0, 80.0])
-    assert d.state.mode == Mode.PEAK_PASSED and d.state.peak.held_peak_mps2 == 100.0
-    return d
 
 
 def test_the_peak_timer_deploys_its_delay_after_the_held_peak() -> None:

@@ -6,27 +6,11 @@ a test says otherwise, see fswkit.SMALL)."""
 from __future__ import annotations
 
 import pytest
-from fswkit import Driver, small_params
+from fswkit import Driver, entered, peaked, small_params
 
 from flightsw import CommandId, DeployReason, EventId, Fault, Mode
 
 SAT3 = (True, True, True)
-
-
-def entered(**changes: object) -> Driver:
-    """Armed at tick 0; three samples above the 10 m/s^2 onset: entry detected."""
-    d = Driver(small_params(**changes))
-    d.feed([20.0] * round(0.3 * d.params.sample_rate_hz))
-    assert d.state.mode == Mode.ENTRY_DETECTED
-    return d
-
-
-def peaked(**changes: object) -> Driver:
-    """Entry, a held peak of 100 m/s^2 (one-tick persistence), a confirmed fall."""
-    d = entered(**changes)
-    d.feed([60.0, 100.0, 100.0, 80.0, 80.0])
-    assert d.state.mode == Mode.PEAK_PASSED and d.state.peak.held_peak_mps2 == 100.0
-    return d
 
 
 def entry_tick(d: Driver) -> int:

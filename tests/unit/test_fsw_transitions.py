@@ -4,26 +4,10 @@ after, just above and just below each threshold (10 Hz ticks, see fswkit.SMALL).
 from __future__ import annotations
 
 import pytest
-from fswkit import Driver, small_params
+from fswkit import Driver, entered, peaked, small_params
 
 from flightsw import TRANSITIONS, CommandId, CommandResult, DeployReason, EventId, Mode
 from flightsw.trigger import _check_transition
-
-
-def entered(**changes: object) -> Driver:
-    """Armed at tick 0, entry detected at tick 3 (onset 3 ticks above 10 m/s^2)."""
-    d = Driver(small_params(**changes))
-    d.feed([20.0, 20.0, 20.0])
-    assert d.state.mode == Mode.ENTRY_DETECTED
-    return d
-
-
-def peaked(**changes: object) -> Driver:
-    """Entry, a held peak of 100 m/s^2, then a confirmed fall: peak passed."""
-    d = entered(**changes)
-    d.feed([60.0, 100.0, 100.0, 80.0, 80.0])
-    assert d.state.mode == Mode.PEAK_PASSED
-    return d
 
 
 def test_arm_from_safe_only() -> None:
