@@ -185,13 +185,16 @@ PARAMETERS: tuple[Parameter, ...] = (
        choices=("entry_timer", "peak_timer", "sensed_velocity")),
     _P(31, "FSW_BACKUP_PK_S", "backup_after_peak_s", "s", 0.0, 3600.0, 60.0,
        "with backup_kind = peak_timer: backup deploy this long after the held peak's time",
-       "docs/flight_software.md, backup choices (issue 30)", open_minimum=True),
+       "mission-specific: the default is a placeholder, read only with its backup_kind; fsw "
+       "design --mission derives it from the corridor (docs/flight_software.md)",
+       open_minimum=True),
     _P(32, "FSW_BACKUP_DV", "backup_velocity_loss_fraction", "1", 0.0, 1.0, 0.95,
        "with backup_kind = sensed_velocity: backup deploy once the sensed velocity loss "
        "since entry detection reaches this fraction of V_E (sensed: gravity's gain is not "
        "in it; the design calibrates the fraction on the corridor's truth)",
        "Allen-Eggers: the velocity at a deceleration ratio is a fixed fraction of V_E "
-       "(second note Eq 7); docs/flight_software.md (issue 30)",
+       "(second note Eq 7); mission-specific: the default is a placeholder, read only with "
+       "its backup_kind; fsw design --mission derives it from the corridor",
        open_minimum=True, open_maximum=True),
 )
 
