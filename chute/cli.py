@@ -15,6 +15,7 @@ import time
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from chute import api
 from chute.contract import (
     EXIT_FAILED,
     EXIT_INTERRUPTED,
@@ -22,7 +23,6 @@ from chute.contract import (
     EXIT_USAGE,
     INTERRUPT,
     Parser,
-    Progress,
     add_override_args,
     add_scenario_args,
     check_out_dir,
@@ -41,6 +41,7 @@ from chute.contract import (
     write_outputs,
 )
 from chute.hil_cli import add_fsw_process_args
+from chute.review import write_campaign_report, write_design_report, write_guarded
 from sim.config import ConfigError
 
 if TYPE_CHECKING:
@@ -344,8 +345,6 @@ def _cmd_trajectory(args: argparse.Namespace) -> int:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from sim.closedloop.flight import run
-
     problems: list[str] = []
     plot = plot_target(args.plot, problems)
     history = history_target(args.history, problems)
@@ -377,19 +376,12 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if problems or scenario is None:
         raise ConfigError(problems)
     warnings = preflight_warnings(scenario, args.strict)
-    if record is not None:
-        from sim.closedloop.recorded import run_recorded
-
-        result = run_recorded(scenario, record, history=plot is not None or history is not None)
-    elif args.plant == "jsbsim":
-        from sim.jsbsim.plant import run_jsbsim
-
-        result = run_jsbsim(scenario)
-    else:
-        result = run(scenario, history=plot is not None or history is not None)
+    flight = api.fly(scenario, history=plot is not None or history is not None,
+                     plant=args.plant, accel_record=record, warnings=warnings)
+    result = flight.run
     write_outputs(result, plot, history)
     if args.json:
-        print_json({**result.as_dict(), "warnings": warnings})
+        print_json(flight.result)
     else:
         print_run(result)
     return EXIT_OK if result.deployed and result.passed else EXIT_FAILED
@@ -560,7 +552,8 @@ def _cmd_fsw_design(args: argparse.Namespace) -> int:
         ("--runs", args.runs), ("--seed", args.seed), ("--out", args.out),
         ("--plot", args.plot), ("--set", args.settings or None),
         ("--preliminary", args.preliminary or None), ("--compare", args.compare or None),
-        ("--no-alternatives", args.no_alternatives or None)) if value is not None]
+        ("--no-alternatives", args.no_alternatives or None), ("--report", args.report))
+        if value is not None]
     if given:
         raise ConfigError(f"{', '.join(given)}: only with --mission CAMPAIGN (the design from "
                           "a corridor); --max-deploy-velocity-mps designs the ratio alone")
@@ -585,12 +578,9 @@ def _cmd_fsw_design(args: argparse.Namespace) -> int:
 
 
 def _fsw_design_mission(args: argparse.Namespace) -> int:
-    """``fsw design --mission``: derive the set from the corridor, qualify it, write it."""
-    from sim.campaign.design import (
-        MIN_QUALIFYING_RUNS,
-        DesignInfeasibleError,
-        design,
-    )
+    """``fsw design --mission``: derive the set from the corridor, qualify it, write it
+    (:func:`chute.api.design`; the options are checked here, by their flags, first)."""
+    from sim.campaign.design import MIN_QUALIFYING_RUNS
     from sim.campaign.spec import load_campaign
     from sim.closedloop.scenario import planar_only_problem
 
@@ -607,13 +597,14 @@ def _fsw_design_mission(args: argparse.Namespace) -> int:
     if args.runs is not None and args.runs < 1:
         problems.append(f"--runs {args.runs}: must be >= 1")
     plot = plot_target(args.plot, problems)
+    report_dir = _report_dir(args, problems)
     n_before = len(problems)
-    args.overrides = overrides_from_args(args, problems)
+    overrides = overrides_from_args(args, problems)
     spec = None
     if len(problems) == n_before:
         try:
             spec = load_campaign(args.mission, runs=args.runs, seed=args.seed,
-                                 overrides=args.overrides)
+                                 overrides=overrides)
         except ConfigError as exc:
             problems.extend(exc.problems)
     if spec is not None and (rotating := planar_only_problem(spec.baseline, "fsw design "
@@ -629,86 +620,67 @@ def _fsw_design_mission(args: argparse.Namespace) -> int:
     if problems or spec is None:
         raise ConfigError(problems)
     assert out is not None
-    progress = not args.json
     try:
-        if progress:  # inside: the interrupt that stops a design may land while it prints
-            print(f"design: flying {spec.runs} corridor runs' truth ...", file=sys.stderr)
-        try:
-            d = design(spec)
-        except DesignInfeasibleError as exc:
-            return _design_refused(args, exc.problems, exc.binding, exc.report)
-        INTERRUPT.check()
-        return _verify_design(args, spec, d, out, plot, progress)
+        d = api.design(spec, preliminary=args.preliminary, compare=args.compare,
+                       alternatives=not args.no_alternatives, progress=not args.json)
+        INTERRUPT.check()  # the commit point: an interrupt a finalizer swallowed stops here
+        if d.refused:
+            if report_dir is not None:
+                _write_report(report_dir, lambda: write_design_report(d.report, report_dir))
+            return _design_refused(args, d.report)
+        _write_design(d, out, plot)
+        if report_dir is not None:
+            _write_report(report_dir, lambda: write_design_report(d.report, report_dir))
     except KeyboardInterrupt:  # the output is written last, atomically: nothing yet
         print("chute: interrupted; nothing written", file=sys.stderr)
         return EXIT_INTERRUPTED
+    return _print_design(args, d.report, out)
 
 
-def _verify_design(args: argparse.Namespace, spec: Any, d: Any, out: Path,
-                   plot: Path | None, progress: bool) -> int:
-    """Fly the designed and the starting sets through the corridor; write the designed set
-    if it qualifies (or, with ``--preliminary``, as a draft)."""
-    from sim.campaign.design import (
-        DESIGNED,
-        MIN_QUALIFYING_RUNS,
-        parameters_toml,
-        verification_problems,
-        verify,
-        verify_designed,
-    )
-    from sim.files import OutputWriteError, write_atomic
+def _report_dir(args: argparse.Namespace, problems: list[str]) -> Path | None:
+    """``--report DIR``: a directory that can be written (problems appended)."""
+    if getattr(args, "report", None) is None:
+        return None
+    where = Path(args.report)
+    if problem := writable_dir_problem(where):
+        problems.append(f"--report {where}: {problem}")
+    return where
 
-    preliminary = spec.runs < MIN_QUALIFYING_RUNS
-    if progress:
-        print(f"design: verifying over {spec.runs} runs (designed and starting sets) ...",
-              file=sys.stderr)
-    load = _mission_loader(args)
-    check = verify_designed(d, spec.name, lambda path: load([], path))
-    INTERRUPT.check()
-    base = verify(spec)
-    table = check.pop("table")
-    base.pop("table")
-    report = {"mission": spec.name, "runs": spec.runs, "seed": spec.seed,
-              "overrides": list(spec.baseline.overrides),
-              "parameters": {k: d.parameters[k] for k in d.parameters
-                             if k != "description"},
-              "rationale": d.rationale, "invalid_draws": d.invalid_draws,
-              "verification": check,
-              "starting_parameters": {k: d.starting[k] for k in d.starting
-                                      if k != "description"},
-              "starting": base}
-    from sim.campaign.sensitivity import plot_sensitivity, sensitivity_from_table
 
-    report["sensitivity"] = sensitivity_from_table(table)
-    binding, problems = verification_problems(check)
-    if problems:
-        return _design_refused(args, problems, binding, report)
-    INTERRUPT.check()  # the commit point: an interrupt a finalizer swallowed stops here
+def _write_report(where: Path, write: Any) -> None:
+    """Write the review report (:mod:`chute.review`); a failure is exit 2 naming it."""
+    try:
+        write_guarded(where, write)
+    except ConfigError as exc:
+        raise ConfigError([p.replace("report ", "--report ", 1) for p in exc.problems]) from None
+
+
+def _write_design(d: Any, out: Path, plot: Path | None) -> None:
+    """The designed set's file (and its sensitivity chart), a failure exit 2 naming it."""
     try:
         if plot is not None:
-            plot_sensitivity(report["sensitivity"], plot,
-                             f"{spec.name}: deploy sensitivity with the designed set "
-                             f"({spec.runs} runs)")
-            report["plot"] = str(plot)
-        text = parameters_toml(d.parameters, d, spec.name, preliminary=preliminary,
-                               runs=spec.runs)
-        write_atomic(out, lambda p: p.write_text(text))
-    except OSError as exc:  # OutputWriteError included: a full disk after the design
-        text = str(exc) if isinstance(exc, OutputWriteError) else (exc.strerror or str(exc))
+            d.plot_sensitivity(plot)
+        d.write(out)
+    except (OSError, api.InputError) as exc:
+        text = "; ".join(exc.problems) if isinstance(exc, api.InputError) else (
+            exc.strerror or str(exc))
         raise ConfigError(f"cannot write the design's outputs: {text}; the parameter file "
                           "was not written") from None
-    report["out"] = str(out)
-    report["qualified"] = not preliminary
-    report["preliminary"] = preliminary
-    report.update(_comparison(args, spec, progress))
+
+
+def _print_design(args: argparse.Namespace, report: dict[str, Any], out: Path) -> int:
+    from sim.campaign.design import DESIGNED, MIN_QUALIFYING_RUNS
+
     if args.json:
         print_json(report)
         return EXIT_OK
-    if preliminary:
-        print(f"chute: warning: {out} is a preliminary draft from {spec.runs} runs, not "
+    check, base = report["verification"], report["starting"]
+    if report["preliminary"]:
+        print(f"chute: warning: {out} is a preliminary draft from {report['runs']} runs, not "
               f"qualified (the 3-sigma tails need {MIN_QUALIFYING_RUNS})", file=sys.stderr)
-    print(f"designed {out} for mission {spec.name} ({spec.runs} runs, seed {spec.seed})"
-          + (" [preliminary, not qualified]" if preliminary else ""))
+    print(f"designed {out} for mission {report['mission']} ({report['runs']} runs, seed "
+          f"{report['seed']})" + (" [preliminary, not qualified]" if report["preliminary"]
+                                  else ""))
     _print_invalid_draws(report["invalid_draws"])
     for k in DESIGNED:
         if k in report["parameters"]:
@@ -725,20 +697,18 @@ def _verify_design(args: argparse.Namespace, spec: Any, d: Any, out: Path,
           f"({report['rationale']['backup_kind']['rule']})")
     if "comparison" in report:
         _print_comparison(report["comparison"])
+    for p in report.get("report_files", []):
+        print(f"  report: {p}")
     return EXIT_OK
 
 
-def _design_refused(args: argparse.Namespace, problems: list[str], binding: str,
-                    report: dict[str, Any]) -> int:
+def _design_refused(args: argparse.Namespace, report: dict[str, Any]) -> int:
     """No qualifying set: name the binding limit and what would qualify (the nominal's
     window in the box and, unless ``--no-alternatives``, each knob's nearest verified
-    value: :mod:`sim.campaign.feasibility`), write nothing, exit 1."""
-    report = {k: v for k, v in report.items() if k != "table"}
-    report.update(_feasibility(args, not args.json))
+    value: :mod:`sim.campaign.feasibility`), write nothing but the report, exit 1."""
     if args.json:
-        print_json({"qualified": False, "binding_limit": binding, "problems": problems,
-                    **report})
-    for p in problems:
+        print_json(report)
+    for p in report["problems"]:
         error(p)
     if n_bad := report.get("invalid_draws", {}).get("count", 0):
         error(f"{n_bad} of the corridor's runs are invalid draws (inputs a model refuses), "
@@ -754,57 +724,8 @@ def _design_refused(args: argparse.Namespace, problems: list[str], binding: str,
             error(f"{a['set']}: {a['why']}")
     if "comparison" in report and not args.json:
         _print_comparison(report["comparison"])
-    error(f"nothing written; the binding limit is {binding}")
+    error(f"nothing written; the binding limit is {report['binding_limit']}")
     return EXIT_FAILED
-
-
-def _mission_loader(args: argparse.Namespace) -> Any:
-    """``load(settings, fsw)``: the mission's campaign with more ``--set`` items laid over
-    the command's own (:mod:`sim.campaign.feasibility`'s ``Loader``)."""
-    from sim.campaign.spec import load_campaign
-    from sim.closedloop.scenario import merge_overrides, parse_settings
-
-    def load(settings: list[str], fsw: Path | None) -> Any:
-        return load_campaign(args.mission, runs=args.runs, seed=args.seed, fsw=fsw,
-                             overrides=merge_overrides(args.overrides,
-                                                       parse_settings(settings)))
-
-    return load
-
-
-def _say(progress: bool, head: str) -> Any:
-    def say(text: str) -> None:
-        if progress:
-            print(f"design: {head}{text} ...", file=sys.stderr)
-
-    return say
-
-
-def _feasibility(args: argparse.Namespace, progress: bool) -> dict[str, Any]:
-    """The refused mission's nominal window and alternatives (``_design_refused``), and
-    the backup comparison with ``--compare``."""
-    from sim.campaign.feasibility import alternatives, nominal_window, window_text
-
-    load = _mission_loader(args)
-    try:
-        spec = load([], None)
-    except ConfigError:
-        return {}
-    window = nominal_window(spec)
-    out: dict[str, Any] = {"nominal_window": {**window, "text": window_text(window)}}
-    if not args.no_alternatives:
-        out["alternatives"] = alternatives(spec, load, _say(progress, "refused; "))
-    out.update(_comparison(args, spec, progress))
-    return out
-
-
-def _comparison(args: argparse.Namespace, spec: Any, progress: bool) -> dict[str, Any]:
-    """``{"comparison": [...]}`` with ``--compare`` (:func:`compare_backups`), else {}."""
-    if not args.compare:
-        return {}
-    from sim.campaign.feasibility import compare_backups
-
-    return {"comparison": compare_backups(spec, _mission_loader(args), _say(progress, ""))}
 
 
 def _print_comparison(rows: list[dict[str, Any]]) -> None:
@@ -832,9 +753,8 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
     if args.dir is not None:
         raise ConfigError(f"unexpected argument {args.dir!r} (only `chute campaign summary DIR` "
                           "takes a directory)")
-    from sim.campaign.runner import run_campaign, run_only
+    from sim.campaign.runner import run_only
     from sim.campaign.spec import load_campaign
-    from sim.files import OutputWriteError
 
     problems: list[str] = []
     _gate_flag_problems(args, problems)
@@ -848,6 +768,9 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
     plots = Path(args.plots) if args.plots else None
     if plots is not None and (problem := writable_dir_problem(plots)):
         problems.append(f"--plots {plots}: {problem}")
+    report_dir = _report_dir(args, problems)
+    if report_dir is not None and args.only is not None:
+        problems.append("--report reviews a whole campaign; give it without --only")
     if args.out is not None and args.only is None and (
             problem := writable_dir_problem(Path(args.out))):
         problems.append(f"--out {args.out}: {problem}")
@@ -874,25 +797,23 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
         return EXIT_OK
     out = Path(args.out) if args.out else Path("out") / "campaigns" / spec.name
     try:
-        summary = run_campaign(spec, out, workers=args.workers, scheduler=args.scheduler,
-                               resume=args.resume, keep_history=args.keep_history,
-                               on_progress=None if args.quiet else Progress(),
-                               warnings=warnings)
-    except OutputWriteError as exc:  # CampaignIOError included
-        error(str(exc))
-        return EXIT_USAGE if "--out" in str(exc) or "--scheduler" in str(exc) else EXIT_FAILED
+        result = api.campaign(spec, out, resume=args.resume, workers=args.workers,
+                              progress=not args.quiet, keep_history=args.keep_history,
+                              scheduler=args.scheduler, require_success=args.require_success,
+                              plots=plots, warnings=warnings)
+    except api.InputError as exc:  # the output directory refused or not writable
+        text = " ".join(exc.as_flags)
+        for p in exc.as_flags:
+            error(p)
+        return EXIT_USAGE if "--out" in text or "--scheduler" in text else EXIT_FAILED
     except KeyboardInterrupt:
         print(f"chute: interrupted; finished chunks are kept: complete with "
               f"`{resume_command(args.argv, out)}`", file=sys.stderr)
         return EXIT_INTERRUPTED
-    summary["warnings"] = warnings
-    summary["overrides"] = list(spec.baseline.overrides)
-    # deploy altitudes are above the datum; the floor was applied above this ground
-    summary["site_elevation_m"] = spec.baseline.case.ground_altitude_m
-    if plots is not None:
-        summary["plots"] = _campaign_plots(out, spec, plots)
-    gate = args.require_success if args.require_success is not None else spec.require_success
-    return _report_campaign(summary, args.json, gate)
+    if report_dir is not None:
+        _write_report(report_dir, lambda: write_campaign_report(result.summary, result.out,
+                                                                report_dir))
+    return _report_campaign(result.summary, args.json)
 
 
 def _gate_flag_problems(args: argparse.Namespace, problems: list[str]) -> None:
@@ -903,18 +824,14 @@ def _gate_flag_problems(args: argparse.Namespace, problems: list[str]) -> None:
         problems.append(problem)
 
 
-def _report_campaign(summary: dict[str, Any], as_json: bool, gate: float | None) -> int:
+def _report_campaign(summary: dict[str, Any], as_json: bool) -> int:
     """Print a campaign's summary (with its gate's verdict when it has one): exit 0, or 1
     when the gate fails."""
-    from sim.campaign.results import qualification_gate
-
-    if gate is not None:
-        summary["gate"] = qualification_gate(summary, gate)
     if as_json:
         print_json(summary)
     else:
         _print_campaign_summary(summary)
-    if gate is None or summary["gate"]["passed"]:
+    if "gate" not in summary or summary["gate"]["passed"]:
         return EXIT_OK
     g = summary["gate"]
     failed = ", ".join(f"{k} {v}" for k, v in g["violated_limits"].items()) or "none"
@@ -945,81 +862,27 @@ def resume_command(argv: list[str], out: Path) -> str:
     return shlex.join(["chute", *words])
 
 
-def _campaign_plots(out: Path, spec: Any, plots: Path) -> list[str]:
-    import pyarrow.parquet as pq
-
-    from sim.campaign.plots import write_plots
-
-    try:
-        return write_plots(pq.read_table(out / "results.parquet"), spec.baseline, plots,
-                           [a.column for a in spec.sweep])
-    except OSError as exc:
-        raise ConfigError(f"--plots {plots}: cannot write: {exc.strerror or exc}") from None
-
-
 def _campaign_summary(args: argparse.Namespace) -> int:
-    import pyarrow as pa
-    import pyarrow.parquet as pq
-
-    from sim.campaign.results import ResultStore, summarise
-
     if args.dir is None:
         raise ConfigError("campaign summary: give the campaign's output directory")
-    gate_problems: list[str] = []
-    _gate_flag_problems(args, gate_problems)
-    if gate_problems:
-        raise ConfigError(gate_problems)
-    store = ResultStore(Path(args.dir))
+    problems: list[str] = []
+    _gate_flag_problems(args, problems)
+    report_dir = _report_dir(args, problems)
+    if problems:
+        raise ConfigError(problems)
     try:
-        # the results are the manifest's: same bytes (sha256) or refused, naming the file
-        manifest = store.verified_results()
-    except OSError as exc:  # CampaignIOError: missing, malformed, incomplete or corrupt
-        raise ConfigError(str(exc)) from None
-    try:
-        table = pq.read_table(store.results_path)
-    except (OSError, pa.ArrowException) as exc:
-        raise ConfigError(f"{store.results_path}: unreadable ({exc})") from None
-    summary = summarise(table, manifest.get("sweep_columns") or [])
-    summary.update({"overrides": manifest.get("overrides", []),
-                    "warnings": manifest.get("warnings", []),
-                    "campaign": manifest.get("campaign"), "root_seed": manifest.get("root_seed"),
-                    # a directory written before the rotating kernel flew the planar model
-                    "model": manifest.get("model", "planar"),
-                    "config_hash": manifest.get("config_hash"),
-                    "code_version": manifest.get("code_version"),
-                    "results": str(store.results_path), "manifest": str(store.manifest_path)})
-    if args.plots:
-        from sim.campaign.spec import load_campaign
-        from sim.closedloop.scenario import parse_settings
-
-        spec = load_campaign(manifest["campaign_path"],
-                             overrides=parse_settings(manifest.get("overrides") or []))
-        summary["plots"] = _campaign_plots(store.root, spec, Path(args.plots))
-    if args.sensitivity:
-        from sim.campaign.sensitivity import (
-            SensitivityError,
-            plot_sensitivity,
-            refusals,
-            sensitivity_from_table,
-        )
-
-        schema = manifest.get("schema_version")
-        try:
-            summary["sensitivity"] = sensitivity_from_table(table)
-        except SensitivityError as exc:
-            raise ConfigError(f"--sensitivity: {store.root} holds results of schema "
-                              f"{schema!r}: {exc}") from None
-        if refused := refusals(summary["sensitivity"]):
-            raise ConfigError([f"--sensitivity: {r}" for r in refused])
-        if args.plots:
-            png = Path(args.plots) / "sensitivity.png"
-            plot_sensitivity(summary["sensitivity"], png,
-                             f"{manifest.get('campaign')}: deploy sensitivity "
-                             f"({summary['runs']} runs)")
-            summary["plots"].append(str(png))
-    code = _report_campaign(summary, args.json, args.require_success)
+        result = api.open_campaign(args.dir, sensitivity=args.sensitivity,
+                                   require_success=args.require_success, plots=args.plots)
+    except api.InputError as exc:
+        raise ConfigError(exc.as_flags) from None
+    if report_dir is not None:
+        _write_report(report_dir, lambda: write_campaign_report(result.summary, result.out,
+                                                                report_dir))
+    code = _report_campaign(result.summary, args.json)
     if args.sensitivity and not args.json:
-        _print_sensitivity(summary["sensitivity"])
+        _print_sensitivity(result.summary["sensitivity"])
+    for p in result.summary.get("report_files", []) if not args.json else []:
+        print(f"  report: {p}")
     return code
 
 
@@ -1292,6 +1155,10 @@ def add_parsers(sub: Any) -> None:
                     help="qualification gate: exit 1 when the 95%% Wilson lower bound of "
                     "P(success) is below P, naming the limits that failed (overrides the "
                     "campaign file's require_success; also with summary)")
+    cp.add_argument("--report", metavar="DIR", help="write the campaign's review report "
+                    "into DIR: report.html (self-contained: success, deploy reasons, deploy "
+                    "conditions, sensitivity with --sensitivity, warnings, the inputs' hashes, "
+                    "the tool's version) and each figure as PNG and SVG (also with summary)")
     cp.add_argument("--quiet", action="store_true", help="no progress on stderr")
     cp.add_argument("--json", action="store_true", help="print the summary as JSON")
     cp.set_defaults(func=_cmd_campaign)
@@ -1335,6 +1202,11 @@ def add_parsers(sub: Any) -> None:
                     "mission's knobs (floor, Mach and q ceilings, entry-angle and speed "
                     "3-sigma) for the nearest values that qualify (the search flies about "
                     "seven designs per knob)")
+    fd.add_argument("--report", metavar="DIR", help="with --mission: write the design-review "
+                    "report into DIR: report.html (self-contained: parameters with their "
+                    "rationale, margins at the 3-sigma tails, sensitivity, deploy reasons, "
+                    "warnings, the inputs' hashes, the tool's version) and each figure as PNG "
+                    "and SVG; written for a refused design too")
     fd.add_argument("--entry-velocity-mps", type=finite("--entry-velocity-mps"),
                     default=7620.0)
     fd.add_argument("--entry-velocity-uncertainty",

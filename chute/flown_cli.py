@@ -9,13 +9,13 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from chute import api
 from chute.contract import EXIT_OK, plot_target, print_json
 from sim.config import ConfigError
 
 
 def _cmd_flown(args: argparse.Namespace) -> int:
     from sim.flown.data import available_flown, load_flown
-    from sim.flown.report import flown_report, write_flown_plot
     from sim.fsw_config import check_fsw_values, load_fsw_values, resolve_fsw_path
     from sim.physics.atmosphere import available_atmospheres
 
@@ -47,16 +47,16 @@ def _cmd_flown(args: argparse.Namespace) -> int:
             problems.extend(exc.problems)
     if problems or entry is None or params is None:
         raise ConfigError(problems)
-    report = flown_report(entry, params, fsw, atmosphere=args.atmosphere)
+    result = api.flown(args.name, fsw=args.fsw, atmosphere=args.atmosphere)
     if plot is not None:
         try:
-            write_flown_plot(report, plot)
+            result.plot(plot)
         except OSError as exc:
             raise ConfigError(f"--plot {plot}: cannot write: {exc.strerror or exc}") from None
     if args.json:
-        print_json(report.result)
+        print_json(result.result)
     else:
-        _print_report(report.result)
+        _print_report(result.result)
     return EXIT_OK
 
 

@@ -12,6 +12,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from chute import api
 from chute.contract import (
     EXIT_FAILED,
     EXIT_INTERRUPTED,
@@ -138,7 +139,7 @@ def add_fsw_process_args(p: argparse.ArgumentParser) -> None:
 def _cmd_fsw_process(args: argparse.Namespace) -> int:
     from flightsw.parameters import ParameterError
     from hil.fc_process import FcOptions, run_flight_computer
-    from hil.flight_computer import FlightComputer
+    from hil.flight_computer import FlightComputer, named_report
     from hil.links import LinkError, open_link
     from hil.tlog import TlogError, TlogWriter
     from sim.fsw_config import load_fsw_values
@@ -205,7 +206,7 @@ def _cmd_fsw_process(args: argparse.Namespace) -> int:
             link.close()
     _warn_log_failures(report.get("tlog_failures"), args.tlog)
     if args.json:
-        print_json(report)
+        print_json(named_report(report, core.params.sample_rate_hz))
     else:
         print(f"chute fsw: {report['counters']['steps']} steps, deploy tick "
               f"{report['deploy_tick']}, {len(report['event_log'])} event rows", file=sys.stderr)
@@ -312,16 +313,15 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
 def _cmd_sil(args: argparse.Namespace) -> int:
     from hil.netem import parse_impairment
-    from hil.sil import SilError, SilOptions, run_sil
+    from hil.sil import SilError
 
     problems: list[str] = []
     _check_link(args.gcs, "--gcs", problems)
     _key(args.signing_key, problems)
     _check_tlog_target(args.tlog, args.overwrite_tlog, problems)
-    faults = None
     if args.telemetry_faults is not None:
         try:
-            faults = parse_impairment(args.telemetry_faults)
+            parse_impairment(args.telemetry_faults)  # named here by its flag, flown by api.sil
         except ValueError as exc:
             problems.append(str(exc))
     plot = plot_target(args.plot, problems)
@@ -334,22 +334,19 @@ def _cmd_sil(args: argparse.Namespace) -> int:
     if problems or scenario is None:
         raise ConfigError(problems)
     warnings = preflight_warnings(scenario, args.strict)
-    opts = SilOptions(gcs_url=args.gcs, tlog=Path(args.tlog) if args.tlog else None,
-                      overwrite_tlog=args.overwrite_tlog,
-                      signing_key_file=Path(args.signing_key) if args.signing_key else None,
-                      telemetry_faults=faults, history=plot is not None or history is not None)
     try:
-        result, record = run_sil(scenario, opts)
+        flight = api.sil(scenario, tlog=args.tlog, overwrite_tlog=args.overwrite_tlog,
+                         signing_key=args.signing_key, gcs=args.gcs,
+                         telemetry_faults=args.telemetry_faults,
+                         history=plot is not None or history is not None, warnings=warnings)
     except SilError as exc:
         print(f"chute sil: {exc}", file=sys.stderr)
         return EXIT_FAILED
+    result, record = flight.run, flight.result["sil"]
     _warn_log_failures(record.get("tlog_failures"), args.tlog)
     write_outputs(result, plot, history, source="SIL")
     if args.json:
-        d = result.as_dict()
-        d["sil"] = record
-        d["warnings"] = warnings
-        print_json(d)
+        print_json(flight.result)
     else:
         print_run(result)
         s = record["simulator"]
@@ -368,7 +365,7 @@ def _cmd_sil(args: argparse.Namespace) -> int:
 
 def _cmd_replay(args: argparse.Namespace) -> int:
     from hil.links import LinkError, open_link
-    from hil.replay import replay_compare, restream
+    from hil.replay import restream
     from hil.tlog import TlogError
 
     problems: list[str] = []
@@ -403,25 +400,27 @@ def _cmd_replay(args: argparse.Namespace) -> int:
                 for n in rep.notes:
                     print(f"  note: {n}")
             return EXIT_OK
-        report = replay_compare(args.log, speed=args.speed)
+        report = api.replay(args.log, speed=args.speed)
     except TlogError as exc:
         raise ConfigError(str(exc)) from None
+    except api.InputError as exc:
+        raise ConfigError(exc.as_flags) from None
     if args.json:
-        print_json(report.as_dict())
+        print_json(report)
     else:
-        print(f"replayed {report.inbound} inbound messages of {report.records} records "
-              f"({report.mode}); compared {report.outputs_compared} outputs; deploy tick "
-              f"{report.deploy_tick}")
-        for n in report.notes:
+        print(f"replayed {report['inbound']} inbound messages of {report['records']} records "
+              f"({report['mode']}); compared {report['outputs_compared']} outputs; deploy tick "
+              f"{report['deploy_tick']}")
+        for n in report["notes"]:
             print(f"  note: {n}")
-        if report.identical:
+        if report["identical"]:
             print("  identical: every output equals the logged one")
         else:
-            d = report.first_difference or {}
+            d = report["first_difference"] or {}
             print(f"  FIRST DIFFERENCE at tick {d.get('tick')} (record {d.get('record')}): "
                   f"{d.get('message')}.{d.get('field')} logged {d.get('logged')!r}, replayed "
                   f"{d.get('replayed')!r}")
-    return EXIT_OK if report.identical else EXIT_FAILED
+    return EXIT_OK if report["identical"] else EXIT_FAILED
 
 
 def _cmd_tlog_export(args: argparse.Namespace) -> int:

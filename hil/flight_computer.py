@@ -60,6 +60,7 @@ from flightsw.trigger import (
     Mode,
     Readout,
     Severity,
+    Summary,
     Telemetry,
     event_ids,
     format_event,
@@ -689,6 +690,40 @@ class FlightComputer:
             "counters": self.counters.as_dict(),
             **({"readout": self.readout} if self.record_readout else {}),
         }
+
+
+#: The report's summary fields :func:`named_report` names, and the keys their codes move to.
+NAMED_CODES = {"deploy_reason": "deploy_reason_code", "final_mode": "final_mode_code",
+               "faults": "faults_mask"}
+
+
+def summary_codes(report: dict[str, Any]) -> dict[str, int]:
+    """The trigger's end-of-flight summary (:class:`flightsw.trigger.Summary`'s fields) as
+    integers, from a report as :meth:`FlightComputer.report` or :func:`named_report`
+    gives it (the SIL merge reads ``chute fsw --json``'s named one)."""
+    return {name: int(report[NAMED_CODES[name]] if NAMED_CODES.get(name) in report
+                      else report[name]) for name in Summary._fields}
+
+
+def named_report(report: dict[str, Any], sample_rate_hz: float) -> dict[str, Any]:
+    """A flight computer's :meth:`FlightComputer.report` for a person (``chute fsw --json``):
+    the deploy reason, the final mode and the latched faults by name, each code beside it
+    (``deploy_reason_code``, ``final_mode_code``, ``faults_mask``), and the event log's rows
+    as named events (``events``: tick, time, id, name, severity, message). The raw rows
+    stay in ``event_log`` for the logs that read them."""
+    import numpy as np
+
+    from flightsw.trigger import DeployReason, fault_names
+    from sim.closedloop.flight import events_from_log
+
+    rows = report["event_log"]
+    log = np.array(rows, dtype=float).reshape(len(rows), len(EVENT_COLUMNS))
+    reason, mode, mask = (int(report[k]) for k in ("deploy_reason", "final_mode", "faults"))
+    return {**report,
+            "deploy_reason": DeployReason(reason).name.lower(), "deploy_reason_code": reason,
+            "final_mode": Mode(mode).name.lower(), "final_mode_code": mode,
+            "faults": fault_names(mask), "faults_mask": mask,
+            "events": events_from_log(log, len(rows), sample_rate_hz)}
 
 
 def _param_type_name(kind: int) -> str:

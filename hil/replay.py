@@ -364,6 +364,12 @@ def restream(path: str | Path, link: Link, speed: float) -> RestreamReport:
     return rep
 
 
+def severity_name(code: int) -> str:
+    """A MAVLink ``MAV_SEVERITY`` code's name (``6`` is ``INFO``); ``code N`` if unknown."""
+    entry = MAV.enums["MAV_SEVERITY"].get(code)
+    return entry.name.removeprefix("MAV_SEVERITY_") if entry is not None else f"code {code}"
+
+
 def tlog_summary(path: str | Path) -> dict[str, Any]:
     """Message counts, duration, gaps and the events (STATUSTEXT, reassembled) in order."""
     res = TlogReadResult()
@@ -374,8 +380,9 @@ def tlog_summary(path: str | Path) -> dict[str, Any]:
     lost = 0
     stamp0 = records[0].stamp_us if records else 0
     texts = statustexts(records)
-    events = [{"t_s": (t.stamp_us - stamp0) / 1e6, "severity": t.severity, "text": t.text}
-              for t in texts]
+    # the severity by MAVLink's name, its code beside it
+    events = [{"t_s": (t.stamp_us - stamp0) / 1e6, "severity": severity_name(t.severity),
+               "severity_code": t.severity, "text": t.text} for t in texts]
     starts = sessions(records, texts)
     notes = list(res.notes)
     if len(starts) > 1:

@@ -24,8 +24,9 @@ from typing import Any
 
 import numpy as np
 
-from flightsw.trigger import Readout, Summary
+from flightsw.trigger import Readout
 from hil.endpoint import Endpoint
+from hil.flight_computer import summary_codes
 from hil.links import open_link
 from hil.mavlink import (
     FC_SYSTEM_ID,
@@ -185,7 +186,7 @@ def merge(scenario: Scenario, plant: Any, report: dict[str, Any]) -> RunResult:
     # one replacement: the trigger's summary, by the outcome's own names, where the
     # sensor link left blanks (hil.simulator.computer_summary)
     peak = report["deploy_peak_mps2"]
-    outcome = plant._replace(**{name: report[name] for name in Summary._fields},
+    outcome = plant._replace(**summary_codes(report),
                              deploy_peak_mps2=peak if peak is not None else math.nan,
                              events_logged=len(rows))
     return result_from_outcome(scenario, outcome, log)
