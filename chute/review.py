@@ -6,8 +6,8 @@
 embedded (base64 PNG), and each figure beside it as PNG and SVG.
 
 Every number the page shows is one of the command's ``--json`` values: its cell carries
-the value's path in that JSON (``data-key="verification.margins.mach.tail"``) and the
-value itself (``data-value``, Python's ``repr``), so a reader (and the test,
+the value's path in that JSON, its keys joined by "/" (``data-key="verification/margins/
+mach/tail"``), and the value itself (``data-value``, Python's ``repr``), so a reader (and the test,
 ``tests/integration/test_review.py``) can check the page against the JSON it came from.
 Nothing is computed for the page alone.
 """
@@ -164,31 +164,31 @@ def _warnings(page: Page, record: dict[str, Any]) -> None:
 def _margins(page: Page, margins: dict[str, dict[str, float]], key: str) -> None:
     page.table("margins", ["limit", "3-sigma tail", "limit value",
                            "margin (fraction of the limit)"],
-               [[(name, None), (m["tail"], f"{key}.{name}.tail"),
-                 (m["limit"], f"{key}.{name}.limit"), (m["margin"], f"{key}.{name}.margin")]
+               [[(name, None), (m["tail"], f"{key}/{name}/tail"),
+                 (m["limit"], f"{key}/{name}/limit"), (m["margin"], f"{key}/{name}/margin")]
                 for name, m in margins.items()])
 
 
 def _success(page: Page, v: dict[str, Any], key: str, name: str) -> None:
     def k(leaf: str) -> str:
-        return f"{key}.{leaf}" if key else leaf
+        return f"{key}/{leaf}" if key else leaf
 
     lo, hi = v["success_interval_95"]
     page.table(name, ["runs", "runs counted", "P(success)", "95% Wilson low", "95% Wilson high"],
                [[(v["runs"], k("runs")), (v["runs_counted"], k("runs_counted")),
                  (v["success_probability"], k("success_probability")),
-                 (lo, k("success_interval_95.0")), (hi, k("success_interval_95.1"))]])
+                 (lo, k("success_interval_95/0")), (hi, k("success_interval_95/1"))]])
 
 
 def _reasons(page: Page, reasons: dict[str, int], key: str, name: str) -> None:
     page.table(name, ["deploy reason", "runs"],
-               [[(r, None), (n, f"{key}.{r}")] for r, n in reasons.items()])
+               [[(r, None), (n, f"{key}/{r}")] for r, n in reasons.items()])
 
 
 def _percentiles(page: Page, percentiles: dict[str, dict[str, float | None]], key: str) -> None:
     names = list(next(iter(percentiles.values())).keys()) if percentiles else []
     page.table("percentiles", ["quantity", *names],
-               [[(q, None), *((row[p], f"{key}.{q}.{p}") for p in names)]
+               [[(q, None), *((row[p], f"{key}/{q}/{p}") for p in names)]
                 for q, row in percentiles.items()])
 
 
@@ -200,10 +200,10 @@ def _sensitivity(page: Page, s: dict[str, Any], key: str) -> None:
     rows = []
     for out, r in s["outputs"].items():
         for i, e in enumerate(r.get("ranking", [])):
-            k = f"{key}.outputs.{out}.ranking.{i}"
-            rows.append([(out, None), (e["input"], None), (e["share"], f"{k}.share"),
-                         (e["interval_95"][0], f"{k}.interval_95.0"),
-                         (e["interval_95"][1], f"{k}.interval_95.1")])
+            k = f"{key}/outputs/{out}/ranking/{i}"
+            rows.append([(out, None), (e["input"], None), (e["share"], f"{k}/share"),
+                         (e["interval_95"][0], f"{k}/interval_95/0"),
+                         (e["interval_95"][1], f"{k}/interval_95/1")])
     page.table("sensitivity", ["output", "input", "share of variance", "95% low", "95% high"],
                rows)
     page.figure("sensitivity", "each input's share of each deploy quantity's variance, with "
@@ -268,8 +268,8 @@ def design_page(report: dict[str, Any]) -> Page:
         starting = report.get("starting_parameters") or {}
         rationale = report.get("rationale") or {}
         page.table("parameters", ["parameter", "designed", "was", "rule"],
-                   [[(k, None), (v, f"parameters.{k}"),
-                     (starting.get(k, "-"), f"starting_parameters.{k}" if k in starting
+                   [[(k, None), (v, f"parameters/{k}"),
+                     (starting.get(k, "-"), f"starting_parameters/{k}" if k in starting
                       else None), (rationale.get(k, {}).get("rule", "-"), None)]
                     for k, v in params.items()])
     for label, key in (("designed set", "verification"), ("starting set", "starting")):
@@ -279,24 +279,24 @@ def design_page(report: dict[str, Any]) -> Page:
         page.heading(f"Verification of the {label}")
         _success(page, v, key, f"{key}_success")
         if v.get("margins"):
-            _margins(page, v["margins"], f"{key}.margins")
+            _margins(page, v["margins"], f"{key}/margins")
             page.figure(f"{key}_margins", f"the {label}'s margins at the 3-sigma tails",
                         _margin_figure(v["margins"], f"{mission}: {label}, margins at the "
                                        "3-sigma tails"))
-        _reasons(page, v.get("deploy_reasons") or {}, f"{key}.deploy_reasons",
+        _reasons(page, v.get("deploy_reasons") or {}, f"{key}/deploy_reasons",
                  f"{key}_deploy_reasons")
         page.figure(f"{key}_deploy_reasons", f"the {label}'s deploy reasons",
                     _reasons_figure(v.get("deploy_reasons") or {},
                                     f"{mission}: {label}, deploy reasons"))
         if v.get("percentiles"):
-            _percentiles(page, v["percentiles"], f"{key}.percentiles")
+            _percentiles(page, v["percentiles"], f"{key}/percentiles")
     if "nominal_window" in report:
         page.heading("The nominal entry in the box")
         page.text(report["nominal_window"]["text"])
     if report.get("alternatives"):
         page.heading("What would qualify (each knob alone)")
         page.table("alternatives", ["setting", "value", "qualified", "note"],
-                   [[(a["set"], None), (a["value"], f"alternatives.{i}.value"),
+                   [[(a["set"], None), (a["value"], f"alternatives/{i}/value"),
                      (a["qualified"], None), (a.get("shown") or a.get("why") or "", None)]
                     for i, a in enumerate(report["alternatives"])])
     if report.get("comparison"):
@@ -304,7 +304,7 @@ def design_page(report: dict[str, Any]) -> Page:
         page.table("comparison", ["backup", "qualified", "widest FPA 3-sigma, deg"],
                    [[(r["backup"], None), (r["qualified"], None),
                      (r["widest_flight_path_angle_3sigma_deg"],
-                      f"comparison.{i}.widest_flight_path_angle_3sigma_deg")]
+                      f"comparison/{i}/widest_flight_path_angle_3sigma_deg")]
                     for i, r in enumerate(report["comparison"])])
     if report.get("sensitivity"):
         _sensitivity(page, report["sensitivity"], "sensitivity")
@@ -360,8 +360,8 @@ def campaign_page(summary: dict[str, Any], results: Path) -> Page:
                   f"required 95% Wilson low {gate['require_success']:g}",
                   "ok" if gate["passed"] else "refused")
         page.table("gate", ["required", "95% Wilson low", "passed"],
-                   [[(gate["require_success"], "gate.require_success"),
-                     (gate["wilson_low"], "gate.wilson_low"), (gate["passed"], None)]])
+                   [[(gate["require_success"], "gate/require_success"),
+                     (gate["wilson_low"], "gate/wilson_low"), (gate["passed"], None)]])
     page.table("campaign", ["campaign", "runs", "root seed", "model", "settings"],
                [[(name, None), (summary.get("runs"), "runs"),
                  (summary.get("root_seed"), "root_seed"), (summary.get("model"), None),
@@ -374,7 +374,7 @@ def campaign_page(summary: dict[str, Any], results: Path) -> Page:
         summary.get("deploy_reasons") or {}, f"{name}: deploy reasons"))
     if summary.get("failures"):
         page.table("failures", ["first failing check", "runs"],
-                   [[(k, None), (n, f"failures.{k}")] for k, n in summary["failures"].items()])
+                   [[(k, None), (n, f"failures/{k}")] for k, n in summary["failures"].items()])
     page.heading("Deploy conditions")
     _percentiles(page, summary.get("percentiles") or {}, "percentiles")
     page.figure("deploy_conditions", "histograms of the deploy conditions",

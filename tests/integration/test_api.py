@@ -156,7 +156,10 @@ def test_public_names_are_documented() -> None:
     """docs/api.md lists every public name of the API, with its signature's arguments."""
     import inspect
 
+    from chute.api_doc import api_markdown
+
     doc = (Path(__file__).resolve().parents[2] / "docs" / "api.md").read_text()
+    assert doc == api_markdown(), "regenerate: python -m chute.api_doc > docs/api.md"
     for name in api.__all__:
         obj = getattr(api, name)
         assert f"`{name}" in doc, name
