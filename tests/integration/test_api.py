@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from chute import api
@@ -134,6 +134,9 @@ def test_errors_name_python_arguments(tmp_path: Path) -> None:
 
 
 @settings(max_examples=60, deadline=None)
+@example("back\\slash")
+@example('a "quoted" \\" text')
+@example("tab\tand\x7fdel and \x00")
 @given(st.one_of(st.booleans(), st.integers(-10**12, 10**12),
                  st.floats(allow_nan=False, allow_infinity=False),
                  st.text(st.characters(codec="utf-8", exclude_categories=("Cs",)),
