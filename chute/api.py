@@ -76,27 +76,37 @@ class InputError(ConfigError):
 
 
 #: The command line's flags and the Python arguments that say the same (``--resume`` is
-#: ``resume=True``); the library below the API names flags, the API names arguments.
+#: ``resume=True``; a name ending in ``=`` takes the flag's value, ``--runs 50`` is
+#: ``runs=50``); the library below the API names flags, the API names arguments.
 ARGUMENTS: dict[str, str] = {
     "--resume": "resume=True", "--preliminary": "preliminary=True",
     "--strict": "strict=True", "--no-alternatives": "alternatives=False",
-    "--compare": "compare=True", "--out": "out", "--runs": "runs", "--seed": "seed",
-    "--fsw": "fsw", "--set": "the setting", "--workers": "workers",
-    "--keep-history": "keep_history", "--require-success": "require_success",
-    "--vehicle": "vehicle", "--mission": "mission", "--tlog": "tlog",
-    "--overwrite-tlog": "overwrite_tlog=True", "--only": "only", "--plots": "plots",
-    "--atmosphere": "atmosphere", "--scheduler": "scheduler",
-    "--accel-record": "accel_record", "--plant": "plant", "--fault": "fault",
-    "--sensitivity": "sensitivity=True", "--signing-key": "signing_key",
+    "--compare": "compare=True", "--out": "out=", "--runs": "runs=", "--seed": "seed=",
+    "--fsw": "fsw=", "--set": "the setting", "--workers": "workers=",
+    "--keep-history": "keep_history=", "--require-success": "require_success=",
+    "--vehicle": "vehicle=", "--mission": "mission=", "--tlog": "tlog=",
+    "--overwrite-tlog": "overwrite_tlog=True", "--only": "only=", "--plots": "plots=",
+    "--atmosphere": "atmosphere=", "--scheduler": "scheduler=",
+    "--accel-record": "accel_record=", "--plant": "plant=", "--fault": "fault=",
+    "--sensitivity": "sensitivity=True", "--signing-key": "signing_key=",
 }
 
-_FLAG = re.compile(r"--[a-z][a-z0-9-]*")
+#: a flag, and the value typed after it when there is one (a number, a path or a quote)
+_FLAG = re.compile(r"(--[a-z][a-z0-9-]*)(?:[ =]([-+]?[0-9./~'\"][^\s:;,)]*))?")
 
 
 def python_terms(text: str) -> str:
     """A message of the library's, its command-line flags said as this API's arguments
     (:data:`ARGUMENTS`; a flag with no argument here is left as it is)."""
-    return _FLAG.sub(lambda m: ARGUMENTS.get(m.group(0), m.group(0)), text)
+    def said(m: re.Match[str]) -> str:
+        name = ARGUMENTS.get(m.group(1))
+        if name is None:
+            return m.group(0)
+        if name.endswith("="):
+            return name + m.group(2) if m.group(2) else name[:-1]
+        return name + (" " + m.group(2) if m.group(2) else "")
+
+    return _FLAG.sub(said, text)
 
 
 def _reworded(exc: ConfigError) -> InputError:
@@ -1029,9 +1039,9 @@ def design(mission: Any, runs: int | None = None, seed: int | None = None, *,
         Refused or not: a refused design says why and what would qualify.
     """
     from sim.campaign.design import (
-        MIN_QUALIFYING_RUNS,
         DesignInfeasibleError,
         parameters_toml,
+        runs_problem,
         verification_problems,
         verify,
         verify_designed,
@@ -1050,13 +1060,8 @@ def design(mission: Any, runs: int | None = None, seed: int | None = None, *,
     problems = []
     if rotating := planar_only_problem(spec.baseline, "design() (its truth corridor)"):
         problems.append(rotating)
-    if spec.runs < MIN_QUALIFYING_RUNS and not preliminary:
-        problems.append(
-            f"runs={spec.runs}: the design's 3-sigma tails (p0.135, p99.865) need at least "
-            f"{MIN_QUALIFYING_RUNS} runs (1/0.00135: one run expected beyond each tail; fewer "
-            f"and the tail is the corridor's most extreme run); give runs="
-            f"{MIN_QUALIFYING_RUNS} or more, or preliminary=True for a draft that is not "
-            "qualified")
+    if few := runs_problem(spec.runs, preliminary):
+        problems.append(python_terms(few))
     if problems:
         raise InputError(problems)
     load = _mission_loader(spec)
@@ -1089,7 +1094,7 @@ def design(mission: Any, runs: int | None = None, seed: int | None = None, *,
     binding, problems = verification_problems(check)
     if problems:
         return _refused(spec, load, options, problems, binding, report)
-    draft = spec.runs < MIN_QUALIFYING_RUNS
+    draft = runs_problem(spec.runs, False) is not None
     report["qualified"] = not draft
     report["preliminary"] = draft
     report.update(_comparison(spec, load, options))

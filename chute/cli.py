@@ -580,7 +580,7 @@ def _cmd_fsw_design(args: argparse.Namespace) -> int:
 def _fsw_design_mission(args: argparse.Namespace) -> int:
     """``fsw design --mission``: derive the set from the corridor, qualify it, write it
     (:func:`chute.api.design`; the options are checked here, by their flags, first)."""
-    from sim.campaign.design import MIN_QUALIFYING_RUNS
+    from sim.campaign.design import runs_problem
     from sim.campaign.spec import load_campaign
     from sim.closedloop.scenario import planar_only_problem
 
@@ -610,13 +610,8 @@ def _fsw_design_mission(args: argparse.Namespace) -> int:
     if spec is not None and (rotating := planar_only_problem(spec.baseline, "fsw design "
                                                               "(its truth corridor)")):
         problems.append(rotating)
-    if spec is not None and spec.runs < MIN_QUALIFYING_RUNS and not args.preliminary:
-        problems.append(
-            f"--runs {spec.runs}: the design's 3-sigma tails (p0.135, p99.865) need at least "
-            f"{MIN_QUALIFYING_RUNS} runs (1/0.00135: one run expected beyond each tail; fewer "
-            f"and the tail is the corridor's most extreme run); give --runs "
-            f"{MIN_QUALIFYING_RUNS} or more, or --preliminary for a draft that is not "
-            "qualified")
+    if spec is not None and (few := runs_problem(spec.runs, args.preliminary)):
+        problems.append(few)
     if problems or spec is None:
         raise ConfigError(problems)
     assert out is not None

@@ -114,6 +114,19 @@ MIN_SUCCESS_PROBABILITY = 1.0 - 2.0 * (LOW_TAIL / 100.0)
 MIN_QUALIFYING_RUNS = math.ceil(100.0 / LOW_TAIL)
 
 
+def runs_problem(runs: int, preliminary: bool) -> str | None:
+    """Why a corridor of ``runs`` cannot qualify a design (None: it can, or ``preliminary``
+    asks for a draft): its 3-sigma tails need :data:`MIN_QUALIFYING_RUNS` runs. Said with
+    the command's flags (``chute.api`` says them as its arguments)."""
+    if runs >= MIN_QUALIFYING_RUNS or preliminary:
+        return None
+    return (f"--runs {runs}: the design's 3-sigma tails (p0.135, p99.865) need at least "
+            f"{MIN_QUALIFYING_RUNS} runs (1/0.00135: one run expected beyond each tail; fewer "
+            f"and the tail is the corridor's most extreme run); give --runs "
+            f"{MIN_QUALIFYING_RUNS} or more, or --preliminary for a draft that is not "
+            "qualified")
+
+
 class DesignInfeasibleError(Exception):
     """No parameter set qualifies the corridor: ``binding`` names the limit, ``problems``
     say by how much."""

@@ -129,8 +129,10 @@ def test_errors_name_python_arguments(tmp_path: Path) -> None:
     assert "resume=True" in str(again.value) and "--resume" not in str(again.value)
     assert "--resume" in " ".join(again.value.as_flags)  # the command's own words kept
     assert api.campaign(spec, tmp_path / "c", resume=True).summary["runs"] == 5
-    with pytest.raises(api.InputError, match="preliminary=True"):
+    with pytest.raises(api.InputError) as few:
         api.design("pathfinder-class", runs=100)
+    assert "runs=100:" in str(few.value) and "give runs=741 or more, or preliminary=True" in str(
+        few.value)
 
 
 @settings(max_examples=60, deadline=None)
