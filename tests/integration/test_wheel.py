@@ -77,6 +77,12 @@ def test_wheel_installed_in_a_fresh_venv_runs_outside_the_repository(tmp_path: P
     assert table2 == here
     run = json.loads(sh([chute, "run", "--json"], work, env))
     assert run["deployed"] and run["passed"]
+    # the Python API from the installed copy: the same flight, its history a DataFrame
+    api = json.loads(sh([str(py), "-c", "import json; from chute import api; "
+                         "f = api.fly('nominal'); h = f.history.to_pandas(); "
+                         "print(json.dumps([f.deploy_tick, len(h), api.__file__]))"], work, env))
+    assert api[0] == run["deploy_tick"] and api[1] == run["counters"]["ticks"]
+    assert str(venv) in api[2]
     cone = json.loads(sh([chute, "cone", "--json"], work, env))
     assert cone["results"]
     summary = json.loads(sh([chute, "campaign", "kaplan-demo", "--runs", "8", "--out",
