@@ -221,3 +221,11 @@ def test_report_renders_in_a_real_browser(design_review: tuple[Path, dict[str, A
     assert pixels.shape[:2] == (2400, 1200)
     ink = np.mean(np.any(pixels < 0.9, axis=-1))  # not a blank page: text, tables, figures
     assert 0.02 < ink < 0.9, ink
+
+
+@pytest.mark.parametrize("path", [["fsw", "design"], ["campaign"]])
+def test_help_names_the_report(path: list[str], capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit):
+        main([*path, "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "--report DIR" in text and "report.html" in text and "SVG" in text
