@@ -717,7 +717,8 @@ def named_report(report: dict[str, Any], sample_rate_hz: float) -> dict[str, Any
     from sim.closedloop.flight import events_from_log
 
     rows = report["event_log"]
-    log = np.array(rows, dtype=float).reshape(len(rows), len(EVENT_COLUMNS))
+    # rows of floats (FlightComputer._events writes each one so), empty or not
+    log = np.array(rows).reshape(len(rows), len(EVENT_COLUMNS))
     reason, mode, mask = (int(report[k]) for k in ("deploy_reason", "final_mode", "faults"))
     return {**report,
             "deploy_reason": DeployReason(reason).name.lower(), "deploy_reason_code": reason,

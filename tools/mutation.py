@@ -53,7 +53,8 @@ SCOPES: dict[str, tuple[tuple[str, ...], float]] = {
         "hil.flight_computer.x_param_type__*", "hil.flight_computer.x_wire_value__*",
         f"{_FC}handle__*", f"{_FC}_for_us__*", f"{_FC}_on_command__*", f"{_FC}_ack__*",
         f"{_FC}_apply_commands__*", f"{_FC}_param_value__*", f"{_FC}_on_param_read__*",
-        f"{_FC}_on_param_set__*"), 0.90),
+        f"{_FC}_on_param_set__*", "hil.flight_computer.x_named_report__*",
+        "hil.flight_computer.x_summary_codes__*"), 0.90),
     "campaign": ((
         "sim.campaign.spec.x__split_key__*", "sim.campaign.spec.x__length_key__*",
         "sim.campaign.spec.x__parse_perturbation__*", "sim.campaign.spec.x__parse_dispersion__*",
