@@ -40,6 +40,11 @@ install has it. Settings are `--set` keys as keyword arguments:
 Results are deterministic: the same inputs and seed give bit-identical results for any
 `workers`.
 
+In Jupyter: `examples/notebook.ipynb` (your own vehicle, one flight with a plot, a design
+with its review report, a small campaign as a DataFrame; a test runs it top to bottom).
+To open it in a Jupyter of your own, register the project's interpreter as a kernel
+once: `.venv/bin/python -m ipykernel install --user --name chute`.
+
 """
 
 
