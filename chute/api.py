@@ -286,9 +286,9 @@ def load_campaign(name_or_path: str | Path, runs: int | None = None, seed: int |
     """
     from sim.campaign.spec import load_campaign as read
 
-    problems = [f"runs={runs!r}: must be a whole number >= 1" for _ in [0]
-                if runs is not None and (isinstance(runs, bool) or not isinstance(runs, int)
-                                         or runs < 1)]
+    problems = []
+    if runs is not None and (isinstance(runs, bool) or not isinstance(runs, int) or runs < 1):
+        problems.append(f"runs={runs!r}: must be a whole number >= 1")
     if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int)
                              or not 0 <= seed < 2**63):
         problems.append(f"seed={seed!r}: must be a whole number in [0, 2^63)")

@@ -41,7 +41,7 @@ from chute.contract import (
     write_outputs,
 )
 from chute.hil_cli import add_fsw_process_args
-from chute.review import write_campaign_report, write_design_report, write_guarded
+from chute.review import write_campaign_report, write_design_report
 from sim.config import ConfigError
 
 if TYPE_CHECKING:
@@ -619,13 +619,12 @@ def _fsw_design_mission(args: argparse.Namespace) -> int:
         d = api.design(spec, preliminary=args.preliminary, compare=args.compare,
                        alternatives=not args.no_alternatives, progress=not args.json)
         INTERRUPT.check()  # the commit point: an interrupt a finalizer swallowed stops here
-        if d.refused:
-            if report_dir is not None:
-                _write_report(report_dir, lambda: write_design_report(d.report, report_dir))
-            return _design_refused(args, d.report)
-        _write_design(d, out, plot)
-        if report_dir is not None:
+        if not d.refused:
+            _write_design(d, out, plot)
+        if report_dir is not None:  # a refused design's review too: why, and what would do
             _write_report(report_dir, lambda: write_design_report(d.report, report_dir))
+        if d.refused:
+            return _design_refused(args, d.report)
     except KeyboardInterrupt:  # the output is written last, atomically: nothing yet
         print("chute: interrupted; nothing written", file=sys.stderr)
         return EXIT_INTERRUPTED
@@ -645,9 +644,9 @@ def _report_dir(args: argparse.Namespace, problems: list[str]) -> Path | None:
 def _write_report(where: Path, write: Any) -> None:
     """Write the review report (:mod:`chute.review`); a failure is exit 2 naming it."""
     try:
-        write_guarded(where, write)
-    except ConfigError as exc:
-        raise ConfigError([p.replace("report ", "--report ", 1) for p in exc.problems]) from None
+        write()
+    except OSError as exc:
+        raise ConfigError(f"--report {where}: cannot write: {exc.strerror or exc}") from None
 
 
 def _write_design(d: Any, out: Path, plot: Path | None) -> None:

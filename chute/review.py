@@ -18,7 +18,6 @@ import base64
 import html
 import io
 import math
-from collections.abc import Callable
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Any
@@ -396,14 +395,3 @@ def write_campaign_report(summary: dict[str, Any], results_dir: Path, out: Path)
 def _recorded(record: dict[str, Any], files: list[str]) -> list[str]:
     record["report_files"] = files
     return files
-
-
-def write_guarded(out: Path, write: Callable[[], list[str]]) -> list[str]:
-    """``write()``, a file-system failure raised as a :class:`sim.config.ConfigError`
-    naming the report's directory."""
-    from sim.config import ConfigError
-
-    try:
-        return write()
-    except OSError as exc:
-        raise ConfigError(f"report {out}: cannot write: {exc.strerror or exc}") from None

@@ -5,6 +5,8 @@ its figures beside it as PNG and SVG, and (slow) the page as a real browser draw
 from __future__ import annotations
 
 import base64
+import contextlib
+import io
 import json
 import os
 import shutil
@@ -96,13 +98,9 @@ def design_review(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[
     argv = ["fsw", "design", "--mission", "pathfinder-class", "--runs", "100",
             "--preliminary", "--out", str(work / "d.toml"), "--report", str(work / "review"),
             "--json"]
-    with pytest.MonkeyPatch.context():
-        import contextlib
-        import io
-
-        buf = io.StringIO()
-        with contextlib.redirect_stdout(buf):
-            assert main(argv) == 0
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        assert main(argv) == 0
     return work / "review", json.loads(buf.getvalue())
 
 
@@ -142,7 +140,6 @@ def test_refused_design_report_names_why(tmp_path: Path,
     assert code == 1 and not (tmp_path / "d.toml").exists()
     text = (review / "report.html").read_text()
     assert "REFUSED" in text and report["binding_limit"] in text
-    parse(review / "report.html")  # well formed
     for c in parse(review / "report.html").cells:
         assert float(c["value"]) == float(lookup(report, c["key"]))
 
