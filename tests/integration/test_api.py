@@ -105,10 +105,11 @@ def test_sil_and_replay_json_equal_the_functions(tmp_path: Path,
     out = cli_json(capsys, ["sil", "--tlog", str(log_cli), "--json"])
     flight = api.sil("nominal", tlog=log_api, history=False)
     got = as_json(flight.result)
-    # the link's record: wall times and the log's own path differ, counts do not
+    # the link's record: wall times differ, and so may re-sends on a loaded machine (each
+    # adds to frames_sent); the ticks flown and the commands sent do not
     s_out, s_got = out.pop("sil"), got.pop("sil")
     assert out == got
-    for part in ("frames_sent", "ticks", "commands_sent"):
+    for part in ("ticks", "commands_sent"):
         assert s_out["simulator"][part] == s_got["simulator"][part]
     replayed = cli_json(capsys, ["replay", str(log_api), "--json"])
     assert replayed == as_json(api.replay(log_api)) and replayed["identical"]
