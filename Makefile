@@ -14,6 +14,9 @@ $(STAMP): requirements.lock pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --disable-pip-version-check -q -r requirements.lock
 	$(BIN)/python -m pip install --disable-pip-version-check -q --no-deps --no-build-isolation -e .
+	# the trigger in C (docs/flight_software.md): -std=c99 -Wall -Wextra -Werror, the
+	# library the hosts load, its test driver and the sanitizer build
+	$(BIN)/python -m sim.ccore build release driver sanitize
 	# compile ahead of time (docs/campaigns.md): a first campaign, run or design loads its
 	# kernel from the cache instead of compiling it for minutes
 	$(BIN)/chute compile

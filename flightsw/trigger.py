@@ -1332,7 +1332,11 @@ class Readout(NamedTuple):
 def readout(state: State, params: Params) -> Readout:
     """The readout of a state (its :func:`telemetry` frame's reading, filtered value,
     held peak, deploy threshold and mode)."""
-    tel = telemetry(state, params)
+    return readout_of(telemetry(state, params))
+
+
+def readout_of(tel: Telemetry) -> Readout:
+    """The readout of a telemetry frame (any core's: ``flightsw/c`` gives the same frame)."""
     return Readout(reading_mps2=tel.raw_mps2, filtered_mps2=tel.filtered_mps2,
                    peak_mps2=tel.peak_mps2, threshold_mps2=tel.threshold_mps2, mode=tel.mode)
 
@@ -1353,7 +1357,11 @@ class Summary(NamedTuple):
 def summary(state: State, params: Params) -> Summary:
     """The end-of-flight summary of a state (its :func:`telemetry` frame's codes and
     counters), written once for every computer that hosts the trigger."""
-    tel = telemetry(state, params)
+    return summary_of(telemetry(state, params))
+
+
+def summary_of(tel: Telemetry) -> Summary:
+    """The end-of-flight summary of a telemetry frame (any core's)."""
     return Summary(deploy_reason=tel.deploy_reason, final_mode=tel.mode, faults=tel.faults,
                    invalid_samples=tel.invalid_samples, saturated_samples=tel.saturated_samples,
                    spikes_rejected=tel.spikes_rejected, frames_rejected=tel.frames_rejected)

@@ -361,7 +361,8 @@ def compiled_fly_globe() -> Callable[..., FlightOutcome]:
     return compile_function(fly_globe)
 
 
-def run(scenario: Scenario, history: bool = False, compiled: bool = False) -> RunResult:
+def run(scenario: Scenario, history: bool = False, compiled: bool = False,
+        fsw_core: str = "python") -> RunResult:
     """Fly one closed-loop run.
 
     Parameters
@@ -373,6 +374,10 @@ def run(scenario: Scenario, history: bool = False, compiled: bool = False) -> Ru
     compiled : bool
         Fly the numba-compiled loop (the campaign kernel's) instead of the
         interpreted one; the results are identical.
+    fsw_core : str
+        ``"python"`` (the reference, :mod:`flightsw.trigger`) or ``"c"`` (``flightsw/c``
+        through :mod:`sim.closedloop.flight_c`; always compiled). The results are
+        identical (tests/differential).
 
     Returns
     -------
@@ -386,7 +391,13 @@ def run(scenario: Scenario, history: bool = False, compiled: bool = False) -> Ru
     hist = np.zeros((rows, len(HISTORY_COLUMNS)))
     # at most one event row per tick and per command
     log = np.zeros((opts.max_ticks + 2 + flight.commands.shape[0], len(EVENT_COLUMNS)))
-    if rotating:
+    if fsw_core == "c":
+        from sim.closedloop import flight_c  # the C library and numba only when asked for
+
+        fly_fn = flight_c.compiled_fly_globe_c() if rotating else flight_c.compiled_fly_c()
+    elif fsw_core != "python":
+        raise ValueError(f"no trigger core {fsw_core!r}: 'python' or 'c'")
+    elif rotating:
         fly_fn = compiled_fly_globe() if compiled else fly_globe
     else:
         fly_fn = compiled_fly() if compiled else fly
