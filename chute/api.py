@@ -89,6 +89,7 @@ ARGUMENTS: dict[str, str] = {
     "--atmosphere": "atmosphere=", "--scheduler": "scheduler=",
     "--accel-record": "accel_record=", "--plant": "plant=", "--fault": "fault=",
     "--sensitivity": "sensitivity=True", "--signing-key": "signing_key=",
+    "--fsw-core": "fsw_core=",
 }
 
 #: a flag, and the value typed after it when there is one (a number, a path or a quote)
@@ -409,7 +410,7 @@ class Flight:
 def fly(scenario: Any = "nominal", fsw: str | Path | None = None, history: bool = True, *,
         plant: str = "3dof", accel_record: str | Path | None = None,
         accel_record_shift_s: float = 0.0, strict: bool = False,
-        warnings: list[str] | None = None) -> Flight:
+        warnings: list[str] | None = None, fsw_core: str = "python") -> Flight:
     """Fly one closed-loop run: plant, IMU and flight software (``chute run``).
 
     Parameters
@@ -433,6 +434,10 @@ def fly(scenario: Any = "nominal", fsw: str | Path | None = None, history: bool 
     warnings : list of str, optional
         The preflight check's warnings when the caller has them already (the command
         line prints them before the flight); None: check here.
+    fsw_core : {"python", "c"}
+        The trigger's code (``--fsw-core``): the reference, or ``flightsw/c`` (the 3-DOF
+        plant, compiled; the same result bit for bit). The result's ``fsw_core`` says
+        which flew.
 
     Returns
     -------
@@ -465,6 +470,11 @@ def fly(scenario: Any = "nominal", fsw: str | Path | None = None, history: bool 
                 record = record._replace(time_s=record.time_s + accel_record_shift_s)
         except ConfigError as exc:
             problems.extend(f"accel_record: {python_terms(p)}" for p in exc.problems)
+    if fsw_core not in ("python", "c"):
+        problems.append(f"fsw_core={fsw_core!r}: expected 'python' or 'c'")
+    elif fsw_core == "c" and (plant == "jsbsim" or accel_record is not None):
+        problems.append("fsw_core='c' flies the 3-DOF plant's compiled loop; give "
+                        "plant='3dof' and no accel_record (or fsw_core='python')")
     if sc.entry.model == "rotating" and (plant == "jsbsim" or record is not None):
         problems.append(python_terms(planar_only_problem(
             sc, "plant='jsbsim'" if plant == "jsbsim" else "accel_record")))
@@ -481,7 +491,7 @@ def fly(scenario: Any = "nominal", fsw: str | Path | None = None, history: bool 
 
         result = run_jsbsim(sc)
     else:
-        result = run(sc, history=history)
+        result = run(sc, history=history, fsw_core=fsw_core)
     return Flight({**result.as_dict(), "warnings": warnings}, result)
 
 
@@ -489,7 +499,7 @@ def sil(scenario: Any = "nominal", *, tlog: str | Path | None = None,
         overwrite_tlog: bool = False, signing_key: str | Path | None = None,
         gcs: str = "udpout:127.0.0.1:14550", telemetry_faults: str | None = None,
         history: bool = True, strict: bool = False,
-        warnings: list[str] | None = None) -> Flight:
+        warnings: list[str] | None = None, fsw_core: str = "python") -> Flight:
     """Fly one run in software-in-the-loop: the flight computer in its own process behind
     MAVLink on loopback, the simulator in lockstep (``chute sil``).
 
@@ -513,6 +523,8 @@ def sil(scenario: Any = "nominal", *, tlog: str | Path | None = None,
         Refuse the flight when the preflight check warns.
     warnings : list of str, optional
         The preflight check's warnings, when the caller has them already.
+    fsw_core : {"python", "c"}
+        The flight computer's trigger code (``chute fsw --core``).
 
     Returns
     -------
@@ -541,6 +553,8 @@ def sil(scenario: Any = "nominal", *, tlog: str | Path | None = None,
         problems.append(f"tlog={str(tlog)!r}: exists; give overwrite_tlog=True to replace it")
     if signing_key is not None and not Path(signing_key).is_file():
         problems.append(f"signing_key={str(signing_key)!r}: no such file")
+    if fsw_core not in ("python", "c"):
+        problems.append(f"fsw_core={fsw_core!r}: expected 'python' or 'c'")
     if problem := planar_only_problem(sc, "sil()"):
         problems.append(python_terms(problem))
     if problems:
@@ -550,14 +564,24 @@ def sil(scenario: Any = "nominal", *, tlog: str | Path | None = None,
     opts = SilOptions(gcs_url=gcs, tlog=Path(tlog) if tlog else None,
                       overwrite_tlog=overwrite_tlog,
                       signing_key_file=Path(signing_key) if signing_key else None,
-                      telemetry_faults=faults, history=history)
+                      telemetry_faults=faults, history=history, fsw_core=fsw_core)
     result, record = run_sil(sc, opts)
     return Flight({**result.as_dict(), "sil": record, "warnings": warnings}, result)
 
 
-def replay(tlog: str | Path, speed: float | None = None) -> dict[str, Any]:
+def replay(tlog: str | Path, speed: float | None = None, core: str = "python"
+           ) -> dict[str, Any]:
     """Replay a SIL or HIL telemetry log into a fresh flight computer and compare every
     output with the logged one (``chute replay LOG --json``).
+
+    Parameters
+    ----------
+    tlog : str or Path
+        The flight computer's log.
+    speed : float, optional
+        Pace the feed at this multiple of the log's real time (None: at once).
+    core : {"python", "c"}
+        The fresh flight computer's trigger code (``--core``).
 
     Returns
     -------
@@ -574,7 +598,7 @@ def replay(tlog: str | Path, speed: float | None = None) -> dict[str, Any]:
     from hil.tlog import TlogError
 
     try:
-        return replay_compare(tlog, speed=speed).as_dict()
+        return replay_compare(tlog, speed=speed, core=core).as_dict()
     except TlogError as exc:
         raise InputError(str(exc)) from None
 
@@ -706,7 +730,8 @@ def campaign(spec: Any, out: str | Path | None = None, resume: bool = False,
              workers: int | None = None, progress: bool | Callable[[int, int, bool], None]
              = False, *, keep_history: int = 0, scheduler: str | None = None,
              require_success: float | None = None, plots: str | Path | None = None,
-             strict: bool = False, warnings: list[str] | None = None) -> Campaign:
+             strict: bool = False, warnings: list[str] | None = None,
+             fsw_core: str = "python") -> Campaign:
     """Run (or, with ``resume``, complete) a Monte Carlo campaign (``chute campaign``).
 
     Parameters
@@ -734,11 +759,17 @@ def campaign(spec: Any, out: str | Path | None = None, resume: bool = False,
         Refuse the campaign when the preflight check warns.
     warnings : list of str, optional
         The baseline's preflight warnings, when the caller has them already.
+    fsw_core : {"python", "c"}
+        The trigger's code every run flies (``--fsw-core``): the reference, or
+        ``flightsw/c`` through a compiled call (the same rows bit for bit). The summary
+        and the manifest name it (``fsw_core``); a directory holds one core's results.
 
     Returns
     -------
     Campaign
     """
+    from dataclasses import replace
+
     from sim.campaign.runner import run_campaign
     from sim.campaign.spec import gate_problem
 
@@ -750,8 +781,11 @@ def campaign(spec: Any, out: str | Path | None = None, resume: bool = False,
         problems.append(f"keep_history={keep_history!r}: must be a whole number >= 0")
     if require_success is not None and (p := gate_problem(require_success, "require_success")):
         problems.append(p)
+    if fsw_core not in ("python", "c"):
+        problems.append(f"fsw_core={fsw_core!r}: expected 'python' or 'c'")
     if problems:
         raise InputError(problems)
+    spec = replace(spec, fsw_core=fsw_core)
     if warnings is None:
         warnings = preflight(spec.baseline, strict)
     where = Path(out) if out is not None else Path("out") / "campaigns" / spec.name

@@ -42,6 +42,7 @@ from chute.contract import (
 )
 from chute.hil_cli import add_fsw_process_args
 from chute.review import write_campaign_report, write_design_report
+from sim.ccore import BuildError
 from sim.config import ConfigError
 
 if TYPE_CHECKING:
@@ -366,6 +367,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
             problems.extend(f"--accel-record: {p}" for p in exc.problems)
     elif args.accel_record_shift_s:
         problems.append("--accel-record-shift-s shifts an --accel-record; give one")
+    if args.fsw_core == "c" and (args.plant == "jsbsim" or args.accel_record is not None):
+        problems.append("--fsw-core c flies the 3-DOF plant's compiled loop; give it without "
+                        "--plant jsbsim and --accel-record")
     scenario = scenario_from_args(args, problems)
     if scenario is not None and scenario.entry.model == "rotating" and (
             args.plant == "jsbsim" or record is not None):
@@ -377,7 +381,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
         raise ConfigError(problems)
     warnings = preflight_warnings(scenario, args.strict)
     flight = api.fly(scenario, history=plot is not None or history is not None,
-                     plant=args.plant, accel_record=record, warnings=warnings)
+                     plant=args.plant, accel_record=record, warnings=warnings,
+                     fsw_core=args.fsw_core)
     result = flight.run
     write_outputs(result, plot, history)
     if args.json:
@@ -782,7 +787,9 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
     # the baseline's nominal truth against its parameters, before any run
     warnings = preflight_warnings(spec.baseline, args.strict)
     if args.only is not None:
-        row = run_only(spec, args.only)
+        from dataclasses import replace
+
+        row = run_only(replace(spec, fsw_core=args.fsw_core), args.only)
         if args.json:
             print_json({**row, "warnings": warnings})
         else:
@@ -794,7 +801,7 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
         result = api.campaign(spec, out, resume=args.resume, workers=args.workers,
                               progress=not args.quiet, keep_history=args.keep_history,
                               scheduler=args.scheduler, require_success=args.require_success,
-                              plots=plots, warnings=warnings)
+                              plots=plots, warnings=warnings, fsw_core=args.fsw_core)
     except api.InputError as exc:  # the output directory refused or not writable
         text = " ".join(exc.as_flags)
         for p in exc.as_flags:
@@ -1110,6 +1117,10 @@ def add_parsers(sub: Any) -> None:
                     "measured record instead of the IMU model: FILE.csv or FILE.parquet with "
                     "time_s (the run's clock) and axial_mps2 (positive decelerating), read at "
                     "each tick as the newest sample at or before it")
+    rn.add_argument("--fsw-core", choices=("python", "c"), default="python",
+                    help="the trigger's code: python (flightsw.trigger, the reference) or c "
+                    "(flightsw/c through a compiled call; the same result bit for bit; the "
+                    "3-DOF plant only). --json says which flew (fsw_core)")
     rn.add_argument("--accel-record-shift-s", type=finite("--accel-record-shift-s"),
                     default=0.0, metavar="S", help="the run's clock is the record's time_s "
                     "+ S (default 0: t = 0 is the scenario's entry state)")
@@ -1153,6 +1164,10 @@ def add_parsers(sub: Any) -> None:
                     "into DIR: report.html (self-contained: success, deploy reasons, deploy "
                     "conditions, sensitivity with --sensitivity, warnings, the inputs' hashes, "
                     "the tool's version) and each figure as PNG and SVG (also with summary)")
+    cp.add_argument("--fsw-core", choices=("python", "c"), default="python",
+                    help="the trigger's code every run flies: python (flightsw.trigger, the "
+                    "reference) or c (flightsw/c through a compiled call; the same rows bit "
+                    "for bit); the summary and manifest name it (fsw_core)")
     cp.add_argument("--quiet", action="store_true", help="no progress on stderr")
     cp.add_argument("--json", action="store_true", help="print the summary as JSON")
     cp.set_defaults(func=_cmd_campaign)
@@ -1258,6 +1273,9 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as exc:
         error(str(exc))
         return EXIT_USAGE
+    except BuildError as exc:  # the C trigger asked for, and no compiler could build it
+        error(str(exc))
+        return EXIT_FAILED
     except KeyboardInterrupt:
         # one that landed outside a command's own handlers (while it printed, say): exit
         # 130 as they do, not Python's death by SIGINT with a traceback

@@ -119,6 +119,10 @@ def add_fsw_process_args(p: argparse.ArgumentParser) -> None:
                    help="keep the trigger's readout of every tick (raw, filtered, held peak, "
                    "threshold, mode) in the --json report's 'readout' (what chute sil "
                    "--history and --plot show)")
+    p.add_argument("--core", choices=("python", "c"), default="python",
+                   help="the trigger's code: python (flightsw.trigger, the reference) or c "
+                   "(flightsw/c, built with the system C compiler; bit-equal to the "
+                   "reference, docs/flight_software.md)")
     p.add_argument("--system-id", type=int, default=1, help="MAVLink system id (default 1)")
     p.add_argument("--sim-system", type=int, action="append", metavar="ID",
                    help="the sensor link accepts packets only from this source system, the "
@@ -172,7 +176,7 @@ def _cmd_fsw_process(args: argparse.Namespace) -> int:
         try:
             core = FlightComputer(values, lockstep=not args.real_time,
                                   system_id=args.system_id, watchdog_s=args.watchdog_s,
-                                  record_readout=args.record_readout,
+                                  record_readout=args.record_readout, core=args.core,
                                   **({} if args.max_advance_s is None else
                                      {"max_advance_s": args.max_advance_s}))
         except ParameterError as exc:
@@ -338,7 +342,8 @@ def _cmd_sil(args: argparse.Namespace) -> int:
         flight = api.sil(scenario, tlog=args.tlog, overwrite_tlog=args.overwrite_tlog,
                          signing_key=args.signing_key, gcs=args.gcs,
                          telemetry_faults=args.telemetry_faults,
-                         history=plot is not None or history is not None, warnings=warnings)
+                         history=plot is not None or history is not None, warnings=warnings,
+                         fsw_core=args.fsw_core)
     except SilError as exc:
         print(f"chute sil: {exc}", file=sys.stderr)
         return EXIT_FAILED
@@ -400,7 +405,7 @@ def _cmd_replay(args: argparse.Namespace) -> int:
                 for n in rep.notes:
                     print(f"  note: {n}")
             return EXIT_OK
-        report = api.replay(args.log, speed=args.speed)
+        report = api.replay(args.log, speed=args.speed, core=args.core)
     except TlogError as exc:
         raise ConfigError(str(exc)) from None
     except api.InputError as exc:
@@ -510,6 +515,9 @@ def add_parsers(sub: Any) -> None:
                     "it (the trigger's side from the flight computer's per-tick readout)")
     si.add_argument("--history", metavar="FILE", help="per-tick time history, FILE.csv or "
                     "FILE.parquet, as chute run --history writes it")
+    si.add_argument("--fsw-core", choices=("python", "c"), default="python",
+                    help="the flight computer's trigger code (chute fsw --core): python "
+                    "(the reference) or c (flightsw/c)")
     si.add_argument("--json", action="store_true")
     si.set_defaults(func=_cmd_sil)
 
@@ -520,6 +528,9 @@ def add_parsers(sub: Any) -> None:
     rp.add_argument("--speed", type=bounded("--speed", *REPLAY_SPEEDS),
                     help="multiple of the log's real time (re-stream default 1; compare "
                     "default: as fast as possible)")
+    rp.add_argument("--core", choices=("python", "c"), default="python",
+                    help="compare: the fresh flight computer's trigger code (python, the "
+                    "reference, or c, flightsw/c); a log either wrote replays identically")
     rp.add_argument("--json", action="store_true")
     rp.set_defaults(func=_cmd_replay)
 

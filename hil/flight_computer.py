@@ -64,12 +64,6 @@ from flightsw.trigger import (
     Telemetry,
     event_ids,
     format_event,
-    handle_command,
-    initial_state,
-    readout,
-    step,
-    summary,
-    telemetry,
 )
 from hil.mavlink import (
     FC_COMPONENT_ID,
@@ -78,6 +72,7 @@ from hil.mavlink import (
     UPDATED_XACC,
     UPDATED_XACC_SATURATED,
 )
+from sim.ccore import CORES, core_named
 from sim.closedloop.eventlog import EVENT_COLUMNS, write_event_row
 
 #: Where an outgoing message goes: the simulator (sensor) link, the ground link,
@@ -215,15 +210,21 @@ class FlightComputer:
     #: keep the trigger's readout of every stepped tick (``readout`` in the report):
     #: what SIL's ``--history`` and ``--plot`` show of the flight software's side
     record_readout: bool = False
+    #: the trigger's code: ``"python"`` (flightsw.trigger) or ``"c"`` (flightsw/c,
+    #: :mod:`sim.ccore`); the same outputs bit for bit (tests/differential)
+    core: str = "python"
 
     def __post_init__(self) -> None:
+        if self.core not in CORES:
+            raise ParameterError([f"core = {self.core!r} is not one of {sorted(CORES)}"])
         lo, hi = MAX_ADVANCE_RANGE_S
         if not (math.isfinite(self.max_advance_s) and lo < self.max_advance_s <= hi):
             raise ParameterError([f"max_advance_s = {self.max_advance_s!r} s is out of range; "
                                   f"allowed ({lo:g}, {hi:g}] s"])
         self.params = build_params(self.values)  # ParameterError names every problem
         self.values = dict(self.values)
-        self.state = initial_state(self.params)
+        self.trigger = core_named(self.core)
+        self.state = self.trigger.initial_state(self.params)
         self.counters = Counters()
         self.event_log: list[list[float]] = []
         self.fc_events: list[dict[str, Any]] = []
@@ -402,7 +403,7 @@ class FlightComputer:
             sat[ch] = satc
         p = self.params
         out: list[tuple[str, Any]] = self._apply_commands(tick) if self._queued else []
-        self.state, result = step(self.state, Inputs(tick, (x[0], x[1], x[2]),
+        self.state, result = self.trigger.step(self.state, Inputs(tick, (x[0], x[1], x[2]),
                                                      (ok[0], ok[1], ok[2]),
                                                      (sat[0], sat[1], sat[2])), p)
         self.counters.steps += 1
@@ -414,11 +415,11 @@ class FlightComputer:
         slot = math.floor(tick * 10 / rate)
         # the telemetry frame is built only on the ticks that send it (10 Hz, events,
         # the deploy): most ticks need none
-        tel = (telemetry(self.state, p) if result.events or slot != self._tel_slot or (
+        tel = (self.trigger.telemetry(self.state, p) if result.events or slot != self._tel_slot or (
             deploy and self.deploy_tick is None) or self.record_readout else None)
         if self.record_readout:
             self.readout["tick"].append(float(tick))
-            for k, v in readout(self.state, p)._asdict().items():
+            for k, v in self.trigger.readout(self.state, p)._asdict().items():
                 self.readout[k].append(float(v))
         if deploy and self.deploy_tick is None:
             self.deploy_tick = int(self.state.deploy_tick)
@@ -574,7 +575,8 @@ class FlightComputer:
         out: list[tuple[str, Any]] = []
         queued, self._queued = self._queued, []
         for msg, fsw_cmd, source in queued:
-            self.state, resp = handle_command(self.state, Command(tick, fsw_cmd), self.params)
+            self.state, resp = self.trigger.handle_command(self.state, Command(tick, fsw_cmd),
+                                                           self.params)
             if resp.accepted:
                 result = MAV.MAV_RESULT_ACCEPTED
             elif resp.result == CommandResult.REJECTED_MODE:
@@ -583,7 +585,8 @@ class FlightComputer:
                 result = MAV.MAV_RESULT_DENIED
             out += self._ack(msg, result, source)
             if resp.events:
-                out += self._events(tick, resp.events, telemetry(self.state, self.params))
+                out += self._events(tick, resp.events,
+                                    self.trigger.telemetry(self.state, self.params))
         return out
 
     def _param_value(self, index: int) -> Any:
@@ -683,8 +686,9 @@ class FlightComputer:
             "deploy_sample_tick": self.deploy_sample_tick,
             "deploy_peak_mps2": self.deploy_peak_mps2,
             # the trigger's end-of-flight summary, by the flight outcome's names
-            **{k: int(v) for k, v in summary(st, self.params)._asdict().items()},
+            **{k: int(v) for k, v in self.trigger.summary(st, self.params)._asdict().items()},
             "last_tick": int(st.tick),
+            "core": self.core,
             "event_log": self.event_log,
             "fc_events": self.fc_events,
             "counters": self.counters.as_dict(),

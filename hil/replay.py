@@ -100,6 +100,8 @@ class ReplayReport:
     inbound: int = 0
     outputs_compared: int = 0
     mode: str = "lockstep"
+    #: the trigger's code the fresh flight computer flies (``python`` or ``c``)
+    core: str = "python"
     deploy_tick: int | None = None
     first_difference: dict[str, Any] | None = None
     truncated: bool = False
@@ -130,7 +132,8 @@ def _text(raw: Any) -> str:
     return raw.decode("ascii", "replace") if isinstance(raw, bytes) else str(raw)
 
 
-def replay_compare(path: str | Path, speed: float | None = None) -> ReplayReport:
+def replay_compare(path: str | Path, speed: float | None = None,
+                   core: str = "python") -> ReplayReport:
     """Feed a log's inbound stream into a fresh flight computer and compare every output.
 
     Parameters
@@ -140,11 +143,14 @@ def replay_compare(path: str | Path, speed: float | None = None) -> ReplayReport
     speed : float, optional
         Pace the feed by the log's stamps at this multiple of real time (the
         result does not depend on it); None runs as fast as possible.
+    core : str
+        The fresh flight computer's trigger code (``"python"`` or ``"c"``): a log the
+        other core wrote replays identically (the two are bit-equal).
     """
     res = TlogReadResult()
     records = list(read_tlog(path, res))
     report = ReplayReport(str(path), records=len(records), truncated=res.truncated,
-                          notes=list(res.notes))
+                          notes=list(res.notes), core=core)
     texts = statustexts(records)
     starts = sessions(records, texts)
     if len(starts) > 1:
@@ -188,7 +194,7 @@ def replay_compare(path: str | Path, speed: float | None = None) -> ReplayReport
     try:
         core = FlightComputer(values, lockstep=lockstep, system_id=fc_id[0],
                               component_id=fc_id[1], watchdog_s=watchdog,
-                              max_advance_s=max_advance)
+                              max_advance_s=max_advance, core=core)
     except ParameterError as exc:
         raise TlogError(f"{path}: its boot parameters are not a valid set: {exc}") from None
     core.boot_messages()  # as the process did at start (it advances the STATUSTEXT ids)

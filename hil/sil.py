@@ -66,6 +66,8 @@ class SilOptions:
     #: keep the per-tick history: the plant's from the simulator, the trigger's readout
     #: from the flight computer (``--record-readout``)
     history: bool = False
+    #: the flight computer's trigger code: ``"python"`` or ``"c"`` (``chute fsw --core``)
+    fsw_core: str = "python"
 
 
 def free_udp_port() -> int:
@@ -108,7 +110,8 @@ def run_sil(scenario: Scenario, options: SilOptions) -> tuple[RunResult, dict[st
             relay = ImpairedRelay(("127.0.0.1", monitor.port), options.telemetry_faults)
             gcs_url = f"udpout:127.0.0.1:{relay.port}"
         cmd = [sys.executable, "-m", "chute", "fsw", "--link", f"udpin:127.0.0.1:{port}",
-               "--gcs", gcs_url, "--params", str(params), "--json"]
+               "--gcs", gcs_url, "--params", str(params), "--core", options.fsw_core,
+               "--json"]
         if options.tlog is not None:
             cmd += ["--tlog", str(options.tlog)]
             if options.overwrite_tlog:
@@ -189,7 +192,8 @@ def merge(scenario: Scenario, plant: Any, report: dict[str, Any]) -> RunResult:
     outcome = plant._replace(**summary_codes(report),
                              deploy_peak_mps2=peak if peak is not None else math.nan,
                              events_logged=len(rows))
-    return result_from_outcome(scenario, outcome, log)
+    return replace(result_from_outcome(scenario, outcome, log),
+                   fsw_core=report.get("core", "python"))
 
 
 def merge_history(plant: np.ndarray, last_tick: int, readout: dict[str, list[float]]

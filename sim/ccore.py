@@ -41,6 +41,7 @@ from typing import Any, NamedTuple
 
 from flightsw.parameters import PARAMETERS, Params
 from flightsw.trigger import (
+    ChannelHealth,
     Command,
     CommandResponse,
     CommandResult,
@@ -392,8 +393,10 @@ def c_telemetry(state: CState, params: Params) -> Telemetry:
     t = CTelemetry()
     library().trigger_telemetry(ctypes.byref(state), ctypes.byref(c_params(params)),
                                 ctypes.byref(t))
-    return Telemetry(*[tuple(getattr(t, n)) if n == "channel_health" else getattr(t, n)
-                       for n in Telemetry._fields])
+    # channel health as the reference's members, not bare codes: equal either way, but an
+    # event's text formats the tuple, and the reference's shows its members' reprs
+    return Telemetry(*[tuple(ChannelHealth(h) for h in t.channel_health)
+                       if n == "channel_health" else getattr(t, n) for n in Telemetry._fields])
 
 
 def c_readout(state: CState, params: Params) -> Readout:

@@ -15,10 +15,11 @@ from typing import Any
 @functools.cache
 def source_digest() -> str:
     """sha256 (hex) of the code that computes a flight: every ``*.py`` file of the ``sim``
-    and ``flightsw`` packages, with its path relative to the package's parent, in sorted
-    order, read once per process (the code this process runs). What a campaign's hash
-    folds in, so an edit of that code is never mixed with results of the old one (the
-    compile cache keys on each function's own call tree: ``sim.jit.call_tree_stamp``)."""
+    and ``flightsw`` packages and the C trigger's sources (``flightsw/c``), with its path
+    relative to the package's parent, in sorted order, read once per process (the code
+    this process runs). What a campaign's hash folds in, so an edit of that code is
+    never mixed with results of the old one (the compile cache keys on each function's
+    own call tree: ``sim.jit.call_tree_stamp``)."""
     import hashlib
 
     import flightsw
@@ -27,7 +28,7 @@ def source_digest() -> str:
     h = hashlib.sha256()
     for pkg in (sim, flightsw):
         d = Path(pkg.__file__).resolve().parent
-        for path in sorted(d.rglob("*.py")):
+        for path in sorted([*d.rglob("*.py"), *d.rglob("*.c"), *d.rglob("*.h")]):
             h.update(str(path.relative_to(d.parent)).encode())
             h.update(b"\0")
             h.update(path.read_bytes())

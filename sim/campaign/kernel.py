@@ -30,8 +30,10 @@ from numba import prange
 
 from sim.closedloop.eventlog import EVENT_COLUMNS
 from sim.closedloop.flight import fly, fly_globe
+from sim.closedloop.flight_c import fly_c, fly_globe_c
 from sim.closedloop.globe import GlobeSetup
 from sim.closedloop.loop import HISTORY_COLUMNS, FlightOutcome, FlightSetup
+from sim.closedloop.onboard_c import load_c_library
 from sim.jit import compile_function, rebound
 from sim.rows import RowLayout, row_writer
 from sim.sensors.imu import FAULT_COLUMNS
@@ -184,34 +186,47 @@ def _specialised(name: str, setup_class: type, flight: Any) -> BlockKernel:
 
 
 #: The kernels by model: the planar one is the skeleton itself (what ``chute compile``
-#: stores), the rotating one flies :func:`sim.closedloop.flight.fly_globe`.
+#: stores), the rotating one flies :func:`sim.closedloop.flight.fly_globe`; each again
+#: with the trigger in C (``_c``: :mod:`sim.closedloop.flight_c`).
 KERNELS = (BlockKernel("planar", FlightSetup, SETUP_LAYOUT, fly_block),
-           _specialised("rotating", GlobeSetup, fly_globe))
+           _specialised("rotating", GlobeSetup, fly_globe),
+           _specialised("planar_c", FlightSetup, fly_c),
+           _specialised("rotating_c", GlobeSetup, fly_globe_c))
+#: The suffix of a kernel's name for each trigger core.
+CORE_SUFFIX = {"python": "", "c": "_c"}
 
 
-def kernel_for(setup: Any) -> BlockKernel:
-    """The kernel that flies a prepared flight's setup."""
+def kernel_for(setup: Any, fsw_core: str = "python") -> BlockKernel:
+    """The kernel that flies a prepared flight's setup with the trigger core ``fsw_core``."""
+    suffix = CORE_SUFFIX[fsw_core]
     for k in KERNELS:
-        if isinstance(setup, k.setup_class):
+        if isinstance(setup, k.setup_class) and k.name.endswith(suffix) and (
+                suffix or not k.name.endswith("_c")):
             return k
     raise TypeError(f"no campaign kernel flies a {type(setup).__name__}")
 
 
-def compiled_block(parallel: bool = True, model: str = "planar") -> Any:
-    """:func:`fly_block` for ``model`` compiled (once per process and mode)."""
-    kernel = next((k for k in KERNELS if k.name == model), None)
+def compiled_block(parallel: bool = True, model: str = "planar",
+                   fsw_core: str = "python") -> Any:
+    """:func:`fly_block` for ``model`` and the trigger core compiled (once per process and
+    mode)."""
+    name = model + CORE_SUFFIX[fsw_core]
+    kernel = next((k for k in KERNELS if k.name == name), None)
     if kernel is None:
         raise ValueError(f"no campaign kernel for model {model!r}: one of "
                          f"{[k.name for k in KERNELS]}")
+    if fsw_core == "c":
+        load_c_library()  # its symbols known to numba's linker before compile or load
     return compile_function(kernel.block, parallel=parallel)
 
 
 def run_block(flights: Sequence[Any], parallel: bool = True, keep_history: int = 0,
-              history_rows: int = 0) -> tuple[np.ndarray, np.ndarray]:
+              history_rows: int = 0, fsw_core: str = "python") -> tuple[np.ndarray, np.ndarray]:
     """Fly a block of prepared flights with the compiled kernel.
 
-    Flights of each model go through that model's kernel (:data:`KERNELS`), in
-    their order; the rows come back in the flights' order.
+    Flights of each model go through that model's kernel with the trigger core
+    ``fsw_core`` (:data:`KERNELS`), in their order; the rows come back in the flights'
+    order.
 
     Returns
     -------
@@ -223,14 +238,14 @@ def run_block(flights: Sequence[Any], parallel: bool = True, keep_history: int =
     keep = min(keep_history, len(flights))
     histories = np.zeros((keep, history_rows if keep else 0, len(HISTORY_COLUMNS)))
     for kernel in KERNELS:
-        which = [i for i, f in enumerate(flights) if kernel_for(f.setup) is kernel]
+        which = [i for i, f in enumerate(flights) if kernel_for(f.setup, fsw_core) is kernel]
         if not which:
             continue
         kept = [i for i in which if i < keep]
         part = np.full((len(which), len(OUTCOME_COLUMNS)), np.nan)
         part_hist = np.zeros((len(kept), histories.shape[1], len(HISTORY_COLUMNS)))
-        compiled_block(parallel, kernel.name)(*pack_block([flights[i] for i in which]), part,
-                                              part_hist)
+        block = compiled_block(parallel, kernel.name.removesuffix("_c"), fsw_core)
+        block(*pack_block([flights[i] for i in which]), part, part_hist)
         outcomes[which] = part
         for row, i in enumerate(kept):  # kept flights come first, so first in their part
             histories[i] = part_hist[row]

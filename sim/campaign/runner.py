@@ -136,7 +136,7 @@ def compute_chunk(spec: CampaignSpec, start: int, stop: int, parallel: bool = Tr
     by_j = {j: setups[n] for n, j in enumerate(order)}
     block = [by_j[j] for j in kept + rest]
     outcomes, histories = run_block(block, parallel=parallel, keep_history=len(kept),
-                                    history_rows=rows_hist)
+                                    history_rows=rows_hist, fsw_core=spec.fsw_core)
     n = stop - start
     by_run = np.full((n, len(OUTCOME_COLUMNS)), np.nan)
     for row, j in enumerate(kept + rest):
@@ -175,19 +175,20 @@ WARM_UP_SETTINGS = {"planar": (), "rotating": ("entry.model=rotating", "entry.la
                                                "entry.heading_deg=90")}
 
 
-def warm_up(parallel: bool = True, model: str = "planar") -> float:
-    """Compile the kernel of ``model`` (``[entry] model``), or load it from the on-disk
-    cache (by flying one tiny block); returns the seconds it took."""
+def warm_up(parallel: bool = True, model: str = "planar", fsw_core: str = "python") -> float:
+    """Compile the kernel of ``model`` (``[entry] model``) and the trigger core, or load
+    it from the on-disk cache (by flying one tiny block); returns the seconds it took."""
     from sim.closedloop.scenario import load_scenario, parse_settings
 
     t0 = time.perf_counter()
     s = load_scenario("nominal", overrides=parse_settings(list(WARM_UP_SETTINGS[model])))
     s = s.with_overrides(max_time_s=0.05)
-    run_block([prepare_flight(s)], parallel=parallel)
+    run_block([prepare_flight(s)], parallel=parallel, fsw_core=fsw_core)
     return time.perf_counter() - t0
 
 
-def kernel_cache_state(parallel: bool = True, model: str = "planar") -> str:
+def kernel_cache_state(parallel: bool = True, model: str = "planar",
+                       fsw_core: str = "python") -> str:
     """How this process got its kernel (of ``model``): ``"loaded"`` from the on-disk
     cache, ``"compiled"`` (and stored), ``"off"`` (``CHUTE_NO_CACHE``) or
     ``"unavailable"`` (the cache directory cannot be used; see
@@ -199,7 +200,7 @@ def kernel_cache_state(parallel: bool = True, model: str = "planar") -> str:
         return "off"
     if cache_problem():
         return "unavailable"
-    hits, misses = cache_stats(compiled_block(parallel, model))
+    hits, misses = cache_stats(compiled_block(parallel, model, fsw_core))
     return "loaded" if hits and not misses else "compiled"
 
 
@@ -237,7 +238,7 @@ def run_campaign(spec: CampaignSpec, out: Path, workers: int | None = None,
         "seed_streams": "Philox4x32-10, key = root seed; counter = (tick, stream, run index)",
         "fsw": spec.baseline.fsw_name, "fsw_hash": fsw_hash(spec.baseline.fsw_values),
         "overrides": list(spec.baseline.overrides), "warnings": list(warnings or []),
-        "model": spec.baseline.entry.model,
+        "model": spec.baseline.entry.model, "fsw_core": spec.fsw_core,
         "sweep_columns": [a.column for a in spec.sweep],
         "input_files": inputs, "code_sha256": spec.code,
     }
@@ -279,8 +280,8 @@ def run_campaign(spec: CampaignSpec, out: Path, workers: int | None = None,
 
         numba.set_num_threads(max(1, min(workers or numba.config.NUMBA_NUM_THREADS,
                                          numba.config.NUMBA_NUM_THREADS)))
-        compile_s = warm_up(parallel=True, model=model)
-        cache_state = kernel_cache_state(parallel=True, model=model)
+        compile_s = warm_up(parallel=True, model=model, fsw_core=spec.fsw_core)
+        cache_state = kernel_cache_state(parallel=True, model=model, fsw_core=spec.fsw_core)
         for a, b in todo:
             t0 = time.perf_counter()
             table, hist = compute_chunk(spec, a, b, parallel=True, keep_history=keep_history)
@@ -295,9 +296,10 @@ def run_campaign(spec: CampaignSpec, out: Path, workers: int | None = None,
             raise CampaignIOError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
         try:
             t_c = time.perf_counter()
-            client.run(warm_up, False, model)  # compile on every worker before timing
+            # compile on every worker before timing
+            client.run(warm_up, False, model, spec.fsw_core)
             compile_s = time.perf_counter() - t_c
-            states = set(client.run(kernel_cache_state, False, model).values())
+            states = set(client.run(kernel_cache_state, False, model, spec.fsw_core).values())
             cache_state = states.pop() if len(states) == 1 else "mixed"
             t0 = time.perf_counter()
             futures = {client.submit(_remote_chunk, spec, a, b, keep_history, pure=False): (a, b)
@@ -323,7 +325,8 @@ def run_campaign(spec: CampaignSpec, out: Path, workers: int | None = None,
         "fsw": spec.baseline.fsw_name, "fsw_hash": fsw_hash(spec.baseline.fsw_values),
         "runs_computed": computed,
         "runs_per_second": computed / kernel_s if kernel_s > 0 else None,
-        "model": model, "compile_seconds": compile_s, "compile_cache": cache_state,
+        "model": model, "fsw_core": spec.fsw_core, "compile_seconds": compile_s,
+        "compile_cache": cache_state,
         "compile_cache_notes": [*([cache_problem()] if cache_problem() else []),
                                 *cache_notes()],
         "kernel_seconds": kernel_s,

@@ -247,6 +247,9 @@ class CampaignSpec:
     #: the qualification gate: the least 95% Wilson lower bound of P(success) the
     #: campaign must show (``require_success``; None: no gate)
     require_success: float | None = None
+    #: the trigger's code the campaign flies: ``"python"`` (flightsw.trigger) or ``"c"``
+    #: (flightsw/c through a compiled call; the same rows bit for bit)
+    fsw_core: str = "python"
 
     @property
     def config_hash(self) -> str:
@@ -265,12 +268,16 @@ class CampaignSpec:
         number of kept histories (which changes what the chunks hold) folded in.
 
         With no histories kept it is the config hash itself, so directories
-        written before histories entered the key still resume.
+        written before histories entered the key still resume. The C core folds in too
+        (``:fsw_core=c``): a directory holds the rows of the code its manifest names,
+        never a mix.
         """
-        if keep_history <= 0:
-            return self.config_hash
-        text = f"{self.config_hash}:keep_history={int(keep_history)}"
-        return hashlib.sha256(text.encode()).hexdigest()
+        key = self.config_hash
+        if keep_history > 0:
+            key = hashlib.sha256(f"{key}:keep_history={int(keep_history)}".encode()).hexdigest()
+        if self.fsw_core != "python":
+            key = hashlib.sha256(f"{key}:fsw_core={self.fsw_core}".encode()).hexdigest()
+        return key
 
 
 #: Keys of a campaign or scenario table that name a file: their contents are hashed, their

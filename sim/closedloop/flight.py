@@ -214,6 +214,8 @@ class RunResult:
     site_elevation_m: float = 0.0
     #: the deploy altitude above the ground at the site, m (None without a deploy)
     deploy_altitude_above_ground_m: float | None = None
+    #: the trigger's code that flew: ``"python"`` (flightsw.trigger) or ``"c"`` (flightsw/c)
+    fsw_core: str = "python"
     #: the flight's outcome every field above was built from (:func:`result_from_outcome`);
     #: a campaign's row of the run is built from it too (``sim.campaign.runner.result_row``)
     outcome: FlightOutcome | None = field(default=None, repr=False, compare=False)
@@ -403,7 +405,7 @@ def run(scenario: Scenario, history: bool = False, compiled: bool = False,
         fly_fn = compiled_fly() if compiled else fly
     out = fly_fn(*flight, hist, log)
     result = result_from_outcome(scenario, out, log, hist if history else None)
-    return replace(result, model=scenario.entry.model,
+    return replace(result, model=scenario.entry.model, fsw_core=fsw_core,
                    deploy_position=deploy_position(hist, out.deploy_tick))
 
 

@@ -31,6 +31,8 @@ from flightsw import (
     Mode,
     Params,
     build_params,
+    event_ids,
+    format_event,
     handle_command,
     initial_state,
     step,
@@ -160,7 +162,12 @@ def test_in_process_the_whole_state_is_the_references_after_every_record() -> No
                 ps, po = step(ps, rec[1], params)
                 cs, co = core.step(cs, rec[1], params)
             assert tuple(po) == tuple(co), rec
-            assert tuple(telemetry(ps, params)) == tuple(core.telemetry(cs, params)), rec
+            pt, ct = telemetry(ps, params), core.telemetry(cs, params)
+            assert tuple(pt) == tuple(ct), rec
+            # the events' text too (a flight computer sends it): a code and an enum member
+            # are equal, their reprs are not
+            for e in event_ids(po.events):
+                assert format_event(e, pt) == format_event(e, ct), (rec, e)
             pv, cv = ccore.state_values(ps), ccore.state_values(cs)
             wrong = [n for n, a, b in zip(names, pv, cv, strict=True) if not _same(a, b)]
             assert not wrong, (rec, wrong)

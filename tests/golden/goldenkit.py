@@ -161,7 +161,9 @@ FIELDS_ADDED_SINCE = frozenset({"overrides", "vehicle", "atmosphere", "entry_vel
                                 "entry_state", "sensor_source", "model",
                                 "deploy_position",
                                 # issue 28: the site's ground and the deploy above it
-                                "site_elevation_m", "deploy_altitude_above_ground_m"})
+                                "site_elevation_m", "deploy_altitude_above_ground_m",
+                                # issue 32: the trigger's code that flew
+                                "fsw_core"})
 HISTORY_ADDED_SINCE = frozenset({"flight_path_angle_rad", "mach", "dynamic_pressure_pa",
                                  # issue 28: the ground distance and the track on the globe
                                  "downrange_m", "latitude_deg", "longitude_deg", "heading_deg"})
