@@ -42,9 +42,12 @@ test: $(STAMP) lint
 	$(BIN)/python -m pytest
 
 # Mutation testing (docs/testing.md): run before every change to flightsw/. Not part of
-# `make test`; writes out/mutation/summary.json and fails if a scope misses its target.
+# `make test`; writes out/mutation/summary.json (and c_summary.json for flightsw/c) and
+# fails if a scope misses its target or a C mutant survives.
 mutation: $(STAMP) $(VENV)/.mutation
 	$(BIN)/python tools/mutation.py
+	# the trigger in C: operator mutants, each against the differential stream
+	$(BIN)/python tools/c_mutation.py
 
 $(VENV)/.mutation: requirements-mutation.lock
 	$(BIN)/python -m pip install --disable-pip-version-check -q -r requirements-mutation.lock

@@ -29,7 +29,10 @@ result means little without them: the same code ran 89x on one machine and
   core around the trigger (frame assembly, the reply, telemetry), and the
   rest (system calls, select, the loops), by difference. Usage::
 
-    python benchmarks/hil_throughput.py [--scenario nominal] [--repeats 3]
+    python benchmarks/hil_throughput.py [--scenario nominal] [--repeats 3] [--cores python,c]
+
+Each SIL figure is given for both trigger cores side by side (``chute fsw --core``):
+the reference in Python and the C unit through ctypes.
 """
 
 from __future__ import annotations
@@ -98,10 +101,11 @@ def bare_round_trip_us(down_bytes: int, up_bytes: int, n: int = 3000) -> float:
     return statistics.median(times[n // 10:]) * 1e6
 
 
-def per_tick_parts_us(log: Path, n_channels: int) -> dict[str, float]:
+def per_tick_parts_us(log: Path, n_channels: int, core: str = "python") -> dict[str, float]:
     """One tick's parts measured alone from a SIL log's frames, us: the codec work of
-    both sides and the flight computer's core (with and without the trigger step)."""
-    from flightsw.trigger import Inputs, initial_state, step
+    both sides and the flight computer's core (with and without the trigger step), the
+    trigger being ``core``'s."""
+    from flightsw.trigger import Inputs
     from hil.flight_computer import FlightComputer
     from hil.mavlink import (
         FC_COMPONENT_ID,
@@ -114,6 +118,7 @@ def per_tick_parts_us(log: Path, n_channels: int) -> dict[str, float]:
     )
     from hil.simulator import sensor_frames
     from hil.tlog import read_tlog
+    from sim.ccore import core_named
 
     records = list(read_tlog(log))
     fc = (FC_SYSTEM_ID, FC_COMPONENT_ID)
@@ -146,9 +151,9 @@ def per_tick_parts_us(log: Path, n_channels: int) -> dict[str, float]:
     decoded = [framer.feed(d, end_of_datagram=True) for d in datagrams]
 
     def handle_all() -> list[Any]:
-        core = FlightComputer({})
+        fc_core = FlightComputer({}, core=core)
         return [msg for frames in decoded for m in frames
-                for dest, msg in core.handle(m) if dest == "sim"]
+                for dest, msg in fc_core.handle(m) if dest == "sim"]
 
     out["flight-computer core (incl. trigger)"] = timed(handle_all)
     replies = handle_all()
@@ -156,10 +161,12 @@ def per_tick_parts_us(log: Path, n_channels: int) -> dict[str, float]:
     inputs = [Inputs(k, tuple(m.xacc for m in fr) + (0.0,) * (3 - len(fr)),
                      (True,) * 3, (False,) * 3) for k, fr in enumerate(decoded)]
 
+    trigger = core_named(core)
+
     def steps() -> None:
-        st = initial_state(params)
+        st = trigger.initial_state(params)
         for i in inputs:
-            st, _ = step(st, i, params)
+            st, _ = trigger.step(st, i, params)
 
     out["  of which the trigger step"] = timed(steps)
     out["encode the reply"] = timed(lambda: [fc_codec.pack(r) for r in replies])
@@ -170,80 +177,93 @@ def per_tick_parts_us(log: Path, n_channels: int) -> dict[str, float]:
     return out
 
 
+def measure(sc: Any, core: str, repeats: int, tmp: Path) -> dict[str, Any]:
+    """The in-process run, SIL and replay of one scenario with the flight computer's
+    trigger ``core``; medians of ``repeats``, and the per-tick parts."""
+    inproc, sil_loop, sil_total, replay = [], [], [], []
+    record: dict[str, Any] = {}
+    ticks = 0
+    for i in range(repeats):
+        t = time.perf_counter()
+        ref = run(sc)
+        inproc.append(time.perf_counter() - t)
+        ticks = ref.counters["ticks"]
+        log = tmp / f"{core}{i}.tlog"
+        t = time.perf_counter()
+        result, record = run_sil(sc, SilOptions(tlog=log, fsw_core=core))
+        sil_total.append(time.perf_counter() - t)
+        sil_loop.append(record["simulator"]["wall_s"])
+        if result.deploy_tick != ref.deploy_tick:
+            raise SystemExit(f"FAIL: SIL ({core}) deployed at {result.deploy_tick}, in-process "
+                             f"at {ref.deploy_tick}")
+        t = time.perf_counter()
+        rep = replay_compare(log, core=core)
+        replay.append(time.perf_counter() - t)
+        if not rep.identical:
+            raise SystemExit(f"FAIL: replay ({core}) differs: {rep.first_difference}")
+    med = statistics.median
+    return {"ticks": ticks, "inproc": med(inproc), "sil_loop": med(sil_loop),
+            "sil_total": med(sil_total), "replay": med(replay), "record": record,
+            "parts": per_tick_parts_us(tmp / f"{core}0.tlog", sc.fsw.n_channels, core)}
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenario", default="nominal")
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--cores", default="python,c",
+                    help="the flight computer's trigger cores to measure, side by side")
     args = ap.parse_args()
     sc = load_scenario(args.scenario)
     rate = sc.fsw.sample_rate_hz
-    inproc, sil_loop, sil_total, replay = [], [], [], []
-    record = None
-    ticks = 0
-    parts: dict[str, float] = {}
+    cores = args.cores.split(",")
     with tempfile.TemporaryDirectory() as tmp:
-        for i in range(args.repeats):
-            t = time.perf_counter()
-            ref = run(sc)
-            inproc.append(time.perf_counter() - t)
-            ticks = ref.counters["ticks"]
-            log = Path(tmp) / f"run{i}.tlog"
-            t = time.perf_counter()
-            result, record = run_sil(sc, SilOptions(tlog=log))
-            sil_total.append(time.perf_counter() - t)
-            sil_loop.append(record["simulator"]["wall_s"])
-            if result.deploy_tick != ref.deploy_tick:
-                print(f"FAIL: SIL deployed at {result.deploy_tick}, in-process at "
-                      f"{ref.deploy_tick}")
-                return 1
-            t = time.perf_counter()
-            rep = replay_compare(log)
-            replay.append(time.perf_counter() - t)
-            if not rep.identical:
-                print(f"FAIL: replay differs: {rep.first_difference}")
-                return 1
-        parts = per_tick_parts_us(Path(tmp) / "run0.tlog", sc.fsw.n_channels)
+        got = {c: measure(sc, c, args.repeats, Path(tmp)) for c in cores}
+    first = got[cores[0]]
+    ticks = first["ticks"]
     flight_s = ticks / rate
-    med = statistics.median
-    base = med(inproc)
+    base = statistics.median([g["inproc"] for g in got.values()])
     print(f"scenario {args.scenario}: {ticks} ticks = {flight_s:.2f} s of flight at {rate:g} Hz; "
-          f"median of {args.repeats}")
+          f"median of {args.repeats}; flight-computer trigger core: " + " | ".join(cores))
     print(f"  in-process run     {base:7.3f} s  {flight_s / base:7.1f}x real time")
-    rows = [("SIL lockstep loop", med(sil_loop)), ("SIL whole command", med(sil_total)),
-            ("replay + compare", med(replay))]
-    for name, wall in rows:
-        print(f"  {name:<18} {wall:7.3f} s  {flight_s / wall:7.1f}x real time  "
-              f"{wall / base:5.2f}x the in-process time")
     ok = True
-    for name, wall, target in (("SIL (lockstep loop)", med(sil_loop), SIL_TARGET),
-                               ("replay", med(replay), REPLAY_TARGET)):
-        got = flight_s / wall
-        verdict = "met" if got >= target else "NOT MET"
-        ok &= got >= target
-        print(f"  target {name}: >= {target:g}x real time: {got:.1f}x, {verdict}")
-    assert record is not None
+    for name, key in (("SIL lockstep loop", "sil_loop"), ("SIL whole command", "sil_total"),
+                      ("replay + compare", "replay")):
+        cells = [f"{g[key]:7.3f} s {flight_s / g[key]:6.1f}x real time"
+                 for g in got.values()]
+        print(f"  {name:<18} " + " | ".join(cells))
+    for name, key, target in (("SIL (lockstep loop)", "sil_loop", SIL_TARGET),
+                              ("replay", "replay", REPLAY_TARGET)):
+        for core, g in got.items():
+            x = flight_s / g[key]
+            ok &= x >= target
+            print(f"  target {name} [{core}]: >= {target:g}x real time: {x:.1f}x, "
+                  f"{'met' if x >= target else 'NOT MET'}")
+    record = first["record"]
     sim_link = record["simulator_link"]
     fc_link = record["flight_computer_links"]["sim"]
     down = sim_link["bytes_out"] / ticks
     up = fc_link["bytes_out"] / ticks
     rtt = bare_round_trip_us(round(down), round(up))
     tick_in = base / ticks * 1e6
-    tick_sil = med(sil_loop) / ticks * 1e6
-    tick_replay = med(replay) / ticks * 1e6
     print(f"  this machine: bare UDP loopback round trip {rtt:.1f} us (a tick's {down:.0f} B "
           f"out, {up:.0f} B back, echo process); in-process tick {tick_in:.1f} us")
-    print(f"  SIL tick {tick_sil:.1f} us = round trip {rtt:.1f} + in-process tick {tick_in:.1f} "
-          f"+ overhead {tick_sil - rtt - tick_in:.1f} us; parts measured alone:")
-    codec = sum(v for k, v in parts.items() if k.startswith(("encode", "decode")))
-    core_extra = parts["flight-computer core (incl. trigger)"] - parts[
-        "  of which the trigger step"]
-    for k, v in parts.items():
-        print(f"    {k:<40} {v:7.1f} us")
-    print(f"    {'codec total':<40} {codec:7.1f} us;  core beyond the trigger "
-          f"{core_extra:.1f} us;  rest (system calls, select, loops) "
-          f"{tick_sil - rtt - tick_in - codec - core_extra:.1f} us")
-    print(f"  replay tick {tick_replay:.1f} us (decode the inbound frames, the core, encode "
-          "and compare each output)")
+    for core, g in got.items():
+        tick_sil = g["sil_loop"] / ticks * 1e6
+        parts = g["parts"]
+        print(f"  [{core}] SIL tick {tick_sil:.1f} us = round trip {rtt:.1f} + in-process tick "
+              f"{tick_in:.1f} + overhead {tick_sil - rtt - tick_in:.1f} us; parts measured "
+              "alone:")
+        codec = sum(v for k, v in parts.items() if k.startswith(("encode", "decode")))
+        core_extra = parts["flight-computer core (incl. trigger)"] - parts[
+            "  of which the trigger step"]
+        for k, v in parts.items():
+            print(f"    {k:<40} {v:7.1f} us")
+        print(f"    {'codec total':<40} {codec:7.1f} us;  core beyond the trigger "
+              f"{core_extra:.1f} us;  rest (system calls, select, loops) "
+              f"{tick_sil - rtt - tick_in - codec - core_extra:.1f} us")
+        print(f"    replay tick {g['replay'] / ticks * 1e6:.1f} us (decode the inbound frames, "
+              "the core, encode and compare each output)")
     # 8N1: ten bits on the line per byte
     print(f"  serial stream at {rate:g} Hz: simulator -> flight computer {down:.1f} B/tick = "
           f"{down * rate * 10 / 1000:.1f} kbit/s; back {up:.1f} B/tick = "

@@ -11,9 +11,13 @@
  * zeros then the initial telemetry; for 4 the status and the bad-row mask, then zeros
  * (the compiled values are compared in process: tests/differential).
  *
+ * With --state each row is followed by the state's bytes (trigger_state_t, after the
+ * record), for a comparison of every field (tools/c_mutation.py).
+ *
  * With --time it also measures trigger_step: each frame is stepped REPEATS times from
  * the same state and the fastest taken (so a preempted run does not count), and the
- * slowest frame's time and the mean are printed to stderr.
+ * slowest frame's time, the mean and the slowest frame's record index (from 0) are
+ * printed to stderr.
  */
 #define _POSIX_C_SOURCE 199309L /* clock_gettime */
 
@@ -37,6 +41,8 @@ static double now_ns(void)
     return (double)t.tv_sec * 1e9 + (double)t.tv_nsec;
 }
 
+static int with_state;
+
 static void emit(const int64_t out[4], const trigger_state_t *s, const trigger_params_t *p)
 {
     double row[ROW];
@@ -45,11 +51,15 @@ static void emit(const int64_t out[4], const trigger_state_t *s, const trigger_p
     }
     trigger_telemetry_values(s, p, row + 4);
     fwrite(row, sizeof row, 1, stdout);
+    if (with_state) {
+        fwrite(s, sizeof *s, 1, stdout);
+    }
 }
 
 int main(int argc, char **argv)
 {
     int timing = argc > 1 && strcmp(argv[1], "--time") == 0;
+    with_state = argc > 1 && strcmp(argv[1], "--state") == 0;
     trigger_state_t state;
     trigger_params_t params;
     memset(&state, 0, sizeof state);
@@ -57,6 +67,8 @@ int main(int argc, char **argv)
     double worst = 0.0;
     double total = 0.0;
     long steps = 0;
+    long record = 0;
+    long worst_record = -1;
     int64_t tag;
     while (read_all(&tag, sizeof tag)) {
         int64_t out[4] = {0, 0, 0, 0};
@@ -95,7 +107,10 @@ int main(int argc, char **argv)
                     double dt = now_ns() - t0;
                     best = dt < best ? dt : best;
                 }
-                worst = best > worst ? best : worst;
+                if (best > worst) {
+                    worst = best;
+                    worst_record = record;
+                }
                 total += best;
                 steps++;
             }
@@ -117,13 +132,17 @@ int main(int argc, char **argv)
             row[0] = trigger_params_compile(raw, &p, &bad);
             row[1] = (double)bad;
             fwrite(row, sizeof row, 1, stdout);
+            if (with_state) {
+                fwrite(&state, sizeof state, 1, stdout);
+            }
         } else {
             return 3;
         }
+        record++;
     }
     if (timing) {
-        fprintf(stderr, "steps %ld worst_ns %.1f mean_ns %.1f\n", steps, worst,
-                steps ? total / (double)steps : 0.0);
+        fprintf(stderr, "steps %ld worst_ns %.1f mean_ns %.1f worst_record %ld\n", steps, worst,
+                steps ? total / (double)steps : 0.0, worst_record);
     }
     return 0;
 }

@@ -16,6 +16,8 @@ The stages, in order (each a :class:`Stage`):
   ``sim.closedloop.flight.run(..., compiled=True)`` (the same ``fly``);
 - the rotating-planet kernel, parallel (``[entry] model = "rotating"`` campaigns; its
   serial twin, for ``--only`` and Dask workers, compiles on first use);
+- one run and the campaign kernel (parallel) with the trigger in C (``--fsw-core c``:
+  ``sim.closedloop.flight_c``; the C library itself is built by ``make install`` before);
 - for every example campaign shipped in ``configs/campaigns/``: a few runs of
   it through the kernel (its vehicle's and atmosphere's types), and its design's
   truth corridor and ratio scan (``sim.campaign.design.design`` on a few runs;
@@ -72,12 +74,20 @@ class StageResult:
     compiled: int
 
 
-def _campaign_kernel(parallel: bool, model: str = "planar") -> Callable[[], Any]:
+def _campaign_kernel(parallel: bool, model: str = "planar",
+                     fsw_core: str = "python") -> Callable[[], Any]:
     def run() -> Any:
         from sim.campaign.runner import warm_up
 
-        return warm_up(parallel=parallel, model=model)
+        return warm_up(parallel=parallel, model=model, fsw_core=fsw_core)
     return run
+
+
+def _c_run() -> Any:
+    from sim.closedloop.flight import run
+    from sim.closedloop.scenario import load_scenario
+
+    return run(load_scenario("nominal").with_overrides(max_time_s=0.05), fsw_core="c")
 
 
 def _mission_kernel(name: str) -> Callable[[], Any]:
@@ -117,7 +127,10 @@ def stages() -> list[Stage]:
            Stage(name="campaign kernel (serial: --only, Dask workers)",
                  run=_campaign_kernel(False)),
            Stage(name="campaign kernel over the rotating planet ([entry] model = rotating)",
-                 run=_campaign_kernel(True, "rotating"))]
+                 run=_campaign_kernel(True, "rotating")),
+           Stage(name="one run with the trigger in C (chute run --fsw-core c)", run=_c_run),
+           Stage(name="campaign kernel with the trigger in C (chute campaign --fsw-core c)",
+                 run=_campaign_kernel(True, "planar", "c"))]
     for name in example_campaigns():
         out.append(Stage(name=f"{name}: its runs through the kernel", run=_mission_kernel(name)))
         out.append(Stage(name=f"{name}: its design's corridor and ratio scan",

@@ -104,9 +104,54 @@ def random_params_values(rng: np.random.Generator) -> dict[str, object]:
     return values
 
 
+#: The lattice of a lattice case's samples and thresholds, m/s^2 (binary fractions and
+#: small whole numbers: sums and products of them are exact in a double).
+LATTICE_STEPS = (1.0, 5.0, 0.5)
+
+
+def lattice_params_values(rng: np.random.Generator, q: float) -> dict[str, object]:
+    """Parameter values on the lattice ``q`` (m/s^2) with a power-of-two rate, so that
+    samples on the lattice meet every threshold exactly (a comparison's boundary: the
+    filtered value at the onset, a sample at the range's end, a disagreement of exactly
+    the tolerance, the deploy threshold, a velocity loss at the backup's)."""
+    values = random_params_values(rng)
+    rate = float(rng.choice([16.0, 32.0, 64.0]))
+    onset = q * int(rng.integers(4, 12))
+    values.update({
+        "sample_rate_hz": rate,
+        "valid_min_mps2": -q * int(rng.integers(10, 40)),
+        "valid_max_mps2": q * int(rng.integers(30, 80)),
+        "disagree_abs_mps2": q * int(rng.integers(1, 6)),
+        "disagree_fraction": float(rng.choice([0.0, 0.25, 0.5])),
+        "onset_threshold_mps2": onset,
+        "min_peak_mps2": onset + q * int(rng.integers(1, 10)),
+        "peak_hysteresis_fraction": float(rng.choice([0.0625, 0.125, 0.25, 0.5])),
+        "rise_margin_fraction": float(rng.choice([0.0625, 0.125, 0.25, 0.5])),
+        "deploy_ratio": float(rng.choice([0.125, 0.25, 0.5])),
+        "aoa_bias": float(rng.choice([0.0, 0.25, -0.25])),
+        "expected_entry_velocity_mps": float(rng.choice([256.0, 512.0, 1024.0])),
+        "backup_velocity_loss_fraction": float(rng.choice([0.125, 0.25, 0.5])),
+        "peak_persistence_s": int(rng.integers(1, 17)) / rate,
+        "peak_confirm_time_s": int(rng.integers(1, 17)) / rate,
+        "onset_time_s": int(rng.integers(1, 9)) / rate,
+        "stuck_time_s": int(rng.integers(2, 20)) / rate,
+        "disagree_time_s": int(rng.integers(1, 10)) / rate,
+    })
+    if rng.random() < 0.5:  # windows whose edges the peak can land on
+        values.update({"peak_window_min_s": int(rng.integers(0, 40)) / rate,
+                       "peak_window_max_s": int(rng.integers(41, 120)) / rate,
+                       "peak_velocity_loss_min_fraction": float(rng.choice([0.0, 0.125])),
+                       "peak_velocity_loss_max_fraction": float(rng.choice([0.25, 0.5]))})
+    return values
+
+
 def random_case(rng: np.random.Generator) -> list[Record]:
-    """One power-on, its commands and its frames."""
-    params = random_params(rng)
+    """One power-on, its commands and its frames: a random case, or (a third of them) a
+    lattice case whose samples and thresholds lie on one lattice (every comparison's
+    boundary reached exactly: :func:`lattice_params_values`)."""
+    lattice = rng.random() < 0.35
+    q = float(rng.choice(LATTICE_STEPS))
+    params = build_params(lattice_params_values(rng, q)) if lattice else random_params(rng)
     n = int(rng.integers(40, 400))
     t = np.arange(n)
     peak = rng.uniform(30.0, 400.0) * (-1.0 if rng.random() < 0.05 else 1.0)
@@ -114,6 +159,8 @@ def random_case(rng: np.random.Generator) -> list[Record]:
     base = peak * np.array([math.exp(-(((k - centre) / width) ** 2)) for k in t])
     noise = rng.uniform(0.0, 8.0)
     full_scale = float(rng.uniform(80.0, 3000.0))
+    if lattice:
+        full_scale = params.valid_max_mps2 - q * int(rng.integers(0, 3))
     stuck = np.full(3, -1)
     records: list[Record] = [("params", params)]
     commands = [(int(rng.integers(0, 10)), int(CommandId.ARM))] if rng.random() < 0.95 else []
@@ -132,9 +179,17 @@ def random_case(rng: np.random.Generator) -> list[Record]:
     odd_at = rng.random((n, 3)) < 0.01
     odd = rng.choice([math.inf, -math.inf, 5000.0, -5000.0], (n, 3))
     valid_all = rng.random((n, 3)) > 0.02
+    if rng.random() < 0.2:  # a start without data
+        valid_all[:int(rng.integers(1, 6))] = False
+    if lattice:
+        vals_all = np.round(vals_all / q) * q
+        at_edge = rng.random((n, 3)) < 0.01
+        vals_all[at_edge] = rng.choice([params.valid_min_mps2, params.valid_max_mps2,
+                                        params.onset_threshold_mps2], int(at_edge.sum()))
     ci = 0
     last = np.zeros(3)
-    tick = 0
+    # the first tick: 0 (an unset tick is -1), negative, or far on
+    tick = int(rng.choice([0, 0, 0, -40, 10**9])) - 1
     for k in range(n):
         tick += int(steps[k])
         while ci < len(commands) and commands[ci][0] <= k:
@@ -265,6 +320,70 @@ def driver_rows(driver: Path, data: bytes, args: tuple[str, ...] = (),
                           timeout=timeout, check=False)
     rows = np.frombuffer(done.stdout, dtype=np.float64)
     return rows.reshape(-1, ROW) if rows.size % ROW == 0 else rows.reshape(0, ROW), done
+
+
+def _state_columns(dtype: np.dtype, prefix: str = "") -> list[tuple[str, tuple]]:
+    out: list[tuple[str, tuple]] = []
+    for name in dtype.names:
+        sub, _ = dtype.fields[name][:2]
+        if sub.names:
+            out += [(f"{name}.{n}", (name, *path)) for n, path in _state_columns(sub)]
+        elif sub.shape:
+            out += [(f"{name}[{i}]", (name, i)) for i in range(sub.shape[0])]
+        else:
+            out.append((name, (name,)))
+    return out
+
+
+def state_matrix(states: np.ndarray) -> np.ndarray:
+    """C states (a structured array of ``trigger_state_t``) as one float64 column per
+    field, in :func:`sim.ccore.state_values` order."""
+    cols = []
+    for _, path in _state_columns(states.dtype):
+        x = states
+        for p in path:
+            x = x[p] if isinstance(p, str) else x[..., p]
+        cols.append(np.asarray(x, dtype=np.float64))
+    return np.stack(cols, axis=1)
+
+
+def reference_states(stream: list[Record]) -> np.ndarray:
+    """The reference's whole state after each record, flattened (:func:`state_matrix`'s
+    columns; a table record repeats the state before it)."""
+    from sim.ccore import state_values
+
+    rows: list[list[float]] = []
+    state = params = None
+    for rec in stream:
+        if rec[0] == "params":
+            params = rec[1]
+            state = initial_state(params)
+        elif rec[0] == "command":
+            state, _ = handle_command(state, Command(rec[1], rec[2]), params)
+        elif rec[0] == "frame":
+            state, _ = step(state, rec[1], params)
+        rows.append([float(v) for v in state_values(state)])
+    return np.array(rows)
+
+
+def driver_rows_and_states(driver: Path, data: bytes, timeout: float = 600.0
+                           ) -> tuple[np.ndarray, np.ndarray, subprocess.CompletedProcess]:
+    """A driver's rows and states (``--state``) for an encoded stream."""
+    from sim.ccore import CState
+
+    done = subprocess.run([str(driver), "--state"], input=data, capture_output=True,
+                          timeout=timeout, check=False)
+    dtype = np.dtype([("row", np.float64, (ROW,)), ("state", np.dtype(CState))])
+    usable = len(done.stdout) // dtype.itemsize * dtype.itemsize
+    both = np.frombuffer(done.stdout[:usable], dtype=dtype)
+    return np.ascontiguousarray(both["row"]), state_matrix(both["state"]), done
+
+
+def state_field_names() -> list[str]:
+    """The state columns' names (``channels.health[2]``, ...)."""
+    from sim.ccore import CState
+
+    return [n for n, _ in _state_columns(np.dtype(CState))]
 
 
 def first_difference(stream: list[Record], expected: np.ndarray, got: np.ndarray) -> str:

@@ -236,3 +236,34 @@ def test_branch_coverage_of_the_million_frames_and_the_tables(million, tmp_path)
     # length changed under it, trigger_sizeof's codes the driver does not ask for)
     assert by_file["trigger.c"].taken_percent >= 94.0
     assert by_file["trigger_params.c"].taken_percent >= 85.0
+
+
+def test_the_unit_is_freestanding_c99_with_only_its_four_headers(tmp_path) -> None:
+    """-ffreestanding -std=c99 -Wall -Wextra -Werror -pedantic compiles it; it includes
+    only <math.h>, <stdint.h>, <stdbool.h>, <string.h> and its own headers; its objects
+    call nothing but those headers' functions."""
+    import shutil
+    import subprocess
+
+    allowed = {"math.h", "stdint.h", "stdbool.h", "string.h", "trigger.h", "trigger_table.h"}
+    for name in (*ccore.UNIT_SOURCES, *ccore.HEADERS):
+        text = (ccore.source_dir() / name).read_text()
+        assert set(re.findall(r'#include [<"]([^>"]+)[>"]', text)) <= allowed, name
+        assert "malloc" not in text and "free(" not in text, name
+        shutil.copy2(ccore.source_dir() / name, tmp_path / name)
+    cmd = [ccore.compiler(), *ccore.FLAGS, "-ffreestanding", "-c", *ccore.UNIT_SOURCES]
+    done = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, check=False)
+    assert done.returncode == 0 and done.stderr == "", done.stderr
+    nm = subprocess.run(["nm", "-u", *[f"{n[:-2]}.o" for n in ccore.UNIT_SOURCES]],
+                        cwd=tmp_path, capture_output=True, text=True, check=True).stdout
+    undefined = {line.split()[-1] for line in nm.splitlines() if line.strip().startswith("U")}
+    assert undefined <= {"fabs", "memset", "memcpy", "ceil", "floor", "exp"}, undefined
+
+
+def test_the_worst_case_stack_is_bounded_by_the_call_graph() -> None:
+    """GCC's static frame sizes along the call graph: every frame static (no variable
+    arrays), no recursion, a bound per entry point."""
+    for entry in ("trigger_step_values", "trigger_step", "trigger_command_values",
+                  "trigger_telemetry_values", "trigger_params_compile", "trigger_init"):
+        bound, path = ccore.stack_bound(entry)
+        assert 0 < bound < 4096 and path[0].startswith(entry), (entry, bound, path)

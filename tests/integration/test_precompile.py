@@ -36,9 +36,10 @@ def test_every_example_campaign_has_its_stages() -> None:
     assert names[0].startswith("campaign kernel (parallel)")
     assert names[1].startswith("campaign kernel (serial")
     assert "rotating" in names[2]
+    assert "trigger in C" in names[3] and "trigger in C" in names[4]
     for mission in shipped:
         assert sum(n.startswith(f"{mission}: ") for n in names) == 2
-    assert len(names) == len(set(names)) == 3 + 2 * len(shipped)
+    assert len(names) == len(set(names)) == 5 + 2 * len(shipped)
 
 
 def test_with_the_cache_off_it_compiles_nothing_and_says_so(
