@@ -301,6 +301,11 @@ def _library_at(path: Path) -> ctypes.CDLL:
     lib.trigger_fault_bit.restype = _U32
     lib.trigger_params_compile.argtypes = [ptr(_F64), ptr(CParams), ptr(_U64)]
     lib.trigger_params_compile.restype = _I32
+    lib.trigger_step_values.argtypes = [ptr(CState), ptr(CParams), _I64, _F64, _F64, _F64,
+                                        _U32, ptr(_I64)]
+    lib.trigger_step_values.restype = _I32
+    lib.trigger_telemetry_values.argtypes = [ptr(CState), ptr(CParams), ptr(_F64)]
+    lib.trigger_telemetry_values.restype = None
     wrong = [f"{s.__name__}: {ctypes.sizeof(s)} bytes here, {lib.trigger_sizeof(i)} in C"
              for i, s in enumerate(STRUCTURES) if ctypes.sizeof(s) != lib.trigger_sizeof(i)]
     if wrong:
@@ -361,18 +366,26 @@ def _check(status: int, what: str) -> None:
                            "table)")
 
 
+_OUT4 = _I64 * 4
+#: ``TRIGGER_N_TELEMETRY_VALUES``: the frame's fields, channel_health as three.
+TELEMETRY_VALUES = len(Telemetry._fields) + 2
+_TEL = _F64 * TELEMETRY_VALUES
+
+
 def c_step(state: CState, inputs: Inputs, params: Params) -> tuple[CState, Outputs]:
-    """``trigger_step`` on a copy of ``state`` (the reference's pure shape)."""
+    """``trigger_step`` on a copy of ``state`` (the reference's pure shape), through the
+    flat call (scalars: a structure of arrays costs more to build here than the step)."""
     new = _copy(state)
     a0, a1, a2 = inputs.accel_mps2
-    v0, v1, v2 = inputs.valid
-    s0, s1, s2 = inputs.saturated
-    cin = CInputs(inputs.tick, (a0, a1, a2), (v0, v1, v2), (s0, s1, s2))
-    out = COutputs()
-    _check(library().trigger_step(ctypes.byref(new), ctypes.byref(cin),
-                                  ctypes.byref(c_params(params)), ctypes.byref(out)),
+    v, s = inputs.valid, inputs.saturated
+    flags = ((1 if v[0] else 0) | (2 if v[1] else 0) | (4 if v[2] else 0)
+             | (8 if s[0] else 0) | (16 if s[1] else 0) | (32 if s[2] else 0))
+    out = _OUT4()
+    _check(library().trigger_step_values(ctypes.byref(new), ctypes.byref(c_params(params)),
+                                         inputs.tick, a0, a1, a2, flags, out),
            "trigger_step")
-    return new, Outputs(out.deploy, DeployReason(out.deploy_reason), Mode(out.mode), out.events)
+    deploy, reason, mode, events = out[:]
+    return new, Outputs(deploy != 0, _REASONS[reason], _MODES[mode], events)
 
 
 def c_handle_command(state: CState, command: Command,
@@ -388,15 +401,33 @@ def c_handle_command(state: CState, command: Command,
                                 resp.events)
 
 
+def telemetry_from_values(t: Any) -> Telemetry:
+    """The :class:`Telemetry` of ``trigger_telemetry_values``' row (its field order; the
+    health codes as ints). Numba-compatible: the compiled closed loop's C computer
+    reads its frames with it too."""
+    return Telemetry(
+        int(t[0]), int(t[1]), t[2] != 0.0, int(t[3]), t[4] != 0.0, t[5], t[6], t[7],
+        int(t[8]), t[9], t[10], int(t[11]), int(t[12]), int(t[13]),
+        (int(t[14]), int(t[15]), int(t[16])), int(t[17]), int(t[18]), int(t[19]), int(t[20]),
+        int(t[21]), int(t[22]), int(t[23]), t[24], int(t[25]))
+
+
+# code -> member, looked up per call (an IntEnum's own lookup costs more than the step)
+_HEALTH = {h.value: h for h in ChannelHealth}
+_MODES = {m.value: m for m in Mode}
+_REASONS = {r.value: r for r in DeployReason}
+
+
 def c_telemetry(state: CState, params: Params) -> Telemetry:
-    """``trigger_telemetry`` as the reference's :class:`Telemetry`."""
-    t = CTelemetry()
-    library().trigger_telemetry(ctypes.byref(state), ctypes.byref(c_params(params)),
-                                ctypes.byref(t))
+    """``trigger_telemetry`` as the reference's :class:`Telemetry` (the flat call)."""
+    values = _TEL()
+    library().trigger_telemetry_values(ctypes.byref(state), ctypes.byref(c_params(params)),
+                                       values)
+    tel = telemetry_from_values(values[:])
     # channel health as the reference's members, not bare codes: equal either way, but an
     # event's text formats the tuple, and the reference's shows its members' reprs
-    return Telemetry(*[tuple(ChannelHealth(h) for h in t.channel_health)
-                       if n == "channel_health" else getattr(t, n) for n in Telemetry._fields])
+    h0, h1, h2 = tel.channel_health
+    return tel._replace(channel_health=(_HEALTH[h0], _HEALTH[h1], _HEALTH[h2]))
 
 
 def c_readout(state: CState, params: Params) -> Readout:

@@ -22,6 +22,7 @@ Usage::
     python tools/c_mutation.py              # every mutant
     python tools/c_mutation.py --limit 20   # the first 20 sites' mutants (spread evenly)
     python tools/c_mutation.py --list       # the mutants, not run
+    python tools/c_mutation.py --docs       # the equivalents table of docs/testing.md
 """
 
 from __future__ import annotations
@@ -47,6 +48,9 @@ SOURCE = "trigger.c"
 #: every mutant this kills, the million kills too; docs/testing.md).
 FRAMES = 200_000
 SEED = 32
+#: Boundary probes at the stream's head (``diffkit.probe_cases``: each guard of a window,
+#: of the sensed-velocity backup and of the spike line met at exact equality).
+PROBES = 60
 
 #: operator -> its replacement (one mutant per site and entry).
 OPERATORS: tuple[tuple[str, str], ...] = (
@@ -149,6 +153,16 @@ def load_equivalents() -> list[dict[str, str]]:
     return tomllib.loads(EQUIVALENTS.read_text()).get("equivalent", [])
 
 
+def docs_table() -> str:
+    """The equivalents as docs/testing.md's table (between its ``c-equivalents`` marks)."""
+    rows = ["| line | change | why it is equivalent |", "|---|---|---|"]
+    for e in load_equivalents():
+        code = e["code"].replace("|", "\\|")
+        rows.append(f"| `{code}` | `{e['change'].replace('|', chr(92) + '|')}` | "
+                    f"{e['reason']} |")
+    return "\n".join(rows) + "\n"
+
+
 def _is_equivalent(m: Mutant, entries: list[dict[str, str]]) -> dict[str, str] | None:
     return next((e for e in entries if e["code"] == m.text and e["change"] == m.change), None)
 
@@ -159,7 +173,7 @@ def run(selected: list[Mutant], source: str) -> dict[str, object]:
 
     from sim.ccore import BuildError, build
 
-    stream = diffkit.random_stream(FRAMES, seed=SEED)
+    stream = diffkit.random_stream(FRAMES, seed=SEED, probes=PROBES)
     want = diffkit.reference_rows(stream)
     want_states = diffkit.reference_states(stream).view(np.int64)
     data = diffkit.encode(stream)
@@ -215,7 +229,11 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="c_mutation", description=__doc__.split("\n")[0])
     ap.add_argument("--limit", type=int, help="at most this many mutants, spread evenly")
     ap.add_argument("--list", action="store_true", help="list the mutants, run none")
+    ap.add_argument("--docs", action="store_true", help="print the equivalents table")
     args = ap.parse_args(argv)
+    if args.docs:
+        print(docs_table(), end="")
+        return 0
     if args.limit is not None and args.limit < 1:
         ap.error(f"--limit {args.limit}: give 1 or more")
     source = (source_dir() / SOURCE).read_text()

@@ -22,7 +22,7 @@ from numba import types as nt
 
 from flightsw.parameters import Params
 from flightsw.trigger import Readout, Telemetry, readout_of, summary_of
-from sim.ccore import CParams, CState, library
+from sim.ccore import TELEMETRY_VALUES, CParams, CState, library, telemetry_from_values
 from sim.closedloop.loop import Computer, ComputerSummary, FlightOptions, log_event
 from sim.physics.dynamics import AeroConditions, TrajectoryState
 
@@ -31,8 +31,6 @@ STATE_WORDS = -(-ctypes.sizeof(CState) // 8)
 PARAMS_WORDS = -(-ctypes.sizeof(CParams) // 8)
 #: ``TRIGGER_N_PARAMS_VALUES``.
 PARAMS_VALUES = len(Params._fields)
-#: ``TRIGGER_N_TELEMETRY_VALUES``.
-TELEMETRY_VALUES = len(Telemetry._fields) + 2
 
 _VP = nt.voidptr
 PARAMS_FROM_VALUES = nt.ExternalFunction("trigger_params_from_values", nt.void(_VP, _VP))
@@ -97,15 +95,6 @@ def params_values(p: Params) -> np.ndarray:
     v[31] = p.peak_velocity_loss_min_mps
     v[32] = p.peak_velocity_loss_max_mps
     return v
-
-
-def telemetry_from_values(t: np.ndarray) -> Telemetry:
-    """The :class:`Telemetry` of ``trigger_telemetry_values``' row (its field order)."""
-    return Telemetry(
-        int(t[0]), int(t[1]), t[2] != 0.0, int(t[3]), t[4] != 0.0, t[5], t[6], t[7],
-        int(t[8]), t[9], t[10], int(t[11]), int(t[12]), int(t[13]),
-        (int(t[14]), int(t[15]), int(t[16])), int(t[17]), int(t[18]), int(t[19]), int(t[20]),
-        int(t[21]), int(t[22]), int(t[23]), t[24], int(t[25]))
 
 
 class COnboardComputer(NamedTuple):

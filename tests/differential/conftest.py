@@ -12,5 +12,5 @@ MILLION = 1_000_000
 @pytest.fixture(scope="session")
 def million() -> tuple[list, bytes, object]:
     """(stream, its driver encoding, the reference's rows)."""
-    stream = diffkit.random_stream(MILLION)
+    stream = diffkit.random_stream(MILLION, probes=60)
     return stream, diffkit.encode(stream), diffkit.reference_rows(stream)

@@ -29,6 +29,7 @@ from flightsw import (
     Command,
     CommandId,
     Inputs,
+    ParameterError,
     Params,
     Telemetry,
     build_params,
@@ -215,11 +216,12 @@ def random_case(rng: np.random.Generator) -> list[Record]:
     return records
 
 
-def random_stream(n_frames: int, seed: int = SEED) -> list[Record]:
-    """Random cases until at least ``n_frames`` frames."""
+def random_stream(n_frames: int, seed: int = SEED, probes: int = 0) -> list[Record]:
+    """Random cases until at least ``n_frames`` frames, after ``probes`` boundary probes
+    (:func:`probe_cases`)."""
     rng = np.random.default_rng(seed)
-    out: list[Record] = []
-    frames = 0
+    out: list[Record] = probe_cases(rng, probes) if probes else []
+    frames = frames_in(out)
     while frames < n_frames:
         case = random_case(rng)
         frames += sum(1 for r in case if r[0] == "frame")
@@ -416,3 +418,86 @@ def cases(stream: list[Record]) -> Iterator[list[Record]]:
         if j == len(stream) or stream[j][0] == "params":
             yield stream[start:j]
             start = j
+
+
+# ---- boundary probes: cases whose parameters put a comparison at exact equality ------
+
+
+def _fly(case: list[Record]) -> list:
+    """The reference's state after each record of a case."""
+    states = []
+    state = params = None
+    for rec in case:
+        if rec[0] == "params":
+            params = rec[1]
+            state = initial_state(params)
+        elif rec[0] == "command":
+            state, _ = handle_command(state, Command(rec[1], rec[2]), params)
+        else:
+            state, _ = step(state, rec[1], params)
+        states.append(state)
+    return states
+
+
+def probe_cases(rng: np.random.Generator, n: int) -> list[Record]:
+    """Cases built from a lattice case flown by the reference, each with one parameter
+    set to the value the flight reached, so that the guard compares equal values: the
+    peak's time and sensed velocity loss at each window's edge, the sensed-velocity
+    backup's threshold at a loss the flight reached, and a sample exactly at the spike
+    line above the held peak, and samples exactly at the deploy threshold."""
+    out: list[Record] = []
+    made = 0
+    while made < n:
+        q = float(rng.choice(LATTICE_STEPS))
+        values = lattice_params_values(rng, q)
+        values.update({"peak_window_min_s": 0.0, "peak_window_max_s": 1000.0,
+                       "peak_velocity_loss_min_fraction": 0.0,
+                       "peak_velocity_loss_max_fraction": 2.0,
+                       "backup_kind": "sensed_velocity",
+                       "backup_velocity_loss_fraction": 0.999999, "backup_delay_s": 1000.0,
+                       "arm_timeout_s": 1000.0})
+        case = random_case(rng)
+        case = [("params", build_params(values)), *case[1:]]
+        states = _fly(case)
+        rate = float(values["sample_rate_hz"])
+        ve = float(values["expected_entry_velocity_mps"])
+        passed = next((j for j, s in enumerate(states) if int(s.mode) == 3), None)
+        if passed is None:
+            continue
+        s = states[passed]
+        after = s.peak.peak_tick - s.entry_tick
+        dv = s.peak.peak_velocity_loss_mps
+        tracking = [st.peak.velocity_loss_mps for st in states
+                    if int(st.mode) in (2, 3) and 0.0 < st.peak.velocity_loss_mps < 0.99 * ve]
+        edits = [{"peak_window_max_s": after / rate}, {"peak_window_min_s": after / rate},
+                 {"peak_velocity_loss_max_fraction": dv / ve},
+                 {"peak_velocity_loss_min_fraction": dv / ve}]
+        if tracking:
+            edits.append({"backup_velocity_loss_fraction": tracking[len(tracking) // 2] / ve})
+        for edit in edits:
+            try:
+                out += [("params", build_params({**values, **edit})), *case[1:]]
+            except ParameterError:  # a window that would close (min not below max)
+                continue
+        # a sample exactly on the spike line, one channel, unfiltered
+        spike = {**values, "n_channels": 1, "filter_kind": "none"}
+        spike_case = [("params", build_params(spike)), *case[1:]]
+        st = _fly(spike_case)
+        j = next((i for i, x in enumerate(st) if int(x.mode) == 3 and spike_case[i][0] ==
+                  "frame"), None)
+        if j is not None and j + 1 < len(spike_case):
+            pk = st[j].peak
+            line = max(pk.held_peak_mps2, pk.sat_floor_mps2) * (
+                1.0 + spike_case[0][1].peak_hysteresis_fraction)
+            tick = spike_case[j][1].tick
+            frames = [("frame", Inputs(tick + 1 + i, (line, line, line), (True,) * 3,
+                                       (False,) * 3)) for i in range(3)]
+            out += [*spike_case[:j + 1], *frames]
+            # and samples exactly at the deploy threshold (factor x the peak held)
+            at = spike_case[0][1].deploy_threshold_factor * max(pk.held_peak_mps2,
+                                                                pk.sat_floor_mps2)
+            frames = [("frame", Inputs(tick + 1 + i, (at, at, at), (True,) * 3,
+                                       (False,) * 3)) for i in range(20)]
+            out += [*spike_case[:j + 1], *frames]
+        made += 1
+    return out

@@ -102,3 +102,16 @@ def test_a_missing_compiler_is_named_not_a_traceback(tmp_path) -> None:
     assert done.returncode == 1, done.stderr
     assert "no C compiler" in done.stderr and "no-such-cc" in done.stderr
     assert "Traceback" not in done.stderr
+
+
+@pytest.mark.parametrize(("path", "flag"), [(["fsw"], "--core"), (["run"], "--fsw-core"),
+                                            (["sil"], "--fsw-core"),
+                                            (["campaign"], "--fsw-core"),
+                                            (["replay"], "--core")])
+def test_each_help_page_names_its_core_flag(path: list[str], flag: str, capsys) -> None:
+    from chute.cli import main
+
+    with pytest.raises(SystemExit):
+        main([*path, "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert f"{flag} {{python,c}}" in text and "flightsw/c" in text

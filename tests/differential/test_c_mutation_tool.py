@@ -60,3 +60,19 @@ def test_a_spread_of_mutants_is_killed_by_the_differential_stream(monkeypatch) -
     summary = tool.run(tool.spread(tool.mutants(source), 12), source)
     assert summary["killed"] + summary["equivalent"] + summary["stillborn"] == 12, summary
     assert summary["survived"] == 0, summary["survivors"]
+
+
+def test_the_equivalents_table_in_the_docs_is_the_files() -> None:
+    import re
+
+    tool = _tool()
+    text = (ROOT / "docs" / "testing.md").read_text()
+    block = re.search(r"<!-- c-equivalents:.*?-->\n(.*?)<!-- /c-equivalents -->", text, re.S)
+    assert block, "docs/testing.md has no c-equivalents block"
+    assert block.group(1) == tool.docs_table(), "regenerate: python tools/c_mutation.py --docs"
+    # every entry names a line the tool mutates, with a change it makes there
+    found = {(m.text, m.change) for m in tool.mutants(
+        (ccore.source_dir() / "trigger.c").read_text())}
+    for e in tool.load_equivalents():
+        assert (e["code"], e["change"]) in found, e
+        assert len(e["reason"]) > 40

@@ -45,6 +45,8 @@ def test_wheel_holds_every_package_module_and_every_config(tmp_path: Path) -> No
             for p in (REPO / d).rglob("*.py")}
     want |= {"sim/configs/" + str(p.relative_to(REPO / "configs"))
              for p in (REPO / "configs").rglob("*") if p.is_file()}
+    # the trigger in C: built where the package runs, from the sources it ships
+    want |= {str(p.relative_to(REPO)) for p in (REPO / "flightsw" / "c").glob("*.[ch]")}
     assert want - names == set()
 
 
@@ -83,6 +85,11 @@ def test_wheel_installed_in_a_fresh_venv_runs_outside_the_repository(tmp_path: P
                          "print(json.dumps([f.deploy_tick, len(h), api.__file__]))"], work, env))
     assert api[0] == run["deploy_tick"] and api[1] == run["counters"]["ticks"]
     assert str(venv) in api[2]
+    # the C core from the installed copy's own sources, built into a fresh directory
+    c_env = dict(env, CHUTE_C_DIR=str(tmp_path / "c-build"))
+    run_c = json.loads(sh([chute, "run", "--fsw-core", "c", "--json"], work, c_env))
+    assert run_c["fsw_core"] == "c" and run_c["deploy_tick"] == run["deploy_tick"]
+    assert list((tmp_path / "c-build").glob("trigger-release-*.so"))
     cone = json.loads(sh([chute, "cone", "--json"], work, env))
     assert cone["results"]
     summary = json.loads(sh([chute, "campaign", "kaplan-demo", "--runs", "8", "--out",
