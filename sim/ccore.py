@@ -686,8 +686,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"wrote {path}")
         return 0
     if not args or args[0] != "build":
-        print("usage: python -m sim.ccore build [release|driver|sanitize|coverage ...]\n"
+        print("usage: python -m sim.ccore build [release|driver|sanitize ...]\n"
               "       python -m sim.ccore table", file=sys.stderr)
+        return 2
+    unknown = [v for v in args[1:] if v not in VARIANT_FLAGS]
+    if unknown:
+        print(f"chute: no C build variant {', '.join(map(repr, unknown))}: each is one of "
+              f"{', '.join(sorted(VARIANT_FLAGS))}", file=sys.stderr)
         return 2
     try:
         for variant in args[1:] or ["release"]:

@@ -267,3 +267,12 @@ def test_the_worst_case_stack_is_bounded_by_the_call_graph() -> None:
                   "trigger_telemetry_values", "trigger_params_compile", "trigger_init"):
         bound, path = ccore.stack_bound(entry)
         assert 0 < bound < 4096 and path[0].startswith(entry), (entry, bound, path)
+
+
+def test_the_build_command_names_every_unknown_variant_and_exits_2(capsys) -> None:
+    assert ccore.main(["build", "bogus", "release", "nope"]) == 2
+    err = capsys.readouterr().err
+    assert "'bogus', 'nope'" in err and "driver, release, sanitize" in err
+    assert ccore.main([]) == 2 and "usage: python -m sim.ccore build" in capsys.readouterr().err
+    assert ccore.main(["build", "release"]) == 0
+    assert "state 656 bytes" in capsys.readouterr().out
