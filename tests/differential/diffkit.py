@@ -381,13 +381,6 @@ def driver_rows_and_states(driver: Path, data: bytes, timeout: float = 600.0
     return np.ascontiguousarray(both["row"]), state_matrix(both["state"]), done
 
 
-def state_field_names() -> list[str]:
-    """The state columns' names (``channels.health[2]``, ...)."""
-    from sim.ccore import CState
-
-    return [n for n, _ in _state_columns(np.dtype(CState))]
-
-
 def first_difference(stream: list[Record], expected: np.ndarray, got: np.ndarray) -> str:
     """"" when the two are equal bit for bit; else the first differing record and field."""
     if expected.shape != got.shape:
